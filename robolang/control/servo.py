@@ -1,0 +1,206 @@
+"""Regul: five independent joint servos and the fixed-rate loop that runs them on the plant.
+
+Each joint j gets (SPEC §6, issue 4)::
+
+    u_j = Kp_j·e_j + Kd_j·ė_j + Kff_j·v_j + τff_j,     e = q_ref − q,  ė = q̇_ref − q̇,  v = q̇_ref
+
+saturated at the motor torque limit ``|u_j| ≤ τ_max_j`` and held for one servo period.
+``τff`` is the precomputed torque of the trajectory (``rne`` with armature and friction on
+the *controller's* model) when torque feedforward is on, else 0; ``Kff·v`` is the velocity
+feedforward, which with ``Kff = G²·B`` cancels the viscous friction the reference asks for.
+
+Tuning (:func:`tune_gains`, docs/control.md): each joint is treated as a double integrator
+with the largest diagonal inertia ``m_j = max_q M_a,jj(q)`` the model shows over a grid of
+the workspace (armature included). A critically damped second-order loop of natural
+frequency ``ω_j = 2π·f_j`` gives ``Kp = m·ω²``, ``Kd = 2·ζ·m·ω`` with ``ζ = 1``. The
+discrete loop keeps ``ω·dt`` ≤ 0.15 (well inside the stability region of a 1 kHz loop).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError
+
+#: Closed-loop natural frequencies (Hz) of the default tuning: arm joints, wrist joints.
+DEFAULT_BANDWIDTH_HZ = (15.0, 15.0, 15.0, 20.0, 20.0)
+DEFAULT_DAMPING = 1.0
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Servo gains per joint, each (n,): ``Kp`` N·m/rad, ``Kd`` N·m·s/rad, ``Kff`` N·m·s/rad.
+
+    ``inertia`` (kg·m²) and ``bandwidth_hz`` record how they were chosen.
+    """
+
+    Kp: np.ndarray
+    Kd: np.ndarray
+    Kff: np.ndarray
+    inertia: np.ndarray = field(default=None)
+    bandwidth_hz: np.ndarray = field(default=None)
+
+    def as_dict(self) -> dict:
+        """JSON-able form (lists of floats)."""
+        return {k: (None if v is None else [float(x) for x in np.asarray(v)])
+                for k, v in (("Kp", self.Kp), ("Kd", self.Kd), ("Kff", self.Kff),
+                             ("inertia", self.inertia), ("bandwidth_hz", self.bandwidth_hz))}
+
+
+def workspace_samples(robot, count: int = 7) -> np.ndarray:
+    """A deterministic grid of joint values over the limit box, ``(N, n)`` DH angles.
+
+    ``count`` values per coordinate of :meth:`robot.limit_coords` for the joints that
+    change the inertia (2…n−1); joint 1 and the last joint do not (they are 0).
+    """
+    lo, hi = robot.qlim
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    axes = [np.array([0.5 * (lo[j] + hi[j])]) if j in (0, robot.n - 1)
+            else np.linspace(lo[j], hi[j], count) for j in range(robot.n)]
+    L = np.array(np.meshgrid(*axes, indexing="ij")).reshape(robot.n, -1).T
+    if getattr(robot, "kind", "") == "irb6":   # its limits are a box in ABB angles
+        from ..robot.irb6 import abb_to_dh
+        return abb_to_dh(L)
+    return L
+
+
+def tune_gains(robot, *, bandwidth_hz=DEFAULT_BANDWIDTH_HZ, damping=DEFAULT_DAMPING,
+               dt: float = 0.001, samples=None) -> Gains:
+    """Gains from the reflected inertia and a bandwidth target (see the module notes).
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model.
+    bandwidth_hz : float or (n,) array_like
+        Closed-loop natural frequency per joint, Hz.
+    damping : float
+        Damping ratio ζ.
+    dt : float
+        Servo period; ``2π·f·dt`` must stay ≤ 0.15.
+    samples : (N, n) array, optional
+        Joint values over which the largest diagonal inertia is taken (default
+        :func:`workspace_samples`).
+
+    Returns
+    -------
+    Gains
+    """
+    f = np.broadcast_to(np.asarray(bandwidth_hz, dtype=float), (robot.n,)).copy()
+    if np.any(~np.isfinite(f)) or np.any(f <= 0):
+        raise InputError("bandwidths must be positive frequencies in Hz")
+    w = 2.0 * np.pi * f
+    if np.any(w * dt > 0.15):
+        raise InputError(f"bandwidth {f.max():g} Hz is too high for a servo period of "
+                         f"{dt * 1000:g} ms (2π·f·dt must be <= 0.15)")
+    Q = workspace_samples(robot) if samples is None else np.asarray(samples, dtype=float)
+    Mq = np.asarray(robot.inertia(Q, armature=True)).reshape(-1, robot.n, robot.n)
+    m = np.diagonal(Mq, axis1=1, axis2=2).max(axis=0)
+    m = np.maximum(m, 1e-6)
+    Kp = m * w * w
+    Kd = 2.0 * float(damping) * m * w
+    Kff = np.asarray(robot.G, dtype=float) ** 2 * np.asarray(robot.B, dtype=float)
+    return Gains(Kp, Kd, Kff, m, f)
+
+
+@dataclass
+class ServoRun:
+    """What one stretch of servo samples produced (m samples, n joints).
+
+    ``q (m, n)`` measured joint angles at the sample instants, ``tau (m, n)`` the applied
+    (saturated) torque, ``saturated (m, n)`` where it was clipped, ``stopped`` the
+    number of samples run if a stop request cut it short (else None).
+    """
+
+    q: np.ndarray
+    tau: np.ndarray
+    saturated: np.ndarray
+    stopped: int | None = None
+
+
+class ServoLoop:
+    """The servo law on a :class:`~robolang.control.plant.Plant`, sample by sample.
+
+    The feedforward and reference parts are vectorised over the whole stretch
+    beforehand (``c_k = Kp·q_ref,k + (Kd + Kff)·v_k + τff_k``); the per-sample loop is
+    ``u = c_k − [Kp Kd]·x``, a clip, and the plant step.
+    """
+
+    def __init__(self, plant, gains: Gains, tau_max):
+        self.plant = plant
+        self.gains = gains
+        n = plant.robot.n
+        self.n = n
+        self.K = np.hstack([np.diag(gains.Kp), np.diag(gains.Kd)])   # (n, 2n)
+        tm = np.asarray(tau_max, dtype=float)
+        self.hi = np.where(np.isfinite(tm), tm, 1e300)
+        self.lo = -self.hi
+
+    def run(self, x: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray, tau_ff: np.ndarray,
+            *, should_stop=None, pace=None) -> ServoRun:
+        """Run ``m`` samples from the state ``x = [q; q̇]`` (changed in place).
+
+        Parameters
+        ----------
+        x : (2n,) array
+        q_ref, qd_ref, tau_ff : (m, n) arrays
+            Setpoints and torque feedforward (zeros when it is off).
+        should_stop : callable() -> bool, optional
+            Polled before every sample; True ends the stretch there.
+        pace : callable(int) -> None, optional
+            Called every 50 samples with the count done (realtime pacing).
+        """
+        g = self.gains
+        c = q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau_ff          # (m, n)
+        m, n = c.shape
+        Q = np.empty((m, n))
+        T = np.empty((m, n))
+        K, lo, hi = self.K, self.lo, self.hi
+        plant = self.plant
+        model, data, aba = plant.model, plant.data, pin.aba
+        h, sub = plant.h, plant.substeps
+        visc, cmean, ieps = plant.viscous, plant.coulomb_mean, plant.inv_eps
+        skew = None if plant.symmetric else plant.coulomb_skew
+        tanh, mx, mn, absolute = np.tanh, np.maximum, np.minimum, np.abs
+        q, qd = x[:n], x[n:]
+        stopped = None
+        for k in range(m):
+            if should_stop is not None and should_stop():
+                stopped = k
+                break
+            if pace is not None and k % 50 == 0 and k:
+                pace(k)
+            u = c[k] - K @ x
+            mx(u, lo, out=u)
+            mn(u, hi, out=u)
+            Q[k] = q
+            T[k] = u
+            for _ in range(sub):
+                th = tanh(qd * ieps)
+                f = visc * qd + cmean * th
+                if skew is not None:
+                    f += skew * absolute(th)
+                a = aba(model, data, q, qd, u - f)
+                qd += a * h
+                q += qd * h
+        if stopped is not None:
+            Q, T = Q[:stopped], T[:stopped]
+        sat = np.abs(T) >= self.hi * (1.0 - 1e-12)
+        return ServoRun(Q, T, sat, stopped)
+
+
+def wall_pacer(dt: float, t_start: float | None = None):
+    """A ``pace(k)`` callback that sleeps until ``k·dt`` of wall-clock time has passed."""
+    start = time.monotonic() if t_start is None else t_start
+
+    def pace(k: int) -> None:
+        delay = start + k * dt - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+
+    return pace

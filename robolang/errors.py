@@ -1,0 +1,62 @@
+"""The one error hierarchy of robolang.
+
+Every mistake a user can make (a bad program, an unreachable pose, a malformed
+message) is a :class:`RobolangError`; anything else that escapes is a bug.
+Errors about input values also derive from :class:`ValueError` so that Python
+callers can catch them the usual way.
+"""
+
+from __future__ import annotations
+
+
+class RobolangError(Exception):
+    """Base class of every error robolang raises on purpose."""
+
+
+class InputError(RobolangError, ValueError):
+    """An argument has the wrong shape, type or value (NaN, inf, ...)."""
+
+
+class UnreachableError(InputError):
+    """A pose cannot be reached by the robot (outside its workspace)."""
+
+
+class ModelError(InputError):
+    """A robot description is inconsistent or cannot be built."""
+
+
+class MotionRefused(RobolangError):
+    """A trajectory was computed but fails a check (limits, workspace, singularity).
+
+    Attributes carry the first violation so that callers can format it:
+    ``kind`` ('position', 'velocity', 'acceleration', 'torque', 'reach',
+    'singularity', 'tacc', ...), ``time`` (s from motion start) , ``joint``
+    (name or None), ``value``, ``limit`` and ``min_time`` (the shortest
+    segment time that would pass, or None).
+    """
+
+    def __init__(self, message, *, kind="limit", time=None, joint=None,
+                 value=None, limit=None, min_time=None):
+        super().__init__(message)
+        self.kind = kind
+        self.time = time
+        self.joint = joint
+        self.value = value
+        self.limit = limit
+        self.min_time = min_time
+
+    @property
+    def message(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class ProtocolError(RobolangError):
+    """A message on the compute-server link is malformed or too large."""
+
+
+class ServerUnavailable(RobolangError):
+    """The compute server cannot be reached or stopped answering in time."""
+
+
+class ProgramError(RobolangError):
+    """An error while parsing or running a robolang program."""

@@ -1,0 +1,324 @@
+"""The abstract syntax tree of robolang programs, and its canonical formatting.
+
+Every node is a frozen dataclass. Source positions (``col``, the 1-based column in the
+physical line) do not take part in equality, so ``parse(format(x)) == x`` is a meaningful
+property. :func:`format_line` gives the canonical text of a line (upper-case keywords and
+names, one space between arguments, numbers as the user wrote them), which the REPL's
+LIST prints and which reparses to the same tree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Union
+
+# ---------------------------------------------------------------------------------------
+# expressions
+
+
+@dataclass(frozen=True)
+class Num:
+    """A number literal; ``text`` is the literal as written (``0.00`` stays ``0.00``)."""
+
+    value: float
+    text: str
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Str:
+    """A string literal (value without the quotes, ``""`` already undoubled)."""
+
+    value: str
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Var:
+    """A variable; names are upper case; a trailing ``$`` marks a string variable."""
+
+    name: str
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class UnOp:
+    """``-x``, ``+x`` or ``NOT x``."""
+
+    op: str
+    operand: "Expr"
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class BinOp:
+    """A binary operation; ``op`` is one of ``+ - * / ^ = <> < > <= >= AND OR``."""
+
+    op: str
+    left: "Expr"
+    right: "Expr"
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Call:
+    """A built-in function call such as ``SIN(30)``."""
+
+    name: str
+    args: tuple
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Paren:
+    """Parentheses as written (kept so that LIST shows the user's expression)."""
+
+    expr: "Expr"
+    col: int = field(default=0, compare=False)
+
+
+Expr = Union[Num, Str, Var, UnOp, BinOp, Call, Paren]
+
+# ---------------------------------------------------------------------------------------
+# statements
+
+
+@dataclass(frozen=True)
+class Let:
+    """``[LET] name = expr``."""
+
+    name: str
+    expr: Expr
+    let: bool = field(default=False, compare=False)
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Print:
+    """``PRINT item {sep item}``; ``items`` alternate expressions and ``';'``/``','``."""
+
+    items: tuple
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Goto:
+    target: int
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Gosub:
+    target: int
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class If:
+    """``IF cond THEN n`` / ``IF cond GOTO n`` (``target``) or ``IF cond THEN stmts``."""
+
+    cond: Expr
+    target: Optional[int] = None
+    body: tuple = ()
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class For:
+    name: str
+    start: Expr
+    end: Expr
+    step: Optional[Expr] = None
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Next:
+    names: tuple = ()
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Rem:
+    """``REM text`` (``text`` is everything after REM, as written)."""
+
+    text: str
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Simple:
+    """A statement without arguments: RETURN END STOP IPRETRAJ QPRETRAJ."""
+
+    op: str
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A statement with numeric arguments: JPOS JVIA CPOS CVIA CCIRC JANG HOME TACC WAIT."""
+
+    op: str
+    args: tuple
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Grip:
+    closed: bool
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Here:
+    names: tuple
+    col: int = field(default=0, compare=False)
+
+
+Stmt = Union[Let, Print, Goto, Gosub, If, For, Next, Rem, Simple, Motion, Grip, Here]
+
+
+@dataclass(frozen=True)
+class Line:
+    """One program line. ``number`` is None for an immediate (unnumbered) line.
+
+    ``file_line`` is the 1-based line in the source file and ``source`` its text; both
+    are for messages only and take no part in equality.
+    """
+
+    number: Optional[int]
+    stmts: tuple
+    comment: Optional[str] = None
+    source: str = field(default="", compare=False)
+    file_line: int = field(default=0, compare=False)
+
+
+# ---------------------------------------------------------------------------------------
+# canonical formatting
+
+#: binding strength of binary operators (higher binds tighter)
+PRECEDENCE = {"OR": 1, "AND": 2, "=": 4, "<>": 4, "<": 4, ">": 4, "<=": 4, ">=": 4,
+              "+": 5, "-": 5, "*": 6, "/": 6, "^": 8}
+
+
+def format_expr(e: Expr) -> str:
+    """Canonical text of an expression.
+
+    Parentheses appear where the user wrote them (``Paren``); trees built in Python
+    without them get parentheses where precedence needs them, so the text always
+    reparses to an equivalent tree.
+    """
+    if isinstance(e, Num):
+        return e.text
+    if isinstance(e, Str):
+        return '"' + e.value.replace('"', '""') + '"'
+    if isinstance(e, Var):
+        return e.name
+    if isinstance(e, Paren):
+        return "(" + format_expr(e.expr) + ")"
+    if isinstance(e, Call):
+        return e.name + "(" + ", ".join(format_expr(a) for a in e.args) + ")"
+    if isinstance(e, UnOp):
+        inner = format_expr(e.operand)
+        if e.op == "NOT":
+            if isinstance(e.operand, BinOp) and PRECEDENCE[e.operand.op] < 3:
+                inner = "(" + inner + ")"
+            return "NOT " + inner
+        if isinstance(e.operand, BinOp) and PRECEDENCE[e.operand.op] < 8:
+            inner = "(" + inner + ")"
+        return e.op + inner
+    if isinstance(e, BinOp):
+        p = PRECEDENCE[e.op]
+        left, right = format_expr(e.left), format_expr(e.right)
+        lp = _prec(e.left)
+        rp = _prec(e.right)
+        if e.op == "^":  # right associative; the left operand must be an atom
+            if lp is not None or isinstance(e.left, UnOp):
+                left = "(" + left + ")"
+            if rp is not None and rp < p:
+                right = "(" + right + ")"
+        else:
+            if lp is not None and lp < p:
+                left = "(" + left + ")"
+            if (rp is not None and rp <= p) or (isinstance(e.right, UnOp)
+                                                and e.right.op == "NOT" and p > 3):
+                right = "(" + right + ")"
+            if p == 4 and lp == 4:
+                left = "(" + format_expr(e.left) + ")"
+        return f"{left} {e.op} {right}"
+    raise TypeError(f"not an expression: {e!r}")
+
+
+def _prec(e) -> Optional[int]:
+    if isinstance(e, BinOp):
+        return PRECEDENCE[e.op]
+    if isinstance(e, UnOp) and e.op == "NOT":
+        return 3
+    return None
+
+
+def format_stmt(s: Stmt) -> str:
+    """Canonical text of one statement."""
+    if isinstance(s, Let):
+        return ("LET " if s.let else "") + f"{s.name} = {format_expr(s.expr)}"
+    if isinstance(s, Print):
+        out = "PRINT"
+        prev_sep = True
+        for item in s.items:
+            if item in (";", ","):
+                out += item
+                prev_sep = True
+            else:
+                out += " " + format_expr(item)
+                prev_sep = False
+        del prev_sep
+        return out
+    if isinstance(s, Goto):
+        return f"GOTO {s.target}"
+    if isinstance(s, Gosub):
+        return f"GOSUB {s.target}"
+    if isinstance(s, If):
+        head = f"IF {format_expr(s.cond)} THEN "
+        if s.target is not None:
+            return head + str(s.target)
+        return head + " : ".join(format_stmt(b) for b in s.body)
+    if isinstance(s, For):
+        text = f"FOR {s.name} = {format_expr(s.start)} TO {format_expr(s.end)}"
+        if s.step is not None:
+            text += f" STEP {format_expr(s.step)}"
+        return text
+    if isinstance(s, Next):
+        return "NEXT" + (" " + ", ".join(s.names) if s.names else "")
+    if isinstance(s, Rem):
+        return "REM" + s.text
+    if isinstance(s, Simple):
+        return s.op
+    if isinstance(s, Motion):
+        return " ".join([s.op] + [_format_arg(a) for a in s.args])
+    if isinstance(s, Grip):
+        return "GRIP CLOSE" if s.closed else "GRIP OPEN"
+    if isinstance(s, Here):
+        return "HERE " + " ".join(s.names)
+    raise TypeError(f"not a statement: {s!r}")
+
+
+def _format_arg(e: Expr) -> str:
+    # A space-separated argument must not begin with a binary-looking "- " or "+ ";
+    # format_expr never writes a space after a sign, so "-5" stays a new argument.
+    # A comparison or logical operator is not an argument expression: parenthesise it.
+    text = format_expr(e)
+    if isinstance(e, BinOp) and PRECEDENCE[e.op] < 5 or isinstance(e, UnOp) and e.op == "NOT":
+        text = "(" + text + ")"
+    return text
+
+
+def format_line(line: Line) -> str:
+    """Canonical text of a line: ``30 JPOS 794.20 4.76 718.94 5.97 -78.21 3.0``."""
+    parts = []
+    if line.number is not None:
+        parts.append(str(line.number))
+    if line.stmts:
+        parts.append(" : ".join(format_stmt(s) for s in line.stmts))
+    if line.comment is not None:
+        parts.append(line.comment)
+    return " ".join(parts)

@@ -1,0 +1,136 @@
+"""Program errors: syntax errors (compiler style) and runtime errors (BASIC style).
+
+Both are :class:`robolang.errors.ProgramError` subclasses and carry
+
+``file``      the file name (``"<input>"`` for typed lines),
+``line``      the 1-based line in that file (or None),
+``column``    the 1-based column (or None),
+``lineno``    the program line number (``30`` in ``30 JPOS ...``; None for immediate lines),
+``text``      the formatted message, which is also ``str(error)``.
+
+Syntax errors read ``file:line:column: syntax error: message``, then the source line, a
+caret under the column and an optional ``hint:`` line. Runtime errors read
+``?CODE IN 30: detail`` (``?CODE: detail`` for an immediate statement), followed by the
+line's text. The codes are listed in :data:`RUNTIME_CODES` and in docs/language.md.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from ..errors import ProgramError
+
+#: every runtime error code the interpreter uses, with its meaning (docs/language.md)
+RUNTIME_CODES = {
+    "DIVISION BY ZERO": "a division (or 0 ^ negative) by zero",
+    "OVERFLOW": "a result too large to represent",
+    "ILLEGAL QUANTITY": "a value outside a function's or statement's domain "
+                        "(SQR(-1), a negative time, STEP 0, ...)",
+    "TYPE MISMATCH": "a string where a number belongs or the other way round",
+    "UNDEFINED VARIABLE": "a variable read before anything was assigned to it",
+    "UNDEFINED LINE": "GOTO, GOSUB, THEN or RUN to a line that does not exist",
+    "RETURN WITHOUT GOSUB": "RETURN with no GOSUB to return to",
+    "NEXT WITHOUT FOR": "NEXT with no matching FOR loop running",
+    "FOR WITHOUT NEXT": "a FOR loop that runs zero times has no NEXT to skip to",
+    "GOSUB TOO DEEP": "more than MAX_GOSUB nested GOSUBs (runaway recursion)",
+    "VIA MISMATCH": "JVIA points followed by a motion other than JPOS, or CVIA points by "
+                    "a motion other than CPOS",
+    "PENDING VIA": "via points not consumed by a JPOS/CPOS when the generator is shut "
+                   "down, the gripper or WAIT acts, or the program ends",
+    "OUT OF REACH": "a target outside the robot's workspace",
+    "LIMIT": "a motion that would pass a joint limit",
+    "TOO FAST": "a motion whose speed, acceleration or torque exceeds the robot's "
+                "limits (the message gives the shortest time that passes)",
+    "SINGULAR": "a Cartesian motion through a singular configuration",
+    "MOTION REFUSED": "another refusal by the motion checks",
+    "SERVER UNAVAILABLE": "the compute server could not be reached",
+    "SERVER ERROR": "the compute server sent a malformed answer",
+    "MACHINE ERROR": "any other error reported by the controller",
+    "TOO MANY STEPS": "the step bound was reached (an endless loop?)",
+    "CAN'T CONTINUE": "CONT with nothing to continue (never stopped, ended, or edited)",
+}
+
+
+class ProgramSyntaxError(ProgramError):
+    """A syntax error in one line, formatted like a compiler message."""
+
+    def __init__(self, message: str, *, file: str = "<input>", line: Optional[int] = None,
+                 column: Optional[int] = None, source: str = "", hint: Optional[str] = None,
+                 lineno: Optional[int] = None):
+        self.message = message
+        self.file = file
+        self.line = line
+        self.column = column
+        self.source = source
+        self.hint = hint
+        self.lineno = lineno
+        self.text = format_syntax_error(message, file=file, line=line, column=column,
+                                        source=source, hint=hint)
+        super().__init__(self.text)
+
+    def __str__(self) -> str:
+        return self.text
+
+
+class ProgramSyntaxErrors(ProgramError):
+    """Several syntax errors in one file (``errors``); the attributes are the first's."""
+
+    def __init__(self, errors: list):
+        self.errors = list(errors)
+        first = self.errors[0]
+        self.file, self.line, self.column = first.file, first.line, first.column
+        self.lineno = first.lineno
+        self.text = "\n".join(e.text for e in self.errors)
+        if len(self.errors) > 1:
+            self.text += f"\n{len(self.errors)} syntax errors"
+        super().__init__(self.text)
+
+    def __str__(self) -> str:
+        return self.text
+
+
+class ProgramRuntimeError(ProgramError):
+    """A runtime error at a program line: ``?OUT OF REACH IN 30: ...``.
+
+    ``code`` is a key of :data:`RUNTIME_CODES`, ``detail`` the explanation and
+    ``cause`` the machine's error when the machine raised one (its attributes, such as
+    ``MotionRefused.joint``/``value``/``limit``/``min_time``, stay available).
+    """
+
+    def __init__(self, code: str, detail: str = "", *, lineno: Optional[int] = None,
+                 file: str = "<input>", line: Optional[int] = None,
+                 column: Optional[int] = None, source: str = "", cause=None):
+        self.code = code
+        self.detail = detail
+        self.lineno = lineno
+        self.file = file
+        self.line = line
+        self.column = column
+        self.source = source
+        self.cause = cause
+        head = f"?{code}" + (f" IN {lineno}" if lineno is not None else "")
+        self.headline = head + (f": {detail}" if detail else "")
+        self.text = self.headline + (f"\n    {source}" if source else "")
+        super().__init__(self.text)
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def format_syntax_error(message: str, *, file: str, line: Optional[int],
+                        column: Optional[int], source: str, hint: Optional[str]) -> str:
+    """``file:line:column: syntax error: message`` + source line + caret (+ hint)."""
+    where = file
+    if line is not None:
+        where += f":{line}"
+        if column is not None:
+            where += f":{column}"
+    out = [f"{where}: syntax error: {message}"]
+    if source:
+        shown = source.expandtabs(1).rstrip("\n")
+        out.append("    " + shown)
+        if column is not None:
+            out.append("    " + " " * (max(column, 1) - 1) + "^")
+    if hint:
+        out.append(f"hint: {hint}")
+    return "\n".join(out)

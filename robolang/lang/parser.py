@@ -1,0 +1,594 @@
+"""Parsing robolang text: the lark grammar, the argument-sign post-lexer, the AST builder.
+
+Public functions:
+
+* :func:`parse_line` — one physical line → :class:`~robolang.lang.ast.Line`;
+* :func:`parse` — a whole file → :class:`~robolang.lang.program.Program` (numbering,
+  sorting, duplicate numbers; all syntax errors of the file are reported together);
+* :func:`tokenize` — (kind, text, start, end) spans for syntax highlighting; never raises.
+
+The grammar is ``robolang.lark`` beside this module (LALR(1), basic lexer).
+"""
+
+from __future__ import annotations
+
+import difflib
+import functools
+from dataclasses import dataclass
+from importlib import resources
+from typing import Iterator, Optional
+
+from lark import Lark, Token, Transformer, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
+
+from . import ast
+from .errors import ProgramSyntaxError, ProgramSyntaxErrors
+
+#: statements whose arguments may be separated by white space (the argument-sign rule)
+ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT"})
+
+#: argument signatures: op -> (names shown in messages, allowed counts)
+SIGNATURES = {
+    "JPOS": ("x y z t4 t5 t", (6,)),
+    "JVIA": ("x y z t4 t5 t", (6,)),
+    "CPOS": ("x y z t4 t5 t", (6,)),
+    "CVIA": ("x y z t4 t5 t", (6,)),
+    "CCIRC": ("xv yv zv t4v t5v x y z t4 t5 t", (11,)),
+    "JANG": ("q1 q2 q3 q4 q5 t", (6,)),
+    "HOME": ("[t]", (0, 1)),
+    "TACC": ("t", (1,)),
+    "WAIT": ("t", (1,)),
+}
+
+KEYWORDS = ("IF THEN GOTO GOSUB RETURN FOR TO STEP NEXT END STOP LET PRINT REM IPRETRAJ "
+            "QPRETRAJ HOME TACC WAIT GRIP OPEN CLOSE HERE AND OR NOT JPOS JVIA CPOS CVIA "
+            "CCIRC JANG").split()
+FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG".split()
+STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN", "CLOSE",
+                                                    "AND", "OR", "NOT")]
+
+MAX_LINE_NUMBER = 65535
+
+
+class ArgSigns:
+    """Post-lexer for the argument-sign rule.
+
+    Inside the argument list of a motion statement (JPOS JVIA CPOS CVIA CCIRC JANG HOME
+    TACC WAIT), outside parentheses, a ``-`` or ``+`` with white space before it and
+    none after it becomes ``ARGMINUS``/``ARGPLUS``: a sign that starts a new argument.
+    So ``JPOS 800 -5 ...`` is two values, ``800 - 5`` and ``800-5`` are one.
+    """
+
+    always_accept = ()
+
+    def process(self, stream: Iterator[Token]) -> Iterator[Token]:
+        mode = False
+        depth = 0
+        prev = None
+        it = iter(stream)
+        tok = next(it, None)
+        while tok is not None:
+            nxt = next(it, None)
+            t = tok.type
+            if t in ARG_STATEMENTS:
+                mode, depth = True, 0
+            elif t in ("COLON", "THEN"):
+                mode = False
+            elif t == "LPAR":
+                depth += 1
+            elif t == "RPAR":
+                depth -= 1
+            elif (t in ("MINUS", "PLUS") and mode and depth == 0 and prev is not None
+                  and prev.end_pos < tok.start_pos and nxt is not None
+                  and nxt.start_pos == tok.end_pos):
+                tok = Token.new_borrow_pos("ARG" + t, tok.value, tok)
+            yield tok
+            prev = tok
+            tok = nxt
+
+
+@functools.lru_cache(maxsize=1)
+def _lark() -> Lark:
+    grammar = resources.files(__package__).joinpath("robolang.lark").read_text("utf-8")
+    return Lark(grammar, parser="lalr", lexer="basic", postlex=ArgSigns(),
+                maybe_placeholders=True, propagate_positions=False)
+
+
+def _num(tok: Token) -> ast.Num:
+    return ast.Num(float(tok.value), tok.value, col=tok.column)
+
+
+@v_args(inline=True)
+class _Build(Transformer):
+    """lark tree → AST (positions: the column of the first token)."""
+
+    def number(self, tok):
+        return _num(tok)
+
+    def string(self, tok):
+        return ast.Str(tok.value[1:-1].replace('""', '"'), col=tok.column)
+
+    def var(self, tok):
+        return ast.Var(tok.value.upper(), col=tok.column)
+
+    def paren(self, lpar, e, rpar):
+        return ast.Paren(e, col=lpar.column)
+
+    def call(self, name, lpar, *rest):
+        args = tuple(a for a in rest if not isinstance(a, Token))
+        return ast.Call(name.value.upper(), args, col=name.column)
+
+    def unop(self, op, operand):
+        sign = op.value.upper()
+        return ast.UnOp(sign, operand, col=op.column)
+
+    def binop(self, left, op, right):
+        return ast.BinOp(op.value.upper(), left, right, col=_col(left))
+
+    # statements -------------------------------------------------------------------
+    def let_stmt(self, let, name, eq, e):
+        return ast.Let(name.value.upper(), e, let=let is not None,
+                       col=(let or name).column)
+
+    def print_stmt(self, kw, items):
+        return ast.Print(items, col=kw.column)
+
+    def print_items(self, *items):
+        out = []
+        for it in items:
+            if it is None:
+                continue
+            out.append(it.value if isinstance(it, Token) else it)
+        return tuple(out)
+
+    def goto_stmt(self, kw, n):
+        return ast.Goto(_line_ref(n), col=kw.column)
+
+    def gosub_stmt(self, kw, n):
+        return ast.Gosub(_line_ref(n), col=kw.column)
+
+    def return_stmt(self, kw):
+        return ast.Simple("RETURN", col=kw.column)
+
+    def end_stmt(self, kw):
+        return ast.Simple("END", col=kw.column)
+
+    def stop_stmt(self, kw):
+        return ast.Simple("STOP", col=kw.column)
+
+    def ipretraj_stmt(self, kw):
+        return ast.Simple("IPRETRAJ", col=kw.column)
+
+    def qpretraj_stmt(self, kw):
+        return ast.Simple("QPRETRAJ", col=kw.column)
+
+    def rem_stmt(self, tok):
+        return ast.Rem(tok.value[3:], col=tok.column)
+
+    def for_stmt(self, kw, name, eq, start, to, end, step_kw, step):
+        return ast.For(name.value.upper(), start, end, step, col=kw.column)
+
+    def next_stmt(self, kw, *names):
+        return ast.Next(tuple(n.value.upper() for n in names
+                              if n is not None and n.type == "NAME"), col=kw.column)
+
+    def if_goto(self, kw, cond, then, n):
+        return ast.If(cond, target=_line_ref(n), col=kw.column)
+
+    def if_then(self, kw, cond, then, body):
+        return ast.If(cond, body=body, col=kw.column)
+
+    def stmts(self, *items):
+        return tuple(s for s in items if s is not None and not isinstance(s, Token))
+
+    def motion_stmt(self, kw, args):
+        return ast.Motion(kw.value.upper(), args, col=kw.column)
+
+    def home_stmt(self, kw, args):
+        return ast.Motion("HOME", args or (), col=kw.column)
+
+    def tacc_stmt(self, kw, args):
+        return ast.Motion("TACC", args, col=kw.column)
+
+    def wait_stmt(self, kw, args):
+        return ast.Motion("WAIT", args, col=kw.column)
+
+    def args(self, *items):
+        return tuple(a for a in items if not isinstance(a, Token))
+
+    def grip_stmt(self, kw, word):
+        return ast.Grip(word.type == "CLOSE", col=kw.column)
+
+    def here_stmt(self, kw, *names):
+        return ast.Here(tuple(n.value.upper() for n in names
+                              if n is not None and n.type == "NAME"), col=kw.column)
+
+    def line(self, number, stmts, comment):
+        return (number, stmts or (), comment.value if comment is not None else None)
+
+
+def _col(e) -> int:
+    return getattr(e, "col", 0)
+
+
+class _LineRefError(Exception):
+    def __init__(self, tok, message):
+        self.tok, self.message = tok, message
+
+
+def _line_ref(tok: Token) -> int:
+    text = tok.value
+    if not text.isdigit():
+        raise _LineRefError(tok, f"a line number must be a whole number, got {text}")
+    n = int(text)
+    if n > MAX_LINE_NUMBER:
+        raise _LineRefError(tok, f"line number {n} is too large (at most {MAX_LINE_NUMBER})")
+    return n
+
+
+_BUILD = _Build()
+
+
+def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.Line:
+    """Parse one physical line (numbered or not) into an :class:`ast.Line`.
+
+    Raises :class:`ProgramSyntaxError` with file, line, column, caret and hint.
+    A line holding only a number (``"30"``) gives a Line with no statements — the REPL
+    reads that as "delete line 30".
+    """
+    if "\n" in text.rstrip("\n"):
+        raise ProgramSyntaxError("one line expected, got several", file=file,
+                                 line=file_line, source=text.split("\n")[0])
+    text = text.rstrip("\n")
+    try:
+        tree = _lark().parse(text)
+        number, stmts, comment = _BUILD.transform(tree)
+    except UnexpectedInput as exc:
+        raise _syntax_error(exc, text, file, file_line) from None
+    except _LineRefError as exc:
+        raise ProgramSyntaxError(exc.message, file=file, line=file_line,
+                                 column=exc.tok.column, source=text) from None
+    except Exception as exc:  # lark wraps transformer errors in VisitError
+        inner = getattr(exc, "orig_exc", None)
+        if isinstance(inner, _LineRefError):
+            raise ProgramSyntaxError(inner.message, file=file, line=file_line,
+                                     column=inner.tok.column, source=text) from None
+        raise
+    lineno = None
+    if number is not None:
+        lineno = _line_ref(number) if number.value.isdigit() and \
+            int(number.value) <= MAX_LINE_NUMBER else None
+        if lineno is None:
+            msg = (f"a line number must be a whole number, got {number.value}"
+                   if not number.value.isdigit()
+                   else f"line number {number.value} is too large (at most {MAX_LINE_NUMBER})")
+            raise ProgramSyntaxError(msg, file=file, line=file_line, column=number.column,
+                                     source=text)
+    line = ast.Line(lineno, stmts, comment, source=text, file_line=file_line)
+    _validate(line, text, file, file_line)
+    return line
+
+
+def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
+    """Checks the grammar cannot express: argument counts and HERE's variables."""
+    for s in _walk_stmts(line.stmts):
+        if isinstance(s, ast.Motion):
+            names, counts = SIGNATURES[s.op]
+            n = len(s.args)
+            if n in counts:
+                _check_value_args(s, text, file, file_line)
+                continue
+            want = " or ".join(str(c) for c in counts)
+            plural = "value" if counts == (1,) else "values"
+            if counts == (0, 1):
+                msg = f"HOME takes an optional time t (0 or 1 values), got {n}"
+            else:
+                msg = f"{s.op} takes {names} ({want} {plural}), got {n}"
+            col = s.col if n < max(counts) else _col(s.args[max(counts)])
+            raise ProgramSyntaxError(msg, file=file, line=file_line, column=col,
+                                     source=text, hint=_count_hint(s, n, max(counts), text))
+        if isinstance(s, ast.Here):
+            if not 1 <= len(s.names) <= 5:
+                raise ProgramSyntaxError(
+                    f"HERE takes 1 to 5 variables (x y z t4 t5), got {len(s.names)}",
+                    file=file, line=file_line, column=s.col, source=text,
+                    hint="HERE X Y Z A B reads the position (mm) and t4 t5 (degrees)")
+            for nm in s.names:
+                if nm.endswith("$"):
+                    raise ProgramSyntaxError(
+                        f"HERE reads numbers, {nm} is a string variable", file=file,
+                        line=file_line, column=s.col, source=text)
+
+
+def _check_value_args(s: ast.Motion, text, file, file_line) -> None:
+    for a in s.args:
+        if isinstance(a, ast.Str):
+            raise ProgramSyntaxError(f"{s.op} takes numbers, not a string", file=file,
+                                     line=file_line, column=a.col, source=text)
+
+
+def _count_hint(s: ast.Motion, n: int, want: int, text: str) -> Optional[str]:
+    subtractions = [a for a in s.args if isinstance(a, ast.BinOp) and a.op in "+-"]
+    if n < want and subtractions:
+        a = subtractions[0]
+        return (f"'{ast.format_expr(a)}' is one value (a {'sum' if a.op == '+' else 'difference'}); "
+                f"write {a.op}{ast.format_expr(a.right)} with no space after the sign to start a "
+                f"new value")
+    signed = [a for a in s.args[1:] if isinstance(a, ast.UnOp) and a.op in "+-"]
+    if n > want and signed:
+        return ("a '-' with a space before it and none after it starts a new value; "
+                "write 800 - 5 or 800-5 to subtract")
+    return None
+
+
+def _walk_stmts(stmts) -> Iterator:
+    for s in stmts:
+        yield s
+        if isinstance(s, ast.If):
+            yield from _walk_stmts(s.body)
+
+
+# ---------------------------------------------------------------------------------------
+# syntax error messages in words
+
+_WORDS = {
+    "NUMBER": "a number", "NAME": "a variable", "STRING": "a string", "FUNC": "a function",
+    "LPAR": "'('", "RPAR": "')'", "COMMA": "','", "SEMI": "';'", "COLON": "':'",
+    "EQ": "'='", "COMP": "a comparison", "PLUS": "'+'", "MINUS": "'-'", "ARGPLUS": "'+'",
+    "ARGMINUS": "'-'", "MULOP": "'*' or '/'", "CARET": "'^'", "COMMENT": "a comment",
+    "$END": "the end of the line", "MOTION": "a motion statement", "REM": "REM",
+    "QMARK": "'?'",
+}
+_EXPR_START = {"NUMBER", "NAME", "STRING", "FUNC", "LPAR", "MINUS", "PLUS", "ARGMINUS",
+               "ARGPLUS", "NOT"}
+_OPERATORS = {"PLUS", "MINUS", "MULOP", "CARET", "COMP", "EQ", "AND", "OR"}
+
+
+def _word(t: str) -> str:
+    return _WORDS.get(t, t)
+
+
+def _describe_expected(expected: set) -> str:
+    exp = set(expected)
+    parts = []
+    if exp & {"NUMBER", "LPAR", "FUNC"} and exp & {"NAME"}:
+        parts.append("an expression")
+        exp -= _EXPR_START
+    elif exp == {"NUMBER"}:
+        return "a line number"
+    if exp & _OPERATORS:
+        parts.append("an operator")
+        exp -= _OPERATORS
+    if len(exp & set(KEYWORDS) - {"THEN", "TO", "STEP", "GOTO", "OPEN", "CLOSE"}) > 4:
+        parts.append("a statement")
+        exp = {e for e in exp if e not in KEYWORDS or e in ("THEN", "TO", "STEP")} - {
+            "MOTION", "REM", "QMARK", "NAME"}
+    exp.discard("ARGPLUS")
+    exp.discard("ARGMINUS")
+    end = "$END" in exp
+    if end:
+        exp -= {"$END", "COMMENT", "COLON"}
+    keywords = sorted(e for e in exp if e in KEYWORDS)
+    others = sorted(_word(e) for e in exp if e not in KEYWORDS)
+    parts = keywords + parts + others + (["the end of the statement"] if end else [])
+    if not parts:
+        return "something else"
+    if len(parts) == 1:
+        return parts[0]
+    return ", ".join(parts[:-1]) + " or " + parts[-1]
+
+
+def _got(tok: Token) -> str:
+    if tok.type == "$END":
+        return "the end of the line"
+    return f"'{tok.value}'"
+
+
+def _syntax_error(exc: UnexpectedInput, text: str, file: str, file_line: int):
+    if isinstance(exc, UnexpectedCharacters):
+        ch = text[exc.pos_in_stream] if exc.pos_in_stream < len(text) else ""
+        col = exc.column
+        if ch == '"':
+            return ProgramSyntaxError("this string is not closed", file=file, line=file_line,
+                                      column=col, source=text,
+                                      hint='end the string with " on the same line')
+        return ProgramSyntaxError(f"unexpected character {ch!r}", file=file, line=file_line,
+                                  column=col, source=text, hint=_char_hint(ch))
+    assert isinstance(exc, UnexpectedToken)
+    tok = exc.token
+    col = tok.column if tok.type != "$END" else len(text.rstrip()) + 1
+    expected = set(exc.expected)
+    try:  # the exact set (LALR state merging makes exc.expected too wide)
+        if exc.interactive_parser is not None:
+            expected = set(exc.interactive_parser.accepts()) or expected
+    except Exception:  # pragma: no cover - lark internals; keep the wide set
+        pass
+    toks = _safe_tokens(text)
+    before = [t for t in toks if t.start_pos < (tok.start_pos if tok.type != "$END"
+                                                else len(text))]
+    message = f"expected {_describe_expected(expected)}, got {_got(tok)}"
+    hint = _hint(before, tok, expected)
+    # an unknown word where a statement belongs
+    if before and before[-1].type == "NAME" and "EQ" in expected and \
+            (len(before) == 1 or before[-2].type in ("NUMBER", "COLON", "THEN")):
+        word = before[-1].value.upper()
+        close = difflib.get_close_matches(word, STATEMENT_WORDS, n=1, cutoff=0.6)
+        message = f"unknown statement {before[-1].value!r}"
+        col = before[-1].column
+        hint = (f"did you mean {close[0]}?" if close else
+                f"a statement starts with a keyword ({', '.join(STATEMENT_WORDS[:6])}, ...) "
+                f"or is an assignment 'name = value'")
+    return ProgramSyntaxError(message, file=file, line=file_line, column=col, source=text,
+                              hint=hint)
+
+
+def _char_hint(ch: str) -> Optional[str]:
+    if ch == "#":
+        return "comments start with ' or REM"
+    if ch in "[]{}":
+        return "use ( ) for grouping"
+    return None
+
+
+def _hint(before: list, tok: Token, expected: set) -> Optional[str]:
+    kinds = [t.type for t in before]
+    last_stmt = next((t for t in reversed(before) if t.type in
+                      ("GOTO", "GOSUB", "IF", "FOR", "NEXT", "GRIP", "HERE", "PRINT",
+                       "MOTION", "LET", "THEN")), None)
+    if last_stmt is None:
+        if tok.type == "NUMBER" and kinds == ["NUMBER"]:
+            return "a line starts with one line number"
+        return None
+    kw = last_stmt.type
+    if kw in ("GOTO", "GOSUB") and expected == {"NUMBER"}:
+        return f"{kw} takes a line number, e.g. {kw} 100"
+    if kw == "THEN" and "NUMBER" in expected:
+        return "THEN is followed by a line number or a statement"
+    if kw == "IF" and "THEN" in expected:
+        return "write IF condition THEN statement (or THEN line-number)"
+    if kw == "FOR":
+        if "TO" in expected:
+            return "write FOR I = 1 TO 10 (STEP 2 is optional)"
+        if "EQ" in expected:
+            return "write FOR I = 1 TO 10"
+    if kw == "GRIP":
+        return "write GRIP OPEN or GRIP CLOSE"
+    if kw == "HERE":
+        return "HERE X Y Z A B reads the position into variables"
+    if kw == "NEXT":
+        return "write NEXT or NEXT I"
+    if kw == "MOTION" and tok.type in ("EQ", "COMP"):
+        return "motion arguments are numbers or arithmetic, not comparisons"
+    if kw == "PRINT" and tok.type in _EXPR_START:
+        return "separate PRINT items with ';' or ','"
+    return None
+
+
+def _safe_tokens(text: str) -> list:
+    out = []
+    try:
+        for t in _lark().lex(text):
+            out.append(t)
+    except UnexpectedInput:
+        pass
+    return out
+
+
+# ---------------------------------------------------------------------------------------
+# files
+
+
+def parse(text: str, filename: str = "<input>"):
+    """Parse a whole program file into a :class:`~robolang.lang.program.Program`.
+
+    Numbered lines may come in any order (they are sorted); a file in which no line
+    has a number is numbered 10, 20, 30, ... (blank lines skipped). In a numbered file a
+    line without a number may hold only a comment (it is a file comment, not part of
+    the program). Every syntax error of the file is reported, in a
+    :class:`ProgramSyntaxErrors` (one error: a :class:`ProgramSyntaxError`).
+    """
+    from .program import Program
+
+    physical = text.split("\n")
+    parsed = []
+    errors = []
+    for i, raw in enumerate(physical, start=1):
+        raw = raw.rstrip("\r")
+        if not raw.strip():
+            continue
+        try:
+            parsed.append(parse_line(raw, file=filename, file_line=i))
+        except ProgramSyntaxError as exc:
+            errors.append(exc)
+    numbered = [ln for ln in parsed if ln.number is not None]
+    if numbered:
+        seen = {}
+        for ln in parsed:
+            if ln.number is None:
+                if ln.stmts:
+                    errors.append(ProgramSyntaxError(
+                        "this line has no line number, but other lines have",
+                        file=filename, line=ln.file_line, column=1, source=ln.source,
+                        hint="number every line (10, 20, ...) or none"))
+                continue
+            if not ln.stmts and ln.comment is None:
+                errors.append(ProgramSyntaxError(
+                    f"line {ln.number} is empty", file=filename, line=ln.file_line,
+                    column=1, source=ln.source, hint="write a statement after the number"))
+                continue
+            if ln.number in seen:
+                errors.append(ProgramSyntaxError(
+                    f"line number {ln.number} is used twice (first on line "
+                    f"{seen[ln.number].file_line})", file=filename, line=ln.file_line,
+                    column=1, source=ln.source, lineno=ln.number,
+                    hint="every line number must be unique; renumber one of them"))
+                continue
+            seen[ln.number] = ln
+        lines = list(seen.values())
+    else:
+        lines = []
+        for k, ln in enumerate(parsed, start=1):
+            lines.append(ast.Line(10 * k, ln.stmts, ln.comment, source=ln.source,
+                                  file_line=ln.file_line))
+        if lines and lines[-1].number > MAX_LINE_NUMBER:
+            errors.append(ProgramSyntaxError(
+                f"too many lines to number automatically ({len(lines)})", file=filename,
+                line=lines[-1].file_line, column=1, source=lines[-1].source))
+    if errors:
+        errors.sort(key=lambda e: (e.line or 0, e.column or 0))
+        raise errors[0] if len(errors) == 1 else ProgramSyntaxErrors(errors)
+    return Program(lines, filename=filename)
+
+
+# ---------------------------------------------------------------------------------------
+# tokens for syntax highlighting
+
+
+@dataclass(frozen=True)
+class Span:
+    """A highlighted span: ``kind`` is keyword, function, number, string, comment, name,
+    operator, punctuation, lineno or error; ``start``/``end`` are 0-based offsets."""
+
+    kind: str
+    text: str
+    start: int
+    end: int
+
+
+_KIND = {"NUMBER": "number", "STRING": "string", "COMMENT": "comment", "REM": "comment",
+         "NAME": "name", "FUNC": "function", "MOTION": "keyword", "QMARK": "keyword",
+         "PLUS": "operator", "MINUS": "operator", "ARGPLUS": "operator",
+         "ARGMINUS": "operator", "MULOP": "operator", "CARET": "operator",
+         "COMP": "operator", "EQ": "operator", "LPAR": "punctuation",
+         "RPAR": "punctuation", "COMMA": "punctuation", "SEMI": "punctuation",
+         "COLON": "punctuation"}
+
+
+def tokenize(text: str) -> list:
+    """Spans of one line (or several) for syntax highlighting; never raises.
+
+    A leading number is ``lineno``; text the lexer cannot read becomes one ``error``
+    span up to the end of its line, and lexing goes on with the next line.
+    """
+    spans = []
+    offset = 0
+    for raw in text.split("\n"):
+        spans.extend(_tokenize_line(raw, offset))
+        offset += len(raw) + 1
+    return spans
+
+
+def _tokenize_line(raw: str, offset: int) -> list:
+    spans = []
+    try:
+        for i, t in enumerate(_lark().lex(raw)):
+            kind = _KIND.get(t.type, "keyword")
+            if i == 0 and t.type == "NUMBER":
+                kind = "lineno"
+            spans.append(Span(kind, t.value, offset + t.start_pos, offset + t.end_pos))
+    except UnexpectedInput as exc:
+        pos = getattr(exc, "pos_in_stream", None)
+        if pos is None:
+            pos = spans[-1].end - offset if spans else 0
+        spans.append(Span("error", raw[pos:], offset + pos, offset + len(raw)))
+    return spans

@@ -1,0 +1,359 @@
+"""Cartesian motions: straight lines via Paul's drive transform, circular arcs, and the
+inverse kinematics along a path (every sample, or sparse with a measured error).
+
+Blend at a via point (SPEC §3)
+------------------------------
+Relative to the via pose ``B = P_c`` the incoming line ``P_{c−1}·D_c(r)`` has the drive
+parameters ``(τ/d_c)·(R_Bᵀ R_{c−1} [x y z]_c, θ_c, φ_c)`` with the fixed axis angle
+``ψ_A = ψ_c − φ_c`` (``Ro(−φ)·Ra(α; ψ)·Ro(φ) = Ra(α; ψ − φ)``), and the outgoing line
+``B·D_{c+1}(r)`` has ``(τ/d_{c+1})·(x y z θ φ)_{c+1}`` with ``ψ_C = ψ_{c+1}``: both are linear in
+time, so the five parameters ``x y z θ φ`` go through Paul's quartic exactly as joint angles do
+(:func:`robolang.motion.paul.quartic`) and the lines are reproduced exactly outside the
+transitions. ψ moves from ψ_A to ψ_C during the transition with the smooth step
+``10h³ − 15h⁴ + 6h⁵`` (zero first and second derivative at both ends) rather than linearly:
+a linear ψ makes the angular velocity jump at the transition edges by about ``θ̇·Δψ/2``
+whenever the motion turns the approach vector, and the SPEC asks for continuous velocity and
+acceleration. (ψ_A, θ) and (ψ_A + π, −θ) describe the same rotation; the pair closer to ψ_C
+is used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from robolang.errors import InputError, MotionRefused, UnreachableError
+from robolang.motion.drive import check_pose, drive_matrix, drive_params
+from robolang.motion.paul import check_timing, corner_times, joint_via, nearest_corner, quartic
+from robolang.motion.trajectory import Trajectory, differentiate, sample_times
+
+__all__ = ["cartesian_via", "circular", "via_poses", "arc_poses", "solve_path"]
+
+_EPS = 1e-12
+
+
+def _wrap(a):
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _smoothstep5(h):
+    return h * h * h * (10.0 + h * (-15.0 + 6.0 * h))
+
+
+def _corner_rates(P, prm, d):
+    """Drive-parameter rates before/after every corner, in the corner's frame.
+
+    Returns Vin, Vout (k+1, 5) and psiA, psiC (k+1,) (see the module notes).
+    """
+    k = prm.shape[0]
+    Vin = np.zeros((k + 1, 5))
+    Vout = np.zeros((k + 1, 5))
+    psiA = np.zeros(k + 1)
+    psiC = np.zeros(k + 1)
+    for c in range(k + 1):
+        if c > 0:
+            p = prm[c - 1]
+            Vin[c, :3] = P[c, :3, :3].T @ P[c - 1, :3, :3] @ p[:3] / d[c - 1]
+            Vin[c, 3:] = p[3:5] / d[c - 1]
+            psiA[c] = p[5] - p[4]
+        if c < k:
+            Vout[c] = prm[c, :5] / d[c]
+            psiC[c] = prm[c, 5]
+        turn_in, turn_out = abs(Vin[c, 3]) > _EPS, abs(Vout[c, 3]) > _EPS
+        if not turn_in:
+            psiA[c] = psiC[c]
+        elif not turn_out:
+            psiC[c] = psiA[c]
+        else:
+            if abs(_wrap(psiC[c] - psiA[c])) > 0.5 * np.pi:
+                Vin[c, 3] = -Vin[c, 3]
+                psiA[c] += np.pi
+            psiC[c] = psiA[c] + _wrap(psiC[c] - psiA[c])
+    return Vin, Vout, psiA, psiC
+
+
+def via_poses(poses, times, tacc, t):
+    """Tool poses of a Cartesian via motion at the sample times.
+
+    Parameters
+    ----------
+    poses : (k+1, 4, 4) array
+        Start, via and end poses.
+    times : (k,) array
+        Segment times, s (timing rule of :mod:`robolang.motion.paul`).
+    t : (m,) array
+        Sample times.
+
+    Returns
+    -------
+    (m, 4, 4) array, exactly ``poses[0]`` and ``poses[-1]`` at the ends.
+    """
+    k = times.size
+    s = corner_times(times, tacc)
+    d = np.diff(s)
+    prm = np.array([drive_params(poses[i], poses[i + 1]) for i in range(k)])
+    Vin, Vout, psiA, psiC = _corner_rates(poses, prm, d)
+    c = nearest_corner(t, s)
+    tau = t - s[c]
+    off, _, _ = quartic(tau, Vin[c], Vout[c], tacc)
+    h = np.clip((tau + tacc) / (2.0 * tacc), 0.0, 1.0)
+    psi = psiA[c] + (psiC[c] - psiA[c]) * _smoothstep5(h)
+    out = poses[c] @ drive_matrix(off, psi)
+    out[0], out[-1] = poses[0], poses[-1]
+    return out
+
+
+def arc_geometry(p1, p2, p3):
+    """Centre, radius, in-plane unit vectors u, w and the swept angle of the circle
+    through three points, travelled p1 → p2 → p3.
+
+    ``c = p3 + ((|a|²·b − |b|²·a) × (a × b)) / (2·|a × b|²)`` with ``a = p1 − p3``,
+    ``b = p2 − p3``; the normal ``n ∝ (p2 − p1) × (p3 − p1)`` makes the travel
+    counter-clockwise, ``u = (p1 − c)/R``, ``w = n × u``.
+    """
+    a, b = p1 - p3, p2 - p3
+    axb = np.cross(a, b)
+    den = 2.0 * float(axb @ axb)
+    scale = max(float(a @ a), float(b @ b), 1e-300)
+    if den <= 1e-18 * scale * scale:
+        raise InputError("the three points of a circle must be distinct and not collinear")
+    centre = p3 + np.cross((a @ a) * b - (b @ b) * a, axb) / den
+    R = float(np.linalg.norm(p1 - centre))
+    nrm = np.cross(p2 - p1, p3 - p1)
+    nrm /= np.linalg.norm(nrm)
+    u = (p1 - centre) / R
+    w = np.cross(nrm, u)
+    e = p3 - centre
+    sweep = float(np.arctan2(e @ w, e @ u) % (2.0 * np.pi))
+    return centre, R, u, w, nrm, sweep
+
+
+def arc_poses(start, via, end, time, tacc, dt):
+    """Sample times and tool poses of a circular motion (see :func:`circular`)."""
+    p1, p2, p3 = start[:3, 3], via[:3, 3], end[:3, 3]
+    centre, R, u, w, _, sweep = arc_geometry(p1, p2, p3)
+    prof = joint_via(np.array([[0.0], [sweep]]), [time], tacc=tacc, dt=dt)
+    phi = prof.q[:, 0]
+    t = prof.t
+    out = np.zeros((t.size, 4, 4))
+    out[:, :3, 3] = centre + R * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
+    prm = drive_params(start, end)
+    r = phi / sweep
+    rot = r[:, None] * np.array([0.0, 0.0, 0.0, prm[3], prm[4]])
+    out[:, :3, :3] = start[:3, :3] @ drive_matrix(rot, np.full(t.size, prm[5]))[:, :3, :3]
+    out[:, 3, 3] = 1.0
+    out[0], out[-1] = start, end
+    return t, out
+
+
+def _ik(robot, poses, q0):
+    return np.asarray(robot.ikine(poses, q0=q0), dtype=np.float64).reshape(poses.shape[0], -1)
+
+
+def _first_unreachable(robot, poses, q0):
+    """Index of the first pose whose IK fails (bisection on prefixes of the path)."""
+    lo, hi = 0, poses.shape[0]          # prefix poses[:lo] solvable, poses[:hi] not
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        try:
+            _ik(robot, poses[:mid], q0)
+            lo = mid
+        except UnreachableError:
+            hi = mid
+    return hi - 1
+
+
+def _refuse_reach(robot, poses, q0, t, exc):
+    i = _first_unreachable(robot, poses, q0)
+    x, y, z = poses[i, :3, 3] * 1000.0
+    raise MotionRefused(
+        f"the path leaves the workspace at t = {t[i]:.3f} s: the tool pose at "
+        f"x {x:.1f} y {y:.1f} z {z:.1f} mm is out of reach ({exc})",
+        kind="reach", time=float(t[i]), joint=None, value=None, limit=None) from exc
+
+
+def _spline(x, y, xs):
+    """Cubic spline through knots ``(x (K,), y (K, n))`` with zero end slopes (clamped),
+    evaluated at ``xs (m,)``; moments from the tridiagonal system, Thomas algorithm."""
+    K = x.size
+    hk = np.diff(x)
+    sl = np.diff(y, axis=0) / hk[:, None]
+    a = np.zeros(K)
+    b = np.zeros(K)
+    cc = np.zeros(K)
+    r = np.zeros_like(y)
+    b[0], cc[0], r[0] = 2.0 * hk[0], hk[0], 6.0 * sl[0]
+    b[-1], a[-1], r[-1] = 2.0 * hk[-1], hk[-1], -6.0 * sl[-1]
+    a[1:-1], cc[1:-1] = hk[:-1], hk[1:]
+    b[1:-1] = 2.0 * (hk[:-1] + hk[1:])
+    r[1:-1] = 6.0 * (sl[1:] - sl[:-1])
+    for i in range(1, K):          # forward sweep (a loop over knots, not samples)
+        f = a[i] / b[i - 1]
+        b[i] -= f * cc[i - 1]
+        r[i] -= f * r[i - 1]
+    M = np.zeros_like(y)
+    M[-1] = r[-1] / b[-1]
+    for i in range(K - 2, -1, -1):
+        M[i] = (r[i] - cc[i] * M[i + 1]) / b[i]
+    j = np.clip(np.searchsorted(x, xs, side="right") - 1, 0, K - 2)
+    H = hk[j][:, None]
+    A = ((x[j + 1] - xs)[:, None]) / H
+    B = 1.0 - A
+    return (A * y[j] + B * y[j + 1]
+            + ((A ** 3 - A) * M[j] + (B ** 3 - B) * M[j + 1]) * H * H / 6.0)
+
+
+def solve_path(robot, poses, t, q0, *, ik_step=None, tol=1e-4):
+    """Joint positions along a tool path.
+
+    Parameters
+    ----------
+    poses : (m, 4, 4) array
+    t : (m,) array
+    q0 : (n,) array
+        Start joints; picks the IK branch and must solve ``poses[0]``.
+    ik_step : float or None
+        None: IK at every sample. Otherwise sparse IK: solve every ``ik_step`` seconds,
+        interpolate in joint space (clamped cubic spline, so q, qd, qdd stay continuous),
+        measure the tool-position error at every sample and add knots in every interval
+        where it exceeds ``tol`` (m) until none does.
+
+    Returns
+    -------
+    q : (m, n) array
+
+    Raises
+    ------
+    MotionRefused
+        ``kind='reach'`` at the first unreachable sample.
+    """
+    m = t.size
+    try:
+        if ik_step is None or m < 4:
+            q = _ik(robot, poses, q0)
+        else:
+            q = _sparse(robot, poses, t, q0, ik_step, tol)
+    except UnreachableError as exc:
+        _refuse_reach(robot, poses, q0, t, exc)
+    start_err = np.abs(q[0] - q0).max()
+    if start_err > 1e-5:
+        raise InputError(
+            f"q0 does not solve the start pose on the chosen IK branch (differs by "
+            f"{start_err:.3g}); pass the joints the robot is at and its pose")
+    q[0] = q0
+    return q
+
+
+def _sparse(robot, poses, t, q0, ik_step, tol):
+    m = t.size
+    dt = float(t[1] - t[0])
+    step = max(int(round(float(ik_step) / dt)), 1)
+    knots = np.unique(np.concatenate([np.arange(0, m, step), [m - 1]]))
+    target = poses[:, :3, 3]
+    while True:
+        qk = _ik(robot, poses[knots], q0)
+        q = _spline(t[knots], qk, t)
+        q[knots] = qk
+        err = np.linalg.norm(np.asarray(robot.fkine(q))[:, :3, 3] - target, axis=1)
+        bad = np.nonzero(err > tol)[0]
+        if bad.size == 0:
+            return q
+        j = np.unique(np.searchsorted(knots, bad, side="right") - 1)
+        lo, hi = knots[j], knots[np.minimum(j + 1, knots.size - 1)]
+        mids = (lo + hi) // 2
+        new = np.setdiff1d(mids, knots)
+        if new.size == 0:            # every offending interval is a single step
+            return _ik(robot, poses, q0)
+        knots = np.union1d(knots, new)
+
+
+def _check_q0(robot, q0):
+    try:
+        q0 = np.array(q0, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InputError("q0 must be n numbers") from exc
+    if q0.shape != (robot.n,) or not np.all(np.isfinite(q0)):
+        raise InputError(f"q0 must be {robot.n} finite joint values, got shape {q0.shape}")
+    return q0
+
+
+def _finish(robot, t, poses, q0, ik_step, tol):
+    q = solve_path(robot, poses, t, q0, ik_step=ik_step, tol=tol)
+    qd, qdd = differentiate(t, q)
+    return Trajectory(t, q, qd, qdd, None, None)
+
+
+def cartesian_via(robot, poses, times, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
+                  ik_step=None) -> Trajectory:
+    """Straight lines in space between tool poses, blended at the vias (SPEC §3).
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+    poses : (k+1, 4, 4) array
+        ``poses[0]`` is the start pose (the pose at ``q0``), then vias and the end.
+    times : (k,) array
+        Segment times, s, with the timing rule of :func:`robolang.motion.joint_via`.
+    q0 : (n,) array
+        Start joints; pick the IK branch.
+    tacc, dt : float
+        Transition half-width and sample time, s.
+    tol : float
+        Tool-position error allowed by sparse IK, m (only with ``ik_step``).
+    ik_step : float or None
+        Sparse IK step, s (None: IK at every sample).
+
+    Returns
+    -------
+    Trajectory
+        q from IK, qd and qdd by differences of q (:func:`differentiate`); tau, T None
+        (see :func:`robolang.motion.with_dynamics`).
+    """
+    times, tacc, dt = check_timing(times, tacc, dt)
+    P = check_pose(poses, "poses", batch=True)
+    if P.shape[0] != times.size + 1:
+        raise InputError(f"need {times.size + 1} poses for {times.size} segment times, "
+                         f"got {P.shape[0]}")
+    q0 = _check_q0(robot, q0)
+    _check_ik_opts(tol, ik_step)
+    t = sample_times(float(times.sum()), dt)
+    return _finish(robot, t, via_poses(P, times, tacc, t), q0, ik_step, tol)
+
+
+def circular(robot, start, via, end, time, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
+             ik_step=None) -> Trajectory:
+    """A circular arc in space through three points.
+
+    The tool centre runs on the circle through the positions of ``start``, ``via`` and
+    ``end`` (in that order); the arc angle follows Paul's rest-to-rest profile
+    (:func:`joint_via` on one coordinate: quartic ramps in ``[0, 2·tacc]`` and
+    ``[time − 2·tacc, time]``, constant speed between, continuous acceleration); the
+    orientation is blended from ``start`` to ``end`` with the rotation part of the drive
+    transform at ``r = swept angle / total angle`` (the via orientation is not used).
+
+    Parameters
+    ----------
+    start, via, end : (4, 4) arrays
+    time : float
+        Duration, s.
+    q0 : (n,) array
+        Start joints.
+
+    Returns
+    -------
+    Trajectory
+    """
+    _, tacc, dt = check_timing([time], tacc, dt, name="time")
+    S = check_pose(start, "start")
+    V = check_pose(via, "via")
+    E = check_pose(end, "end")
+    q0 = _check_q0(robot, q0)
+    _check_ik_opts(tol, ik_step)
+    t, poses = arc_poses(S, V, E, float(time), tacc, dt)
+    return _finish(robot, t, poses, q0, ik_step, tol)
+
+
+def _check_ik_opts(tol, ik_step):
+    if not np.isfinite(tol) or tol <= 0:
+        raise InputError(f"tol must be finite and positive, got {tol}")
+    if ik_step is not None and (not np.isfinite(ik_step) or ik_step <= 0):
+        raise InputError(f"ik_step must be None or positive, got {ik_step}")

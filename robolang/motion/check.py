@@ -1,0 +1,192 @@
+"""Checks before anything moves (issue 3): reach, joint position, velocity, acceleration,
+torque and — for Cartesian motions — singularity margins.
+
+A refusal is a :class:`robolang.errors.MotionRefused` naming the *earliest* violation
+(time, joint by name, value, limit; the message in degrees / mm, the attributes in SI).
+For velocity, acceleration and torque it also gives ``min_time``: the shortest duration of
+the motion, time-scaled as a whole (``q(t/s)``: velocity ×1/s, acceleration ×1/s², torque
+``rne(q, qd/s, qdd/s²)`` — searched by bisection on s), that passes all three.
+:func:`robolang.motion.compute` refines it to the offending segment of a request.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from robolang.errors import InputError, MotionRefused
+
+__all__ = ["check", "default_singular_margin", "DEFAULT_MANIPULABILITY"]
+
+#: Default singularity margins of the IRB-6 (``robot.singularity_margins``): wrist centre
+#: 50 mm from the shoulder (base) axis, elbow 5° from stretched.
+IRB6_MARGINS = {"shoulder axis": 0.05, "elbow": math.radians(5.0)}
+#: Default Yoshikawa manipulability threshold for robots without named margins.
+DEFAULT_MANIPULABILITY = 1e-3
+
+_ORDER = ("reach", "position", "velocity", "acceleration", "torque", "singularity")
+
+
+def default_singular_margin(robot) -> dict[str, float]:
+    """The singularity margins :func:`compute` uses for Cartesian motions on ``robot``."""
+    if hasattr(robot, "singularity_margins"):
+        return dict(IRB6_MARGINS)
+    return {"manipulability": DEFAULT_MANIPULABILITY}
+
+
+def _units(robot):
+    sigma = np.asarray(getattr(robot, "sigma", np.zeros(robot.n)), dtype=int)
+    return sigma
+
+
+def _fmt(x, prismatic, order):
+    """Human units: degrees for revolute joints, mm for prismatic; order 0 pos, 1 vel, 2 acc,
+    3 torque."""
+    if order == 3:
+        return f"{x:.1f} {'N' if prismatic else 'N·m'}"
+    suffix = ("", "/s", "/s²")[order]
+    if prismatic:
+        return f"{x * 1000.0:.1f} mm{suffix}"
+    return f"{math.degrees(x):.2f} deg{suffix}"
+
+
+def _first(over):
+    """First (sample, joint) where the boolean (m, n) array is True, or None."""
+    rows = np.nonzero(over.any(axis=1))[0]
+    if rows.size == 0:
+        return None
+    i = int(rows[0])
+    return i, int(np.nonzero(over[i])[0][0])
+
+
+def _torque_ok(robot, traj, s):
+    tau = np.asarray(robot.rne(traj.q, traj.qd / s, traj.qdd / (s * s),
+                               armature=True, friction=True))
+    return bool(np.all(np.abs(tau) <= robot.tau_max))
+
+
+def _scale_factor(robot, traj):
+    """Smallest time factor s ≥ 1 with velocity, acceleration and torque inside the limits,
+    or None when no slowing down helps (torque over the limit even at rest)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sv = np.nanmax(np.abs(traj.qd) / robot.qd_max, initial=0.0)
+        sa = math.sqrt(np.nanmax(np.abs(traj.qdd) / robot.qdd_max, initial=0.0))
+    s = max(1.0, float(sv), sa)
+    if np.all(np.isinf(robot.tau_max)) or _torque_ok(robot, traj, s):
+        return s
+    hi = 2.0 * s
+    while not _torque_ok(robot, traj, hi):
+        hi *= 2.0
+        if hi > 1e4 * s:
+            return None
+    lo = s
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if _torque_ok(robot, traj, mid) else (mid, hi)
+        if hi - lo < 1e-6 * hi:
+            break
+    return hi
+
+
+def _violations(robot, traj, singular_margin):
+    """Candidate violations ``(sample index, kind order, kind, joint index or name,
+    value, limit)``, at most one per kind."""
+    q, out = traj.q, []
+    bad = ~np.all(np.isfinite(q), axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        out.append((i, 0, "reach", None, None, None))
+        q = np.where(np.isfinite(q), q, 0.0)
+    L = np.asarray(robot.limit_coords(q), dtype=np.float64).reshape(q.shape)
+    lo, hi = robot.qlim
+    f = _first((L < lo) | (L > hi))
+    if f is not None:
+        i, j = f
+        lim = lo[j] if L[i, j] < lo[j] else hi[j]
+        out.append((i, 1, "position", j, float(L[i, j]), float(lim)))
+    checks = [("velocity", traj.qd, robot.qd_max), ("acceleration", traj.qdd, robot.qdd_max)]
+    if traj.tau is not None:
+        checks.append(("torque", traj.tau, robot.tau_max))
+    for order, (kind, x, lim) in enumerate(checks, start=2):
+        f = _first(np.abs(x) > lim)
+        if f is not None:
+            i, j = f
+            out.append((i, order, kind, j, float(x[i, j]), float(lim[j])))
+    if singular_margin:
+        for name, thr in sorted(singular_margin.items()):
+            if name == "manipulability":
+                val = np.asarray(robot.manipulability(q)).reshape(-1)
+            else:
+                val = np.asarray(robot.singularity_margins(q)[name]).reshape(-1)
+            below = np.nonzero(val < thr)[0]
+            if below.size:
+                i = int(below[0])
+                out.append((i, 5, "singularity", name, float(val[i]), float(thr)))
+    return out
+
+
+def _message(robot, traj, kind, i, j, value, limit, min_time):
+    t = float(traj.t[i])
+    sigma = _units(robot)
+    if kind == "reach":
+        return f"the motion leaves the workspace at t = {t:.3f} s (no joint solution)"
+    if kind == "singularity":
+        if j == "manipulability":
+            return (f"the motion passes a singular configuration at t = {t:.3f} s: "
+                    f"manipulability {value:.3g} below the threshold {limit:.3g}")
+        shown = (f"{value * 1000.0:.1f} mm", f"{limit * 1000.0:.1f} mm") if j != "elbow" \
+            else (f"{math.degrees(value):.2f} deg", f"{math.degrees(limit):.2f} deg")
+        return (f"the motion passes within {shown[0]} of the {j} singularity at "
+                f"t = {t:.3f} s (margin {shown[1]})")
+    name = robot.names[j]
+    pris = bool(sigma[j])
+    order = {"position": 0, "velocity": 1, "acceleration": 2, "torque": 3}[kind]
+    msg = (f"joint '{name}' {kind} {_fmt(value, pris, order)} at t = {t:.3f} s exceeds "
+           f"the limit {_fmt(limit, pris, order)}")
+    if kind in ("velocity", "acceleration", "torque"):
+        if min_time is None:
+            msg += "; no slower timing passes (over the limit even at rest)"
+        else:
+            msg += f"; the shortest time that passes is {min_time:.3f} s"
+    return msg
+
+
+def check(robot, traj, *, singular_margin=None) -> None:
+    """Refuse a trajectory that the robot cannot follow.
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+    traj : Trajectory
+        Checked for finite (reachable) positions, ``robot.qlim`` in ``robot.limit_coords``
+        space, ``|qd| ≤ qd_max``, ``|qdd| ≤ qdd_max`` and, when ``traj.tau`` is set,
+        ``|tau| ≤ tau_max``.
+    singular_margin : dict[str, float] or None
+        Singularity test (Cartesian motions): names of ``robot.singularity_margins`` or
+        ``"manipulability"`` mapped to the smallest allowed value (m / rad / Yoshikawa
+        measure). None: no test. :func:`default_singular_margin` gives the defaults.
+
+    Raises
+    ------
+    MotionRefused
+        The earliest violation (ties in the order reach, position, velocity, acceleration,
+        torque, singularity).
+    """
+    if traj.q.shape[1] != robot.n:
+        raise InputError(f"trajectory has {traj.q.shape[1]} joints, the robot {robot.n}")
+    if singular_margin is not None and not isinstance(singular_margin, dict):
+        raise InputError("singular_margin must be a dict of margin name -> threshold or None")
+    found = _violations(robot, traj, singular_margin)
+    if not found:
+        return
+    i, _, kind, j, value, limit = min(found, key=lambda v: (v[0], v[1]))
+    min_time = None
+    if kind in ("velocity", "acceleration", "torque"):
+        s = _scale_factor(robot, traj)
+        if s is not None:
+            min_time = math.ceil(traj.duration * s * 1000.0 - 1e-6) / 1000.0
+    joint = robot.names[j] if isinstance(j, int) else j
+    raise MotionRefused(_message(robot, traj, kind, i, j, value, limit, min_time),
+                        kind=kind, time=float(traj.t[i]), joint=joint, value=value,
+                        limit=limit, min_time=min_time)

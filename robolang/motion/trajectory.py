@@ -1,0 +1,120 @@
+"""The sampled trajectory value and helpers shared by every planner."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from robolang.errors import InputError
+
+__all__ = ["Trajectory", "with_dynamics", "sample_times", "differentiate"]
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A motion sampled in time (SI units, DH joint angles).
+
+    Attributes
+    ----------
+    t : (m,) array
+        Sample times from 0 to the duration, the last one exactly the duration.
+    q, qd, qdd : (m, n) arrays
+        Joint positions, velocities and accelerations.
+    tau : (m, n) array or None
+        Feedforward joint torques (``robot.rne`` with armature and friction), if computed.
+    T : (m, 4, 4) array or None
+        Tool poses ``robot.fkine(q)``, if computed.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray | None = None
+    T: np.ndarray | None = None
+
+    def __post_init__(self):
+        m = self.t.shape[0]
+        for name in ("q", "qd", "qdd", "tau"):
+            a = getattr(self, name)
+            if a is not None and (a.ndim != 2 or a.shape[0] != m or a.shape != self.q.shape):
+                raise InputError(f"Trajectory.{name} must have shape (m, n) = {self.q.shape}")
+        if self.T is not None and self.T.shape != (m, 4, 4):
+            raise InputError("Trajectory.T must have shape (m, 4, 4)")
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample, s."""
+        return float(self.t[-1])
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.q.shape[1])
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+
+def sample_times(T: float, dt: float) -> np.ndarray:
+    """Sample times ``arange(0, T + dt/2, dt)`` with the last sample set exactly to ``T``.
+
+    Returns
+    -------
+    (m,) array, m ≥ 2 when T > 0 (a single sample 0 when T = 0).
+    """
+    m = max(int(math.floor(T / dt + 0.5)), 1 if T > 0 else 0)
+    t = np.arange(m + 1, dtype=np.float64) * dt
+    t[-1] = T
+    return t
+
+
+def differentiate(t, q):
+    """Velocities and accelerations of sampled positions, at rest at both ends.
+
+    Three-point finite differences on the (possibly non-uniform at the end) grid:
+    ``qd_i = (h1²·q_{i+1} − h2²·q_{i−1} + (h2² − h1²)·q_i) / (h1·h2·(h1 + h2))`` and
+    ``qdd_i = 2·((q_{i+1} − q_i)/h2 − (q_i − q_{i−1})/h1) / (h1 + h2)``, with
+    ``h1 = t_i − t_{i−1}``, ``h2 = t_{i+1} − t_i``; ``qd = qdd = 0`` at the first and last
+    sample (the motions start and end at rest).
+
+    Parameters
+    ----------
+    t : (m,) array
+    q : (m, n) array
+
+    Returns
+    -------
+    qd, qdd : (m, n) arrays
+    """
+    qd = np.zeros_like(q)
+    qdd = np.zeros_like(q)
+    if q.shape[0] < 3:
+        return qd, qdd
+    h1 = (t[1:-1] - t[:-2])[:, None]
+    h2 = (t[2:] - t[1:-1])[:, None]
+    qm, q0, qp = q[:-2], q[1:-1], q[2:]
+    qd[1:-1] = (h1 * h1 * qp - h2 * h2 * qm + (h2 * h2 - h1 * h1) * q0) / (h1 * h2 * (h1 + h2))
+    qdd[1:-1] = 2.0 * ((qp - q0) / h2 - (q0 - qm) / h1) / (h1 + h2)
+    return qd, qdd
+
+
+def with_dynamics(robot, traj: Trajectory) -> Trajectory:
+    """The trajectory with feedforward torques and tool poses filled in.
+
+    ``tau = robot.rne(q, qd, qdd, armature=True, friction=True)`` (batched Newton–Euler,
+    SPEC §5) and ``T = robot.fkine(q)``.
+
+    Returns
+    -------
+    Trajectory
+        A new value; ``traj`` is unchanged.
+    """
+    if traj.q.shape[1] != robot.n:
+        raise InputError(f"trajectory has {traj.q.shape[1]} joints, the robot {robot.n}")
+    tau = np.asarray(robot.rne(traj.q, traj.qd, traj.qdd, armature=True, friction=True),
+                     dtype=np.float64).reshape(traj.q.shape)
+    T = np.asarray(robot.fkine(traj.q), dtype=np.float64).reshape(-1, 4, 4)
+    return Trajectory(traj.t, traj.q, traj.qd, traj.qdd, tau, T)

@@ -1,0 +1,122 @@
+"""Denavit–Hartenberg link transforms, vectorised over samples.
+
+Standard DH (SPEC §2):  ``A_i = Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)``
+Modified DH (Craig):    ``A_i = Rx(α_{i-1})·Tx(a_{i-1})·Rz(θ_i)·Tz(d_i)``
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rotz(theta) -> np.ndarray:
+    """Rotation about z as homogeneous transforms, shape ``(..., 4, 4)``."""
+    theta = np.asarray(theta, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, 0], T[..., 0, 1] = c, -s
+    T[..., 1, 0], T[..., 1, 1] = s, c
+    T[..., 2, 2] = T[..., 3, 3] = 1.0
+    return T
+
+
+def rotx(alpha) -> np.ndarray:
+    """Rotation about x as homogeneous transforms, shape ``(..., 4, 4)``."""
+    alpha = np.asarray(alpha, dtype=float)
+    c, s = np.cos(alpha), np.sin(alpha)
+    T = np.zeros(alpha.shape + (4, 4))
+    T[..., 0, 0] = T[..., 3, 3] = 1.0
+    T[..., 1, 1], T[..., 1, 2] = c, -s
+    T[..., 2, 1], T[..., 2, 2] = s, c
+    return T
+
+
+def transl(x=0.0, y=0.0, z=0.0) -> np.ndarray:
+    """Pure translation, shape ``(..., 4, 4)`` (broadcast over the arguments)."""
+    x, y, z = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, z)))
+    T = np.zeros(x.shape + (4, 4))
+    T[..., 0, 0] = T[..., 1, 1] = T[..., 2, 2] = T[..., 3, 3] = 1.0
+    T[..., 0, 3], T[..., 1, 3], T[..., 2, 3] = x, y, z
+    return T
+
+
+def dh_standard(theta, d, a, alpha) -> np.ndarray:
+    """Standard DH link transform ``Rz(θ)·Tz(d)·Tx(a)·Rx(α)``, shape ``(..., 4, 4)``.
+
+    The closed form of SPEC §2::
+
+        | cθ  -sθ·cα   sθ·sα   a·cθ |
+        | sθ   cθ·cα  -cθ·sα   a·sθ |
+        | 0    sα      cα      d    |
+        | 0    0       0       1    |
+    """
+    theta, d, a, alpha = np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (theta, d, a, alpha)))
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, 0], T[..., 0, 1], T[..., 0, 2], T[..., 0, 3] = ct, -st * ca, st * sa, a * ct
+    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st, ct * ca, -ct * sa, a * st
+    T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = sa, ca, d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def dh_modified(theta, d, a_prev, alpha_prev) -> np.ndarray:
+    """Modified (Craig) DH link transform ``Rx(α_{i-1})·Tx(a_{i-1})·Rz(θ)·Tz(d)``.
+
+    Closed form (Craig, *Introduction to Robotics*, eq. 3.6)::
+
+        | cθ      -sθ      0     a      |
+        | sθ·cα    cθ·cα  -sα   -sα·d   |
+        | sθ·sα    cθ·sα   cα    cα·d   |
+        | 0        0       0     1      |
+    """
+    theta, d, a, alpha = np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (theta, d, a_prev, alpha_prev)))
+    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
+    T = np.zeros(theta.shape + (4, 4))
+    T[..., 0, 0], T[..., 0, 1], T[..., 0, 3] = ct, -st, a
+    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st * ca, ct * ca, -sa, -sa * d
+    T[..., 2, 0], T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = st * sa, ct * sa, ca, ca * d
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def inverse_transform(T: np.ndarray) -> np.ndarray:
+    """Inverse of homogeneous transforms ``(..., 4, 4)`` using ``Rᵀ`` and ``-Rᵀp``."""
+    R = T[..., :3, :3]
+    Ti = np.zeros_like(T)
+    Rt = np.swapaxes(R, -1, -2)
+    Ti[..., :3, :3] = Rt
+    Ti[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    Ti[..., 3, 3] = 1.0
+    return Ti
+
+
+def rotation_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors (axis·angle) of rotation matrices ``(..., 3, 3)`` → ``(..., 3)``.
+
+    Uses ``θ = atan2(|w|, (tr R − 1)/2)`` with ``w = vee(R − Rᵀ)/2``; near θ = π
+    the axis is taken from the diagonal of ``(R + I)/2``.
+    """
+    R = np.asarray(R, dtype=float)
+    w = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2],
+                        R[..., 0, 2] - R[..., 2, 0],
+                        R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    s = np.linalg.norm(w, axis=-1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    theta = np.arctan2(s, c)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(s > 1e-12, theta / np.where(s > 1e-12, s, 1.0), 1.0 + (1.0 - c) / 6.0)
+    out = w * scale[..., None]
+    near_pi = (c < -0.999999)
+    if np.any(near_pi):
+        Rp = R[near_pi]
+        B = 0.5 * (Rp + np.eye(3))
+        k = np.argmax(np.diagonal(B, axis1=-2, axis2=-1), axis=-1)
+        axis = B[np.arange(len(k)), :, k]
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        # choose the sign consistent with w
+        sign = np.where(np.einsum("ij,ij->i", axis, w[near_pi]) < 0, -1.0, 1.0)
+        out[near_pi] = axis * (sign * theta[near_pi])[:, None]
+    return out

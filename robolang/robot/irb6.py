@@ -1,0 +1,380 @@
+"""The ABB IRB-6: geometry, ABB ↔ DH angles, limits, closed-form inverse kinematics.
+
+Five revolute joints (waist, shoulder/lower arm, elbow/upper arm, wrist bend,
+wrist roll). Standard DH table (SPEC §4)::
+
+    i   α_i    a_i   d_i   θ_i
+    1   90°    0     l1    q1
+    2   0      l2    0     q2
+    3   0      l3    0     q3
+    4   −90°   0     0     q4
+    5   0      0     0     q5
+
+with l1 = 0.700 m (base to shoulder), l2 = 0.450 m (lower arm), l3 = 0.670 m
+(upper arm) and the flange 0.095 m past the wrist centre along z5 (Kosicki
+2018; docs/irb6.md). The flange offset and any gripper are the tool transform
+``Tz(0.095 + tcp)``.
+
+**ABB angles** are absolute (the parallelogram linkage drives the upper arm and
+the wrist relative to the world, not to the previous link)::
+
+    q1 = a1                       a1: waist
+    q2 = 90° − a2                 a2: lower-arm tilt from vertical, forward +
+    q3 = a2 − 90° − a3            a3: upper arm below horizontal, down +
+    q4 = a3 + a4 − 90°            a4: tool (approach axis) elevation, up +
+    q5 = a5                       a5: wrist roll
+
+so that ``q2 + q3 = −a3`` and ``q2 + q3 + q4 = a4 − 90°``. The thesis writes
+``q3 = 270° − (a3 − a2)`` (the same up to 360°) and ``q4 = a4 − a3``, which
+would make its own t4 ≈ 6° point the tool nearly straight up or down; with the
+thesis' targets (tool nearly horizontal, reach otherwise exceeded) the map
+above is the one that fits — see docs/irb6.md.
+
+A robolang target ``x y z t4 t5`` is the **tool centre point** (by default the
+flange centre) in the base frame, with the tool's elevation ``t4 = a4`` and the
+roll ``t5 = a5``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError, ModelError, UnreachableError
+from ._arrays import batch_poses, batch_vectors, unbatch
+from .dh import inverse_transform, rotx, rotz, transl
+from .robot import LimitCoordinates, Robot
+
+L1, L2, L3 = 0.700, 0.450, 0.670
+FLANGE = 0.095
+
+NAMES = ("waist", "shoulder", "elbow", "wrist bend", "wrist roll")
+
+#: Joint limits in ABB angles (degrees), see docs/irb6.md for sources.
+QLIM_ABB_DEG = np.array([[-172.5, -40.0, -40.0, -90.0, -180.0],
+                         [172.5, 40.0, 40.0, 90.0, 180.0]])
+#: Joint speed (°/s), acceleration (°/s²) and torque (N·m) limits — assumptions.
+QD_MAX_DEG = np.array([95.0, 75.0, 75.0, 115.0, 195.0])
+QDD_MAX_DEG = np.array([400.0, 300.0, 300.0, 600.0, 800.0])
+TAU_MAX = np.array([250.0, 500.0, 300.0, 60.0, 30.0])
+
+_H = np.pi / 2
+
+
+def abb_to_dh(q_abb) -> np.ndarray:
+    """ABB joint angles → DH joint angles (rad), shape ``(..., 5)``."""
+    a = np.asarray(q_abb, dtype=float)
+    _check_last(a)
+    q = np.empty_like(a)
+    q[..., 0] = a[..., 0]
+    q[..., 1] = _H - a[..., 1]
+    q[..., 2] = a[..., 1] - _H - a[..., 2]
+    q[..., 3] = a[..., 2] + a[..., 3] - _H
+    q[..., 4] = a[..., 4]
+    return q
+
+
+def dh_to_abb(q) -> np.ndarray:
+    """DH joint angles → ABB joint angles (rad), shape ``(..., 5)``; inverse of :func:`abb_to_dh`."""
+    q = np.asarray(q, dtype=float)
+    _check_last(q)
+    a = np.empty_like(q)
+    a[..., 0] = q[..., 0]
+    a[..., 1] = _H - q[..., 1]
+    a[..., 2] = -(q[..., 1] + q[..., 2])
+    a[..., 3] = q[..., 1] + q[..., 2] + q[..., 3] + _H
+    a[..., 4] = q[..., 4]
+    return a
+
+
+def _check_last(a: np.ndarray) -> None:
+    if a.ndim == 0 or a.shape[-1] != 5:
+        raise InputError(f"IRB-6 joint angles must have 5 values in the last axis, got shape {a.shape}")
+
+
+def dh_table(l1=L1, l2=L2, l3=L3, convention="standard") -> np.ndarray:
+    """The IRB-6's DH table ``(5, 4)`` with columns ``α a θ d``.
+
+    The modified (Craig) table places frame i on joint i::
+
+        i  α_{i-1}  a_{i-1}  d_i  θ_i
+        1  0        0        l1   q1
+        2  90°      0        0    q2
+        3  0        l2       0    q3
+        4  0        l3       0    q4
+        5  −90°     0        0    q5
+    """
+    if convention == "standard":
+        return np.array([[_H, 0.0, 0.0, l1], [0.0, l2, 0.0, 0.0], [0.0, l3, 0.0, 0.0],
+                         [-_H, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+    return np.array([[0.0, 0.0, 0.0, l1], [_H, 0.0, 0.0, 0.0], [0.0, l2, 0.0, 0.0],
+                     [0.0, l3, 0.0, 0.0], [-_H, 0.0, 0.0, 0.0]])
+
+
+def _default_dynamics() -> np.ndarray:
+    from .irb6_dynamics import irb6_dynamics
+    return irb6_dynamics()
+
+
+class IRB6(Robot):
+    """The ABB IRB-6 with closed-form inverse kinematics.
+
+    Parameters
+    ----------
+    tcp : float
+        Distance of the tool centre point beyond the flange along the approach
+        axis (m); 0 (the default) makes the TCP the flange centre.
+    tool_roll : float
+        Rotation of the tool about the approach axis (rad).
+    lengths : (l1, l2, l3)
+        Base-to-shoulder height, lower and upper arm lengths (m).
+    convention : "standard" or "modified"
+        Which DH table to build from; both give the same tool poses.
+    dynamics : array_like, shape (5, 15), optional
+        Link dynamics in the DH link frames (default, standard convention:
+        :func:`robolang.robot.irb6_dynamics.irb6_dynamics`; modified: massless,
+        a kinematic model).
+    """
+
+    kind = "irb6"
+
+    def __init__(self, *, tcp=0.0, tool_roll=0.0, lengths=(L1, L2, L3), convention="standard",
+                 dynamics=None, qlim=None, qd_max=None, qdd_max=None, tau_max=None, name="irb6"):
+        self.lengths = tuple(float(v) for v in lengths)
+        if any(v <= 0 for v in self.lengths):
+            raise ModelError("IRB-6 link lengths must be positive")
+        self.tcp = float(tcp)
+        self.tool_roll = float(tool_roll)
+        self.tool_length = FLANGE + self.tcp
+        tool = transl(z=self.tool_length) @ rotz(self.tool_roll)
+        if dynamics is None:  # the fitted link data are given in the standard DH frames
+            dynamics = _default_dynamics() if convention == "standard" else np.zeros((5, 15))
+        if qlim is None:
+            qlim = np.deg2rad(QLIM_ABB_DEG)
+        dh = dh_table(*self.lengths, convention=convention)
+        super().__init__(dh, name=name, convention=convention, dynamics=dynamics, qlim=qlim,
+                         qd_max=np.deg2rad(QD_MAX_DEG) if qd_max is None else qd_max,
+                         qdd_max=np.deg2rad(QDD_MAX_DEG) if qdd_max is None else qdd_max,
+                         tau_max=TAU_MAX if tau_max is None else tau_max,
+                         tool=tool, names=NAMES)
+
+    # ---------------------------------------------------------------- description
+    @property
+    def limit_coordinates(self) -> LimitCoordinates:
+        return LimitCoordinates(tuple(f"{n} (ABB)" for n in NAMES), ("rad",) * 5)
+
+    def limit_coords(self, q) -> np.ndarray:
+        """DH angles → ABB angles, the coordinates of :attr:`qlim`."""
+        return dh_to_abb(q)
+
+    def dh_bounds(self) -> np.ndarray:
+        """Interval bounds ``(2, 5)`` on the DH angles over the ABB limit box.
+
+        The ABB → DH map is affine, so the extremes are at corners of the box.
+        """
+        corners = np.array(np.meshgrid(*self.qlim.T, indexing="ij")).reshape(5, -1).T
+        q = abb_to_dh(corners)
+        return np.array([q.min(axis=0), q.max(axis=0)])
+
+    def to_arrays(self):
+        meta, arrays = super().to_arrays()
+        meta.update(tcp=self.tcp, tool_roll=self.tool_roll)
+        return meta, arrays
+
+    @classmethod
+    def from_arrays(cls, meta: dict, arrays: dict) -> "IRB6":
+        """Rebuild from :meth:`to_arrays`; the DH table must have the IRB-6's structure."""
+        dyn = np.asarray(arrays["dyn"], dtype=float)
+        conv = meta.get("convention", "standard")
+        if dyn.shape != (5, 20):
+            raise ModelError(f"an IRB-6 has a (5, 20) robot matrix, got {dyn.shape}")
+        if conv == "standard":
+            lengths = (dyn[0, 3], dyn[1, 1], dyn[2, 1])
+        else:
+            lengths = (dyn[0, 3], dyn[2, 1], dyn[3, 1])
+        if not np.allclose(dyn[:, :5], np.column_stack(
+                [dh_table(*lengths, convention=conv), np.zeros(5)]), atol=1e-12):
+            raise ModelError("robot matrix does not have the IRB-6's kinematic structure")
+        robot = cls(tcp=float(meta.get("tcp", 0.0)), tool_roll=float(meta.get("tool_roll", 0.0)),
+                    lengths=lengths, convention=conv, dynamics=dyn[:, 5:],
+                    qlim=arrays["qlim"], qd_max=arrays["qd_max"], qdd_max=arrays["qdd_max"],
+                    tau_max=arrays["tau_max"], name=meta.get("name", "irb6"))
+        if not np.allclose(robot.tool, arrays["tool"], atol=1e-12):
+            raise ModelError("IRB-6 tool must be Tz(d)·Rz(φ) as given by tcp and tool_roll")
+        return robot
+
+    def home(self) -> np.ndarray:
+        """Home (synchronisation) position: all ABB angles zero, as DH angles ``(5,)``.
+
+        Lower arm vertical, upper arm and tool horizontal.
+        """
+        return abb_to_dh(np.zeros(5))
+
+    # ---------------------------------------------------------------- targets
+    def target_to_pose(self, p, t4, t5) -> np.ndarray:
+        """Pose of a robolang target: TCP position ``p (..., 3)`` (m), ABB ``t4 t5`` (rad).
+
+        The tool lies in the vertical plane through the base axis and ``p``,
+        elevated by ``t4`` above the horizontal, rolled by ``t5``.
+        Returns ``(..., 4, 4)``.
+        """
+        p = np.asarray(p, dtype=float)
+        t4, t5 = np.asarray(t4, dtype=float), np.asarray(t5, dtype=float)
+        if p.shape[-1:] != (3,):
+            raise InputError(f"target position must have 3 values, got shape {p.shape}")
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(t4)) and np.all(np.isfinite(t5))):
+            raise InputError("target contains a non-finite value")
+        q1 = np.arctan2(p[..., 1], p[..., 0])
+        T = rotz(q1) @ rotx(_H) @ rotz(t4 - _H) @ rotx(-_H) @ rotz(t5) @ rotz(self.tool_roll)
+        T[..., :3, 3] = p
+        return T
+
+    def pose_to_target(self, T, q0=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inverse of :meth:`target_to_pose`: ``(p (..., 3), t4, t5)``; poses are projected into the arm plane."""
+        q = self.ikine(T, q0)
+        a = dh_to_abb(q)
+        Tb = np.asarray(T, dtype=float)
+        return Tb[..., :3, 3].copy(), a[..., 3], a[..., 4]
+
+    def target_to_joints(self, p, t4, t5, q0=None) -> np.ndarray:
+        """DH joint angles reaching a target (closed form), ``(5,)`` or ``(N, 5)``."""
+        return self.ikine(self.target_to_pose(p, t4, t5), q0)
+
+    # ---------------------------------------------------------------- kinematics
+    def wrist_centre(self, q) -> np.ndarray:
+        """Wrist centre (origin of frames 3–5) in the base frame, ``(3,)`` or ``(N, 3)``."""
+        frames = self.fkine_all(q)
+        return frames[..., 4, :3, 3]
+
+    def singularity_margins(self, q) -> dict[str, np.ndarray]:
+        """Distances from the IRB-6's singular configurations, each ``()`` or ``(N,)``.
+
+        ``"shoulder axis"``: distance of the wrist centre from axis 1 (m) — at 0
+        the waist angle is undefined. ``"elbow"``: angle of the elbow from the
+        stretched or folded arm (rad) — at 0 the wrist centre cannot move radially.
+        """
+        qb, single = batch_vectors(q, 5)
+        l1, l2, l3 = self.lengths
+        q2, q3 = qb[:, 1], qb[:, 2]
+        r = l2 * np.cos(q2) + l3 * np.cos(q2 + q3)
+        elbow = np.abs(np.arcsin(np.clip(np.abs(np.sin(q3)), 0.0, 1.0)))
+        out = {"shoulder axis": np.abs(r), "elbow": elbow}
+        return {k: (v[0] if single else v) for k, v in out.items()}
+
+    def ikine(self, T, q0=None, **_ignored) -> np.ndarray:
+        """Closed-form inverse kinematics (after Craig), elbow up, vectorised.
+
+        The requested orientation is first rotated into the arm's vertical
+        plane (a 5-axis arm cannot leave it): with the plane normal
+        ``M = (−p_y, p_x, 0)/r`` the approach ``Z`` becomes its projection
+        ``Z'`` and ``Y`` is turned by the same rotation (Rodrigues),
+        ``X' = Y' × Z'``. Then ``W = p − d·Z'``, ``q1 = atan2(W_y, W_x)``, the planar
+        two-link solution from the shoulder: ``D = (r² + (W_z − l1)² − l2² − l3²)/(2·l2·l3)``,
+        ``q3 = −acos D``, ``q2 = atan2(W_z − l1, r) − atan2(l3·sin q3, l2 + l3·cos q3)``,
+        ``q2+q3+q4 = β − 90°`` (β the approach elevation) and q5 from the
+        remaining rotation about z5. Solutions are continuous with ``q0`` and
+        along a batch (no 2π jumps).
+
+        Parameters
+        ----------
+        T : array_like, shape (4, 4) or (N, 4, 4)
+            TCP poses in the base frame.
+        q0 : array_like, shape (5,), optional
+            Previous solution (default: home); picks the representative of the
+            angles and q1 when the wrist is on the base axis.
+
+        Returns
+        -------
+        q : ndarray, shape (5,) or (N, 5)
+
+        Raises
+        ------
+        UnreachableError
+            When the wrist centre is beyond the arm's reach or the tool axis is
+            perpendicular to the arm plane.
+        """
+        Tb, single = batch_poses(T)
+        q0 = self.home() if q0 is None else batch_vectors(q0, 5, "q0")[0][0]
+        l1, l2, l3 = self.lengths
+        N = Tb.shape[0]
+        p = Tb[:, :3, 3]
+        R = Tb[:, :3, :3]
+        Z = R[:, :, 2]
+        r_p = np.hypot(p[:, 0], p[:, 1])
+        on_axis = r_p < 1e-9
+        q1 = np.where(on_axis, q0[0], np.arctan2(p[:, 1], p[:, 0]))
+        er = np.stack([np.cos(q1), np.sin(q1), np.zeros(N)], axis=1)
+        M = np.stack([-np.sin(q1), np.cos(q1), np.zeros(N)], axis=1)
+        # project the approach into the arm plane, rotate the frame with it
+        Zp = Z - np.einsum("ij,ij->i", Z, M)[:, None] * M
+        nz = np.linalg.norm(Zp, axis=1)
+        if np.any(nz < 1e-9):
+            i = int(np.argmax(nz < 1e-9))
+            raise UnreachableError(_where(i, N, single) + " has its tool axis perpendicular "
+                                   "to the arm plane; a 5-axis IRB-6 cannot point it there")
+        Zp /= nz[:, None]
+        Rp = _rotate_onto(R, Z, Zp)
+        W = p - self.tool_length * Zp
+        r = np.einsum("ij,ij->i", W, er)
+        h = W[:, 2] - l1
+        D = (r ** 2 + h ** 2 - l2 ** 2 - l3 ** 2) / (2 * l2 * l3)
+        if np.any(np.abs(D) > 1 + 1e-12):
+            i = int(np.argmax(np.abs(D) > 1 + 1e-12))
+            dist = np.hypot(r[i], h[i])
+            lim = l2 + l3 if D[i] > 0 else abs(l3 - l2)
+            side = "beyond the arm's reach" if D[i] > 0 else "too close to the shoulder"
+            raise UnreachableError(
+                f"{_where(i, N, single)} is out of reach: the wrist centre is {dist * 1000:.1f} mm "
+                f"from the shoulder axis, {side} ({lim * 1000:.1f} mm)")
+        q3 = -np.arccos(np.clip(D, -1.0, 1.0))
+        q2 = np.arctan2(h, r) - np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
+        beta = np.arctan2(Zp[:, 2], np.einsum("ij,ij->i", Zp, er))
+        q4 = beta - _H - q2 - q3
+        R04 = (rotz(q1) @ rotx(_H) @ rotz(q2 + q3 + q4) @ rotx(-_H))[:, :3, :3]
+        R5 = Rp @ rotz(-self.tool_roll)[:3, :3]
+        R45 = np.swapaxes(R04, 1, 2) @ R5
+        q5 = np.arctan2(R45[:, 1, 0], R45[:, 0, 0])
+        q = np.stack([q1, q2, q3, q4, q5], axis=1)
+        path = np.vstack([q0[None], q])
+        path = np.unwrap(path, axis=0)
+        return unbatch(path[1:], single)
+
+
+def _where(i: int, N: int, single: bool) -> str:
+    return "the pose" if single else f"pose {i} of {N}"
+
+
+def _rotate_onto(R: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotate frames ``R (N,3,3)`` by the smallest rotation taking unit ``a`` to unit ``b``.
+
+    Rodrigues: ``R_ab = I + [k]× + [k]×²·(1 − c)/s²`` with ``k = a × b``, ``c = a·b``.
+    """
+    k = np.cross(a, b)
+    c = np.einsum("ij,ij->i", a, b)
+    K = np.zeros(R.shape)
+    K[:, 0, 1], K[:, 0, 2] = -k[:, 2], k[:, 1]
+    K[:, 1, 0], K[:, 1, 2] = k[:, 2], -k[:, 0]
+    K[:, 2, 0], K[:, 2, 1] = -k[:, 1], k[:, 0]
+    s2 = np.einsum("ij,ij->i", k, k)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.where(s2 > 1e-30, (1.0 - c) / np.where(s2 > 1e-30, s2, 1.0), 0.5)
+    Rab = np.eye(3) + K + (K @ K) * f[:, None, None]
+    return Rab @ R
+
+
+def irb6(**kwargs) -> IRB6:
+    """The IRB-6 with the default (flange) tool; keyword arguments go to :class:`IRB6`."""
+    return IRB6(**kwargs)
+
+
+def target_to_pose(p, t4, t5, robot: IRB6 | None = None) -> np.ndarray:
+    """Pose ``(..., 4, 4)`` of a robolang target (SI units, ABB radians); see :meth:`IRB6.target_to_pose`."""
+    return (robot or _flange_robot()).target_to_pose(p, t4, t5)
+
+
+def pose_to_target(T, robot: IRB6 | None = None, q0=None):
+    """``(p, t4, t5)`` of a pose (SI units, ABB radians); see :meth:`IRB6.pose_to_target`."""
+    return (robot or _flange_robot()).pose_to_target(T, q0)
+
+
+def _flange_robot() -> IRB6:
+    return IRB6(dynamics=np.zeros((5, 15)))

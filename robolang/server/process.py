@@ -1,0 +1,204 @@
+"""Starting a compute server as a separate process on a free loopback port.
+
+The child is ``python -m robolang.server --port 0 --watch-stdin``: it binds a
+free port, prints ``robolang compute server listening on HOST:PORT`` on stdout
+(that line is how the parent learns the port) and exits when its standard input
+reaches end of file — which happens when the parent closes the pipe
+(:meth:`ServerProcess.stop`) or dies, however it dies. It runs in its own
+session so that a Ctrl-C at the terminal reaches the parent only.
+"""
+
+from __future__ import annotations
+
+import atexit
+import collections
+import logging
+import os
+import queue
+import re
+import subprocess
+import sys
+import threading
+import weakref
+from pathlib import Path
+from typing import NamedTuple
+
+from ..errors import ServerUnavailable
+
+log = logging.getLogger("robolang.server.process")
+
+_LISTENING = re.compile(r"^robolang compute server listening on (\S+):(\d+)\s*$")
+_PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
+_live: "weakref.WeakSet[ServerProcess]" = weakref.WeakSet()
+
+
+class ServerProcess:
+    """Handle of a compute-server child process (see :func:`start_local_server`).
+
+    Attributes
+    ----------
+    popen : subprocess.Popen
+    host, port : str, int
+        The address the child listens on.
+    """
+
+    def __init__(self, popen: subprocess.Popen, host: str, port: int, stderr_tail):
+        self.popen, self.host, self.port = popen, host, port
+        self._stderr_tail = stderr_tail
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def alive(self) -> bool:
+        """Whether the child is still running."""
+        return self.popen.poll() is None
+
+    def stderr(self) -> str:
+        """The last lines the child wrote to its standard error."""
+        return "".join(self._stderr_tail)
+
+    def stop(self, timeout: float = 5.0) -> int | None:
+        """Stop the child cleanly (close its stdin, then SIGTERM, then SIGKILL).
+
+        Returns its exit code (None if it could not be reaped).
+        """
+        p = self.popen
+        if p.poll() is None:
+            try:
+                p.stdin.close()
+            except (OSError, ValueError):
+                pass
+            for step in (p.terminate, p.kill):
+                try:
+                    return p.wait(timeout)
+                except subprocess.TimeoutExpired:
+                    step()
+            try:
+                return p.wait(timeout)
+            except subprocess.TimeoutExpired:  # pragma: no cover
+                return None
+        _close_pipes(p)
+        return p.returncode
+
+    def kill(self) -> None:
+        """Kill the child at once (SIGKILL), as a crash would; for tests."""
+        if self.popen.poll() is None:
+            self.popen.kill()
+        self.popen.wait(5.0)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+    def __repr__(self):
+        return (f"ServerProcess(pid={self.pid}, {self.host}:{self.port}, "
+                f"alive={self.alive()})")
+
+
+class LocalServer(NamedTuple):
+    """What :func:`start_local_server` returns: unpacks as ``(process, host, port)``."""
+
+    process: ServerProcess
+    host: str
+    port: int
+
+
+def _close_pipes(p: subprocess.Popen):
+    for stream in (p.stdin, p.stdout, p.stderr):
+        try:
+            if stream is not None:
+                stream.close()
+        except (OSError, ValueError):
+            pass
+
+
+def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
+                       args: tuple[str, ...] = (), python: str | None = None) -> LocalServer:
+    """Spawn ``python -m robolang.server`` on a free port of ``host`` and wait until it listens.
+
+    Parameters
+    ----------
+    timeout : float
+        Seconds to wait for the child's "listening" line.
+    host : str
+        Address the child binds (loopback by default).
+    args : tuple of str
+        Further command-line options for the child (e.g. ``("--max-request-mib", "4")``).
+    python : str, optional
+        The interpreter (``sys.executable`` by default).
+
+    Returns
+    -------
+    LocalServer
+        ``(process, host, port)``; ``process.stop()`` ends it (it also ends when this
+        process exits).
+
+    Raises
+    ------
+    ServerUnavailable
+        When the child exits or stays silent for ``timeout`` seconds.
+    """
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(
+        [_PACKAGE_ROOT] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    cmd = [python or sys.executable, "-m", "robolang.server", "--host", host, "--port", "0",
+           "--watch-stdin", *args]
+    try:
+        popen = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, env=env, start_new_session=True)
+    except OSError as exc:
+        raise ServerUnavailable(f"cannot start a compute server process: {exc}") from None
+    lines: queue.Queue = queue.Queue()
+    tail: collections.deque = collections.deque(maxlen=50)
+    threading.Thread(target=_drain_stdout, args=(popen.stdout, lines), daemon=True,
+                     name=f"robolang-server-{popen.pid}-stdout").start()
+    threading.Thread(target=_drain_stderr, args=(popen.stderr, tail), daemon=True,
+                     name=f"robolang-server-{popen.pid}-stderr").start()
+    try:
+        line = lines.get(timeout=timeout)
+    except queue.Empty:
+        line = None
+    match = _LISTENING.match(line) if line else None
+    handle = ServerProcess(popen, match.group(1) if match else host,
+                           int(match.group(2)) if match else 0, tail)
+    if match is None:
+        why = ("did not report its port within %g s" % timeout if line is None and handle.alive()
+               else "exited without reporting its port")
+        handle.stop(timeout=2.0)
+        why += f" (exit code {popen.returncode})"
+        raise ServerUnavailable(f"the compute server process {why}; its stderr:\n"
+                                f"{handle.stderr()[-2000:]}")
+    _live.add(handle)
+    return LocalServer(handle, handle.host, handle.port)
+
+
+def _drain_stdout(stream, lines: queue.Queue):
+    try:
+        for raw in stream:
+            lines.put(raw.decode("utf-8", "replace"))
+    except (OSError, ValueError):
+        pass
+    lines.put("")  # EOF: the child is gone
+
+
+def _drain_stderr(stream, tail: collections.deque):
+    try:
+        for raw in stream:
+            text = raw.decode("utf-8", "replace")
+            tail.append(text)
+            log.debug("server: %s", text.rstrip())
+    except (OSError, ValueError):
+        pass
+
+
+@atexit.register
+def _stop_all():  # pragma: no cover - exercised at interpreter exit
+    for handle in list(_live):
+        try:
+            handle.stop(timeout=2.0)
+        except Exception:
+            pass

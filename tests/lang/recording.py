@@ -1,0 +1,106 @@
+"""A recording machine: a test double of robolang.control.Controller for the interpreter.
+
+It records every call as a tuple, keeps the last target as its position, and refuses
+motions by simple rules so that error paths can be tested:
+
+* a target farther than ``reach`` mm from the shoulder axis raises UnreachableError;
+* a JPOS/CPOS/CCIRC/JANG faster than ``max_speed`` mm/s (distance / time) raises
+  MotionRefused(kind="velocity", min_time=...);
+* ``fail_on`` maps a method name to an exception to raise on its next call.
+"""
+
+from __future__ import annotations
+
+import math
+
+from robolang.errors import MotionRefused, UnreachableError
+
+HOME = (700.0, 0.0, 1000.0, 5.0, -78.0)
+
+
+class RecordingMachine:
+    def __init__(self, *, reach=1500.0, max_speed=2000.0, fail_on=None):
+        self.calls = []
+        self.notices = []
+        self.pos = HOME
+        self.reach = reach
+        self.max_speed = max_speed
+        self.fail_on = dict(fail_on or {})
+
+    def _maybe_fail(self, name):
+        exc = self.fail_on.pop(name, None)
+        if exc is not None:
+            raise exc
+
+    def _target(self, target):
+        target = tuple(float(v) for v in target)
+        assert len(target) == 5
+        x, y, z = target[:3]
+        r = math.hypot(x, y)
+        if math.hypot(r, z - 700.0) > self.reach:
+            raise UnreachableError(f"target ({x:g}, {y:g}, {z:g}) mm is outside the workspace")
+        return target
+
+    def _move(self, name, target, t):
+        self._maybe_fail(name)
+        target = self._target(target)
+        d = math.dist(self.pos[:3], target[:3])
+        if d / t > self.max_speed:
+            raise MotionRefused("joint 1 velocity too high", kind="velocity", joint="q1",
+                                value=d / t, limit=self.max_speed,
+                                min_time=d / self.max_speed)
+        self.calls.append((name, target, t))
+        self.pos = target
+
+    def ipretraj(self):
+        self._maybe_fail("ipretraj")
+        self.calls.append(("ipretraj",))
+
+    def qpretraj(self):
+        self._maybe_fail("qpretraj")
+        self.calls.append(("qpretraj",))
+
+    def jvia(self, target, t):
+        self._maybe_fail("jvia")
+        self.calls.append(("jvia", self._target(target), t))
+
+    def cvia(self, target, t):
+        self._maybe_fail("cvia")
+        self.calls.append(("cvia", self._target(target), t))
+
+    def jpos(self, target, t):
+        self._move("jpos", target, t)
+
+    def cpos(self, target, t):
+        self._move("cpos", target, t)
+
+    def ccirc(self, via, end, t):
+        self._maybe_fail("ccirc")
+        self._target(via)
+        self._move("ccirc", end, t)
+        self.calls[-1] = ("ccirc", tuple(map(float, via)), self.pos, t)
+
+    def jang(self, q, t):
+        self._maybe_fail("jang")
+        self.calls.append(("jang", tuple(map(float, q)), t))
+
+    def home(self, t=None):
+        self._maybe_fail("home")
+        self.calls.append(("home", t))
+        self.pos = HOME
+
+    def tacc(self, t):
+        self.calls.append(("tacc", t))
+
+    def grip(self, closed):
+        self.calls.append(("grip", closed))
+
+    def wait(self, t):
+        self.calls.append(("wait", t))
+
+    def here(self):
+        self.calls.append(("here",))
+        return self.pos
+
+    def notice(self, text):
+        self.notices.append(text)

@@ -1,0 +1,181 @@
+"""Property tests: random and mutated programs only ever raise robolang errors; canonical
+formatting reparses to the same tree; evaluation agrees with Python on the same tree."""
+
+import math
+from pathlib import Path
+
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from robolang.errors import RobolangError
+from robolang.lang import Interpreter, format_line, parse, parse_line, tokenize
+from tests.lang.recording import RecordingMachine
+from tests.lang.test_parser import THESIS
+
+PROGRAMS = [THESIS] + [p.read_text() for p in
+                       sorted((Path(__file__).parents[2] / "programs").glob("*.rob"))]
+
+FUZZ = settings(max_examples=150, deadline=None,
+                suppress_health_check=[HealthCheck.too_slow])
+
+WORDS = ["10", "20", "30", " ", " ", "  ", "\n", "JPOS", "JVIA", "CPOS", "CVIA", "CCIRC",
+         "JANG", "HOME", "TACC", "WAIT", "GRIP", "OPEN", "CLOSE", "HERE", "IPRETRAJ",
+         "QPRETRAJ", "STOP", "END", "IF", "THEN", "GOTO", "GOSUB", "RETURN", "FOR", "TO",
+         "STEP", "NEXT", "PRINT", "LET", "REM", "X", "Y", "A$", "I", "=", "<>", "<", "+",
+         "-", "*", "/", "^", "(", ")", ",", ";", ":", "'", '"', "1", "0", "2.5", "-78.21",
+         "SIN", "SQR", "ATN2", "AND", "NOT", "?", "1E400", "#", "\t"]
+
+
+def run_safely(text):
+    """Parse and run; only robolang errors may escape."""
+    try:
+        prog = parse(text, "fuzz.rob")
+    except RobolangError:
+        return
+    out = []
+    for collect in (False, True):
+        interp = Interpreter(prog, RecordingMachine(), output=out.append, max_steps=300,
+                             collect_errors=collect, max_gosub=50)
+        try:
+            interp.run()
+        except RobolangError:
+            pass
+
+
+@FUZZ
+@given(st.lists(st.sampled_from(WORDS), max_size=40))
+def test_random_token_soup(words):
+    text = " ".join(words)
+    run_safely(text)
+    spans = tokenize(text)
+    assert all(text[s.start:s.end] == s.text for s in spans)
+
+
+@FUZZ
+@given(st.text(alphabet=st.characters(codec="utf-8", exclude_categories=["Cs"]),
+               max_size=80))
+def test_random_characters(text):
+    run_safely(text)
+    tokenize(text)
+
+
+@st.composite
+def mutated(draw):
+    text = draw(st.sampled_from(PROGRAMS))
+    for _ in range(draw(st.integers(1, 4))):
+        if not text:
+            break
+        i = draw(st.integers(0, len(text) - 1))
+        kind = draw(st.sampled_from(["delete", "insert", "replace", "dup"]))
+        if kind == "delete":
+            text = text[:i] + text[i + 1:]
+        elif kind == "insert":
+            text = text[:i] + draw(st.sampled_from(WORDS)) + text[i:]
+        elif kind == "replace":
+            text = text[:i] + draw(st.sampled_from(WORDS)) + text[i + 1:]
+        else:
+            j = min(len(text), i + draw(st.integers(1, 30)))
+            text = text[:j] + text[i:j] + text[j:]
+    return text
+
+
+@FUZZ
+@given(mutated())
+def test_mutated_programs(text):
+    run_safely(text)
+
+
+@FUZZ
+@given(mutated())
+def test_canonical_format_reparses_to_same_line(text):
+    try:
+        prog = parse(text)
+    except RobolangError:
+        assume(False)
+        return
+    for line in prog.lines:
+        again = parse_line(format_line(line))
+        assert again == line, format_line(line)
+
+
+# -- expressions: robolang evaluation == Python evaluation of the same tree -------------
+
+leaf = st.one_of(st.integers(0, 50).map(str),
+                 st.sampled_from(["0.5", "2.25", "1E2", ".5", "X", "Y"]))
+
+
+def combine(children):
+    binary = st.tuples(children, st.sampled_from(["+", "-", "*", "/", "^"]), children,
+                       st.sampled_from([" ", ""])).map(
+        lambda t: (f"{t[0][0]}{t[3]}{t[1]}{t[3]}{t[2][0]}",
+                   f"({t[0][1]}){'**' if t[1] == '^' else t[1]}({t[2][1]})"))
+    unary = children.map(lambda c: (f"-{c[0]}", f"-({c[1]})"))
+    paren = children.map(lambda c: (f"({c[0]})", f"({c[1]})"))
+    return st.one_of(binary, unary, paren)
+
+
+exprs = st.recursive(leaf.map(lambda s: (s, s)), combine, max_leaves=8)
+
+
+def py_eval(src):
+    # Python's ** binds tighter than unary minus on its left, as robolang's ^ does;
+    # every operand is parenthesised, so precedence comes only from robolang's parse.
+    return eval(src, {"__builtins__": {}}, {"X": 3.0, "Y": -1.5})
+
+
+@settings(max_examples=300, deadline=None)
+@given(exprs)
+def test_expression_value_matches_python(pair):
+    text, _ = pair
+    line = parse_line(f"Z = {text}")
+    # an independent evaluation of the parsed tree with Python operators
+    expected = _py_tree(line.stmts[0].expr)
+    assume(expected is not None)
+    interp = Interpreter(parse(f"10 X = 3 : Y = -1.5\n20 Z = {text}\n"), RecordingMachine())
+    interp.run()
+    got = interp.variables["Z"]
+    assert math.isclose(got, expected, rel_tol=1e-12, abs_tol=1e-12)
+
+
+def _py_tree(e):
+    """Evaluate a parsed tree with Python semantics; None where robolang must refuse."""
+    from robolang.lang import ast
+    try:
+        if isinstance(e, ast.Num):
+            return e.value
+        if isinstance(e, ast.Var):
+            return {"X": 3.0, "Y": -1.5}[e.name]
+        if isinstance(e, ast.Paren):
+            return _py_tree(e.expr)
+        if isinstance(e, ast.UnOp):
+            v = _py_tree(e.operand)
+            return None if v is None else -v
+        a, b = _py_tree(e.left), _py_tree(e.right)
+        if a is None or b is None:
+            return None
+        r = {"+": lambda: a + b, "-": lambda: a - b, "*": lambda: a * b,
+             "/": lambda: a / b, "^": lambda: a ** b}[e.op]()
+        if isinstance(r, complex) or not math.isfinite(r):
+            return None
+        return float(r)
+    except (ZeroDivisionError, OverflowError):
+        return None
+
+
+@settings(max_examples=200, deadline=None)
+@given(exprs)
+def test_spaced_expressions_parse_like_python(pair):
+    """The text with every operand parenthesised evaluates like Python: the parser's
+    precedence and associativity agree with Python's for + - * / and ** (^)."""
+    text, py = pair
+    line = parse_line(f"Z = {text}")
+    mine = _py_tree(line.stmts[0].expr)
+    try:
+        ref = py_eval(py)
+    except (ZeroDivisionError, OverflowError):
+        ref = None
+    if isinstance(ref, complex) or (isinstance(ref, float) and not math.isfinite(ref)):
+        ref = None
+    if mine is None or ref is None:
+        return
+    assert math.isclose(mine, ref, rel_tol=1e-9, abs_tol=1e-9)
