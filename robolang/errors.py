@@ -60,3 +60,14 @@ class ServerUnavailable(RobolangError):
 
 class ProgramError(RobolangError):
     """An error while parsing or running a robolang program."""
+
+
+class Interrupted(RobolangError):
+    """A stop request (``should_stop``) ended a motion; the robot holds its position.
+
+    ``time`` is the simulated time (s) at which the motion stopped.
+    """
+
+    def __init__(self, message, *, time=None):
+        super().__init__(message)
+        self.time = time

@@ -66,7 +66,7 @@ def build_dyn(p: np.ndarray) -> np.ndarray:
     dyn = np.zeros((5, 15))
     # link 1: vertical axis is y1; σx = σz = I/2
     s = P["I1_vertical"] / 2
-    dyn[0, :7] = [M1, *C1, *_inertia(s, SIGMA_Y1 / M1 * M1, s)]
+    dyn[0, :7] = [M1, *C1, *_inertia(s, SIGMA_Y1, s)]
     dyn[1, :7] = [P["m2"], P["cx2"], 0.0, 0.0, *_inertia(P["sx2"], P["sy2"], P["sz2"])]
     # link 3: the arm plus motor 3's reflected inertia as a thin disc about z3
     a3 = P["Jm23"] * RATIO[2] ** 2

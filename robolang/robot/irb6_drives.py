@@ -151,6 +151,18 @@ DRIVES = IRB6Drives(
 _AXIS_NAMES = ("shoulder (axis 2)", "elbow (axis 3)")
 
 
+def _raise_stroke(k: int, screw: ScrewAxis, i: int, x: float | None, q: float | None,
+                  high: bool) -> None:
+    lim = screw.x_max if high else screw.x_min
+    word = "above" if high else "below"
+    lo, hi = np.degrees(screw.q_range)
+    what = (f"length {x * 1e3:.2f} mm is" if x is not None
+            else f"angle {np.degrees(q):.2f}° (ABB) needs a length")
+    raise InputError(f"ball screw of the {_AXIS_NAMES[k]}: {what} {word} its limit "
+                     f"{lim * 1e3:.2f} mm (stroke {screw.x_min * 1e3:.2f}…{screw.x_max * 1e3:.2f}"
+                     f" mm, joint {lo:.2f}…{hi:.2f}°; sample {i})")
+
+
 def _check_screws(x: np.ndarray, drives: IRB6Drives) -> None:
     """Raise InputError if any screw length ``x (N, 2)`` is outside its stroke."""
     for k, screw in enumerate(drives.screws):
@@ -158,10 +170,20 @@ def _check_screws(x: np.ndarray, drives: IRB6Drives) -> None:
         bad = (xk < screw.x_min - 1e-12) | (xk > screw.x_max + 1e-12)
         if np.any(bad):
             i = int(np.argmax(bad))
-            v = float(xk[i])
-            lim, word = (screw.x_min, "below") if v < screw.x_min else (screw.x_max, "above")
-            raise InputError(f"ball screw of the {_AXIS_NAMES[k]} at {v * 1e3:.2f} mm is {word} "
-                             f"its limit {lim * 1e3:.2f} mm (sample {i})")
+            _raise_stroke(k, screw, i, float(xk[i]), None, bool(xk[i] > screw.x_max))
+
+
+def _check_angles(q: np.ndarray, drives: IRB6Drives) -> None:
+    """Raise InputError if an ABB angle of axis 2 or 3 (``q (N, 5)``) needs a screw
+    length outside the stroke. Checked on the angle, not the length: the length is
+    periodic in the angle, so far-off angles would alias to valid lengths."""
+    for k, screw in enumerate(drives.screws):
+        lo, hi = screw.q_range
+        qk = q[:, k + 1]
+        bad = (qk < lo - 1e-12) | (qk > hi + 1e-12)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            _raise_stroke(k, screw, i, None, float(qk[i]), bool(qk[i] > hi))
 
 
 def _screw_zero(screw: ScrewAxis) -> float:
@@ -210,8 +232,8 @@ def joint_to_motor(q_abb, drives: IRB6Drives = DRIVES) -> np.ndarray:
         (the message names the axis and the limit).
     """
     q, single = batch_vectors(q_abb, 5, "q_abb")
+    _check_angles(q, drives)
     x = np.column_stack([drives.screw2.length(q[:, 1]), drives.screw3.length(q[:, 2])])
-    _check_screws(x, drives)
     s = np.empty_like(q)
     s[:, 0] = q[:, 0] / drives.n1
     for k, screw in enumerate(drives.screws):

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._arrays import batch_vectors, unbatch
+from ._arrays import batch_vectors
 
 #: Standard DH table of the IRB-6 (SPEC §4): α a θ d, SI units.
 IRB6_DH = np.array([
@@ -92,7 +92,7 @@ def study_to_dh(q_study, q4_abb, q5) -> np.ndarray:
     -------
     q : ndarray, shape (N, 5)
     """
-    qs = np.atleast_2d(np.asarray(q_study, dtype=float))
+    qs, _ = batch_vectors(q_study, 3, "q_study")
     q1, q2s, q3s = qs.T
     return np.column_stack([q1, np.pi / 2 - q2s, q2s + q3s - np.pi / 2,
                             np.asarray(q4_abb) - np.pi / 2 - q3s, np.asarray(q5) + 0 * q1])
@@ -103,7 +103,7 @@ def study_inertia(q_study, *, m23_coefficient: float | None = None) -> np.ndarra
 
     ``m23_coefficient`` replaces the quoted 0.13275 (e.g. the consistent 0.2655).
     """
-    qs = np.atleast_2d(np.asarray(q_study, dtype=float))
+    qs, _ = batch_vectors(q_study, 3, "q_study")
     s2, c3, s23 = np.sin(qs[:, 1]), np.cos(qs[:, 2]), np.sin(qs[:, 1] + qs[:, 2])
     k23 = STUDY["M23_s23"] if m23_coefficient is None else m23_coefficient
     M = np.zeros((qs.shape[0], 3, 3))
@@ -117,7 +117,7 @@ def study_inertia(q_study, *, m23_coefficient: float | None = None) -> np.ndarra
 
 def study_gravity(q_study) -> np.ndarray:
     """The study's gravity torques ``D(q)``, shape (N, 3) (N·m)."""
-    qs = np.atleast_2d(np.asarray(q_study, dtype=float))
+    qs, _ = batch_vectors(q_study, 3, "q_study")
     return np.column_stack([np.zeros(qs.shape[0]), STUDY["D2_s2"] * np.sin(qs[:, 1]),
                             STUDY["D3_c3"] * np.cos(qs[:, 2])])
 
@@ -167,7 +167,8 @@ def model_in_study_coordinates(robot, q_study, q4_abb, q5) -> tuple[np.ndarray, 
 
 
 # ---------------------------------------------------------------------------- parameters
-# Fitted by tools/fit_irb6_dynamics.py; regenerate with `python tools/fit_irb6_dynamics.py`.
+# Fitted by tools/fit_irb6_dynamics.py; regenerate with
+# `PYTHONPATH=. python tools/fit_irb6_dynamics.py` (`--check` compares with this literal).
 # m rx ry rz Ixx Iyy Izz Ixy Iyz Ixz Jm G B Tc+ Tc-
 IRB6_DYN = np.array([
     [35, 0, -0.25, 0, 1.199520144, 0.7990402877, 1.199520144, 0, 0, 0,

@@ -15,7 +15,7 @@ from .server import ServerConfig, serve
 
 
 def add_serve_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the options of ``robolang serve`` to ``parser``."""
+    """Add the options of ``robolang serve`` to ``parser`` (and ``func=run_serve``)."""
     d = ServerConfig()
     parser.add_argument("--host", default=d.host,
                         help="address to listen on (default %(default)s, loopback only; any "
@@ -42,6 +42,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
                         help="exit when standard input closes (used by embedded servers)")
     parser.add_argument("-v", "--verbose", action="count", default=0,
                         help="log connections (-v) and requests (-vv) to stderr")
+    parser.set_defaults(func=run_serve)
     return parser
 
 

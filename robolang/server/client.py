@@ -84,6 +84,8 @@ class Client:
         self.reconnect = reconnect
         self.robot = None
         self.server_info: dict = {}
+        #: seconds the server spent computing the last trajectory (None if unknown)
+        self.last_compute_seconds: float | None = None
         self._sock: socket.socket | None = None
         self._ids = itertools.count(1)
         self._lock = threading.RLock()
@@ -121,8 +123,12 @@ class Client:
                 raise P.protocol_error(P.E_NOT_INITIALISED, "call init(robot) before compute()")
             reply = self._call_reconnecting(lambda rid: M.compute_message(request, rid),
                                             {"TRAJECTORY", "REFUSED"}, self.compute_timeout)
+            self.last_compute_seconds = None
             if reply.type == "REFUSED":
                 raise M.refusal_from_message(reply)
+            seconds = reply.params.get(M.INFO_PREFIX + "compute_s")
+            if isinstance(seconds, (int, float)) and not isinstance(seconds, bool):
+                self.last_compute_seconds = float(seconds)
             try:
                 return M.trajectory_from_message(reply, self.robot.n)
             except ProtocolError:

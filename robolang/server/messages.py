@@ -19,6 +19,10 @@ from ..errors import (InputError, ModelError, MotionRefused, ProtocolError, Robo
 from . import protocol as P
 from .protocol import Message, protocol_error
 
+#: Parameters of a TRAJECTORY that describe the reply, not the trajectory
+#: (``server.compute_s``: seconds the server spent computing).
+INFO_PREFIX = "server."
+
 #: MotionRefused attributes sent in a REFUSED message (besides "message").
 REFUSAL_FIELDS = ("kind", "time", "joint", "value", "limit", "min_time")
 
@@ -90,6 +94,8 @@ def trajectory_from_message(message: Message, n: int | None = None):
     names = {f.name: f for f in dataclasses.fields(Trajectory)}
     values = {}
     for name, value in list(message.params.items()) + list(message.arrays.items()):
+        if name.startswith(INFO_PREFIX):
+            continue  # reply information, not a Trajectory field
         if name not in names:
             raise protocol_error(P.E_BAD_ARRAY, f"TRAJECTORY has an unknown field {name!r}",
                                  message.id)

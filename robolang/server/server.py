@@ -318,6 +318,7 @@ class ComputeServer:
                     session.peer, type(exc).__name__, exc, exc_info=bug)
             return M.error_for_exception(exc, message.id)
         reply = M.trajectory_message(trajectory, message.id)
+        reply.params[M.INFO_PREFIX + "compute_s"] = time.perf_counter() - start
         size = sum(a.size * 8 for a in reply.arrays.values())
         if size > self.config.max_reply_bytes:
             return M.error_message(P.E_TOO_LARGE, f"trajectory of {size} bytes exceeds the reply "

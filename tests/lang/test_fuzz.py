@@ -2,6 +2,7 @@
 formatting reparses to the same tree; evaluation agrees with Python on the same tree."""
 
 import math
+import os
 from pathlib import Path
 
 from hypothesis import HealthCheck, assume, given, settings
@@ -15,7 +16,9 @@ from tests.lang.test_parser import THESIS
 PROGRAMS = [THESIS] + [p.read_text() for p in
                        sorted((Path(__file__).parents[2] / "programs").glob("*.rob"))]
 
-FUZZ = settings(max_examples=150, deadline=None,
+# ROBOLANG_FUZZ=N runs N examples per test (default 150 keeps the file fast)
+N = int(os.environ.get("ROBOLANG_FUZZ", "150"))
+FUZZ = settings(max_examples=N, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow])
 
 WORDS = ["10", "20", "30", " ", " ", "  ", "\n", "JPOS", "JVIA", "CPOS", "CVIA", "CCIRC",
@@ -88,42 +91,42 @@ def test_mutated_programs(text):
 @FUZZ
 @given(mutated())
 def test_canonical_format_reparses_to_same_line(text):
-    try:
-        prog = parse(text)
-    except RobolangError:
-        assume(False)
-        return
-    for line in prog.lines:
+    for raw in text.split("\n"):
+        try:
+            line = parse_line(raw)
+        except RobolangError:
+            continue
         again = parse_line(format_line(line))
         assert again == line, format_line(line)
 
 
 # -- expressions: robolang evaluation == Python evaluation of the same tree -------------
 
-leaf = st.one_of(st.integers(0, 50).map(str),
-                 st.sampled_from(["0.5", "2.25", "1E2", ".5", "X", "Y"]))
+# (robolang text, the same text in Python syntax: ^ -> **, numbers as floats)
+leaf = st.one_of(st.integers(0, 50).map(lambda i: (str(i), f"{i}.0")),
+                 st.sampled_from(["0.5", "2.25", "1E2", ".5", "X", "Y"]).map(
+                     lambda s: (s, s)))
 
 
 def combine(children):
     binary = st.tuples(children, st.sampled_from(["+", "-", "*", "/", "^"]), children,
                        st.sampled_from([" ", ""])).map(
         lambda t: (f"{t[0][0]}{t[3]}{t[1]}{t[3]}{t[2][0]}",
-                   f"({t[0][1]}){'**' if t[1] == '^' else t[1]}({t[2][1]})"))
-    unary = children.map(lambda c: (f"-{c[0]}", f"-({c[1]})"))
+                   f"{t[0][1]} {'**' if t[1] == '^' else t[1]} {t[2][1]}"))
+    unary = children.map(lambda c: (f"-{c[0]}", f"-{c[1]}"))
     paren = children.map(lambda c: (f"({c[0]})", f"({c[1]})"))
     return st.one_of(binary, unary, paren)
 
 
-exprs = st.recursive(leaf.map(lambda s: (s, s)), combine, max_leaves=8)
+exprs = st.recursive(leaf, combine, max_leaves=8)
 
 
 def py_eval(src):
-    # Python's ** binds tighter than unary minus on its left, as robolang's ^ does;
-    # every operand is parenthesised, so precedence comes only from robolang's parse.
+    # Python's precedence for + - * / ** and unary minus is robolang's (docs/language.md)
     return eval(src, {"__builtins__": {}}, {"X": 3.0, "Y": -1.5})
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=2 * N, deadline=None)
 @given(exprs)
 def test_expression_value_matches_python(pair):
     text, _ = pair
@@ -162,11 +165,11 @@ def _py_tree(e):
         return None
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=N, deadline=None)
 @given(exprs)
 def test_spaced_expressions_parse_like_python(pair):
-    """The text with every operand parenthesised evaluates like Python: the parser's
-    precedence and associativity agree with Python's for + - * / and ** (^)."""
+    """The parser's precedence and associativity agree with Python's for + - * / ** and
+    unary minus: the parsed tree evaluates like Python evaluates the same text."""
     text, py = pair
     line = parse_line(f"Z = {text}")
     mine = _py_tree(line.stmts[0].expr)

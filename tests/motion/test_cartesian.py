@@ -59,7 +59,9 @@ def assert_smooth(plan, tacc):
     for name in ("qd", "qdd"):
         ja = np.abs(np.diff(getattr(a, name), axis=0)).max(axis=0)
         jb = np.abs(np.diff(getattr(b, name), axis=0)).max(axis=0)
-        assert np.all(jb <= 0.6 * ja + 1e-9), (name, ja, jb)
+        # numerical IK converges to ~1e-10: differences of q carry that noise / dt^2
+        noise = 8e-10 / 0.0005 ** (2 if name == "qdd" else 1)
+        assert np.all(jb <= 0.6 * ja + noise), (name, ja, jb)
 
 
 def test_puma_straight_lines_rest_and_corner(puma):

@@ -63,7 +63,8 @@ def test_published_stroke_is_133_to_333_mm():
 
 
 @pytest.mark.parametrize("axis, angle, limit", [(1, 60.0, "333.00"), (1, -60.0, "133.00"),
-                                                (2, 60.0, "333.00"), (2, -55.0, "133.00")])
+                                                (2, 60.0, "333.00"), (2, -55.0, "133.00"),
+                                                (1, 290.0, "333.00"), (2, -300.0, "133.00")])
 def test_screw_out_of_stroke_is_an_input_error(axis, angle, limit):
     q = np.zeros((3, 5))
     q[1, axis] = np.deg2rad(angle)
@@ -115,8 +116,8 @@ def test_reflected_inertia_is_symmetric_psd_and_diagonal_for_screws():
 
 
 def test_thesis_formulas_in_dh_angles():
-    """Thesis §5.3: q2 = 270° − a − b − φ2, q3 = 450° − c − φ3 − q2 (DH degrees), with
-    a + b = 180° − φ0₂ and c = 90° − φ0₃; q1 = n1·s1; q5 = n5·(s5 − s4/c45)."""
+    """Thesis §5.3: q2 = 270° − a − b − φ2, q3 = 450° − c − φ3 − q2 (DH degrees),
+    with a + b = 180° − φ0₂ and c = 90° − φ0₃; q1 = n1·s1; q5 = n5·(s5 − s4/c45)."""
     rng = np.random.default_rng(7)
     s = joint_to_motor(_inside(rng.uniform(0, 1, (30, 5))))
     q_dh = abb_to_dh(motor_to_joint(s))

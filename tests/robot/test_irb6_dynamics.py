@@ -146,7 +146,8 @@ def test_inertia_symmetric_positive_definite(q, armature):
 
 
 def test_literal_reproduces_the_fit():
-    pytest.importorskip("scipy", reason="the fit script needs scipy (tools/, not a runtime dependency)")
+    pytest.importorskip("scipy",
+                        reason="the fit script needs scipy (tools/, not a runtime dependency)")
     spec = importlib.util.spec_from_file_location("fit_irb6_dynamics",
                                                   ROOT / "tools" / "fit_irb6_dynamics.py")
     mod = importlib.util.module_from_spec(spec)
@@ -154,3 +155,16 @@ def test_literal_reproduces_the_fit():
     spec.loader.exec_module(mod)
     p, _ = mod.fit()
     np.testing.assert_allclose(irb6_dynamics(), mod.build_dyn(p), rtol=1e-4, atol=1e-9)
+
+
+def test_motor_inertias_match_the_drive_data():
+    dyn = irb6_dynamics()
+    np.testing.assert_allclose(dyn[[0, 1, 4], 10], irb6_drives.MOTOR_INERTIA[[0, 1, 4]], rtol=1e-9)
+    # motors 3 and 4 act on absolute angles: lumped into links 3 and 4, not on the DH diagonal
+    assert dyn[2, 10] == 0 and dyn[3, 10] == 0
+
+
+def test_dh_table_is_the_robots():
+    from robolang.robot.irb6 import dh_table
+    from robolang.robot.irb6_dynamics import IRB6_DH
+    np.testing.assert_array_equal(IRB6_DH, dh_table())

@@ -94,6 +94,7 @@ def test_round_trip_matches_local_compute(server, robots):
         ready = c.init(robot)
         assert ready == {"n": robot.n, "names": list(robot.names)}
         remote = c.compute(req)
+        assert 0 < c.last_compute_seconds < 5
     assert_same(remote, compute(robot, req))
 
 
@@ -376,7 +377,7 @@ def test_long_computation_does_not_block_other_clients(server, robots):
     T0 = robot.fkine(q0)
     T1 = T0.copy()
     T1[:3, 3] += [0.05, -0.04, 0.03]
-    slow = CartesianRequest(np.array([T0, T1, T0, T1]), np.array([20.0, 20.0, 20.0]), q0)
+    slow = CartesianRequest(np.array([T0, T1]), np.array([20.0]), q0)
     done = threading.Event()
     box = {}
 
@@ -396,8 +397,10 @@ def test_long_computation_does_not_block_other_clients(server, robots):
             pings.append(c.ping())
             time.sleep(0.02)
     done.wait(60)
-    assert box["compute"] > 0.3 and len(pings) >= 5
-    assert max(pings) < 0.25, (max(pings), box)
+    # had the computation blocked the server's I/O, a ping would wait for most of it
+    assert box["compute"] > 0.2 and len(pings) >= 5
+    assert max(pings) < 0.3 * box["compute"], (max(pings), box)
+    assert np.median(pings) < 0.05, (np.median(pings), box)
 
 
 # --------------------------------------------------------------------------- failures, timeouts
@@ -623,3 +626,32 @@ def test_parse_address_rejects(text):
     from robolang.server import parse_address
     with pytest.raises(InputError):
         parse_address(text)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_robolang_serve_command_announces_and_stops_on_signal(sig):
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    p = subprocess.Popen([sys.executable, "-m", "robolang", "serve", "--port", "0"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=root, text=True)
+    try:
+        line = p.stdout.readline()
+        assert line.startswith("robolang compute server listening on 127.0.0.1:")
+        port = int(line.rsplit(":", 1)[1])
+        with Client("127.0.0.1", port, timeout=5) as c:
+            assert c.ping() > 0
+        p.send_signal(sig)
+        assert p.wait(5) == 0
+    finally:
+        p.kill()
+        p.communicate()
+
+
+def test_large_request_frame_is_read_whole(server):
+    # just under the fixture's 1 MiB request limit: far more than one socket buffer
+    big = np.random.default_rng(0).standard_normal(P.MIB // 8 - 64)
+    s = connect(server)
+    for rid in (1, 2):
+        s.sendall(P.encode(Message("PING", rid, {}, {"blob": big})))
+        reply = read_one(s)
+        assert (reply.type, reply.id) == ("PONG", rid)
+    s.close()

@@ -1,0 +1,199 @@
+"""The precompute cache: checked trajectories, content-addressed, in memory and on disk.
+
+The key of a motion is everything that determines its trajectory (issue 4): the robot's
+description and the canonical request (:func:`robolang.motion.request_to_arrays` — start
+state, points/poses, times, tacc, dt, IK settings)::
+
+    key = SHA-256( "robolang-trajectory-v1" | robot.fingerprint() | kind
+                   | JSON(params, sorted) | for each array (sorted): name, shape, dtype, bytes )
+
+On disk an entry is ``<dir>/<key[:2]>/<key>.npz`` (``numpy.savez`` of float64 arrays,
+loaded with ``allow_pickle=False``). A write goes to a temporary file in the same
+directory, is flushed and fsynced, then renamed over the final name (``os.replace``,
+atomic on POSIX and Windows): a crash mid-write leaves either no entry or a complete
+one, never a torn file. A file that does not load or validate is a miss (and is replaced
+by the next write).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections import OrderedDict
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..motion import Trajectory, request_to_arrays
+
+FORMAT = "robolang-trajectory-v1"
+_FIELDS = ("t", "q", "qd", "qdd", "tau", "T")
+
+
+def cache_key(robot, request, *, fingerprint: str | None = None) -> str:
+    """The content address (64 hex digits) of ``request`` on ``robot`` (see module notes)."""
+    kind, params, arrays = request_to_arrays(request)
+    h = hashlib.sha256(FORMAT.encode())
+    h.update((fingerprint or robot.fingerprint()).encode())
+    h.update(kind.encode())
+    h.update(json.dumps({k: repr(float(v)) for k, v in params.items()},
+                        sort_keys=True).encode())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name], dtype="<f8")
+        h.update(name.encode())
+        h.update(np.asarray(a.shape, dtype="<i8").tobytes())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def default_cache_dir() -> Path:
+    """The per-user cache directory for trajectories (``platformdirs``)."""
+    try:
+        from platformdirs import user_cache_dir
+        return Path(user_cache_dir("robolang")) / "trajectories"
+    except ImportError:  # pragma: no cover - platformdirs is a dependency
+        return Path.home() / ".cache" / "robolang" / "trajectories"
+
+
+class TrajectoryCache:
+    """Trajectories by key: an LRU in memory, optionally backed by a directory.
+
+    Parameters
+    ----------
+    directory : path or None
+        Where entries persist (created on first write); None keeps them in memory only.
+    max_memory : int
+        Entries kept in memory (least recently used dropped first).
+    """
+
+    def __init__(self, directory=None, *, max_memory: int = 256):
+        self.directory = None if directory is None else Path(directory)
+        self.max_memory = int(max_memory)
+        self._mem: OrderedDict[str, Trajectory] = OrderedDict()
+        self.hits = 0
+        self.misses = 0
+        self.bad_files = 0
+
+    def __len__(self) -> int:
+        return len(self._mem)
+
+    def __contains__(self, key: str) -> bool:
+        return key in self._mem or (self.directory is not None and self.path(key).is_file())
+
+    def path(self, key: str) -> Path:
+        """Disk location of ``key`` (``<dir>/<key[:2]>/<key>.npz``)."""
+        if self.directory is None:
+            raise InputError("this cache has no directory")
+        return self.directory / key[:2] / f"{key}.npz"
+
+    def get(self, key: str, n: int | None = None) -> Trajectory | None:
+        """The trajectory of ``key`` or None; counts a hit or a miss."""
+        traj = self._mem.get(key)
+        if traj is not None:
+            self._mem.move_to_end(key)
+            self.hits += 1
+            return traj
+        if self.directory is not None:
+            traj = self._read(key, n)
+            if traj is not None:
+                self._remember(key, traj)
+                self.hits += 1
+                return traj
+        self.misses += 1
+        return None
+
+    def put(self, key: str, traj: Trajectory) -> None:
+        """Store a (checked) trajectory in memory and, with a directory, on disk."""
+        self._remember(key, traj)
+        if self.directory is not None:
+            self._write(key, traj)
+
+    def clear(self) -> int:
+        """Forget every entry, in memory and on disk; return the number of files removed."""
+        self._mem.clear()
+        return 0 if self.directory is None else clear_cache_dir(self.directory)
+
+    def disk_entries(self) -> int:
+        """Number of entry files in the directory (0 without one)."""
+        if self.directory is None or not self.directory.is_dir():
+            return 0
+        return sum(1 for _ in self.directory.glob("??/*.npz"))
+
+    # ------------------------------------------------------------------ internals
+    def _remember(self, key: str, traj: Trajectory) -> None:
+        self._mem[key] = traj
+        self._mem.move_to_end(key)
+        while len(self._mem) > self.max_memory:
+            self._mem.popitem(last=False)
+
+    def _write(self, key: str, traj: Trajectory) -> None:
+        final = self.path(key)
+        final.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {"key": np.frombuffer(key.encode(), dtype=np.uint8),
+                  "format": np.frombuffer(FORMAT.encode(), dtype=np.uint8)}
+        for name in _FIELDS:
+            v = getattr(traj, name)
+            if v is not None:
+                arrays[name] = np.ascontiguousarray(v, dtype="<f8")
+        fd, tmp = tempfile.mkstemp(prefix=f".{key[:16]}.", suffix=".tmp", dir=final.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, final)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
+
+    def _read(self, key: str, n: int | None) -> Trajectory | None:
+        path = self.path(key)
+        if not path.is_file():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                if bytes(z["format"]).decode() != FORMAT or bytes(z["key"]).decode() != key:
+                    raise ValueError("wrong format or key")
+                a = {name: np.array(z[name], dtype=np.float64) for name in _FIELDS if name in z}
+            traj = Trajectory(a["t"], a["q"], a["qd"], a["qdd"], a.get("tau"), a.get("T"))
+            if n is not None and traj.q.shape[1] != n:
+                raise ValueError("wrong joint count")
+            if not all(np.all(np.isfinite(getattr(traj, f))) for f in _FIELDS
+                       if getattr(traj, f) is not None):
+                raise ValueError("non-finite values")
+            return traj
+        except Exception:  # any unreadable file is a miss; the next put replaces it
+            self.bad_files += 1
+            return None
+
+
+def clear_cache_dir(directory) -> int:
+    """Delete every cache entry (and stray temporary file) under ``directory``.
+
+    Only files of the cache's own layout (``??/*.npz``, ``??/.*.tmp``) are removed, and
+    then the empty two-letter subdirectories. Returns the number of entries removed.
+    """
+    d = Path(directory)
+    if not d.is_dir():
+        return 0
+    removed = 0
+    for sub in d.iterdir():
+        if not (sub.is_dir() and len(sub.name) == 2):
+            continue
+        for f in list(sub.glob("*.npz")) + list(sub.glob(".*.tmp")):
+            try:
+                f.unlink()
+                removed += f.suffix == ".npz"
+            except OSError:
+                pass
+        try:
+            sub.rmdir()
+        except OSError:
+            pass
+    return removed

@@ -1,0 +1,286 @@
+"""PreComputeTraj (SPEC §6): the controller's side of the compute-server link.
+
+:class:`Precompute` owns the link (an embedded server process or a configured address),
+the trajectory cache and the controller's own fallback. For every motion
+:meth:`Precompute.trajectory` answers, in this order:
+
+1. **cache** — a checked trajectory stored under the motion's content address
+   (:func:`robolang.control.cache.cache_key`), without asking the server;
+2. **server** — ``Client.compute(request)``; the answer is validated (shape, start and end
+   on the requested points) and checked here with :func:`robolang.motion.check` before it
+   enters the cache — a refusal raises :class:`~robolang.errors.MotionRefused`;
+3. **fallback** — when the link is down (the server died, closed the connection or did
+   not answer within ``compute_timeout``): the controller's own synchronised trapezoid
+   (:func:`robolang.motion.trapezoid`) through the motion's joint points, stopping at each,
+   with torques from the controller's model; a warning says so and the program goes on.
+   A fallback trajectory is checked but never cached (it is not the generator's answer).
+
+Before IPRETRAJ (link "off") every motion is a trapezoid ("as the robot worked before the
+thesis"); the controller gives a one-time notice.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import (InputError, MotionRefused, ProtocolError, RobolangError,
+                      ServerUnavailable)
+from ..motion import (CartesianRequest, CircularRequest, JointRequest, Trajectory, check,
+                      default_singular_margin, trapezoid, with_dynamics)
+from .cache import TrajectoryCache, cache_key
+
+#: Tolerance on where a server trajectory starts and ends, rad.
+_END_TOL = 1e-6
+
+
+@dataclass
+class Answer:
+    """A trajectory and where it came from.
+
+    ``source``: ``"cache"``, ``"server"``, ``"fallback"`` (link lost) or ``"trapezoid"``
+    (before IPRETRAJ); ``cache``: ``"hit"``, ``"miss"`` or None (not consulted);
+    ``compute_s``: wall time spent getting it (not deterministic, report only);
+    ``notes``: warnings about this motion (e.g. a trapezoid slowed to its limits).
+    """
+
+    traj: Trajectory
+    source: str
+    cache: str | None
+    compute_s: float
+    notes: tuple = ()
+
+
+def parse_address(server: str) -> tuple[str, int]:
+    """``"HOST:PORT"`` → ``(host, port)``; InputError otherwise."""
+    if not isinstance(server, str) or ":" not in server:
+        raise InputError(f"server address must be HOST:PORT, got {server!r}")
+    host, _, port = server.rpartition(":")
+    host = host.strip("[]")
+    try:
+        p = int(port)
+    except ValueError:
+        raise InputError(f"server port must be a number, got {port!r}") from None
+    if not host or not 0 < p < 65536:
+        raise InputError(f"server address must be HOST:PORT with a port 1-65535, got {server!r}")
+    return host, p
+
+
+class Precompute:
+    """The compute-server link, the cache and the fallback of one controller.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model (its fingerprint keys the cache).
+    server : str or None
+        ``"HOST:PORT"`` of a running server; None starts an embedded local server
+        process at :meth:`connect`.
+    cache : TrajectoryCache
+    timeout : float
+        Seconds for connecting and for the INIT/PING replies.
+    compute_timeout : float
+        Seconds allowed for one trajectory; beyond it the motion falls back.
+    warn : callable(str)
+        Receives warnings (link lost, fallback).
+    """
+
+    def __init__(self, robot, *, server=None, cache: TrajectoryCache | None = None,
+                 timeout: float = 5.0, compute_timeout: float = 10.0, warn=None):
+        self.robot = robot
+        self.fingerprint = robot.fingerprint()
+        self.address = None if server is None else parse_address(server)
+        self.cache = cache if cache is not None else TrajectoryCache()
+        self.timeout = float(timeout)
+        self.compute_timeout = float(compute_timeout)
+        self._warn = warn or (lambda text: None)
+        self.client = None
+        self.process = None
+        self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
+        self.fallbacks = 0
+        self.compute_s = 0.0
+
+    # ------------------------------------------------------------------ link
+    @property
+    def link(self) -> str:
+        """``"off"``, ``"down"``, ``"embedded"`` or ``"HOST:PORT"`` (as configured)."""
+        if self.state != "up":
+            return self.state
+        return "embedded" if self.address is None else f"{self.address[0]}:{self.address[1]}"
+
+    def connect(self) -> bool:
+        """IPRETRAJ: start or reach the server and initialise its generator with the robot.
+
+        A link already up is kept (after a PING); a lost one is re-established (a new
+        embedded process if it was embedded). Returns whether the link is up; on failure
+        a warning is given and motions use the fallback.
+        """
+        if self.state == "up" and self.client is not None:
+            try:
+                self.client.ping()
+                return True
+            except RobolangError:
+                self._drop()
+        try:
+            from ..server import Client, start_local_server
+            if self.address is None:
+                if self.process is None or not self.process.alive():
+                    self._stop_process()
+                    self.process = start_local_server(timeout=max(self.timeout, 10.0)).process
+                host, port = self.process.host, self.process.port
+            else:
+                host, port = self.address
+            self.client = Client(host, port, timeout=self.timeout,
+                                 compute_timeout=self.compute_timeout)
+            self.client.init(self.robot)
+        except (ServerUnavailable, ProtocolError) as exc:
+            self._drop()
+            self.state = "down"
+            self._warn(f"cannot reach the compute server ({exc}); motions use the "
+                       f"controller's trapezoid profile")
+            return False
+        self.state = "up"
+        return True
+
+    def disconnect(self) -> None:
+        """QPRETRAJ: shut the generator down, close the connection, end the embedded process."""
+        self._drop()
+        self._stop_process()
+        self.state = "off"
+
+    def _drop(self) -> None:
+        client, self.client = self.client, None
+        if client is not None:
+            try:
+                client.close()
+            except Exception:  # pragma: no cover - close never raises by contract
+                pass
+
+    def _stop_process(self) -> None:
+        proc, self.process = self.process, None
+        if proc is not None:
+            try:
+                proc.stop(timeout=2.0)
+            except Exception:  # pragma: no cover
+                pass
+
+    # ------------------------------------------------------------------ trajectories
+    def trajectory(self, request, points: np.ndarray) -> Answer:
+        """The checked trajectory of ``request``.
+
+        Parameters
+        ----------
+        request : JointRequest | CartesianRequest | CircularRequest
+        points : (k+1, n) array
+            The motion's joint points (start, vias/arc via, end) for the fallback.
+
+        Raises
+        ------
+        MotionRefused
+            The check refused the motion (nothing is cached, nothing moves).
+        """
+        if self.state == "off":
+            return self.fallback(request, points, source="trapezoid")
+        start = time.perf_counter()
+        key = cache_key(self.robot, request, fingerprint=self.fingerprint)
+        traj = self.cache.get(key, self.robot.n)
+        if traj is not None:
+            return Answer(traj, "cache", "hit", time.perf_counter() - start)
+        if self.state == "up":
+            try:
+                traj = self.client.compute(request)
+                _validate(traj, request, points, self.robot.n)
+            except (ServerUnavailable, ProtocolError) as exc:
+                self._drop()
+                self.state = "down"
+                self._warn(f"compute server lost ({exc}); this and later motions use the "
+                           f"controller's trapezoid profile until the next IPRETRAJ")
+            else:
+                self.check(request, traj)
+                self.cache.put(key, traj)
+                dt = time.perf_counter() - start
+                self.compute_s += dt
+                return Answer(traj, "server", "miss", dt)
+        self.fallbacks += 1
+        ans = self.fallback(request, points, source="fallback")
+        ans.cache = "miss"
+        return ans
+
+    def check(self, request, traj: Trajectory) -> None:
+        """The workspace and limit check (Cartesian motions with singularity margins)."""
+        margin = None if isinstance(request, JointRequest) else default_singular_margin(self.robot)
+        check(self.robot, traj, singular_margin=margin)
+
+    def fallback(self, request, points: np.ndarray, *, source: str) -> Answer:
+        """The controller's own trapezoid through ``points``, stopping at each (checked)."""
+        start = time.perf_counter()
+        times = _segment_times(request)
+        traj, notes = trapezoid_path(self.robot, points, times, dt=request.dt)
+        traj = with_dynamics(self.robot, traj)
+        check(self.robot, traj)
+        return Answer(traj, source, None, time.perf_counter() - start, tuple(notes))
+
+    def close(self) -> None:
+        self.disconnect()
+
+
+def _segment_times(request) -> np.ndarray:
+    if isinstance(request, CircularRequest):
+        return np.array([0.5 * request.time, 0.5 * request.time])
+    return np.asarray(request.times, dtype=float)
+
+
+def trapezoid_path(robot, points, times, *, dt: float) -> tuple[Trajectory, list[str]]:
+    """Point-to-point trapezoids through ``points (k+1, n)`` with segment ``times (k,)``.
+
+    Each segment uses :func:`robolang.motion.trapezoid` with its given time; a segment
+    too short for the robot's speed/acceleration limits takes its shortest time instead
+    (a note says so). The segments are joined end to start (the shared sample once).
+
+    Returns
+    -------
+    traj : Trajectory (no tau / T)
+    notes : list of str
+    """
+    points = np.asarray(points, dtype=float)
+    notes: list[str] = []
+    parts = []
+    t0 = 0.0
+    for i in range(points.shape[0] - 1):
+        T = float(times[i]) if i < len(times) else None
+        try:
+            seg = trapezoid(points[i], points[i + 1], qd_max=robot.qd_max,
+                            qdd_max=robot.qdd_max, dt=dt, time=T)
+        except MotionRefused as exc:
+            seg = trapezoid(points[i], points[i + 1], qd_max=robot.qd_max,
+                            qdd_max=robot.qdd_max, dt=dt, time=exc.min_time)
+            notes.append(f"segment {i + 1} takes {seg.duration:.3f} s instead of {T:.3f} s "
+                         f"(the trapezoid's limits)")
+        sl = slice(0 if i == 0 else 1, None)
+        parts.append((seg.t[sl] + t0, seg.q[sl], seg.qd[sl], seg.qdd[sl]))
+        t0 += seg.duration
+    t, q, qd, qdd = (np.concatenate(c) for c in zip(*parts))
+    return Trajectory(t, q, qd, qdd), notes
+
+
+def _validate(traj: Trajectory, request, points: np.ndarray, n: int) -> None:
+    """A server answer must be a full trajectory from the requested start to the end."""
+    if traj.tau is None or traj.q.ndim != 2 or traj.q.shape[1] != n or len(traj) < 1:
+        raise ProtocolError("the server's trajectory lacks torques or has the wrong shape")
+    if not all(np.all(np.isfinite(a)) for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau)):
+        raise ProtocolError("the server's trajectory has non-finite values")
+    expected = float(np.sum(_segment_times(request)))
+    if not math.isclose(traj.duration, expected, rel_tol=0, abs_tol=request.dt):
+        raise ProtocolError(f"the server's trajectory lasts {traj.duration:.3f} s, "
+                            f"the request {expected:.3f} s")
+    if np.max(np.abs(traj.q[0] - points[0])) > _END_TOL:
+        raise ProtocolError("the server's trajectory does not start at the requested start")
+    if isinstance(request, JointRequest) and np.max(np.abs(traj.q[-1] - points[-1])) > _END_TOL:
+        raise ProtocolError("the server's trajectory does not end at the requested point")
+
+
+__all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "CartesianRequest",
+           "CircularRequest", "JointRequest"]

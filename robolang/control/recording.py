@@ -1,0 +1,200 @@
+"""The recording of a run (control ⇄ viewer contract) and the recorder that builds it.
+
+A :class:`Recording` holds the servo-rate samples of a run (simulated time, reference and
+measured DH joint angles, torques, gripper, program line), its events and markers, the
+robot (as ``robot.to_arrays()``) and the run report. It saves to one ``.npz`` file
+(float64/int64 arrays, ``allow_pickle=False``) whose ``meta.json`` member is a UTF-8 JSON
+document (name, program, robot meta, events, markers, report), written atomically
+(temporary file + ``os.replace``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import RobolangError
+
+RECORDING_FORMAT = "robolang-recording-v1"
+_SAMPLES = ("t", "q_ref", "q", "tau", "tau_ff", "grip", "line")
+
+
+@dataclass
+class Recording:
+    """A recorded run. Shapes: ``t (M,)``; ``q_ref, q, tau, tau_ff (M, n)``; ``grip, line (M,)``.
+
+    Units SI, DH joint angles in rad, torques N·m; ``grip`` 0 open / 1 closed; ``line`` the
+    program line executing (−1 none). ``events``: dicts ``{"t", "kind", "text", "line"}``;
+    ``markers``: ``{"kind": "target"|"via", "position": [x, y, z] (m), "line"}``.
+    """
+
+    name: str
+    program: str
+    robot_meta: dict
+    robot_arrays: dict
+    t: np.ndarray
+    q_ref: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    tau_ff: np.ndarray
+    grip: np.ndarray
+    line: np.ndarray
+    events: list = field(default_factory=list)
+    markers: list = field(default_factory=list)
+    report: dict = field(default_factory=dict)
+
+    def robot(self):
+        """The robot of the run, rebuilt from :attr:`robot_meta` / :attr:`robot_arrays`."""
+        from ..robot import from_arrays
+        return from_arrays(self.robot_meta, self.robot_arrays)
+
+    def save(self, path) -> None:
+        """Write the recording to ``path`` (``.npz``) atomically."""
+        path = Path(path)
+        meta = {"format": RECORDING_FORMAT, "name": self.name, "program": self.program,
+                "robot_meta": self.robot_meta, "events": self.events,
+                "markers": self.markers, "report": self.report}
+        arrays = {k: np.ascontiguousarray(getattr(self, k)) for k in _SAMPLES}
+        arrays["grip"] = arrays["grip"].astype(np.float64)
+        arrays["line"] = arrays["line"].astype(np.int64)
+        for k, v in self.robot_arrays.items():
+            arrays[f"robot.{k}"] = np.ascontiguousarray(v, dtype=np.float64)
+        arrays["meta.json"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode(),
+                                            dtype=np.uint8)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
+
+    @classmethod
+    def load(cls, path) -> "Recording":
+        """Read and validate a recording; :class:`RobolangError` on a bad file."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(bytes(z["meta.json"]).decode("utf-8"))
+                if not isinstance(meta, dict) or meta.get("format") != RECORDING_FORMAT:
+                    raise ValueError("not a robolang recording")
+                a = {k: np.array(z[k]) for k in _SAMPLES}
+                robot_arrays = {k[6:]: np.array(z[k], dtype=np.float64) for k in z.files
+                                if k.startswith("robot.")}
+        except (OSError, KeyError, ValueError, UnicodeDecodeError, EOFError) as exc:
+            raise RobolangError(f"cannot read recording {path}: {exc}") from None
+        M = a["t"].shape[0] if a["t"].ndim == 1 else -1
+        n = a["q"].shape[1] if a["q"].ndim == 2 else -1
+        ok = M >= 0 and n > 0 and all(a[k].shape == (M, n) for k in ("q_ref", "q", "tau", "tau_ff")) \
+            and a["grip"].shape == (M,) and a["line"].shape == (M,) \
+            and all(np.all(np.isfinite(a[k])) for k in ("t", "q_ref", "q", "tau", "tau_ff"))
+        if not ok:
+            raise RobolangError(f"cannot read recording {path}: inconsistent sample arrays")
+        rec = cls(name=str(meta.get("name", "")), program=str(meta.get("program", "")),
+                  robot_meta=dict(meta.get("robot_meta", {})), robot_arrays=robot_arrays,
+                  t=a["t"].astype(np.float64), q_ref=a["q_ref"].astype(np.float64),
+                  q=a["q"].astype(np.float64), tau=a["tau"].astype(np.float64),
+                  tau_ff=a["tau_ff"].astype(np.float64), grip=a["grip"].astype(np.float64),
+                  line=a["line"].astype(np.int64), events=list(meta.get("events", [])),
+                  markers=list(meta.get("markers", [])), report=dict(meta.get("report", {})))
+        try:
+            robot = rec.robot()
+        except RobolangError as exc:
+            raise RobolangError(f"cannot read recording {path}: {exc}") from None
+        if robot.n != n:
+            raise RobolangError(f"cannot read recording {path}: the robot has {robot.n} "
+                                f"joints, the samples {n}")
+        return rec
+
+
+class Recorder:
+    """Collects chunks of samples, events and markers and forwards them to observers.
+
+    Observers may implement ``on_start(robot, program_text)``, ``on_samples(t, q_ref, q,
+    grip, line)``, ``on_event(event)``, ``on_marker(marker)``, ``on_finish(recording)``;
+    an exception from one is caught, reported once through ``warn`` and that observer's
+    later exceptions are ignored.
+    """
+
+    def __init__(self, robot, n: int, *, observers=(), warn=None, name="", program=""):
+        self.robot = robot
+        self.n = n
+        self.name, self.program = name, program
+        self.observers = list(observers)
+        self._warn = warn
+        self._failed: set[int] = set()
+        self._chunks: list[tuple] = []
+        self.events: list[dict] = []
+        self.markers: list[dict] = []
+        self._started = False
+
+    def start(self) -> None:
+        if not self._started:
+            self._started = True
+            self._notify("on_start", self.robot, self.program)
+
+    def samples(self, t, q_ref, q, tau, tau_ff, grip, line) -> None:
+        """Append ``m`` samples (arrays as in :class:`Recording`) and notify observers."""
+        if len(t) == 0:
+            return
+        self.start()
+        chunk = (np.asarray(t, float), np.asarray(q_ref, float), np.asarray(q, float),
+                 np.asarray(tau, float), np.asarray(tau_ff, float),
+                 np.asarray(grip, float), np.asarray(line, np.int64))
+        self._chunks.append(chunk)
+        self._notify("on_samples", chunk[0], chunk[1], chunk[2], chunk[5], chunk[6])
+
+    def event(self, t: float, kind: str, text: str, line: int) -> dict:
+        ev = {"t": round(float(t), 6), "kind": kind, "text": text, "line": int(line)}
+        self.events.append(ev)
+        self.start()
+        self._notify("on_event", ev)
+        return ev
+
+    def marker(self, kind: str, position, line: int) -> None:
+        mk = {"kind": kind, "position": [float(v) for v in position], "line": int(line)}
+        self.markers.append(mk)
+        self.start()
+        self._notify("on_marker", mk)
+
+    def recording(self, report: dict) -> Recording:
+        n = self.n
+        if self._chunks:
+            cols = list(zip(*self._chunks))
+            t, q_ref, q, tau, tau_ff, grip, line = (np.concatenate(c) for c in cols)
+        else:
+            t = grip = np.zeros(0)
+            line = np.zeros(0, dtype=np.int64)
+            q_ref = q = tau = tau_ff = np.zeros((0, n))
+        self._chunks = [(t, q_ref, q, tau, tau_ff, grip, line)] if len(t) else []
+        meta, arrays = self.robot.to_arrays()
+        return Recording(self.name, self.program, meta, arrays, t, q_ref, q, tau, tau_ff,
+                         grip, line, list(self.events), list(self.markers), report)
+
+    def finish(self, recording: Recording) -> None:
+        self._notify("on_finish", recording)
+
+    def _notify(self, method: str, *args) -> None:
+        for i, obs in enumerate(self.observers):
+            fn = getattr(obs, method, None)
+            if fn is None:
+                continue
+            try:
+                fn(*args)
+            except Exception as exc:  # observers must never stop the program
+                if i not in self._failed:
+                    self._failed.add(i)
+                    if self._warn is not None:
+                        self._warn(f"observer {type(obs).__name__}.{method} failed and is "
+                                   f"ignored from now on: {type(exc).__name__}: {exc}")

@@ -1,0 +1,486 @@
+"""The browser viewer: a viser server showing a run live or replaying a Recording.
+
+:class:`Viewer` is a Controller observer (``on_start``, ``on_samples``,
+``on_event``, ``on_marker``, ``on_finish``). The observer calls only store data
+under a lock — they never touch the network, never block and cannot fail on a
+client — and a playback thread turns the stored run into scene and GUI updates
+at about 30 frames per second. So several browser tabs can watch at once (the
+scene is shared by all clients), closing a tab never affects the program, and
+when the program stops the last frame stays visible until :meth:`Viewer.close`.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import logging
+import re
+import threading
+import time
+
+import numpy as np
+
+from ..errors import InputError
+from . import geometry as geo
+from .scene import RobotView
+from .timeline import Samples, Timeline, decimate
+
+log = logging.getLogger(__name__)
+
+TRACE_COLOR = (20, 60, 160)
+MARKER_COLORS = {"target": (30, 170, 70), "via": (190, 40, 190)}
+PLOT_POINTS = 1500
+TRACE_POINTS = 2000
+SPEEDS = (0.1, 10.0)
+
+
+def _plot_series(robot) -> tuple[list[str], np.ndarray]:
+    """Joint labels and the factor to display joint coordinates (° for rad, mm for m)."""
+    names = list(robot.limit_coordinates.names)
+    factor = np.where(robot.sigma == 1, 1000.0, 180.0 / np.pi)
+    units = ["mm" if s else "°" for s in robot.sigma]
+    return [f"{n} ({u})" for n, u in zip(names, units)], factor
+
+
+_PALETTE = ("#e6550d", "#3182bd", "#31a354", "#756bb1", "#636363", "#d6616b", "#8c6d31")
+
+
+def program_html(program: str, line: int) -> str:
+    """The program listing as HTML with ``line`` highlighted.
+
+    ``line`` is matched against the BASIC line number at the start of a source
+    line ("30 JPOS …"); when no source line carries that number it is taken as
+    a 1-based text line index.
+    """
+    rows = program.splitlines() or ["(no program text)"]
+    labels = [re.match(r"\s*(\d+)", r) for r in rows]
+    hit = [i for i, m in enumerate(labels) if m and int(m.group(1)) == line]
+    cur = hit[0] if hit else (line - 1 if 1 <= line <= len(rows) else -1)
+    out = []
+    for i, r in enumerate(rows):
+        text = html.escape(r) or "&nbsp;"
+        if i == cur:
+            out.append(f'<div style="background:#ffd8a8;font-weight:bold">&#9654; {text}</div>')
+        else:
+            out.append(f"<div>&nbsp;&nbsp;{text}</div>")
+    return ('<div style="font-family:monospace;font-size:12px;max-height:260px;'
+            'overflow-y:auto;white-space:pre">' + "".join(out) + "</div>")
+
+
+def report_markdown(report: dict) -> str:
+    """The run report as a Markdown table (nested values as compact JSON)."""
+    if not report:
+        return "_The report appears when the run has finished._"
+    rows = ["| item | value |", "|---|---|"]
+    for k, v in report.items():
+        val = v if isinstance(v, (str, int, float)) else json.dumps(v, default=str)
+        rows.append(f"| {html.escape(str(k))} | {html.escape(str(val))[:300]} |")
+    return "\n".join(rows)
+
+
+class Viewer:
+    """A viser 3D view of a robot run, live (as a Controller observer) or replayed.
+
+    Parameters
+    ----------
+    host : str
+        Interface to bind; loopback by default.
+    port : int
+        TCP port (0: any free port); viser moves to the next port when taken.
+    robot : Robot, optional
+        Build the scene now; otherwise at :meth:`on_start` / :meth:`load`.
+    fps : float
+        Playback frame rate.
+    verbose : bool
+        Print the URL on start.
+    """
+
+    def __init__(self, *, host: str = "127.0.0.1", port: int = 8080, robot=None,
+                 fps: float = 30.0, verbose: bool = True):
+        import viser
+
+        try:
+            self.server = viser.ViserServer(host=host, port=port, label="robolang", verbose=False)
+        except OSError as exc:
+            raise InputError(f"cannot start the viewer on {host}:{port}: {exc}") from exc
+        self.url = f"http://{host}:{self.server.get_port()}"
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._dt = 1.0 / float(fps)
+        self.robot = None
+        self.actual: RobotView | None = None
+        self.reference: RobotView | None = None
+        self.timeline: Timeline | None = None
+        self.program = ""
+        self.name = ""
+        self.events: list[dict] = []
+        self.markers: list[dict] = []
+        self.report: dict = {}
+        self.finished = False
+        self.time = 0.0          # displayed simulated time, s
+        self.playing = True
+        self.speed = 1.0
+        self._dirty = {"robot", "program", "markers", "events", "report", "plots"}
+        self._shown = (None, None)  # (timeline version, index) last drawn
+        self._tool_xyz = np.zeros((0, 3))
+        self._last_plot = 0.0
+        self._last_trace = 0.0
+        self._trace_shown = (None, None)
+        self._workspace = None
+        self._build_static()
+        if robot is not None:
+            self._set_robot(robot)
+        self._thread = threading.Thread(target=self._loop, name="robolang-viewer", daemon=True)
+        self._thread.start()
+        if verbose:
+            print(f"robolang viewer: {self.url}", flush=True)
+
+    # ------------------------------------------------------------------ observer API
+    def on_start(self, robot, program_text: str = "") -> None:
+        """A run begins: reset the timeline, show ``robot`` and the program text."""
+        with self._lock:
+            self._set_robot(robot)
+            self.program = program_text or ""
+            self.events, self.markers, self.report = [], [], {}
+            self.finished = False
+            self.time = 0.0
+            self.playing = True
+            self._tool_xyz = np.zeros((0, 3))
+            self._dirty |= {"program", "markers", "events", "report", "plots", "trace"}
+
+    def on_samples(self, t, q_ref, q, grip, line) -> None:
+        """Append a chunk of servo samples: ``t (m,)``, ``q_ref, q (m, n)``, ``grip, line (m,)``."""
+        tl = self.timeline
+        if tl is None:
+            raise InputError("the viewer got samples before on_start")
+        tl.append(t, q_ref, q, grip, line)
+
+    def on_event(self, event: dict) -> None:
+        """Record an event ``{"t", "kind", "text", "line"}`` for the event log."""
+        with self._lock:
+            self.events.append(dict(event))
+            self._dirty.add("events")
+
+    def on_marker(self, marker: dict) -> None:
+        """Show a ``{"kind": "target"|"via", "position": [x, y, z] m, "line"}`` marker."""
+        with self._lock:
+            self.markers.append(dict(marker))
+            self._dirty.add("markers")
+
+    def on_finish(self, recording) -> None:
+        """The run ended: take the recording's full data (torques, report)."""
+        self.load(recording, restart=False)
+
+    # ------------------------------------------------------------------ replay
+    def load(self, recording, *, restart: bool = True) -> None:
+        """Show a whole :class:`~robolang.control.recording.Recording` (or any object with its fields)."""
+        robot = recording_robot(recording)
+        with self._lock:
+            if self.robot is None or restart or robot.n != self.robot.n:
+                self._set_robot(robot)
+            self.name = getattr(recording, "name", "")
+            self.program = recording.program or ""
+            self.timeline.replace(recording.t, recording.q_ref, recording.q, recording.grip,
+                                  recording.line, getattr(recording, "tau", None))
+            self.events = list(recording.events)
+            self.markers = list(recording.markers)
+            self.report = dict(recording.report)
+            self.finished = True
+            self._tool_xyz = np.zeros((0, 3))
+            if restart:
+                self.time, self.playing = 0.0, True
+            self._dirty |= {"program", "markers", "events", "report", "plots", "trace"}
+
+    # ------------------------------------------------------------------ control
+    def show_time(self, t: float) -> int:
+        """Draw the run at simulated time ``t`` now (pauses playback); returns the sample index."""
+        with self._lock:
+            self.playing = False
+            self.time = float(t)
+            return self._render(force=True)
+
+    def wait_played(self, timeout: float | None = None) -> bool:
+        """Block until playback has shown the end of a finished run; False on timeout."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while not self._stop.is_set():
+            with self._lock:
+                s = self.timeline.snapshot() if self.timeline else None
+                if self.finished and s is not None and self.time >= s.duration:
+                    return True
+            if end is not None and time.monotonic() > end:
+                return False
+            time.sleep(0.05)
+        return False
+
+    def hold(self, seconds: float | None = None) -> None:
+        """Keep serving until Ctrl-C (``--hold``, replay), or for ``seconds``."""
+        end = None if seconds is None else time.monotonic() + float(seconds)
+        try:
+            while not self._stop.wait(0.2):
+                if end is not None and time.monotonic() >= end:
+                    return
+        except KeyboardInterrupt:
+            pass
+
+    def client_count(self) -> int:
+        """Number of browser tabs connected now."""
+        return len(self.server.get_clients())
+
+    def close(self) -> None:
+        """Stop playback and the server."""
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.server.stop()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ------------------------------------------------------------------ scene / GUI
+    def _build_static(self) -> None:
+        sv = self.server
+        sv.gui.configure_theme(control_layout="floating", control_width="large",
+                               show_logo=False, show_share_button=False)
+        sv.scene.set_up_direction("+z")
+        sv.scene.world_axes.visible = False
+        self.grid = sv.scene.add_grid("/grid", width=6.0, height=6.0, plane="xy",
+                                      cell_size=0.1, section_size=1.0)
+        gui = sv.gui
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Run"):
+            self.status = gui.add_markdown("_waiting for a run_")
+            self.btn_play = gui.add_button("Pause")
+            self.btn_restart = gui.add_button("Restart")
+            self.sl_speed = gui.add_slider("Speed (×)", min=SPEEDS[0], max=SPEEDS[1], step=0.1,
+                                           initial_value=1.0, marks=(0.1, 1.0, 2.0, 5.0, 10.0))
+            self.sl_time = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.001, initial_value=0.0)
+            self.program_view = gui.add_html(program_html("", -1))
+        self.tab_plots = tabs.add_tab("Plots")
+        with self.tab_plots:
+            self.plot_holder = gui.add_markdown("_no samples yet_")
+            self.plots: dict[str, object] = {}
+        with tabs.add_tab("Scene"):
+            self.cb_ghost = gui.add_checkbox("Reference ghost", True)
+            self.cb_trace = gui.add_checkbox("Tool path", True)
+            self.cb_markers = gui.add_checkbox("Targets and via points", True)
+            self.cb_workspace = gui.add_checkbox("Workspace limits", False)
+            self.events_view = gui.add_markdown("")
+        with tabs.add_tab("Report"):
+            self.report_view = gui.add_markdown(report_markdown({}))
+
+        @self.btn_play.on_click
+        def _(_):
+            with self._lock:
+                s = self.timeline.snapshot() if self.timeline else None
+                if not self.playing and s is not None and self.finished and self.time >= s.duration:
+                    self.time = 0.0
+                self.playing = not self.playing
+
+        @self.btn_restart.on_click
+        def _(_):
+            with self._lock:
+                self.time, self.playing = 0.0, True
+
+        @self.sl_speed.on_update
+        def _(_):
+            self.speed = float(np.clip(self.sl_speed.value, *SPEEDS))
+
+        @self.sl_time.on_update
+        def _(event):
+            if event.client is not None:  # moved by a user, not by playback
+                with self._lock:
+                    self.time = float(self.sl_time.value)
+
+        for cb in (self.cb_ghost, self.cb_trace, self.cb_markers, self.cb_workspace):
+            cb.on_update(lambda _: self._dirty.add("visibility"))
+
+    def _set_robot(self, robot) -> None:
+        """(Re)build the robot nodes for ``robot`` (called under the lock)."""
+        if self.robot is not None and robot.fingerprint() == self.robot.fingerprint():
+            self.timeline = Timeline(robot.n)
+            return
+        sc = self.server.scene
+        for view in (self.actual, self.reference):
+            if view is not None:
+                view.root.remove()
+        self.robot = robot
+        self.timeline = Timeline(robot.n)
+        self.actual = RobotView(sc, robot, "/actual")
+        self.reference = RobotView(sc, robot, "/reference", ghost=True)
+        q0 = robot.home() if hasattr(robot, "home") else np.zeros(robot.n)
+        self.actual.set_state(q0)
+        self.reference.set_state(q0)
+        if self._workspace is not None:
+            self._workspace.remove()
+            self._workspace = None
+        s = geo.robot_scale(robot)
+        self.grid.remove()
+        self.grid = sc.add_grid("/grid", width=2.0 * np.ceil(s), height=2.0 * np.ceil(s),
+                                plane="xy", cell_size=0.1, section_size=0.5)
+        centre = robot.fkine_all(q0)[:, :3, 3].mean(axis=0)
+        cam = self.server.initial_camera
+        cam.look_at = tuple(centre)
+        cam.position = tuple(centre + s * np.array([0.75, -1.05, 0.45]))
+        cam.up = (0.0, 0.0, 1.0)
+        for client in self.server.get_clients().values():
+            client.camera.look_at = tuple(centre)
+            client.camera.position = tuple(centre + s * np.array([0.75, -1.05, 0.45]))
+        self._shown = (None, None)
+        self._dirty |= {"robot", "visibility", "trace"}
+
+    # ------------------------------------------------------------------ playback
+    def _loop(self) -> None:
+        last = time.monotonic()
+        while not self._stop.wait(self._dt):
+            now = time.monotonic()
+            try:
+                with self._lock:
+                    self._advance(now - last)
+                    self._render()
+            except Exception:  # the viewer must never die (nor stop a program)
+                log.exception("viewer update failed")
+            last = now
+
+    def _advance(self, wall_dt: float) -> None:
+        if self.timeline is None:
+            return
+        s = self.timeline.snapshot()
+        if self.playing and len(s.t):
+            self.time = min(self.time + wall_dt * self.speed, s.duration)
+        self.time = float(np.clip(self.time, 0.0, s.duration))
+
+    def _render(self, force: bool = False) -> int:
+        """Bring scene and GUI up to date with the run at ``self.time``; returns the sample index."""
+        if self.timeline is None or self.robot is None:
+            return -1
+        s = self.timeline.snapshot()
+        self._update_panels(s)
+        if not len(s.t):
+            return -1
+        i = s.index_at(self.time)
+        if force or self._shown != (self.timeline.version, i):
+            with self.server.atomic():
+                self.actual.set_state(s.q[i], s.grip[i])
+                self.reference.set_state(s.q_ref[i], s.grip[i])
+            self._update_status(s, i)
+            self._shown = (self.timeline.version, i)
+        if self._trace_shown != self._shown and (force or time.monotonic() - self._last_trace > 0.1):
+            self._update_trace(s, i)
+            self._trace_shown = self._shown
+        return i
+
+    def _update_status(self, s: Samples, i: int) -> None:
+        grip = "closed" if s.grip[i] >= 0.5 else "open"
+        err = np.abs(self.robot.limit_coords(s.q_ref[i]) - self.robot.limit_coords(s.q[i])).max()
+        state = "finished" if self.finished else "running"
+        self.status.content = (
+            f"**{html.escape(self.name or 'run')}** ({state}) — t = {s.t[i]:.3f} s of "
+            f"{s.duration:.3f} s  \nline {int(s.line[i])} · gripper **{grip}** · "
+            f"max tracking error {np.rad2deg(err):.3f}°")
+        if self.sl_time.max != max(s.duration, 1e-3):
+            self.sl_time.max = max(s.duration, 1e-3)
+        self.sl_time.value = float(round(s.t[i], 3))
+        self.btn_play.label = "Pause" if self.playing else "Play"
+        self.program_view.content = program_html(self.program, int(s.line[i]))
+
+    def _update_trace(self, s: Samples, i: int) -> None:
+        self._last_trace = time.monotonic()
+        if len(self._tool_xyz) < len(s.t):
+            new = self.robot.fkine(s.q[len(self._tool_xyz):])[:, :3, 3]
+            self._tool_xyz = np.concatenate([self._tool_xyz, new])
+        idx = decimate(self._tool_xyz[: i + 1], TRACE_POINTS)
+        pts = self._tool_xyz[idx]
+        if len(pts) < 2:
+            pts = np.repeat(self._tool_xyz[i: i + 1], 2, axis=0)
+        seg = np.stack([pts[:-1], pts[1:]], axis=1)
+        self.trace = self.server.scene.add_line_segments(
+            "/trace", seg.astype(np.float32), colors=TRACE_COLOR, thickness=0.006,
+            visible=self.cb_trace.value)
+
+    def _update_panels(self, s: Samples) -> None:
+        d = self._dirty
+        if not d:
+            return
+        self._dirty = set()
+        if "trace" in d:
+            self._trace_shown = (None, None)
+        if d & {"markers", "visibility", "robot"}:
+            self._draw_markers()
+        if d & {"visibility", "robot"}:
+            self.reference.visible = self.cb_ghost.value
+            if hasattr(self, "trace"):
+                self.trace.visible = self.cb_trace.value
+            self._draw_workspace()
+        if "events" in d:
+            rows = [f"- {e.get('t', 0.0):.2f} s · {e.get('kind', '')} · line {e.get('line', -1)} · "
+                    f"{html.escape(str(e.get('text', '')))[:120]}" for e in self.events[-12:]]
+            self.events_view.content = "**Events**\n\n" + ("\n".join(rows) or "_none_")
+        if "report" in d:
+            self.report_view.content = report_markdown(self.report)
+        if "program" in d:
+            self.program_view.content = program_html(self.program, -1)
+        if "plots" in d or "robot" in d:
+            self._draw_plots(s)
+        elif not self.finished and time.monotonic() - self._last_plot > 1.0 and len(s.t):
+            self._draw_plots(s)  # live run: refresh the plots about once a second
+
+    def _draw_markers(self) -> None:
+        sc = self.server.scene
+        sc.add_frame("/markers", show_axes=False, visible=self.cb_markers.value)
+        r = 0.6 * geo.link_radius(self.robot)
+        for k, m in enumerate(self.markers):
+            kind = m.get("kind", "target")
+            sc.add_icosphere(f"/markers/{kind}{k}", radius=r if kind == "target" else 0.7 * r,
+                             color=MARKER_COLORS.get(kind, (120, 120, 120)),
+                             position=np.asarray(m["position"], dtype=float), cast_shadow=False)
+
+    def _draw_workspace(self) -> None:
+        if self.cb_workspace.value and self._workspace is None:
+            pts = geo.workspace_points(self.robot)
+            self._workspace = self.server.scene.add_point_cloud(
+                "/workspace", pts.astype(np.float32), colors=(120, 170, 230),
+                point_size=0.012, point_shape="circle")
+        if self._workspace is not None:
+            self._workspace.visible = self.cb_workspace.value
+
+    def _draw_plots(self, s: Samples) -> None:
+        self._last_plot = time.monotonic()
+        if not len(s.t):
+            return
+        labels, factor = _plot_series(self.robot)
+        idx = decimate(s.t, PLOT_POINTS)
+        t = s.t[idx]
+        c = self.robot.limit_coords(s.q[idx]) * factor
+        e = (self.robot.limit_coords(s.q_ref[idx]) - self.robot.limit_coords(s.q[idx])) * factor
+        data = {"joints": (c, "joint coordinates"), "error": (e, "tracking error (reference − actual)")}
+        if s.tau is not None:
+            data["torque"] = (s.tau[idx], "joint torques (N·m)")
+        self.plot_holder.content = (f"{len(s.t)} samples, {s.duration:.2f} s"
+                                    + ("" if s.tau is not None else
+                                       " — torques appear when the run has finished"))
+        for key, (y, title) in data.items():
+            arrays = (t,) + tuple(np.ascontiguousarray(y[:, j]) for j in range(self.robot.n))
+            if key in self.plots:
+                self.plots[key].data = arrays
+                continue
+            series = ({"label": "t (s)"},) + tuple(
+                {"label": lab if key != "torque" else lab.split(" (")[0],
+                 "stroke": _PALETTE[j % len(_PALETTE)], "width": 1.5}
+                for j, lab in enumerate(labels))
+            with self.tab_plots:
+                self.plots[key] = self.server.gui.add_uplot(
+                    arrays, series, title=title, scales={"x": {"time": False}}, aspect=1.6)
+
+
+def recording_robot(recording):
+    """The robot of a Recording (its ``robot()`` method, else ``from_arrays`` of its fields)."""
+    try:
+        return recording.robot()
+    except AttributeError:
+        from ..robot import from_arrays
+        return from_arrays(recording.robot_meta, recording.robot_arrays)
+
+
+__all__ = ["Viewer", "program_html", "recording_robot", "report_markdown"]
