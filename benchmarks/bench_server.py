@@ -6,7 +6,8 @@ sampled at 1 kHz (10 001 samples):
 
 - the local ``robolang.motion.compute`` time (plan + torques + check),
 - the round trip ``Client.compute`` (request → server compute → reply → Trajectory),
-- their difference, the protocol overhead, and the reply size,
+- the overhead: round trip minus the server's own compute time (``server.compute_s``),
+  i.e. encoding, the socket and decoding; and the reply size,
 - encode + decode of the reply alone, in-process (no socket),
 - a PING round trip.
 
@@ -74,18 +75,24 @@ def main(argv=None):
                 err = max(float(np.max(np.abs(getattr(local_traj, f) - getattr(remote_traj, f))))
                           for f in ("t", "q", "qd", "qdd", "tau", "T"))
                 local = median_time(lambda: compute(robot, req), args.repeat)
-                remote = median_time(lambda: client.compute(req), args.repeat)
+                rts, overheads = [], []
+                for _ in range(args.repeat):
+                    t = time.perf_counter()
+                    client.compute(req)
+                    rts.append(time.perf_counter() - t)
+                    overheads.append(rts[-1] - client.last_compute_seconds)
+                remote, over = statistics.median(rts), statistics.median(overheads)
                 msg = M.trajectory_message(local_traj, 1)
                 frame = P.encode(msg)
                 codec = median_time(lambda: P.decode(P.encode(msg), P.Limits(
                     max_payload_bytes=64 * P.MIB)), args.repeat)
-                rows.append((name, len(local_traj), local, remote, remote - local,
+                rows.append((name, len(local_traj), local, remote, over,
                              len(frame), codec, err))
     finally:
         proc.stop()
     print(f"robot {robot.name}, {args.repeat} runs (median), server process on {host}, "
           f"PING round trip {ping * 1e3:.3f} ms\n")
-    print("| motion | samples | local compute | server round trip | overhead | reply size "
+    print("| motion | samples | local compute | server round trip | transport overhead | reply size "
           "| encode+decode | max diff |")
     print("|---|---|---|---|---|---|---|---|")
     for name, m, local, remote, over, size, codec, err in rows:

@@ -49,16 +49,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tool centre point beyond the flange, mm (default 0: the flange centre)")
     p.set_defaults(func=_cmd_target)
 
-    _add_optional(sub, "robolang.lang.commands", "add_run_arguments", "run",
-                  "run a .rob program on the simulated IRB-6")
-    _add_optional(sub, "robolang.lang.commands", "add_check_arguments", "check",
-                  "check a whole .rob program before any motion")
+    from . import app
+    app.add_run_arguments(sub.add_parser("run", help="run a .rob program on the simulated IRB-6"))
+    app.add_check_arguments(sub.add_parser("check",
+                                           help="check a whole .rob program before any motion"))
     _add_optional(sub, "robolang.server", "add_serve_arguments", "serve",
                   "run a compute server")
     _add_optional(sub, "robolang.viewer", "add_view_arguments", "view",
                   "replay a saved run in the browser viewer")
-    _add_optional(sub, "robolang.control", "add_cache_arguments", "cache",
-                  "inspect or clear the trajectory cache")
+    app.add_cache_arguments(sub.add_parser("cache", help="inspect or clear the trajectory cache"))
     _add_optional(sub, "robolang.repl", "add_repl_arguments", "repl",
                   "the interactive robot monitor (the default)")
     return parser

@@ -5,17 +5,20 @@ servo's torque feedforward comes from the model, the plant is what the motors ac
 move. :func:`plant_robot` builds it from the model:
 
 * ``"exact"`` — the model itself;
-* ``"payload"`` (the default) — a point mass (:data:`DEFAULT_PAYLOAD`, kg) at the tool
-  centre point that the model does not know about;
-* ``"masses"`` — every link's mass and inertia ×1.10 (centres of mass unchanged);
+* ``"masses"`` (the Controller's default) — every link's mass and inertia ×1.10
+  (centres of mass unchanged);
+* ``"payload"`` — a point mass (:data:`DEFAULT_PAYLOAD`, kg) at the tool centre point
+  that the model does not know about;
 * ``"payload+masses"`` — both.
 
 Forward dynamics (SPEC §5) ``q̈ = M_a(q)⁻¹·(τ − C(q,q̇)·q̇ − g(q) − F(q̇))`` with the armature
 ``M_a = M + diag(G²·Jm)`` by Pinocchio's ABA; friction
 ``F(q̇) = G²·B·q̇ + |G|·Tc±·tanh(q̇/ε)`` — the Coulomb step regularised over
 ``ε = 0.01 rad/s`` (:data:`COULOMB_EPS`) so that an explicit integrator does not chatter
-at rest. The torque is held over the servo period (zero-order hold) and the state is
-integrated with ``substeps`` semi-implicit (symplectic) Euler steps
+at rest. The motor torque is held over the servo period (zero-order hold), and so is the
+friction torque evaluated at the start of the period (its ε keeps the explicit step stable:
+``dt·|G|·Tc/(ε·M_jj) < 2``); the rigid-body state is integrated with ``substeps``
+semi-implicit (symplectic) Euler steps
 ``q̇ ← q̇ + h·q̈(q, q̇, τ)``, ``q ← q + h·q̇``, ``h = dt/substeps``: deterministic, no adaptive
 step, the same numbers on every run.
 """
@@ -40,7 +43,7 @@ COULOMB_EPS = 0.01
 PLANTS = ("exact", "payload", "masses", "payload+masses")
 
 
-def plant_robot(model, plant="payload", *, payload: float = DEFAULT_PAYLOAD):
+def plant_robot(model, plant="masses", *, payload: float = DEFAULT_PAYLOAD):
     """The robot the simulation moves, derived from the controller's ``model``.
 
     Parameters
@@ -183,7 +186,8 @@ class Plant:
         """Advance the state ``x = [q; q̇]`` (2n,) in place by one servo period at torque ``tau``."""
         n = x.size // 2
         q, qd = x[:n], x[n:]
+        f = tau - self.friction(qd)
         for _ in range(self.substeps):
-            a = pin.aba(self.model, self.data, q, qd, tau - self.friction(qd))
+            a = pin.aba(self.model, self.data, q, qd, f)
             qd += a * self.h
             q += qd * self.h

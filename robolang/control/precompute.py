@@ -84,8 +84,9 @@ class Precompute:
         Seconds for connecting and for the INIT/PING replies.
     compute_timeout : float
         Seconds allowed for one trajectory; beyond it the motion falls back.
-    warn : callable(str)
-        Receives warnings (link lost, fallback).
+    warn : callable(text, detail)
+        Receives warnings (link lost, fallback): a deterministic text and the
+        underlying error's message (which may name addresses).
     """
 
     def __init__(self, robot, *, server=None, cache: TrajectoryCache | None = None,
@@ -96,7 +97,7 @@ class Precompute:
         self.cache = cache if cache is not None else TrajectoryCache()
         self.timeout = float(timeout)
         self.compute_timeout = float(compute_timeout)
-        self._warn = warn or (lambda text: None)
+        self._warn = warn or (lambda text, detail=None: None)
         self.client = None
         self.process = None
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
@@ -139,8 +140,8 @@ class Precompute:
         except (ServerUnavailable, ProtocolError) as exc:
             self._drop()
             self.state = "down"
-            self._warn(f"cannot reach the compute server ({exc}); motions use the "
-                       f"controller's trapezoid profile")
+            self._warn("cannot reach the compute server; motions use the controller's "
+                       "trapezoid profile", str(exc))
             return False
         self.state = "up"
         return True
@@ -196,8 +197,8 @@ class Precompute:
             except (ServerUnavailable, ProtocolError) as exc:
                 self._drop()
                 self.state = "down"
-                self._warn(f"compute server lost ({exc}); this and later motions use the "
-                           f"controller's trapezoid profile until the next IPRETRAJ")
+                self._warn("compute server lost; this and later motions use the "
+                           "controller's trapezoid profile until the next IPRETRAJ", str(exc))
             else:
                 self.check(request, traj)
                 self.cache.put(key, traj)
@@ -246,17 +247,20 @@ def trapezoid_path(robot, points, times, *, dt: float) -> tuple[Trajectory, list
     notes : list of str
     """
     points = np.asarray(points, dtype=float)
+    # a hair inside the limits, so that the check's strict comparison passes the samples
+    # that the profile puts exactly on them
+    qd_max, qdd_max = robot.qd_max * (1 - 1e-9), robot.qdd_max * (1 - 1e-9)
     notes: list[str] = []
     parts = []
     t0 = 0.0
     for i in range(points.shape[0] - 1):
         T = float(times[i]) if i < len(times) else None
         try:
-            seg = trapezoid(points[i], points[i + 1], qd_max=robot.qd_max,
-                            qdd_max=robot.qdd_max, dt=dt, time=T)
+            seg = trapezoid(points[i], points[i + 1], qd_max=qd_max, qdd_max=qdd_max, dt=dt,
+                            time=T)
         except MotionRefused as exc:
-            seg = trapezoid(points[i], points[i + 1], qd_max=robot.qd_max,
-                            qdd_max=robot.qdd_max, dt=dt, time=exc.min_time)
+            seg = trapezoid(points[i], points[i + 1], qd_max=qd_max, qdd_max=qdd_max, dt=dt,
+                            time=exc.min_time)
             notes.append(f"segment {i + 1} takes {seg.duration:.3f} s instead of {T:.3f} s "
                          f"(the trapezoid's limits)")
         sl = slice(0 if i == 0 else 1, None)

@@ -26,7 +26,7 @@ def _r(x, nd=4):
 
 def stretch_stats(robot, q_ref, q, tau, saturated) -> dict:
     """Error and torque statistics of ``m`` samples (JSON-able, rounded)."""
-    m = len(q)
+    m = 0 if q is None else len(q)
     if m == 0:
         n = robot.n
         z = [0.0] * n

@@ -18,7 +18,6 @@ discrete loop keeps ``ω·dt`` ≤ 0.15 (well inside the stability region of a 1
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -142,7 +141,7 @@ class ServoLoop:
         self.lo = -self.hi
 
     def run(self, x: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray, tau_ff: np.ndarray,
-            *, should_stop=None, pace=None) -> ServoRun:
+            *, should_stop=None) -> ServoRun:
         """Run ``m`` samples from the state ``x = [q; q̇]`` (changed in place).
 
         Parameters
@@ -152,8 +151,6 @@ class ServoLoop:
             Setpoints and torque feedforward (zeros when it is off).
         should_stop : callable() -> bool, optional
             Polled before every sample; True ends the stretch there.
-        pace : callable(int) -> None, optional
-            Called every 50 samples with the count done (realtime pacing).
         """
         g = self.gains
         c = q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau_ff          # (m, n)
@@ -163,44 +160,42 @@ class ServoLoop:
         K, lo, hi = self.K, self.lo, self.hi
         plant = self.plant
         model, data, aba = plant.model, plant.data, pin.aba
-        h, sub = plant.h, plant.substeps
-        visc, cmean, ieps = plant.viscous, plant.coulomb_mean, plant.inv_eps
+        sub = plant.substeps
+        h = np.full(n, plant.h)                 # array × array beats array × float
+        ieps = np.full(n, plant.inv_eps)
+        visc, cmean = plant.viscous, plant.coulomb_mean
         skew = None if plant.symmetric else plant.coulomb_skew
-        tanh, mx, mn, absolute = np.tanh, np.maximum, np.minimum, np.abs
+        tanh, mx, mn, dot = np.tanh, np.maximum, np.minimum, np.dot
+        mul, add, subtract, absolute = np.multiply, np.add, np.subtract, np.abs
         q, qd = x[:n], x[n:]
+        kx, th, f, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         stopped = None
+        # the per-sample loop: preallocated buffers, no temporaries (see docs/control.md)
         for k in range(m):
             if should_stop is not None and should_stop():
                 stopped = k
                 break
-            if pace is not None and k % 50 == 0 and k:
-                pace(k)
-            u = c[k] - K @ x
+            u = T[k]                            # u = c_k − [Kp Kd]·x, saturated
+            dot(K, x, out=kx)
+            subtract(c[k], kx, out=u)
             mx(u, lo, out=u)
             mn(u, hi, out=u)
             Q[k] = q
-            T[k] = u
-            for _ in range(sub):
-                th = tanh(qd * ieps)
-                f = visc * qd + cmean * th
-                if skew is not None:
-                    f += skew * absolute(th)
-                a = aba(model, data, q, qd, u - f)
-                qd += a * h
-                q += qd * h
+            mul(qd, ieps, out=th)               # friction, held over the period
+            tanh(th, out=th)
+            mul(visc, qd, out=f)
+            mul(cmean, th, out=tmp)
+            add(f, tmp, out=f)
+            if skew is not None:
+                add(f, skew * absolute(th), out=f)
+            subtract(u, f, out=f)
+            for _ in range(sub):                # semi-implicit Euler substeps
+                a = aba(model, data, q, qd, f)
+                mul(a, h, out=tmp)
+                add(qd, tmp, out=qd)
+                mul(qd, h, out=tmp)
+                add(q, tmp, out=q)
         if stopped is not None:
             Q, T = Q[:stopped], T[:stopped]
         sat = np.abs(T) >= self.hi * (1.0 - 1e-12)
         return ServoRun(Q, T, sat, stopped)
-
-
-def wall_pacer(dt: float, t_start: float | None = None):
-    """A ``pace(k)`` callback that sleeps until ``k·dt`` of wall-clock time has passed."""
-    start = time.monotonic() if t_start is None else t_start
-
-    def pace(k: int) -> None:
-        delay = start + k * dt - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-
-    return pace

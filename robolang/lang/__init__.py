@@ -8,11 +8,12 @@ See docs/language.md.
 from .ast import Line, format_expr, format_line, format_stmt
 from .errors import (RUNTIME_CODES, ProgramRuntimeError, ProgramSyntaxError,
                      ProgramSyntaxErrors)
-from .interpreter import Interpreter, RunResult, TraceEvent, format_number
+from .interpreter import (Interpreter, RunResult, TraceEvent, describe_machine_error,
+                          format_number, static_problems)
 from .parser import parse, parse_line, tokenize
 from .program import Program
 
 __all__ = ["parse", "parse_line", "tokenize", "Program", "Line", "Interpreter", "RunResult",
            "TraceEvent", "format_line", "format_stmt", "format_expr", "format_number",
            "ProgramSyntaxError", "ProgramSyntaxErrors", "ProgramRuntimeError",
-           "RUNTIME_CODES"]
+           "RUNTIME_CODES", "static_problems", "describe_machine_error"]

@@ -263,15 +263,8 @@ def format_stmt(s: Stmt) -> str:
         return ("LET " if s.let else "") + f"{s.name} = {format_expr(s.expr)}"
     if isinstance(s, Print):
         out = "PRINT"
-        prev_sep = True
         for item in s.items:
-            if item in (";", ","):
-                out += item
-                prev_sep = True
-            else:
-                out += " " + format_expr(item)
-                prev_sep = False
-        del prev_sep
+            out += item if item in (";", ",") else " " + format_expr(item)
         return out
     if isinstance(s, Goto):
         return f"GOTO {s.target}"

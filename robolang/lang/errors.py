@@ -33,14 +33,16 @@ RUNTIME_CODES = {
     "NEXT WITHOUT FOR": "NEXT with no matching FOR loop running",
     "FOR WITHOUT NEXT": "a FOR loop that runs zero times has no NEXT to skip to",
     "GOSUB TOO DEEP": "more than MAX_GOSUB nested GOSUBs (runaway recursion)",
-    "VIA MISMATCH": "JVIA points followed by a motion other than JPOS, or CVIA points by "
-                    "a motion other than CPOS",
+    "VIA MISMATCH": "JVIA points followed by a motion other than JPOS/JANG/HOME, or CVIA "
+                    "points by a motion other than CPOS",
     "PENDING VIA": "via points not consumed by a JPOS/CPOS when the generator is shut "
                    "down, the gripper or WAIT acts, or the program ends",
     "OUT OF REACH": "a target outside the robot's workspace",
     "LIMIT": "a motion that would pass a joint limit",
     "TOO FAST": "a motion whose speed, acceleration or torque exceeds the robot's "
                 "limits (the message gives the shortest time that passes)",
+    "TIME TOO SHORT": "a segment shorter than its blends need (2·TACC); the message gives "
+                      "the shortest time that passes",
     "SINGULAR": "a Cartesian motion through a singular configuration",
     "MOTION REFUSED": "another refusal by the motion checks",
     "SERVER UNAVAILABLE": "the compute server could not be reached",
@@ -72,6 +74,10 @@ class ProgramSyntaxError(ProgramError):
         return self.text
 
 
+#: syntax errors shown in full in one message (all are kept in ``errors``)
+MAX_SHOWN = 20
+
+
 class ProgramSyntaxErrors(ProgramError):
     """Several syntax errors in one file (``errors``); the attributes are the first's."""
 
@@ -80,7 +86,10 @@ class ProgramSyntaxErrors(ProgramError):
         first = self.errors[0]
         self.file, self.line, self.column = first.file, first.line, first.column
         self.lineno = first.lineno
-        self.text = "\n".join(e.text for e in self.errors)
+        shown = self.errors[:MAX_SHOWN]
+        self.text = "\n".join(e.text for e in shown)
+        if len(self.errors) > MAX_SHOWN:
+            self.text += f"\n... and {len(self.errors) - MAX_SHOWN} more"
         if len(self.errors) > 1:
             self.text += f"\n{len(self.errors)} syntax errors"
         super().__init__(self.text)

@@ -22,7 +22,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-from ..errors import (InputError, MotionRefused, ProtocolError, RobolangError,
+from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, RobolangError,
                       ServerUnavailable, UnreachableError)
 from . import ast
 from .errors import ProgramRuntimeError
@@ -32,6 +32,8 @@ from .program import Program
 MAX_GOSUB = 1000
 #: longest string a program may build
 MAX_STRING = 65535
+#: HERE rounds the position to this many decimals (mm, degrees)
+HERE_DECIMALS = 2
 #: width of a PRINT zone (the ``,`` separator moves to the next zone)
 PRINT_ZONE = 14
 
@@ -107,7 +109,7 @@ class Interpreter:
     output : callable(str), optional
         Receives PRINT text (newlines included). Default: ``sys.stdout.write``.
     notice : callable(str), optional
-        Receives language notices (e.g. a motion before IPRETRAJ). Default:
+        Receives language notices (e.g. a second IPRETRAJ). Default:
         ``machine.notice`` if the machine has one, else ``output`` with ``"note: "``.
     trace : callable(TraceEvent), optional
         Receives a :class:`TraceEvent` per executed statement and machine call.
@@ -142,6 +144,7 @@ class Interpreter:
         self.generator = False  # IPRETRAJ active
         self._code: list = []
         self._program_len = 0
+        self._ran_program = False
         self._starts: dict = {}
         self._version = None
         self._pc: Optional[int] = None
@@ -150,7 +153,6 @@ class Interpreter:
         self._fors: list = []
         self._pending: list = []  # [(kind 'J'/'C', lineno)]
         self._column = 0
-        self._noticed_trapezoid = False
         self.executed: set = set()  # instruction indices that ran
         self.problems: list = []
         self.steps = 0
@@ -162,8 +164,9 @@ class Interpreter:
         """Run from the first line (or line ``start``) with fresh variables."""
         self._compile()
         self.variables = {}
-        self._gosubs, self._fors, self._pending = [], [], []
-        self._noticed_trapezoid = False
+        if self._pending:
+            self._drop_pending()
+        self._gosubs, self._fors = [], []
         self.executed = set()
         static = static_problems(self.program) if self.collect_errors else []
         if start is None:
@@ -192,10 +195,16 @@ class Interpreter:
         if isinstance(line, str):
             line = parse_line(line)
         self._compile()
+        saved = (self._pc, self._resumable)
         del self._code[self._program_len:]
         base = self._program_len
         self._emit_line(line, lineno=None)
-        return self._execute(base)
+        try:
+            return self._execute(base)
+        finally:
+            # PRINT X or X = 5 after a STOP keeps the program resumable (CONT)
+            if saved[1] and not self._ran_program:
+                self._pc, self._resumable = saved
 
     @property
     def can_continue(self) -> bool:
@@ -255,6 +264,7 @@ class Interpreter:
         self._resumable = False
         self.problems = _Problems(problems)
         self.steps = 0
+        self._ran_program = False
         code = self._code
         handlers = self._handlers()
         status = "end"
@@ -286,7 +296,9 @@ class Interpreter:
                 status = "error"
                 break
             self.steps += 1
-            self.executed.add(self._pc)
+            if self._pc < self._program_len:
+                self._ran_program = True
+                self.executed.add(self._pc)
             if self.trace is not None and ins.op != "IFNOT":
                 self.trace(TraceEvent("stmt", ins.line.number, ast.format_stmt(ins.stmt)
                                       if ins.stmt is not None else ""))
@@ -296,7 +308,9 @@ class Interpreter:
                 handlers[ins.op](ins)
             except _Halt as h:
                 status = h.status
-                self._resumable = status == "stop"
+                self._resumable = status in ("stop", "break")
+                if status == "break":  # a motion was interrupted: CONT runs it again
+                    self._pc = here
                 break
             except ProgramRuntimeError as err:
                 if not self.collect_errors:
@@ -345,10 +359,14 @@ class Interpreter:
         if self.trace is not None:
             self.trace(TraceEvent("machine", ins.line.number,
                                   name.upper() + "".join(" " + _trace_value(a) for a in args)))
+        if hasattr(self.machine, "line"):
+            self.machine.line = ins.line.number if ins.line.number is not None else -1
         try:
             return getattr(self.machine, name)(*args)
         except ProgramRuntimeError:
             raise
+        except Interrupted:
+            raise _Halt("break") from None
         except RobolangError as exc:
             raise self._machine_error(ins, exc) from None
 
@@ -500,7 +518,7 @@ class Interpreter:
     def _check_pending(self, ins, what):
         if self._pending:
             kind, first = self._pending[0]
-            self._pending = []
+            self._drop_pending()
             raise self._error(ins, "PENDING VIA",
                               f"{what} while {kind}VIA point(s) from line {first} wait for a "
                               f"{kind}POS", recoverable=True)
@@ -513,7 +531,6 @@ class Interpreter:
             return
         self._call(ins, "ipretraj")
         self.generator = True
-        self._noticed_trapezoid = False
 
     def _qpretraj(self, ins):
         self._check_pending(ins, "QPRETRAJ")
@@ -521,61 +538,54 @@ class Interpreter:
             self.notice(f"line {ins.line.number}: QPRETRAJ without IPRETRAJ does nothing")
             return
         self.generator = False
-        self._noticed_trapezoid = False
         self._call(ins, "qpretraj")
 
     def _motion(self, ins):
         s = ins.stmt
         op = s.op
         vals = [self._number(ins, a, f"{op} argument {k + 1}") for k, a in enumerate(s.args)]
-        if op in ("TACC", "WAIT", "HOME"):
-            if op == "WAIT":
-                self._check_pending(ins, "WAIT")
-                if vals[0] < 0:
-                    raise self._error(ins, "ILLEGAL QUANTITY",
-                                      f"WAIT needs a time >= 0 s, got {format_number(vals[0])}")
-                self._call(ins, "wait", vals[0])
-                return
-            if vals and vals[0] <= 0:
+        if op == "WAIT":
+            self._check_pending(ins, "WAIT")
+            if vals[0] < 0:
                 raise self._error(ins, "ILLEGAL QUANTITY",
-                                  f"{op} needs a time > 0 s, got {format_number(vals[0])}")
-            if op == "TACC":
-                self._call(ins, "tacc", vals[0])
-                return
-            self._via_rule(ins, op)
-            self._trapezoid_notice(ins, op)
-            self._call(ins, "home", *(vals[:1]))
+                                  f"WAIT needs a time >= 0 s, got {format_number(vals[0])}")
+            self._call(ins, "wait", vals[0])
             return
-        t = vals[-1]
-        if t <= 0:
+        if vals and vals[-1] <= 0:
+            what = "a segment time" if op not in ("TACC", "HOME") else "a time"
             raise self._error(ins, "ILLEGAL QUANTITY",
-                              f"{op} needs a segment time > 0 s, got {format_number(t)}")
+                              f"{op} needs {what} > 0 s, got {format_number(vals[-1])}")
+        if op == "TACC":
+            self._call(ins, "tacc", vals[0])
+            return
         self._via_rule(ins, op)
-        self._trapezoid_notice(ins, op)
-        if op == "CCIRC":
-            self._call(ins, "ccirc", tuple(vals[0:5]), tuple(vals[5:10]), t)
-        elif op == "JANG":
-            self._call(ins, "jang", tuple(vals[0:5]), t)
+        if op == "HOME":
+            args = (vals[0],) if vals else ()
+        elif op == "CCIRC":
+            args = (tuple(vals[0:5]), tuple(vals[5:10]), vals[10])
         else:
-            try:
-                self._call(ins, op.lower(), tuple(vals[0:5]), t)
-            except ProgramRuntimeError:
-                if op in ("JPOS", "CPOS"):
-                    self._pending = []
-                raise
-            if op in ("JVIA", "CVIA"):
-                self._pending.append((op[0], ins.line.number))
-            else:
-                self._pending = []
+            args = (tuple(vals[0:5]), vals[5])
+        try:
+            self._call(ins, op.lower(), *args)
+        except ProgramRuntimeError:
+            if op not in ("JVIA", "CVIA"):
+                self._pending = []  # the motion took (and lost) its via points
+            raise
+        if op in ("JVIA", "CVIA"):
+            self._pending.append((op[0], ins.line.number))
+        else:
+            self._pending = []
+
+    #: the motions that consume pending via points of each kind
+    _CONSUMERS = {"J": ("JVIA", "JPOS", "JANG", "HOME"), "C": ("CVIA", "CPOS")}
 
     def _via_rule(self, ins, op):
         if not self._pending:
             return
         kind, first = self._pending[0]
-        allowed = {"J": ("JVIA", "JPOS"), "C": ("CVIA", "CPOS")}[kind]
-        if op in allowed:
+        if op in self._CONSUMERS[kind]:
             return
-        self._pending = []
+        self._drop_pending()
         if op in ("JVIA", "JPOS", "CVIA", "CPOS"):
             detail = (f"{kind}VIA point(s) from line {first} need a {kind}POS, got {op}; "
                       f"end the {'joint' if kind == 'J' else 'Cartesian'} move with "
@@ -584,11 +594,12 @@ class Interpreter:
             detail = (f"{op} while {kind}VIA point(s) from line {first} wait for a {kind}POS")
         raise self._error(ins, "VIA MISMATCH", detail, recoverable=True)
 
-    def _trapezoid_notice(self, ins, op):
-        if not self.generator and not self._noticed_trapezoid:
-            self._noticed_trapezoid = True
-            self.notice(f"line {ins.line.number}: {op} without IPRETRAJ: the controller moves "
-                        f"with its own trapezoid profile (no precomputed trajectory)")
+    def _drop_pending(self):
+        """Forget pending via points here and in the machine (after a via error)."""
+        self._pending = []
+        discard = getattr(self.machine, "discard_vias", None)
+        if discard is not None:
+            discard()
 
     def _grip(self, ins):
         self._check_pending(ins, "GRIP")
@@ -601,7 +612,9 @@ class Interpreter:
         except (TypeError, ValueError):
             raise self._error(ins, "MACHINE ERROR", f"here() returned {pos!r}") from None
         for name, v in zip(ins.stmt.names, vals):
-            self.variables[name] = v
+            # the servo's actual position, to 0.01 mm / 0.01 degree (readable, and the
+            # same on every computer)
+            self.variables[name] = round(v, HERE_DECIMALS) + 0.0
 
     # -- expressions -----------------------------------------------------------------------
     def _number(self, ins, e, what) -> float:
@@ -887,16 +900,18 @@ def describe_machine_error(exc: RobolangError) -> tuple:
         kind = (exc.kind or "").lower()
         code = {"reach": "OUT OF REACH", "workspace": "OUT OF REACH", "position": "LIMIT",
                 "limit": "LIMIT", "velocity": "TOO FAST", "acceleration": "TOO FAST",
-                "torque": "TOO FAST", "singularity": "SINGULAR"}.get(kind, "MOTION REFUSED")
-        extra = []
-        if exc.joint is not None and str(exc.joint) not in msg:
-            extra.append(f"joint {exc.joint}")
-        if exc.value is not None and exc.limit is not None and "limit" not in msg.lower():
-            extra.append(f"{_num(exc.value)} against the limit {_num(exc.limit)}")
-        if exc.time is not None and " t=" not in msg and "at t" not in msg:
-            extra.append(f"at t = {_num(exc.time)} s")
-        if extra:
-            msg += " (" + ", ".join(extra) + ")"
+                "torque": "TOO FAST", "singularity": "SINGULAR",
+                "tacc": "TIME TOO SHORT"}.get(kind, "MOTION REFUSED")
+        if not any(ch.isdigit() for ch in msg):  # a bare message: add the figures
+            extra = []
+            if exc.joint is not None:
+                extra.append(f"joint {exc.joint}")
+            if exc.value is not None and exc.limit is not None:
+                extra.append(f"{_num(exc.value)} against the limit {_num(exc.limit)}")
+            if exc.time is not None:
+                extra.append(f"at t = {_num(exc.time)} s")
+            if extra:
+                msg += " (" + ", ".join(extra) + ")"
         if exc.min_time is not None and "shortest" not in msg.lower():
             msg += f"; the shortest time that passes is {exc.min_time:.2f} s"
         return code, msg

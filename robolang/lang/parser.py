@@ -19,7 +19,8 @@ from importlib import resources
 from typing import Iterator, Optional
 
 from lark import Lark, Token, Transformer, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
+from lark.exceptions import (UnexpectedCharacters, UnexpectedInput, UnexpectedToken,
+                             VisitError)
 
 from . import ast
 from .errors import ProgramSyntaxError, ProgramSyntaxErrors
@@ -90,8 +91,9 @@ class ArgSigns:
 @functools.lru_cache(maxsize=1)
 def _lark() -> Lark:
     grammar = resources.files(__package__).joinpath("robolang.lark").read_text("utf-8")
+    # the transformer runs inside the LALR parser: no parse tree is built
     return Lark(grammar, parser="lalr", lexer="basic", postlex=ArgSigns(),
-                maybe_placeholders=True, propagate_positions=False)
+                maybe_placeholders=True, propagate_positions=False, transformer=_Build())
 
 
 def _num(tok: Token) -> ast.Num:
@@ -226,9 +228,6 @@ def _line_ref(tok: Token) -> int:
     return n
 
 
-_BUILD = _Build()
-
-
 def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.Line:
     """Parse one physical line (numbered or not) into an :class:`ast.Line`.
 
@@ -241,29 +240,16 @@ def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.L
                                  line=file_line, source=text.split("\n")[0])
     text = text.rstrip("\n")
     try:
-        tree = _lark().parse(text)
-        number, stmts, comment = _BUILD.transform(tree)
+        number, stmts, comment = _lark().parse(text)
+        lineno = _line_ref(number) if number is not None else None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, text, file, file_line) from None
-    except _LineRefError as exc:
+    except (_LineRefError, VisitError) as exc:
+        exc = getattr(exc, "orig_exc", exc)
+        if not isinstance(exc, _LineRefError):
+            raise
         raise ProgramSyntaxError(exc.message, file=file, line=file_line,
                                  column=exc.tok.column, source=text) from None
-    except Exception as exc:  # lark wraps transformer errors in VisitError
-        inner = getattr(exc, "orig_exc", None)
-        if isinstance(inner, _LineRefError):
-            raise ProgramSyntaxError(inner.message, file=file, line=file_line,
-                                     column=inner.tok.column, source=text) from None
-        raise
-    lineno = None
-    if number is not None:
-        lineno = _line_ref(number) if number.value.isdigit() and \
-            int(number.value) <= MAX_LINE_NUMBER else None
-        if lineno is None:
-            msg = (f"a line number must be a whole number, got {number.value}"
-                   if not number.value.isdigit()
-                   else f"line number {number.value} is too large (at most {MAX_LINE_NUMBER})")
-            raise ProgramSyntaxError(msg, file=file, line=file_line, column=number.column,
-                                     source=text)
     line = ast.Line(lineno, stmts, comment, source=text, file_line=file_line)
     _validate(line, text, file, file_line)
     return line
@@ -432,6 +418,8 @@ def _char_hint(ch: str) -> Optional[str]:
 
 def _hint(before: list, tok: Token, expected: set) -> Optional[str]:
     kinds = [t.type for t in before]
+    if "NAME" in expected and (tok.type in KEYWORDS or tok.type in ("FUNC", "MOTION", "REM")):
+        return f"{tok.value.upper()} is a keyword; it cannot name a variable"
     last_stmt = next((t for t in reversed(before) if t.type in
                       ("GOTO", "GOSUB", "IF", "FOR", "NEXT", "GRIP", "HERE", "PRINT",
                        "MOTION", "LET", "THEN")), None)

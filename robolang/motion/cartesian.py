@@ -19,6 +19,8 @@ is used.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from robolang.errors import InputError, MotionRefused, UnreachableError
@@ -162,13 +164,67 @@ def _first_unreachable(robot, poses, q0):
     return hi - 1
 
 
-def _refuse_reach(robot, poses, q0, t, exc):
-    i = _first_unreachable(robot, poses, q0)
+def _failed_index(exc, m):
+    """The batch index an UnreachableError names (attribute ``index`` or the robot layer's
+    "pose i of N" wording), else None."""
+    i = getattr(exc, "index", None)
+    if i is None:
+        found = re.search(r"pose (\d+) of (\d+)", str(exc))
+        if found and int(found.group(2)) == m:
+            i = int(found.group(1))
+    return int(i) if i is not None and 0 <= int(i) < m else None
+
+
+_PROBE = 50      # samples between probe poses
+_CHUNK = 8       # probe poses per IK call
+
+
+def _probe_reach(robot, poses, q0, t):
+    """Cheap reachability test before the full IK (a failing numerical IK is slow).
+
+    Every 50th pose is solved, 8 at a time, warm-started along the path; in the first
+    window that fails the first unreachable sample is found by bisection with single-pose
+    IK from the last good probe (assuming the path stays out once it has left).
+    """
+    m = poses.shape[0]
+    knots = np.unique(np.concatenate([np.arange(0, m, _PROBE), [m - 1]]))
+    start = q0
+    for c0 in range(0, knots.size, _CHUNK):
+        chunk = knots[c0:c0 + _CHUNK]
+        try:
+            start = _ik(robot, poses[chunk], start)[-1]
+            continue
+        except UnreachableError as exc:
+            j = _failed_index(exc, chunk.size)
+            if j is None:
+                _refuse_reach(robot, poses, q0, t, exc)
+            good = start if j == 0 else _ik(robot, poses[chunk[:j]], start)[-1]
+            lo = (chunk[j - 1] if j else (knots[c0 - 1] if c0 else -1))
+            hi = chunk[j]                    # lo solvable (or before the start), hi not
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                try:
+                    _ik(robot, poses[mid:mid + 1], good)
+                    lo = mid
+                except UnreachableError:
+                    hi = mid
+            _refuse_at(poses, t, int(hi), exc)
+
+
+def _refuse_at(poses, t, i, exc):
     x, y, z = poses[i, :3, 3] * 1000.0
+    detail = re.sub(r"^(the pose|pose \d+ of \d+) (is out of reach( of [^:]+)?)?:? ?", "", str(exc))
     raise MotionRefused(
         f"the path leaves the workspace at t = {t[i]:.3f} s: the tool pose at "
-        f"x {x:.1f} y {y:.1f} z {z:.1f} mm is out of reach ({exc})",
+        f"x {x:.1f} y {y:.1f} z {z:.1f} mm is out of reach ({detail})",
         kind="reach", time=float(t[i]), joint=None, value=None, limit=None) from exc
+
+
+def _refuse_reach(robot, poses, q0, t, exc):
+    i = _failed_index(exc, poses.shape[0])
+    if i is None:
+        i = _first_unreachable(robot, poses, q0)
+    _refuse_at(poses, t, i, exc)
 
 
 def _spline(x, y, xs):
@@ -227,6 +283,7 @@ def solve_path(robot, poses, t, q0, *, ik_step=None, tol=1e-4):
         ``kind='reach'`` at the first unreachable sample.
     """
     m = t.size
+    _probe_reach(robot, poses, q0, t)
     try:
         if ik_step is None or m < 4:
             q = _ik(robot, poses, q0)

@@ -17,7 +17,7 @@ import numpy as np
 
 from robolang.errors import InputError, MotionRefused
 
-__all__ = ["check", "default_singular_margin", "DEFAULT_MANIPULABILITY"]
+__all__ = ["check", "first_violation", "default_singular_margin", "DEFAULT_MANIPULABILITY"]
 
 #: Default singularity margins of the IRB-6 (``robot.singularity_margins``): wrist centre
 #: 50 mm from the shoulder (base) axis, elbow 5° from stretched.
@@ -152,6 +152,20 @@ def _message(robot, traj, kind, i, j, value, limit, min_time):
     return msg
 
 
+def first_violation(robot, traj, *, singular_margin=None):
+    """The earliest violation as ``(sample, kind, joint index or margin name, value, limit)``
+    or None; :func:`check` without the message and the ``min_time`` search."""
+    if traj.q.shape[1] != robot.n:
+        raise InputError(f"trajectory has {traj.q.shape[1]} joints, the robot {robot.n}")
+    if singular_margin is not None and not isinstance(singular_margin, dict):
+        raise InputError("singular_margin must be a dict of margin name -> threshold or None")
+    found = _violations(robot, traj, singular_margin)
+    if not found:
+        return None
+    i, _, kind, j, value, limit = min(found, key=lambda v: (v[0], v[1]))
+    return i, kind, j, value, limit
+
+
 def check(robot, traj, *, singular_margin=None) -> None:
     """Refuse a trajectory that the robot cannot follow.
 
@@ -173,14 +187,10 @@ def check(robot, traj, *, singular_margin=None) -> None:
         The earliest violation (ties in the order reach, position, velocity, acceleration,
         torque, singularity).
     """
-    if traj.q.shape[1] != robot.n:
-        raise InputError(f"trajectory has {traj.q.shape[1]} joints, the robot {robot.n}")
-    if singular_margin is not None and not isinstance(singular_margin, dict):
-        raise InputError("singular_margin must be a dict of margin name -> threshold or None")
-    found = _violations(robot, traj, singular_margin)
-    if not found:
+    first = first_violation(robot, traj, singular_margin=singular_margin)
+    if first is None:
         return
-    i, _, kind, j, value, limit = min(found, key=lambda v: (v[0], v[1]))
+    i, kind, j, value, limit = first
     min_time = None
     if kind in ("velocity", "acceleration", "torque"):
         s = _scale_factor(robot, traj)

@@ -47,7 +47,7 @@ def _setup(q0, q1, dt, time):
 
 
 def _sigma_limit(delta, lim):
-    moving = np.abs(delta) > 0
+    moving = np.abs(delta) > 1e-12          # below that a joint is taken as not moving
     if not moving.any():
         return math.inf
     return float(np.min(lim[moving] / np.abs(delta[moving])))

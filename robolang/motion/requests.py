@@ -16,6 +16,7 @@ import numpy as np
 from robolang.errors import InputError, MotionRefused
 from robolang.motion.cartesian import cartesian_via, circular
 from robolang.motion.check import check as check_traj
+from robolang.motion.check import _violations as violations
 from robolang.motion.check import default_singular_margin
 from robolang.motion.paul import joint_via
 from robolang.motion.trajectory import Trajectory, with_dynamics
@@ -205,40 +206,58 @@ def _with_times(req, times):
 
 
 def _passes(robot, req):
+    """True when the request has no velocity, acceleration or torque violation."""
     try:
-        check_traj(robot, with_dynamics(robot, _plan(robot, req)),
-                   singular_margin=_margin(robot, req))
-    except MotionRefused as exc:
+        traj = with_dynamics(robot, _plan(robot, req))
+    except MotionRefused as exc:          # e.g. tacc or reach: not a timing question
         return exc.kind not in ("velocity", "acceleration", "torque")
-    return True
+    found = violations(robot, traj, None)
+    return not any(v[2] in ("velocity", "acceleration", "torque") for v in found)
 
 
 def _segment_min_time(robot, req, exc):
-    """Shortest time of the segment holding the violation that passes the dynamic limits
-    (doubling, then bisection to 1 ms on that segment's time; other segments unchanged)."""
+    """Shortest time of one segment that passes the dynamic limits, the others unchanged.
+
+    Candidates: the segment holding the violation and, when it lies within tacc of a via
+    point, the segment on the other side. For each: grow the segment time from the
+    whole-motion estimate (at most 16×) until the motion passes, then bisect to 1 ms.
+    Returns ``(segment index, time)`` with the smaller increase, or ``(index, None)``.
+    """
     times = _times(req)
-    seg = int(np.clip(np.searchsorted(np.cumsum(times), exc.time, side="left"), 0,
-                      times.size - 1))
-    base = times[seg]
-    guess = base * exc.min_time / times.sum() if exc.min_time else 2.0 * base
+    cum = np.cumsum(times)
+    seg = int(np.clip(np.searchsorted(cum, exc.time, side="left"), 0, times.size - 1))
+    cands = [seg]
+    if seg > 0 and exc.time - cum[seg - 1] <= req.tacc:
+        cands.append(seg - 1)
+    if seg < times.size - 1 and cum[seg] - exc.time <= req.tacc:
+        cands.append(seg + 1)
+    factor = exc.min_time / times.sum() if exc.min_time else 2.0
+    best = (seg, None)
+    for i in cands:
+        found = _search_segment(robot, req, times, i, factor)
+        if found is not None and (best[1] is None or found - times[i] < best[1] - times[best[0]]):
+            best = (i, found)
+    return best
+
+
+def _search_segment(robot, req, times, i, factor):
+    base = times[i]
 
     def ok(x):
         tt = times.copy()
-        tt[seg] = x
+        tt[i] = x
         return _passes(robot, _with_times(req, tt))
 
-    hi = max(guess, base)
-    for _ in range(12):
-        if ok(hi):
-            break
+    hi = base * max(factor, 1.0 + 1e-3)
+    while not ok(hi):
         hi *= 2.0
-    else:
-        return seg, None
+        if hi > 16.0 * base * max(factor, 1.0):
+            return None
     lo = base
     while hi - lo > 1e-3:
         mid = 0.5 * (lo + hi)
         lo, hi = (lo, mid) if ok(mid) else (mid, hi)
-    return seg, math.ceil(hi * 1000.0 - 1e-6) / 1000.0
+    return math.ceil(hi * 1000.0 - 1e-6) / 1000.0
 
 
 def compute(robot, request, *, check=True) -> Trajectory:
@@ -276,7 +295,7 @@ def compute(robot, request, *, check=True) -> Trajectory:
         seg, best = _segment_min_time(robot, request, exc)
         msg = exc.message.split("; the shortest time")[0]
         if best is None:
-            msg += f"; no time of segment {seg + 1} up to 4096x passes"
+            msg += f"; slowing segment {seg + 1} alone does not pass (up to 16x)"
         else:
             msg += (f"; the shortest time of segment {seg + 1} that passes is "
                     f"{best:.3f} s (now {_times(request)[seg]:.3f} s)")

@@ -1,0 +1,70 @@
+"""The interactive robot monitor: ``robolang`` (no arguments) or ``robolang repl``.
+
+A line-numbered BASIC session on the simulated IRB-6 with prompt-toolkit's highlighting,
+completion, history and toolbar (docs/repl.md). :class:`Repl` is the engine (no
+terminal needed); :mod:`robolang.repl.ui` the terminal front end.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from .session import Repl, format_status
+
+__all__ = ["Repl", "add_repl_arguments", "run_repl", "format_status"]
+
+
+def add_repl_arguments(parser) -> None:
+    """Options of ``robolang repl``; sets ``func`` to :func:`run_repl`."""
+    parser.add_argument("--server", metavar="HOST:PORT", type=_address, default=None,
+                        help="compute server to use at IPRETRAJ (default: start an embedded "
+                             "one on the loopback interface)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="stream setpoints at wall-clock pace (default: simulated time)")
+    parser.add_argument("--history", metavar="FILE", default=None,
+                        help="history file (default: 'history' in the user's data directory)")
+    parser.add_argument("--no-color", action="store_true",
+                        help="no colours (also when the NO_COLOR variable is set)")
+    parser.set_defaults(func=run_repl)
+
+
+def _address(text: str) -> str:
+    import argparse
+
+    from ..errors import InputError
+    from ..server.client import parse_address
+
+    try:
+        host, port = parse_address(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return f"{host}:{port}"
+
+
+def run_repl(args) -> int:
+    """Run the REPL: interactive on a terminal, line by line when stdin is piped.
+
+    Returns 0, or 1 in piped mode when a line failed (so scripts can tell).
+    """
+    interactive = sys.stdin.isatty() and sys.stdout.isatty()
+    color = interactive and not args.no_color and not os.environ.get("NO_COLOR")
+    if interactive:
+        from . import ui
+
+        repl = Repl(write=ui.styled_writer(color), server=args.server, realtime=args.realtime)
+        try:
+            session = ui.make_prompt_session(repl, history=ui.open_history(args.history),
+                                             color=color)
+            repl.message("robolang REPL on the simulated IRB-6. HELP lists the commands; "
+                         "BYE or Ctrl-D leaves.", "info")
+            return ui.interactive(repl, session)
+        finally:
+            repl.close()
+    repl = Repl(server=args.server, realtime=args.realtime)
+    try:
+        from .ui import piped
+
+        return piped(repl, sys.stdin)
+    finally:
+        repl.close()

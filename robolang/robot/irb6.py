@@ -53,8 +53,8 @@ NAMES = ("waist", "shoulder", "elbow", "wrist bend", "wrist roll")
 QLIM_ABB_DEG = np.array([[-172.5, -40.0, -40.0, -90.0, -180.0],
                          [172.5, 40.0, 40.0, 90.0, 180.0]])
 #: Joint speed (°/s), acceleration (°/s²) and torque (N·m) limits — assumptions.
-QD_MAX_DEG = np.array([95.0, 75.0, 75.0, 115.0, 195.0])
-QDD_MAX_DEG = np.array([400.0, 300.0, 300.0, 600.0, 800.0])
+QD_MAX_DEG = np.array([95.0, 100.0, 100.0, 115.0, 195.0])
+QDD_MAX_DEG = np.array([400.0, 600.0, 600.0, 600.0, 800.0])
 TAU_MAX = np.array([250.0, 500.0, 300.0, 60.0, 30.0])
 
 _H = np.pi / 2
@@ -174,6 +174,14 @@ class IRB6(Robot):
         corners = np.array(np.meshgrid(*self.qlim.T, indexing="ij")).reshape(5, -1).T
         q = abb_to_dh(corners)
         return np.array([q.min(axis=0), q.max(axis=0)])
+
+    def limit_rates(self, qd) -> np.ndarray:
+        """DH joint rates → ABB angle rates (the linear part of :func:`dh_to_abb`).
+
+        The speed and acceleration limits are the ABB axes' (motor) limits.
+        """
+        qd = np.asarray(qd, dtype=float)
+        return dh_to_abb(qd) - dh_to_abb(np.zeros(5))
 
     def to_arrays(self):
         meta, arrays = super().to_arrays()

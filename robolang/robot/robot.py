@@ -151,6 +151,14 @@ class Robot:
         """
         return np.asarray(q, dtype=float)
 
+    def limit_rates(self, qd) -> np.ndarray:
+        """Map joint rates (or accelerations) to rates of :meth:`limit_coords`.
+
+        :attr:`qd_max` and :attr:`qdd_max` apply to these. The identity here; the
+        IRB-6 gives ABB angle rates (its motors drive the ABB angles).
+        """
+        return np.asarray(qd, dtype=float)
+
     def dh_bounds(self) -> np.ndarray:
         """Bounds ``(2, n)`` on each DH joint value implied by :attr:`qlim` (for URDF)."""
         return self.qlim.copy()

@@ -152,7 +152,7 @@ class Client:
             if self._sock is not None:
                 try:
                     self._call(Message("SHUTDOWN", next(self._ids)), {"BYE"},
-                               min(self.timeout, 2.0))
+                               time.monotonic() + min(self.timeout, 2.0))
                 except RobolangError:
                     pass
             self._drop()
@@ -175,16 +175,18 @@ class Client:
         if self._closed:
             raise ServerUnavailable("the client is closed")
 
-    def _connect(self) -> None:
+    def _connect(self, deadline: float | None = None) -> None:
+        deadline = time.monotonic() + self.timeout if deadline is None else deadline
         try:
-            sock = socket.create_connection((self.host, self.port), timeout=self.timeout)
+            sock = socket.create_connection((self.host, self.port),
+                                            timeout=self._remaining(deadline))
         except OSError as exc:
             raise ServerUnavailable(f"cannot connect to the compute server at "
                                     f"{self.host}:{self.port}: {exc}") from None
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._sock = sock
         reply = self._call(Message("HELLO", next(self._ids), {"client": "robolang"}), {"HELLO"},
-                           self.timeout)
+                           deadline)
         if reply.params.get("server") != "robolang":
             self._drop()
             raise P.protocol_error(P.E_BAD_HEADER, "the peer is not a robolang compute server")
@@ -199,27 +201,32 @@ class Client:
                 pass
 
     def _call_reconnecting(self, build, expected: set[str], timeout: float, reinit=True):
-        """:meth:`_call`, reconnecting once if the connection was found closed."""
+        """:meth:`_call`, reconnecting once if the connection was found closed.
+
+        One deadline, ``timeout`` from now, covers the whole call including the retry.
+        """
+        deadline = time.monotonic() + timeout
         if self._sock is None:
-            self._reconnect(reinit)
-            return self._call(build(next(self._ids)), expected, timeout)
+            self._reconnect(reinit, deadline)
+            return self._call(build(next(self._ids)), expected, deadline)
         try:
-            return self._call(build(next(self._ids)), expected, timeout)
+            return self._call(build(next(self._ids)), expected, deadline)
         except _ConnectionLost:
             if not self.reconnect:
                 raise
-        self._reconnect(reinit)
-        return self._call(build(next(self._ids)), expected, timeout)
+        self._reconnect(reinit, deadline)
+        return self._call(build(next(self._ids)), expected, deadline)
 
-    def _reconnect(self, reinit: bool) -> None:
+    def _reconnect(self, reinit: bool, deadline: float) -> None:
         if not self.reconnect:
             raise ServerUnavailable("the connection to the compute server is closed")
-        self._connect()
+        self._connect(min(deadline, time.monotonic() + self.timeout))
         if reinit and self.robot is not None:
-            self._call(M.init_message(self.robot, next(self._ids)), {"READY"}, self.timeout)
+            self._call(M.init_message(self.robot, next(self._ids)), {"READY"}, deadline)
 
-    def _call(self, message: Message, expected: set[str], timeout: float) -> Message:
-        """Send ``message`` and return its reply of a type in ``expected``.
+    def _call(self, message: Message, expected: set[str], deadline: float) -> Message:
+        """Send ``message`` and return its reply of a type in ``expected`` by ``deadline``
+        (a ``time.monotonic()`` value).
 
         ERROR replies are raised as their exception; on a transport failure or a
         malformed reply the connection is dropped.
@@ -235,7 +242,6 @@ class Client:
         if isinstance(limit, int) and payload > limit:
             raise P.protocol_error(P.E_TOO_LARGE, f"{message.type} of {payload} bytes exceeds "
                                                   f"the server's limit of {limit} bytes")
-        deadline = time.monotonic() + timeout
         try:
             self._send_all(parts, deadline)
             reply = self._receive(deadline)

@@ -86,6 +86,7 @@ class ServerProcess:
         if self.popen.poll() is None:
             self.popen.kill()
         self.popen.wait(5.0)
+        _close_pipes(self.popen)
 
     def __enter__(self):
         return self
@@ -156,8 +157,9 @@ def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
     tail: collections.deque = collections.deque(maxlen=50)
     threading.Thread(target=_drain_stdout, args=(popen.stdout, lines), daemon=True,
                      name=f"robolang-server-{popen.pid}-stdout").start()
-    threading.Thread(target=_drain_stderr, args=(popen.stderr, tail), daemon=True,
-                     name=f"robolang-server-{popen.pid}-stderr").start()
+    err_thread = threading.Thread(target=_drain_stderr, args=(popen.stderr, tail), daemon=True,
+                                  name=f"robolang-server-{popen.pid}-stderr")
+    err_thread.start()
     try:
         line = lines.get(timeout=timeout)
     except queue.Empty:
@@ -169,6 +171,7 @@ def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
         why = ("did not report its port within %g s" % timeout if line is None and handle.alive()
                else "exited without reporting its port")
         handle.stop(timeout=2.0)
+        err_thread.join(2.0)  # collect the whole of its stderr
         why += f" (exit code {popen.returncode})"
         raise ServerUnavailable(f"the compute server process {why}; its stderr:\n"
                                 f"{handle.stderr()[-2000:]}")
@@ -182,6 +185,8 @@ def _drain_stdout(stream, lines: queue.Queue):
             lines.put(raw.decode("utf-8", "replace"))
     except (OSError, ValueError):
         pass
+    finally:
+        stream.close()
     lines.put("")  # EOF: the child is gone
 
 
@@ -193,6 +198,8 @@ def _drain_stderr(stream, tail: collections.deque):
             log.debug("server: %s", text.rstrip())
     except (OSError, ValueError):
         pass
+    finally:
+        stream.close()
 
 
 @atexit.register

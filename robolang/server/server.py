@@ -134,6 +134,11 @@ class ComputeServer:
         self.address = (host, port)
         return self.address
 
+    def preload(self) -> None:
+        """Import the robot and motion layers in a worker thread, so that the first INIT
+        does not pay for them (a request arriving meanwhile waits on the import lock)."""
+        asyncio.get_running_loop().run_in_executor(self._executor, _preload)
+
     def stop(self) -> None:
         """Ask :meth:`serve_forever` to return (call from the loop's thread)."""
         if self._stopping is not None:
@@ -185,7 +190,7 @@ class ComputeServer:
             log.info("connection from %s closed", peer)
 
     async def _serve_connection(self, session: Session, reader, writer):
-        cfg, limits = self.config, self.config.request_limits
+        limits = self.config.request_limits
         while True:
             try:
                 message = await self._read_message(reader, limits)
@@ -329,6 +334,10 @@ class ComputeServer:
         return reply
 
 
+def _preload() -> None:
+    from .. import motion, robot  # noqa: F401
+
+
 def _compute(robot, message: Message):
     """Worker-thread body: decode the request and compute its trajectory."""
     from ..motion import compute
@@ -342,14 +351,15 @@ class _Closed(Exception):
 
 # ---------------------------------------------------------------------- entry points
 
-def serve(host: str = "127.0.0.1", port: int = 0, *, config: ServerConfig | None = None,
-          announce=print, watch_stdin: bool = False) -> None:
+def serve(host: str | None = None, port: int | None = None, *,
+          config: ServerConfig | None = None, announce=print, watch_stdin: bool = False) -> None:
     """Run a compute server in this thread until SIGINT/SIGTERM (or stdin EOF).
 
     Parameters
     ----------
-    host, port : str, int
-        Address to bind (loopback, free port by default); override ``config``.
+    host, port : str, int, optional
+        Address to bind; when given they override ``config`` (default: loopback
+        127.0.0.1, a free port).
     config : ServerConfig, optional
         Further settings.
     announce : callable or None
@@ -359,8 +369,16 @@ def serve(host: str = "127.0.0.1", port: int = 0, *, config: ServerConfig | None
         Stop when standard input reaches end of file (the parent process died or
         closed the pipe): how :func:`start_local_server` children die with their parent.
     """
-    config = replace(config or ServerConfig(), host=host, port=port)
-    asyncio.run(_serve_main(config, announce, watch_stdin))
+    asyncio.run(_serve_main(_with_address(config, host, port), announce, watch_stdin))
+
+
+def _with_address(config: ServerConfig | None, host, port) -> ServerConfig:
+    config = config or ServerConfig()
+    if host is not None:
+        config = replace(config, host=host)
+    if port is not None:
+        config = replace(config, port=port)
+    return config
 
 
 async def _serve_main(config: ServerConfig, announce, watch_stdin: bool) -> None:
@@ -379,6 +397,7 @@ async def _serve_main(config: ServerConfig, announce, watch_stdin: bool) -> None
     if announce is not None:
         announce(LISTENING.format(host=host, port=port))
         sys.stdout.flush()
+    server.preload()
     await server.serve_forever()
 
 
@@ -401,9 +420,9 @@ class ServerThread:
     bound address.
     """
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, *,
+    def __init__(self, host: str | None = None, port: int | None = None, *,
                  config: ServerConfig | None = None, timeout: float = 10.0):
-        self.config = replace(config or ServerConfig(), host=host, port=port)
+        self.config = _with_address(config, host, port)
         self._ready = threading.Event()
         self._loop: asyncio.AbstractEventLoop | None = None
         self._server: ComputeServer | None = None

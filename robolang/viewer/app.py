@@ -11,7 +11,9 @@ when the program stops the last frame stays visible until :meth:`Viewer.close`.
 
 from __future__ import annotations
 
+import contextlib
 import html
+import io
 import json
 import logging
 import re
@@ -99,8 +101,13 @@ class Viewer:
                  fps: float = 30.0, verbose: bool = True):
         import viser
 
+        # a browser tab that closes mid-handshake is not an error worth a traceback
+        logging.getLogger("websockets.server").setLevel(logging.CRITICAL)
+
         try:
-            self.server = viser.ViserServer(host=host, port=port, label="robolang", verbose=False)
+            with contextlib.redirect_stdout(io.StringIO()):  # viser's own banner; we print the URL
+                self.server = viser.ViserServer(host=host, port=port, label="robolang",
+                                                verbose=False)
         except OSError as exc:
             raise InputError(f"cannot start the viewer on {host}:{port}: {exc}") from exc
         self.url = f"http://{host}:{self.server.get_port()}"
@@ -120,12 +127,16 @@ class Viewer:
         self.time = 0.0          # displayed simulated time, s
         self.playing = True
         self.speed = 1.0
+        self.error_scale = 1.0
         self._dirty = {"robot", "program", "markers", "events", "report", "plots"}
         self._shown = (None, None)  # (timeline version, index) last drawn
         self._tool_xyz = np.zeros((0, 3))
         self._last_plot = 0.0
         self._last_trace = 0.0
         self._trace_shown = (None, None)
+        self._status_shown = (None, None)
+        self._last_status = 0.0
+        self._line_shown = None
         self._workspace = None
         self._build_static()
         if robot is not None:
@@ -212,6 +223,26 @@ class Viewer:
             time.sleep(0.05)
         return False
 
+    def finish(self, *, hold: bool = False) -> None:
+        """The program has stopped: keep the last frame up, then close.
+
+        With ``hold`` serve until Ctrl-C. Otherwise, if a browser is watching, let
+        playback reach the end of the run (at most the remaining run time at the
+        current speed, plus 2 s), then close; with nobody watching close at once.
+        """
+        try:
+            if hold:
+                print(f"viewer open at {self.url}; Ctrl-C to quit", flush=True)
+                self.hold()
+            elif self.client_count():
+                with self._lock:
+                    s = self.timeline.snapshot() if self.timeline else None
+                    left = 0.0 if s is None else max(s.duration - self.time, 0.0) / self.speed
+                    self.playing = True
+                self.wait_played(timeout=left + 2.0)
+        finally:
+            self.close()
+
     def hold(self, seconds: float | None = None) -> None:
         """Keep serving until Ctrl-C (``--hold``, replay), or for ``seconds``."""
         end = None if seconds is None else time.monotonic() + float(seconds)
@@ -227,10 +258,13 @@ class Viewer:
         return len(self.server.get_clients())
 
     def close(self) -> None:
-        """Stop playback and the server."""
+        """Stop playback and the server (idempotent)."""
+        if self._stop.is_set():
+            return
         self._stop.set()
         self._thread.join(timeout=2.0)
-        self.server.stop()
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server.stop()
 
     def __enter__(self):
         return self
@@ -244,12 +278,17 @@ class Viewer:
         sv.gui.configure_theme(control_layout="floating", control_width="large",
                                show_logo=False, show_share_button=False)
         sv.scene.set_up_direction("+z")
+        # fixed lighting: no environment map (it loads late and washes the colours out)
+        sv.scene.configure_environment_map(hdri=None)
+        sv.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        sv.scene.add_light_hemisphere("/light/sky", sky_color=(255, 255, 255),
+                                      ground_color=(110, 110, 120), intensity=1.4)
+        sv.scene.add_light_ambient("/light/ambient", intensity=0.5)
         sv.scene.world_axes.visible = False
         self.grid = sv.scene.add_grid("/grid", width=6.0, height=6.0, plane="xy",
                                       cell_size=0.1, section_size=1.0)
         gui = sv.gui
-        tabs = gui.add_tab_group()
-        with tabs.add_tab("Run"):
+        with gui.add_folder("Run"):
             self.status = gui.add_markdown("_waiting for a run_")
             self.btn_play = gui.add_button("Pause")
             self.btn_restart = gui.add_button("Restart")
@@ -257,17 +296,20 @@ class Viewer:
                                            initial_value=1.0, marks=(0.1, 1.0, 2.0, 5.0, 10.0))
             self.sl_time = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.001, initial_value=0.0)
             self.program_view = gui.add_html(program_html("", -1))
-        self.tab_plots = tabs.add_tab("Plots")
+        self.tab_plots = gui.add_folder("Plots", expand_by_default=False)
         with self.tab_plots:
             self.plot_holder = gui.add_markdown("_no samples yet_")
             self.plots: dict[str, object] = {}
-        with tabs.add_tab("Scene"):
+        with gui.add_folder("Scene", expand_by_default=False):
             self.cb_ghost = gui.add_checkbox("Reference ghost", True)
+            self.sl_error = gui.add_slider("Ghost error ×", min=1.0, max=100.0, step=1.0,
+                                           initial_value=1.0, marks=(1.0, 10.0, 50.0, 100.0),
+                                           hint="draw the reference at actual + k·(reference − actual)")
             self.cb_trace = gui.add_checkbox("Tool path", True)
             self.cb_markers = gui.add_checkbox("Targets and via points", True)
             self.cb_workspace = gui.add_checkbox("Workspace limits", False)
             self.events_view = gui.add_markdown("")
-        with tabs.add_tab("Report"):
+        with gui.add_folder("Report", expand_by_default=False):
             self.report_view = gui.add_markdown(report_markdown({}))
 
         @self.btn_play.on_click
@@ -293,8 +335,18 @@ class Viewer:
                 with self._lock:
                     self.time = float(self.sl_time.value)
 
+        @self.sl_error.on_update
+        def _(_):
+            with self._lock:
+                self.error_scale = float(self.sl_error.value)
+                self._shown = (None, None)
+
         for cb in (self.cb_ghost, self.cb_trace, self.cb_markers, self.cb_workspace):
-            cb.on_update(lambda _: self._dirty.add("visibility"))
+            cb.on_update(lambda _: self._mark("visibility"))
+
+    def _mark(self, flag: str) -> None:
+        with self._lock:
+            self._dirty.add(flag)
 
     def _set_robot(self, robot) -> None:
         """(Re)build the robot nodes for ``robot`` (called under the lock)."""
@@ -320,13 +372,11 @@ class Viewer:
         self.grid = sc.add_grid("/grid", width=2.0 * np.ceil(s), height=2.0 * np.ceil(s),
                                 plane="xy", cell_size=0.1, section_size=0.5)
         centre = robot.fkine_all(q0)[:, :3, 3].mean(axis=0)
+        eye = centre + s * np.array([0.6, -0.85, 0.38])  # front right, slightly above
         cam = self.server.initial_camera
-        cam.look_at = tuple(centre)
-        cam.position = tuple(centre + s * np.array([0.75, -1.05, 0.45]))
-        cam.up = (0.0, 0.0, 1.0)
+        cam.look_at, cam.position, cam.up = tuple(centre), tuple(eye), (0.0, 0.0, 1.0)
         for client in self.server.get_clients().values():
-            client.camera.look_at = tuple(centre)
-            client.camera.position = tuple(centre + s * np.array([0.75, -1.05, 0.45]))
+            client.camera.look_at, client.camera.position = tuple(centre), tuple(eye)
         self._shown = (None, None)
         self._dirty |= {"robot", "visibility", "trace"}
 
@@ -363,27 +413,33 @@ class Viewer:
         if force or self._shown != (self.timeline.version, i):
             with self.server.atomic():
                 self.actual.set_state(s.q[i], s.grip[i])
-                self.reference.set_state(s.q_ref[i], s.grip[i])
-            self._update_status(s, i)
+                k = self.error_scale  # the ghost at q + k·(q_ref − q): k = 1 is the reference
+                self.reference.set_state(s.q[i] + k * (s.q_ref[i] - s.q[i]), s.grip[i])
             self._shown = (self.timeline.version, i)
+        if self._status_shown != self._shown and (force or time.monotonic() - self._last_status > 0.1):
+            self._update_status(s, i)
+            self._status_shown = self._shown
         if self._trace_shown != self._shown and (force or time.monotonic() - self._last_trace > 0.1):
             self._update_trace(s, i)
             self._trace_shown = self._shown
         return i
 
     def _update_status(self, s: Samples, i: int) -> None:
+        self._last_status = time.monotonic()
         grip = "closed" if s.grip[i] >= 0.5 else "open"
         err = np.abs(self.robot.limit_coords(s.q_ref[i]) - self.robot.limit_coords(s.q[i])).max()
         state = "finished" if self.finished else "running"
         self.status.content = (
-            f"**{html.escape(self.name or 'run')}** ({state}) — t = {s.t[i]:.3f} s of "
+            f"**{html.escape(self.name or 'live')}** ({state}) — t = {s.t[i]:.3f} s of "
             f"{s.duration:.3f} s  \nline {int(s.line[i])} · gripper **{grip}** · "
             f"max tracking error {np.rad2deg(err):.3f}°")
         if self.sl_time.max != max(s.duration, 1e-3):
             self.sl_time.max = max(s.duration, 1e-3)
         self.sl_time.value = float(round(s.t[i], 3))
         self.btn_play.label = "Pause" if self.playing else "Play"
-        self.program_view.content = program_html(self.program, int(s.line[i]))
+        if self._line_shown != int(s.line[i]):
+            self.program_view.content = program_html(self.program, int(s.line[i]))
+            self._line_shown = int(s.line[i])
 
     def _update_trace(self, s: Samples, i: int) -> None:
         self._last_trace = time.monotonic()
@@ -421,6 +477,8 @@ class Viewer:
             self.report_view.content = report_markdown(self.report)
         if "program" in d:
             self.program_view.content = program_html(self.program, -1)
+            self._line_shown = None
+            self._status_shown = (None, None)
         if "plots" in d or "robot" in d:
             self._draw_plots(s)
         elif not self.finished and time.monotonic() - self._last_plot > 1.0 and len(s.t):

@@ -2,7 +2,8 @@
 
 robolang/cli.py registers the sub-command with :func:`add_view_arguments` and
 calls :func:`run_view`; ``robolang run --view`` and the REPL's ``VIEW`` use
-:class:`robolang.viewer.Viewer` as a Controller observer instead.
+:class:`robolang.viewer.Viewer` as a Controller observer instead (``Viewer(port=…)``,
+then ``viewer.finish(hold=…)`` after the run).
 """
 
 from __future__ import annotations
@@ -10,16 +11,6 @@ from __future__ import annotations
 import argparse
 
 from ..errors import InputError
-
-
-def add_viewer_options(parser: argparse.ArgumentParser) -> None:
-    """``--host``, ``--port`` and ``--hold`` (shared by ``view`` and ``run --view``)."""
-    parser.add_argument("--host", default="127.0.0.1",
-                        help="interface the viewer binds (default 127.0.0.1, this machine only)")
-    parser.add_argument("--port", type=int, default=8080,
-                        help="viewer port (default 8080; the next free one if taken; 0 any)")
-    parser.add_argument("--hold", action="store_true",
-                        help="keep the viewer open after the run until Ctrl-C")
 
 
 def add_view_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,6 +25,7 @@ def add_view_arguments(parser: argparse.ArgumentParser) -> None:
                         help="viewer port (default 8080; the next free one if taken; 0 any)")
     parser.add_argument("--seconds", type=float, default=None,
                         help="serve this long and exit (default: until Ctrl-C)")
+    parser.set_defaults(func=run_view)
 
 
 def run_view(args: argparse.Namespace) -> int:

@@ -18,19 +18,22 @@ from . import geometry as geo
 
 #: Colour and opacity of the translucent reference ghost.
 GHOST_COLOR = (70, 140, 255)
-GHOST_OPACITY = 0.28
+GHOST_OPACITY = 0.35
+#: The ghost's parts are this much smaller than the robot's, so that a ghost that
+#: coincides with the robot (perfect tracking) hides inside it instead of z-fighting.
+GHOST_SHRINK = 0.94
 
 
-def _add_part(scene, name: str, part: geo.Part, color, opacity):
+def _add_part(scene, name: str, part: geo.Part, color, opacity, shrink: float = 1.0):
     T = part.pose
+    size = tuple(shrink * v for v in part.size)
     kw = dict(color=color, opacity=opacity, wxyz=geo.quat_wxyz(T[:3, :3]), position=T[:3, 3],
               cast_shadow=False, receive_shadow=False)
     if part.kind == "box":
-        return scene.add_box(name, dimensions=tuple(part.size), **kw)
+        return scene.add_box(name, dimensions=size, **kw)
     if part.kind == "cylinder":
-        return scene.add_cylinder(name, radius=part.size[0], height=part.size[1],
-                                  radial_segments=24, **kw)
-    return scene.add_icosphere(name, radius=part.size[0], **kw)
+        return scene.add_cylinder(name, radius=size[0], height=size[1], radial_segments=24, **kw)
+    return scene.add_icosphere(name, radius=size[0], **kw)
 
 
 class RobotView:
@@ -56,10 +59,11 @@ class RobotView:
                        for k in range(robot.n + 2)]
         color = (lambda p: GHOST_COLOR) if ghost else (lambda p: geo.COLORS[p.role])
         opacity = GHOST_OPACITY if ghost else None
+        shrink = GHOST_SHRINK if ghost else 1.0
         self.part_nodes = {p.name: _add_part(scene, f"{prefix}/frame{p.frame}/{p.name}", p,
-                                             color(p), opacity) for p in self.parts}
-        self.linkage_nodes = {p.name: _add_part(scene, f"{prefix}/{p.name}", p, color(p), opacity)
-                              for p in self.linkages}
+                                             color(p), opacity, shrink) for p in self.parts}
+        self.linkage_nodes = {p.name: _add_part(scene, f"{prefix}/{p.name}", p, color(p),
+                                                opacity, shrink) for p in self.linkages}
         self._movable = [p for p in self.parts if np.any(p.open_shift)]
         self.q = None
 

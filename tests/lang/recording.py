@@ -46,7 +46,7 @@ class RecordingMachine:
         target = self._target(target)
         d = math.dist(self.pos[:3], target[:3])
         if d / t > self.max_speed:
-            raise MotionRefused("joint 1 velocity too high", kind="velocity", joint="q1",
+            raise MotionRefused("speed too high", kind="velocity", joint="q1",
                                 value=d / t, limit=self.max_speed,
                                 min_time=d / self.max_speed)
         self.calls.append((name, target, t))

@@ -128,7 +128,7 @@ RUNTIME = [
      "?OUT OF REACH IN 10: target (5000, 0, 1000) mm is outside the workspace\n"
      "    10 JPOS 5000 0 1000 0 0 1"),
     ("10 JPOS 700 0 1500 0 0 0.1\n",
-     "?TOO FAST IN 10: joint 1 velocity too high (joint q1, 5000 against the limit 2000); "
+     "?TOO FAST IN 10: speed too high (joint q1, 5000 against the limit 2000); "
      "the shortest time that passes is 0.25 s\n    10 JPOS 700 0 1500 0 0 0.1"),
 ]
 
@@ -152,8 +152,24 @@ def test_machine_limit_refusal_keeps_joint_value_limit():
         run("10 IPRETRAJ\n20 JPOS 700 0 1000 0 0 2\n", m)
     err = e.value
     assert err.headline == ("?LIMIT IN 20: upper arm (a3) would reach 47.2 deg, the limit is "
-                            "40.0 deg (joint elbow, at t = 1.25 s)")
+                            "40.0 deg")
     assert err.cause.joint == "elbow" and err.cause.limit == 40.0
+
+
+def test_bare_refusal_gets_the_figures_and_tacc_is_time_too_short():
+    m = RecordingMachine(fail_on={"jpos": MotionRefused(
+        "joint limit", kind="position", joint="elbow", value=47.2, limit=40.0, time=1.25)})
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 JPOS 700 0 1000 0 0 2\n", m)
+    assert e.value.headline == ("?LIMIT IN 10: joint limit (joint elbow, 47.2 against the "
+                                "limit 40, at t = 1.25 s)")
+    m = RecordingMachine(fail_on={"jpos": MotionRefused(
+        "tacc 0.200 s is too long for segment 1 of 0.050 s", kind="tacc", limit=0.0125,
+        min_time=0.8)})
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 JPOS 700 0 1000 0 0 0.05\n", m)
+    assert e.value.headline == ("?TIME TOO SHORT IN 10: tacc 0.200 s is too long for segment 1 "
+                                "of 0.050 s; the shortest time that passes is 0.80 s")
 
 
 def test_server_unavailable_at_ipretraj():

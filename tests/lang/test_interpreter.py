@@ -113,13 +113,14 @@ def test_gosub_depth_bounded():
     assert e.value.code == "GOSUB TOO DEEP"
 
 
-def test_motions_before_ipretraj_give_one_notice():
-    res, m, _, _ = run("10 JPOS 700 0 1000 0 0 2\n20 JPOS 710 0 1000 0 0 2\n30 IPRETRAJ\n"
-                       "40 JPOS 720 0 1000 0 0 2\n50 QPRETRAJ\n60 JPOS 700 0 1000 0 0 2\n")
+def test_motions_before_ipretraj_pass_through_and_repeats_are_noticed():
+    # the trapezoid before IPRETRAJ is the machine's business (its own notice)
+    res, m, _, _ = run("10 JPOS 700 0 1000 0 0 2\n20 QPRETRAJ\n30 IPRETRAJ\n40 IPRETRAJ\n"
+                       "50 JPOS 720 0 1000 0 0 2\n60 QPRETRAJ\n")
     assert res.status == "end"
-    assert len(m.notices) == 2
-    assert m.notices[0].startswith("line 10: JPOS without IPRETRAJ")
-    assert m.notices[1].startswith("line 60: JPOS without IPRETRAJ")
+    assert [c[0] for c in m.calls] == ["jpos", "ipretraj", "jpos", "qpretraj"]
+    assert m.notices == ["line 20: QPRETRAJ without IPRETRAJ does nothing",
+                         "line 40: IPRETRAJ again; the generator is already running"]
 
 
 def test_via_rules():
@@ -129,14 +130,59 @@ def test_via_rules():
     assert res.status == "end"
     assert [c[0] for c in m.calls] == ["ipretraj", "jvia", "tacc", "here", "jvia", "jpos",
                                        "qpretraj"]
+    # JVIA points are consumed by any joint-space move: JPOS, JANG, HOME
+    for pos in ("JPOS 700 0 1000 0 0 1", "JANG 0 0 0 0 0 1", "HOME", "HOME 2"):
+        res, m, _, _ = run(f"10 JVIA 700 0 1000 0 0 1\n20 {pos}\n30 END\n")
+        assert res.status == "end", pos
     for bad, code in [("GRIP CLOSE", "PENDING VIA"), ("WAIT 1", "PENDING VIA"),
-                      ("JANG 0 0 0 0 0 1", "VIA MISMATCH"), ("HOME", "VIA MISMATCH"),
                       ("CVIA 700 0 1000 0 0 1", "VIA MISMATCH"), ("END", "PENDING VIA"),
-                      ("STOP", "PENDING VIA"),
+                      ("CPOS 700 0 1000 0 0 1", "VIA MISMATCH"), ("STOP", "PENDING VIA"),
+                      ("IPRETRAJ", "PENDING VIA"), ("QPRETRAJ", "PENDING VIA"),
                       ("CCIRC 700 0 1000 0 0 710 0 1000 0 0 1", "VIA MISMATCH")]:
         with pytest.raises(ProgramRuntimeError) as e:
             run(f"10 JVIA 700 0 1000 0 0 1\n20 {bad}\n30 JPOS 700 0 1000 0 0 1\n")
         assert e.value.code == code and e.value.lineno == 20, bad
+    for bad in ("JPOS 700 0 1000 0 0 1", "JANG 0 0 0 0 0 1", "HOME", "JVIA 1 2 3 4 5 6"):
+        with pytest.raises(ProgramRuntimeError) as e:
+            run(f"10 CVIA 700 0 1000 0 0 1\n20 {bad}\n")
+        assert e.value.code == "VIA MISMATCH" and e.value.lineno == 20, bad
+
+
+def test_via_error_discards_machine_vias_and_sets_line():
+    class M(RecordingMachine):
+        line = -1
+
+        def __init__(self):
+            super().__init__()
+            self.discarded = 0
+            self.lines = []
+
+        def discard_vias(self):
+            self.discarded += 1
+            return 1
+
+        def jvia(self, target, t):
+            self.lines.append(self.line)
+            super().jvia(target, t)
+
+    m = M()
+    res, _, _, _ = run("10 X = 1\n20 JVIA 700 0 1000 0 0 1\n30 CPOS 700 0 900 0 0 1\n"
+                       "40 JPOS 700 0 1000 0 0 1\n", m, collect_errors=True)
+    assert [p.code for p in res.problems] == ["VIA MISMATCH"]
+    assert m.discarded == 1 and m.lines == [20] and m.line == 40
+    # after the mismatch the JPOS at 40 has no via points left
+    assert [c[0] for c in m.calls] == ["jvia", "jpos"]
+
+
+def test_interrupted_motion_is_a_break_and_cont_reruns_it():
+    from robolang.errors import Interrupted
+    m = RecordingMachine(fail_on={"jpos": Interrupted("stop requested", time=0.4)})
+    interp, _, out = make('10 PRINT "a"\n20 JPOS 700 0 1100 0 0 1\n30 PRINT "b"\n', m)
+    res = interp.run()
+    assert res.status == "break" and res.lineno == 20 and interp.can_continue
+    res = interp.cont()
+    assert res.status == "end" and "".join(out) == "a\nb\n"
+    assert [c[0] for c in m.calls] == ["jpos"]
 
 
 def test_here_grip_wait_home_jang_ccirc_tacc():
@@ -158,6 +204,16 @@ def test_here_grip_wait_home_jang_ccirc_tacc():
                             (700.0, 200.0, 1000.0, 0.0, 0.0), 3.0)]
 
 
+def test_here_rounds_to_hundredths():
+    class M(RecordingMachine):
+        def here(self):
+            return (800.00812, 1.25e-14, 999.9241, 0.00984, -3e-23)
+
+    _, _, out, interp = run("10 HERE X Y Z A B : PRINT X; \" \"; Y; \" \"; Z; \" \"; A; \" \"; B\n",
+                            M())
+    assert out == "800.01 0 999.92 0.01 0\n"
+
+
 def test_expressions_as_motion_arguments():
     _, m, _, _ = run("10 R = 100 : FOR A = 0 TO 90 STEP 90\n"
                      "20 JPOS 700 + R * COS(A) R * SIN(A) 1000 0 -78 1\n30 NEXT\n")
@@ -174,6 +230,20 @@ def test_stop_and_cont():
     with pytest.raises(ProgramRuntimeError) as e:
         interp.cont()
     assert e.value.code == "CAN'T CONTINUE"
+
+
+def test_immediate_statements_after_stop_keep_cont():
+    interp, m, out = make('10 X = 1\n20 STOP\n30 PRINT X * 10\n')
+    interp.run()
+    interp.execute("PRINT X")
+    interp.execute("X = 5")
+    assert interp.can_continue
+    assert interp.cont().status == "end"
+    assert "".join(out) == "1\n50\n"
+    # an immediate GOTO into the program replaces the stopped position
+    interp.run()
+    interp.execute("GOTO 30")
+    assert not interp.can_continue
 
 
 def test_break_request_and_cont():

@@ -166,3 +166,16 @@ def test_dh_bounds_cover_the_abb_box(irb6):
     lo, hi = irb6.dh_bounds()
     q = random_q(irb6, np.random.default_rng(4), 1000)
     assert np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12)
+
+
+def test_limit_rates_are_abb_rates(irb6):
+    """Speed limits apply to ABB axis rates: the rate map is the derivative of dh_to_abb."""
+    rng = np.random.default_rng(5)
+    q = random_q(irb6, rng, 20)
+    qd = rng.normal(size=q.shape)
+    h = 1e-6
+    fd = (dh_to_abb(q + h * qd) - dh_to_abb(q - h * qd)) / (2 * h)
+    assert np.allclose(irb6.limit_rates(qd), fd, atol=1e-8)
+    puma = load("puma560")
+    assert np.array_equal(puma.limit_rates(qd[:, :5].repeat(2, axis=1)[:, :6]),
+                          qd[:, :5].repeat(2, axis=1)[:, :6])

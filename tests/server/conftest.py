@@ -19,9 +19,22 @@ def server():
     assert proc.stop() == 0  # a clean stop
 
 
+_open_sockets = []
+
+
+@pytest.fixture(autouse=True)
+def _close_raw_sockets():
+    """Close every socket a test opened with :func:`connect`."""
+    yield
+    while _open_sockets:
+        _open_sockets.pop().close()
+
+
 def connect(server, timeout=5.0) -> socket.socket:
+    """A raw TCP connection to ``server`` (closed after the test)."""
     s = socket.create_connection((server.host, server.port), timeout=timeout)
     s.settimeout(timeout)
+    _open_sockets.append(s)
     return s
 
 

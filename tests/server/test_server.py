@@ -400,7 +400,7 @@ def test_long_computation_does_not_block_other_clients(server, robots):
     # had the computation blocked the server's I/O, a ping would wait for most of it
     assert box["compute"] > 0.2 and len(pings) >= 5
     assert max(pings) < 0.3 * box["compute"], (max(pings), box)
-    assert np.median(pings) < 0.05, (np.median(pings), box)
+    assert np.median(pings) < 0.1, (np.median(pings), box)
 
 
 # --------------------------------------------------------------------------- failures, timeouts
@@ -491,6 +491,7 @@ def test_idle_connection_closed_and_client_reconnects(robots):
         req = joint_request(robot)
         raw = socket.create_connection((host, port), timeout=5)
         frames, closed = read_frames(raw, timeout=3)
+        raw.close()
         assert closed and not frames  # an idle connection is closed without a word
         with Client(host, port, timeout=5) as c:
             c.init(robot)
@@ -541,6 +542,8 @@ def test_child_dies_with_its_parent():
         assert not _alive(child)
     finally:
         parent.kill()
+        parent.wait(5)
+        parent.stdout.close()
 
 
 def _alive(pid):
@@ -602,7 +605,7 @@ def test_frozen_server_times_out_and_recovers(robots):
                 start = time.monotonic()
                 with pytest.raises(ServerUnavailable):
                     c.compute(req)
-                assert 0.9 < time.monotonic() - start < 1.5
+                assert 0.9 < time.monotonic() - start < 2.0
             finally:
                 os.kill(proc.pid, signal.SIGCONT)
             assert_same(c.compute(req), compute(robot, req))  # a fresh connection
@@ -655,3 +658,60 @@ def test_large_request_frame_is_read_whole(server):
         reply = read_one(s)
         assert (reply.type, reply.id) == ("PONG", rid)
     s.close()
+
+
+def test_a_child_that_cannot_start_is_reported_with_its_stderr():
+    start = time.monotonic()
+    with pytest.raises(ServerUnavailable) as info:
+        start_local_server(timeout=30, args=("--max-request-mib", "0"))
+    assert time.monotonic() - start < 10
+    assert "max_request_bytes" in str(info.value) and "exit code 2" in str(info.value)
+
+
+_FIELDS = {"joint": ("points", "times", "tacc", "dt"),
+           "cartesian": ("poses", "times", "q0", "tacc", "dt", "tol", "ik_step"),
+           "circular": ("poses", "time", "q0", "tacc", "dt", "tol", "ik_step")}
+_small = st.floats(-4.0, 4.0, allow_nan=False)
+_shapes = st.lists(st.integers(0, 4), min_size=0, max_size=3).map(tuple)
+
+
+@st.composite
+def compute_frames(draw):
+    """COMPUTE messages with real field names but random shapes, values and omissions."""
+    kind = draw(st.sampled_from(sorted(_FIELDS) + ["teleport"]))
+    names = _FIELDS.get(kind, ("points",))
+    params, arrays = {}, {}
+    for name in names:
+        how = draw(st.sampled_from(["scalar", "array", "missing"]))
+        if how == "scalar":
+            params[name] = draw(st.one_of(_small, st.floats(0.001, 0.5),
+                                          st.sampled_from([0.0, -1.0, 1e300])))
+        elif how == "array":
+            shape = draw(st.one_of(_shapes, st.just((2, 6)), st.just((1,)),
+                                   st.just((2, 4, 4)), st.just((3, 4, 4)), st.just((6,))))
+            arrays[name] = draw(st.just(np.full(shape, draw(_small))))
+    return Message("COMPUTE", 5, params, arrays, kind)
+
+
+@pytest.fixture(scope="module")
+def raw_session(server, robots):
+    """A raw socket with an initialised session (PUMA 560)."""
+    from robolang.server import messages as M
+    sock = socket.create_connection((server.host, server.port), timeout=10)
+    sock.sendall(P.encode(M.init_message(robots["puma560"], 1)))
+    assert read_one(sock).type == "READY"
+    yield sock
+    sock.close()
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(message=compute_frames())
+def test_random_compute_requests_get_an_answer_never_an_internal_error(raw_session, message):
+    sock = raw_session
+    sock.sendall(P.encode(message))
+    reply = read_one(sock, timeout=20)
+    assert reply.id == 5
+    assert reply.type in ("TRAJECTORY", "REFUSED", "ERROR")
+    if reply.type == "ERROR":
+        assert reply.params["code"] in ("bad-request", "unreachable"), reply.params

@@ -1,0 +1,141 @@
+"""Runtime benchmark (issue 4; not a test): simulation speed, cache-hit latency, server trips.
+
+    python benchmarks/bench_runtime.py [--repeat N]
+
+Measures, on the thesis program (SPEC §1) at a 1 kHz servo rate:
+
+* simulation speed: simulated seconds per wall-clock second of the servo + plant loop
+  (and of the whole program, server round trips and recording included);
+* integration accuracy of the plant against its substep count (tool-path difference to 8
+  substeps, mm) with the speed of each;
+* cache-hit latency: a hit in memory and a hit from the disk directory (fresh cache object);
+* server round trip: the two thesis motions computed by a real server process.
+
+Prints a Markdown table (best of ``--repeat`` runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from robolang.control import Controller, TrajectoryCache, cache_key  # noqa: E402
+from robolang.control.experiments import run_thesis, thesis_robot  # noqa: E402
+from robolang.server import start_local_server  # noqa: E402
+
+
+def bench_thesis(robot, server, repeat, substeps=2):
+    best = None
+    for _ in range(repeat):
+        c = Controller(robot, server=server, substeps=substeps)
+        t0 = time.perf_counter()
+        rep = run_thesis(c, settle=0.0)["program"]
+        wall = time.perf_counter() - t0
+        rec = c.recording()
+        c.close()
+        row = (rep["simulated_time_s"], rep["servo_wall_s"], wall, rec, rep["servo_cpu_s"])
+        if best is None or row[1] < best[1]:
+            best = row
+    return best
+
+
+def bench_cache(robot, server, repeat):
+    c = Controller(robot, server=server)
+    run_thesis(c, settle=0.0)
+    c.close()
+    cache = c.cache
+    keys = list(cache._mem)
+    with tempfile.TemporaryDirectory() as d:
+        disk = TrajectoryCache(d)
+        for k in keys:
+            disk.put(k, cache._mem[k])
+        mem_t, disk_t, key_t = [], [], []
+        for _ in range(repeat * 20):
+            t0 = time.perf_counter()
+            cache.get(keys[0])
+            mem_t.append(time.perf_counter() - t0)
+            fresh = TrajectoryCache(d)
+            t0 = time.perf_counter()
+            fresh.get(keys[1])
+            disk_t.append(time.perf_counter() - t0)
+        from robolang.motion import JointRequest
+        req = JointRequest(np.zeros((3, 5)), np.array([2.0, 3.0]))
+        fp = robot.fingerprint()
+        for _ in range(repeat * 20):
+            t0 = time.perf_counter()
+            cache_key(robot, req, fingerprint=fp)
+            key_t.append(time.perf_counter() - t0)
+    return min(mem_t), min(disk_t), min(key_t)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+    import os
+    load0 = os.getloadavg()
+    robot = thesis_robot()
+    proc, host, port = start_local_server(timeout=30)
+    server = f"{host}:{port}"
+    try:
+        rows = []
+        sim, servo, wall, rec, cpu = bench_thesis(robot, server, args.repeat)
+        rows.append(("thesis program, servo + plant loop (2 substeps)",
+                     f"{sim / servo:.0f}× real time",
+                     f"{sim:.1f} s simulated in {servo:.3f} s wall, {cpu:.3f} s CPU "
+                     f"({sim / cpu:.0f}×); {servo / (sim / 0.001) * 1e6:.1f} µs per servo step"))
+        rows.append(("thesis program, whole run (server, check, recording)",
+                     f"{sim / wall:.0f}× real time", f"{wall:.3f} s wall"))
+        ref = None
+        paths = {}
+        for sub in (8, 4, 2, 1):
+            s, sv, _, r, _ = bench_thesis(robot, server, 1 if sub == 8 else args.repeat, sub)
+            paths[sub] = (robot.fkine(r.q)[:, :3, 3], s / sv)
+        ref = paths[8][0]
+        for sub in (1, 2, 4):
+            diff = np.max(np.linalg.norm(paths[sub][0] - ref, axis=1)) * 1000.0
+            rows.append((f"plant with {sub} substep{'s' if sub > 1 else ''} vs 8",
+                         f"{paths[sub][1]:.0f}× real time",
+                         f"tool path differs by at most {diff:.4f} mm"))
+        mem, disk, key = bench_cache(robot, server, args.repeat)
+        rows.append(("cache hit, memory (key + lookup)", f"{(mem + key) * 1e6:.1f} µs",
+                     f"key {key * 1e6:.1f} µs (SHA-256 of fingerprint + request), "
+                     f"lookup {mem * 1e6:.1f} µs"))
+        rows.append(("cache hit, disk (fresh cache, 5 s trajectory .npz)",
+                     f"{disk * 1e3:.2f} ms", ""))
+        c = Controller(robot, server=server)
+        c.ipretraj()
+        trips = []
+        from robolang.motion import JointRequest
+        q0 = robot.home()
+        q1 = c._ik((794.20, 4.76, 718.94, 5.97, -78.21), q0)
+        for _ in range(args.repeat * 3):
+            req = JointRequest(np.stack([q0, q1]), np.array([10.0]))
+            t0 = time.perf_counter()
+            c.precompute.client.compute(req)
+            trips.append(time.perf_counter() - t0)
+        c.close()
+        rows.append(("server round trip, 10 s joint trajectory (10 001 samples)",
+                     f"{min(trips) * 1e3:.1f} ms", f"median {statistics.median(trips) * 1e3:.1f} ms"))
+    finally:
+        proc.stop()
+    import os
+    print(f"machine: {os.cpu_count()} cores, load average before/after "
+          f"{load0[0]:.1f}/{os.getloadavg()[0]:.1f}\n")
+    print("| measurement | result | detail |")
+    print("|---|---|---|")
+    for r in rows:
+        print(f"| {r[0]} | {r[1]} | {r[2]} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

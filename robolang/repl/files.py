@@ -1,0 +1,87 @@
+"""Program files for LOAD and SAVE: bounded reads, atomic writes."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from ..errors import InputError
+
+#: largest program file LOAD reads (bytes)
+MAX_PROGRAM_BYTES = 4 * 1024 * 1024
+#: the extension SAVE and LOAD add to a name without one
+EXTENSION = ".rob"
+
+
+def program_path(name: str) -> Path:
+    """The path a LOAD/SAVE name means: ``~`` expanded, ``.rob`` added when the name has
+    no extension."""
+    if not name or not name.strip():
+        raise InputError('a file name is needed, e.g. SAVE "pick.rob"')
+    path = Path(os.path.expanduser(name.strip()))
+    if not path.suffix:
+        path = path.with_suffix(EXTENSION)
+    return path
+
+
+def read_program(path: Path) -> str:
+    """The text of a program file; :class:`InputError` when it is missing, a directory,
+    too large or not UTF-8."""
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise InputError(f"no file {str(path)!r}") from None
+    except OSError as exc:
+        raise InputError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    if path.is_dir():
+        raise InputError(f"{str(path)!r} is a directory, not a program file")
+    if size > MAX_PROGRAM_BYTES:
+        raise InputError(f"{str(path)!r} is {size} bytes; a program file may have at most "
+                         f"{MAX_PROGRAM_BYTES}")
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{str(path)!r} is not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise InputError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so that the file is either the old one or the whole new
+    one, never a half-written program: a temporary file in the same directory, flushed
+    and fsync'ed, then :func:`os.replace` (atomic on POSIX and Windows). The temporary
+    file is removed when anything fails; an existing file keeps its permission bits."""
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError(f"cannot save to {str(path)!r}: no directory {str(directory)!r}")
+    if path.is_dir():
+        raise InputError(f"cannot save to {str(path)!r}: it is a directory")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise InputError(f"cannot save to {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        try:
+            os.chmod(tmp, path.stat().st_mode & 0o7777)
+        except FileNotFoundError:
+            os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        if isinstance(exc, OSError):
+            raise InputError(f"cannot save to {str(path)!r}: {exc.strerror or exc}") from None
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -1,0 +1,458 @@
+"""The REPL's engine, independent of the terminal: one program, one interpreter, one robot.
+
+:class:`Repl` takes one typed line at a time (:meth:`Repl.handle`):
+
+* ``30 JPOS ...`` stores or replaces line 30; ``30`` alone deletes it;
+* a command (LIST RUN CONT NEW LOAD SAVE RENUM DELETE TRON TROFF STATUS HELP VIEW
+  BYE EXIT) acts on the program or the session;
+* anything else runs at once (immediate mode) on the same interpreter, so variables
+  persist and ``JPOS 800 0 1000 5 -78 2`` moves the robot now.
+
+A break request (:meth:`Repl.request_break`, which the terminal front end calls on
+Ctrl-C) stops a running program between two setpoints; the robot holds its position and
+``BREAK IN 40`` is printed; CONT resumes. No error loses the program or the robot state:
+every error is printed and the session goes on.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import threading
+from contextlib import contextmanager
+from typing import Callable, Optional
+
+from ..errors import InputError, ProgramError, RobolangError
+from ..lang import Interpreter, Program, ProgramRuntimeError, parse, parse_line
+from ..lang import ast as A
+from .files import program_path, read_program, write_atomic
+from .help import COMMANDS, Help
+from .machine import build_controller
+
+_COMMAND = re.compile(r"^\s*([A-Za-z]+)\b(.*)$", re.DOTALL)
+
+
+class Repl:
+    """The interactive robot monitor's state and commands.
+
+    Parameters
+    ----------
+    machine : object, optional
+        The controller to drive; default: the simulated IRB-6's
+        :class:`~robolang.control.Controller` built with this REPL's break request
+        as ``should_stop``.
+    write : callable(text, style), optional
+        Where all output goes; ``style`` is ``""``, ``"error"``, ``"info"`` or ``"break"``.
+        Default: ``sys.stdout``.
+    server : str, optional
+        ``HOST:PORT`` of a compute server (default: the embedded one, at IPRETRAJ).
+    realtime : bool
+        Stream setpoints at wall-clock pace.
+    viewer_factory : callable() -> viewer, optional
+        Builds the viewer for VIEW (default ``robolang.viewer.Viewer``).
+    """
+
+    def __init__(self, machine=None, *, write: Optional[Callable] = None,
+                 server: Optional[str] = None, realtime: bool = False,
+                 viewer_factory: Optional[Callable] = None):
+        self._write = write if write is not None else _stdout_write
+        self._break = threading.Event()
+        self._column = 0
+        if machine is None:
+            machine = build_controller(server=server, realtime=realtime,
+                                       should_stop=self.break_requested, output=self._note)
+        self.machine = machine
+        self.program = Program(filename="<input>")
+        self.interp = self._interpreter()
+        # immediate lines while a program is stopped run here, so that CONT survives them
+        self._side = self._interpreter()
+        self.tron = False
+        self.done = False
+        self.errors = 0
+        self.filename: Optional[str] = None
+        self.help = Help()
+        self.viewer = None
+        self._viewer_factory = viewer_factory
+        self._status: dict = {}
+        self.running = False
+        self.refresh_status()
+
+    def _interpreter(self) -> Interpreter:
+        return Interpreter(self.program, self.machine, output=self.write,
+                           notice=self._notice, trace=self._trace,
+                           should_stop=self.break_requested)
+
+    # ------------------------------------------------------------------ output
+    def write(self, text: str, style: str = "") -> None:
+        """Write ``text`` (keeps track of the column, so messages start on a new line)."""
+        if not text:
+            return
+        self._write(text, style)
+        self._column = 0 if text.endswith("\n") else self._column + len(text)
+
+    def message(self, text: str, style: str = "") -> None:
+        """Write a whole line (after a newline if the cursor is not at the line start)."""
+        if self._column:
+            self.write("\n")
+        self.write(text.rstrip("\n") + "\n", style)
+
+    def _note(self, text: str) -> None:
+        self.message(text, "info")
+
+    def _notice(self, text: str) -> None:
+        text = text.replace("line None: ", "")
+        notice = getattr(self.machine, "notice", None)
+        if notice is not None:
+            notice(text)
+        else:
+            self.message(f"note: {text}", "info")
+
+    def _trace(self, event) -> None:
+        if not self.tron or event.kind != "stmt" or event.lineno is None:
+            return
+        line = self.program.get(event.lineno)
+        first = line is not None and line.stmts and event.text == A.format_stmt(line.stmts[0])
+        if first or event.lineno != getattr(self, "_traced", None):
+            self.write(f"[{event.lineno}]")
+        self._traced = event.lineno
+
+    def error(self, exc: BaseException) -> None:
+        self.errors += 1
+        text = str(exc)
+        if isinstance(exc, ProgramError) or text.startswith("?"):
+            self.message(text, "error")
+        else:
+            self.message(f"?{text}", "error")
+
+    # ------------------------------------------------------------------ break requests
+    def request_break(self) -> None:
+        """Ask the running program to stop (Ctrl-C); safe from a signal handler or thread."""
+        self._break.set()
+
+    def break_requested(self) -> bool:
+        return self._break.is_set()
+
+    @contextmanager
+    def sigint_breaks(self):
+        """While running: SIGINT (Ctrl-C in a terminal) requests a break instead of
+        raising KeyboardInterrupt (only in the main thread; elsewhere a no-op)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = signal.getsignal(signal.SIGINT)
+        signal.signal(signal.SIGINT, lambda signum, frame: self.request_break())
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+    # ------------------------------------------------------------------ the loop body
+    def handle(self, text: str) -> None:
+        """Take one typed line. Never raises for a user's mistake (it is printed)."""
+        text = text.rstrip("\r\n")
+        if not text.strip():
+            return
+        try:
+            self._dispatch(text)
+        except RobolangError as exc:
+            self.error(exc)
+        except Exception as exc:  # a bug below us must not end the session
+            self.error(InputError(f"INTERNAL ERROR: {type(exc).__name__}: {exc} "
+                                  f"(please report it; the program and robot are kept)"))
+        finally:
+            if self._column:
+                self.write("\n")
+            self.refresh_status()
+
+    def _dispatch(self, text: str) -> None:
+        m = _COMMAND.match(text)
+        if m:
+            word, rest = m.group(1).upper(), m.group(2)
+            if word in COMMANDS and not rest.lstrip().startswith("="):
+                getattr(self, "cmd_" + word.lower())(rest.strip())
+                return
+        if text.lstrip()[:1].isdigit():
+            self._store(text)
+            return
+        self._immediate(text)
+
+    def _store(self, text: str) -> None:
+        line = parse_line(text)
+        if line.number is None:  # e.g. ".5 ..." — a number that is no line number
+            self._immediate(text)
+            return
+        self.program.set_line(line)
+
+    def _immediate(self, text: str) -> None:
+        line = parse_line(text)
+        if self.interp.can_continue and not _jumps(line.stmts):
+            side = self._side
+            side.variables = self.interp.variables
+            side.generator = self.interp.generator
+            try:
+                self._run(lambda: side.execute(line), immediate=True)
+            finally:
+                self.interp.generator = side.generator
+        else:
+            self._run(lambda: self.interp.execute(line), immediate=True)
+
+    # ------------------------------------------------------------------ running
+    def _run(self, go: Callable, immediate: bool = False) -> None:
+        self._break.clear()
+        self._traced = None
+        self.running = True
+        try:
+            with self.sigint_breaks():
+                result = go()
+        except ProgramRuntimeError as exc:
+            self.error(exc)
+            return
+        finally:
+            self.running = False
+            self._break.clear()
+        if result.status == "break":
+            where = f" IN {result.lineno}" if result.lineno is not None else ""
+            self.message(f"BREAK{where}", "break")
+        elif result.status == "stop" and not immediate:
+            self.message(f"STOP IN {result.lineno}", "break")
+
+    # ------------------------------------------------------------------ commands
+    def cmd_list(self, arg: str) -> None:
+        lo, hi = _range(arg, "LIST")
+        text = self.program.list(lo, hi)
+        if text:
+            self.write(text + "\n")
+
+    def cmd_run(self, arg: str) -> None:
+        if arg.startswith('"') or (arg and not arg.isdigit()):
+            self.cmd_load(arg)
+            arg = ""
+        start = _number(arg, "RUN") if arg else None
+        self._run(lambda: self.interp.run(start))
+
+    def cmd_cont(self, arg: str) -> None:
+        _no_args(arg, "CONT")
+        self._run(self.interp.cont)
+
+    def cmd_new(self, arg: str) -> None:
+        _no_args(arg, "NEW")
+        self.program.clear()
+        self.interp.variables = {}
+        self.filename = None
+
+    def cmd_load(self, arg: str) -> None:
+        path = program_path(_filename(arg, "LOAD"))
+        loaded = parse(read_program(path), filename=str(path))
+        self.program.clear()
+        for line in loaded.lines:
+            self.program.set_line(line)
+        self.program.filename = str(path)
+        self.filename = str(path)
+        self.message(f"loaded {len(loaded)} lines from {path}", "info")
+
+    def cmd_save(self, arg: str) -> None:
+        name = _filename(arg, "SAVE") if arg else self.filename
+        if name is None:
+            raise InputError('SAVE needs a file name, e.g. SAVE "pick.rob"')
+        path = program_path(name)
+        write_atomic(path, self.program.text())
+        self.filename = str(path)
+        self.message(f"saved {len(self.program)} lines to {path}", "info")
+
+    def cmd_renum(self, arg: str) -> None:
+        nums = [p for p in re.split(r"[\s,]+", arg) if p] if arg else []
+        if len(nums) > 2:
+            raise InputError(f"RENUM takes [start[,step]], got {arg!r}")
+        start = _number(nums[0], "RENUM") if nums else 10
+        step = _number(nums[1], "RENUM") if len(nums) > 1 else 10
+        try:
+            self.program.renum(start, step)
+        except ValueError as exc:
+            raise InputError(str(exc)) from None
+
+    def cmd_delete(self, arg: str) -> None:
+        if not arg:
+            raise InputError("DELETE needs a line or a range, e.g. DELETE 30 or DELETE 30-50 "
+                             "(NEW deletes everything)")
+        lo, hi = _range(arg, "DELETE")
+        lo = 0 if lo is None else lo
+        hi = 1 << 30 if hi is None else hi
+        self.program.delete(lo, hi)
+
+    def cmd_tron(self, arg: str) -> None:
+        _no_args(arg, "TRON")
+        self.tron = True
+
+    def cmd_troff(self, arg: str) -> None:
+        _no_args(arg, "TROFF")
+        self.tron = False
+
+    def cmd_status(self, arg: str) -> None:
+        _no_args(arg, "STATUS")
+        self.refresh_status()
+        self.write(format_status(self._status, self) + "\n")
+
+    def cmd_help(self, arg: str) -> None:
+        self.write((self.help.topic(arg) if arg else self.help.overview()) + "\n")
+
+    def cmd_view(self, arg: str) -> None:
+        _no_args(arg, "VIEW")
+        if self.viewer is not None:
+            self.message(f"viewer: {self.viewer.url}", "info")
+            return
+        machine = self.machine
+        recorder = getattr(machine, "recorder", None)
+        robot = getattr(machine, "robot", None)
+        if recorder is None or robot is None:
+            raise InputError("viewer not available: the controller has no live feed")
+        factory = self._viewer_factory
+        if factory is None:
+            try:
+                from ..viewer import Viewer
+            except ImportError as exc:
+                raise InputError(f"viewer not available ({exc})") from None
+
+            def factory():
+                return Viewer(port=8080, verbose=False)
+
+        viewer = factory()
+        viewer.on_start(robot, self.program.text())
+        recorder.observers.append(viewer)
+        self.viewer = viewer
+        self.message(f"viewer: {viewer.url}  (open it in a browser; motions show live)",
+                     "info")
+
+    def cmd_bye(self, arg: str) -> None:
+        self.done = True
+
+    cmd_exit = cmd_bye
+
+    # ------------------------------------------------------------------ status
+    def refresh_status(self) -> None:
+        try:
+            self._status = dict(self.machine.status())
+        except Exception as exc:  # the toolbar must never break the session
+            self._status = {"controller": f"status unavailable ({exc})"}
+
+    def toolbar(self) -> str:
+        """One line: server link, robot state and simulated time."""
+        s = self._status
+        if "controller" in s:
+            return f" controller {s['controller']}"
+        state = "running" if self.running else (
+            "stopped (CONT)" if self.interp.can_continue else "idle")
+        parts = [f"server {s.get('server', '?')}", f"robot {state}",
+                 f"gripper {s.get('gripper', '?')}"]
+        if "target" in s:
+            parts.append("at " + " ".join(f"{v:.1f}" for v in s["target"]))
+        if "time_s" in s:
+            parts.append(f"t = {s['time_s']:.3f} s")
+        if self.tron:
+            parts.append("TRON")
+        return " " + " │ ".join(parts)
+
+    def close(self) -> None:
+        """Shut the controller (and the embedded server) and the viewer down."""
+        for obj in (self.machine, self.viewer):
+            close = getattr(obj, "close", None)
+            if close is not None:
+                try:
+                    close()
+                except Exception:
+                    pass
+
+
+def _stdout_write(text: str, style: str = "") -> None:
+    import sys
+
+    sys.stdout.write(text)
+    sys.stdout.flush()
+
+
+def _jumps(stmts) -> bool:
+    for s in stmts:
+        if isinstance(s, (A.Goto, A.Gosub)) or (isinstance(s, A.If) and s.target is not None):
+            return True
+        if isinstance(s, A.Simple) and s.op == "RETURN":
+            return True
+        if isinstance(s, A.If) and _jumps(s.body):
+            return True
+    return False
+
+
+def _number(text: str, what: str) -> int:
+    text = text.strip()
+    if not text.isdigit():
+        raise InputError(f"{what} takes line numbers (whole numbers), got {text!r}")
+    return int(text)
+
+
+def _range(arg: str, what: str) -> tuple:
+    """``""`` → (None, None); ``"30"`` → (30, 30); ``"20-40"``, ``"-40"``, ``"20-"``."""
+    arg = arg.replace(" ", "")
+    if not arg:
+        return None, None
+    if "-" not in arg:
+        n = _number(arg, what)
+        return n, n
+    lo, _, hi = arg.partition("-")
+    return (_number(lo, what) if lo else None), (_number(hi, what) if hi else None)
+
+
+def _no_args(arg: str, what: str) -> None:
+    if arg:
+        raise InputError(f"{what} takes no arguments, got {arg!r}")
+
+
+def _filename(arg: str, what: str) -> str:
+    arg = arg.strip()
+    if arg.startswith('"'):
+        if len(arg) < 2 or not arg.endswith('"'):
+            raise InputError(f'{what} "file": the file name\'s quote is not closed')
+        arg = arg[1:-1]
+    if not arg:
+        raise InputError(f'{what} needs a file name, e.g. {what} "pick.rob"')
+    return arg
+
+
+def format_status(s: dict, repl: Optional[Repl] = None) -> str:
+    """STATUS text from ``Controller.status()`` (unknown keys are listed as they are)."""
+    if "controller" in s:
+        return f"controller  {s['controller']}"
+    out = []
+    names = ("q1", "q2", "q3", "q4", "q5")
+
+    def joints(v):
+        return "  ".join(f"{n} {x:9.3f}" for n, x in zip(names, v))
+
+    shown = set()
+    if "q_abb_deg" in s:
+        out.append("joints ABB  " + joints(s["q_abb_deg"]) + "  deg")
+        shown.add("q_abb_deg")
+    if "q_dh_deg" in s:
+        out.append("joints DH   " + joints(s["q_dh_deg"]) + "  deg")
+        shown.add("q_dh_deg")
+    if "tool_mm" in s:
+        out.append("tool        x {:.2f}  y {:.2f}  z {:.2f}  mm".format(*s["tool_mm"]))
+        shown.add("tool_mm")
+    if "target" in s:
+        t = s["target"]
+        out.append("target      " + " ".join(f"{v:.2f}" for v in t) + "  (x y z mm, t4 t5 deg; "
+                   "HERE reads it)")
+        shown.add("target")
+    labels = [("gripper", "gripper", ""), ("server", "server", ""),
+              ("cache_entries", "cache", " entries"), ("cache_disk_entries", "cache disk", " entries"),
+              ("pending_vias", "pending via", ""), ("tacc_s", "TACC", " s"),
+              ("time_s", "sim time", " s")]
+    for key, label, unit in labels:
+        if key in s:
+            out.append(f"{label:<11} {s[key]}{unit}")
+            shown.add(key)
+    for key, value in s.items():
+        if key not in shown:
+            out.append(f"{key:<11} {value}")
+    if repl is not None:
+        state = "stopped, CONT resumes" if repl.interp.can_continue else "no program stopped"
+        out.append(f"{'program':<11} {len(repl.program)} lines, {state}"
+                   + (", TRON" if repl.tron else ""))
+    return "\n".join(out)

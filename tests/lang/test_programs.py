@@ -1,0 +1,72 @@
+"""The programs in programs/: they parse, run on the recording machine, and every target
+they reach lies inside the IRB-6's workspace and joint limits (closed-form IK)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robolang.lang import Interpreter, parse
+from tests.lang.recording import RecordingMachine
+from tests.lang.test_parser import THESIS
+
+DIR = Path(__file__).parents[2] / "programs"
+PROGRAMS = sorted(DIR.glob("*.rob"))
+FAILING = {"fails_check.rob"}
+
+
+def test_enough_programs_and_thesis_unchanged():
+    assert len(PROGRAMS) >= 9
+    assert (DIR / "thesis.rob").read_text() == THESIS
+
+
+def run(path):
+    m = RecordingMachine(reach=1300.0)
+    out = []
+    interp = Interpreter(parse(path.read_text(), path.name), m, output=out.append,
+                         collect_errors=True, max_steps=100_000)
+    return interp.run(), m, "".join(out), interp
+
+
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
+def test_program_runs(path):
+    result, m, out, interp = run(path)
+    if path.name in FAILING:
+        codes = [p.code for p in result.problems]
+        assert codes == ["OUT OF REACH", "TOO FAST", "VIA MISMATCH"]
+    else:
+        assert result.problems == [], [str(p) for p in result.problems]
+        assert result.status in ("end", "stop")
+        assert interp.unreached_motions() == []
+
+
+def targets(m):
+    """Cartesian targets (x y z t4 t5) and JANG angles the program sent."""
+    cart, joints = [], []
+    for c in m.calls:
+        if c[0] in ("jpos", "jvia", "cpos", "cvia"):
+            cart.append(c[1])
+        elif c[0] == "ccirc":
+            cart += [c[1], c[2]]
+        elif c[0] == "jang":
+            joints.append(c[1])
+    return cart, joints
+
+
+@pytest.mark.parametrize("path", [p for p in PROGRAMS if p.name not in FAILING],
+                         ids=lambda p: p.name)
+def test_targets_inside_irb6_workspace(path):
+    robot_mod = pytest.importorskip("robolang.robot")
+    from robolang.robot import irb6
+
+    robot = robot_mod.load("irb6")
+    _, m, _, _ = run(path)
+    cart, joints = targets(m)
+    lo, hi = irb6.QLIM_ABB_DEG
+    margin = 2.0  # degrees inside every limit
+    for t in cart:
+        T = robot.target_to_pose(np.array(t[:3]) / 1000.0, np.radians(t[3]), np.radians(t[4]))
+        a = np.degrees(irb6.dh_to_abb(robot.ikine(T)))
+        assert np.all(a >= lo + margin) and np.all(a <= hi - margin), (t, a)
+    for q in joints:
+        assert np.all(np.array(q) >= lo + margin) and np.all(np.array(q) <= hi - margin), q

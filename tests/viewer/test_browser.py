@@ -1,0 +1,131 @@
+"""Real-browser tests: headless Chromium renders the viewer; the robot's pixels are where it stands.
+
+Chromium (Debian's ``chromium``; ``.ci/install-chromium.sh`` installs it) is driven through
+the DevTools protocol in real time. The viewer's own camera report (viser clients send
+their camera pose, field of view and image size) lets the test project points of the
+robot into the screenshot and require ABB-orange pixels there.
+"""
+
+import io
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from robolang.robot import load
+from robolang.viewer import Viewer
+from robolang.viewer import geometry as geo
+
+from .browser import CameraSpy, chromium, orange_mask, orange_near, project
+from .synth import synth_recording
+
+pytestmark = pytest.mark.skipif(chromium() is None,
+                                reason="needs Debian's chromium (.ci/install-chromium.sh)")
+
+PROGRAM = """10 IPRETRAJ
+20 JVIA 928.58 0.00 1122.93 5.97 -78.21 2.0
+30 JPOS 794.20 4.76 718.94 5.97 -78.21 3.0
+40 QPRETRAJ
+50 STOP
+"""
+
+
+def _img(png: bytes) -> np.ndarray:
+    import imageio.v3 as iio
+    return iio.imread(io.BytesIO(png))[..., :3].astype(int)
+
+
+def _until(cond, timeout, step=0.1):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = cond()
+        if value:
+            return value
+        time.sleep(step)
+    return cond()
+
+
+def _shot_showing(browser, spy, points, timeout=25.0, save=None):
+    """Screenshots until every world point (N, 3) projects onto orange; returns the last frame."""
+    assert _until(lambda: spy.camera is not None, timeout), "the client never reported its camera"
+    end = time.monotonic() + timeout
+    while True:
+        img = _img(browser.screenshot(save))
+        with spy.lock:
+            cam = dict(spy.camera)
+        uv = project(cam, points)
+        hit = orange_near(orange_mask(img), uv)
+        if hit.all() or time.monotonic() > end:
+            return img, uv, hit
+        time.sleep(0.3)
+
+
+def test_replay_renders_the_robot_where_it_stands(tmp_path):
+    from .cdp import Browser
+
+    robot = load("irb6")
+    rec = synth_recording(robot, duration=1.0)
+    with Viewer(port=0, verbose=False) as viewer:
+        spy = CameraSpy(viewer.server)
+        viewer.load(rec)
+        i = viewer.show_time(0.6)
+        F = robot.fkine_all(rec.q[i])
+        # the orange links: column, lower arm, upper arm (mid-points) and the parallelogram rod
+        body = [(k, (p0 + p1) / 2) for k, p0, p1 in geo.link_segments(robot)][:3]
+        pts = np.array([F[k, :3, :3] @ p + F[k, :3, 3] for k, p in body]
+                       + [geo.linkage_poses(robot, F[None])["rod"][0, :3, 3]])
+        with Browser(chromium(), viewer.url) as tab1, Browser(chromium(), viewer.url) as tab2:
+            assert _until(lambda: viewer.client_count() == 2, 20), "two tabs did not both connect"
+            img, uv, hit = _shot_showing(tab1, spy, pts, save=str(tmp_path / "replay.png"))
+        assert spy.connected >= 2
+        assert hit.all(), f"no robot colour at projected points {uv[~hit]} (see {tmp_path})"
+        mask = orange_mask(img)
+        assert 1500 < mask.sum() < 0.25 * mask.size   # a robot, not an orange screen
+        # background far from the robot is not orange
+        H, W = mask.shape
+        lo = np.clip(uv.min(axis=0) - 150, 0, [W, H]).astype(int)
+        assert not mask[:, : lo[0]].any() and not mask[H - 40:, :].any()
+        assert viewer.client_count() == 0 or _until(lambda: viewer.client_count() == 0, 10)
+
+
+def test_running_program_in_the_browser_and_closing_it_does_not_stop_the_program(tmp_path):
+    from robolang.control import Controller
+    from robolang.lang import Interpreter, parse
+
+    from .cdp import Browser
+
+    with Viewer(port=0, verbose=False) as viewer:
+        spy = CameraSpy(viewer.server)
+        controller = Controller(realtime=True, observers=[viewer], name="browser-test",
+                                program=PROGRAM)
+        outcome = {}
+
+        def run():
+            try:
+                outcome["result"] = Interpreter(parse(PROGRAM, "browser.rob"), controller).run()
+            except BaseException as exc:  # reported below
+                outcome["error"] = exc
+            finally:
+                controller.close()
+
+        program = threading.Thread(target=run, daemon=True)
+        program.start()
+        column = np.array([[0.0, 0.0, 0.3], [0.0, 0.0, 0.5]])  # on the waist axis: any pose
+        with Browser(chromium(), viewer.url) as tab:
+            assert _until(lambda: viewer.client_count() == 1, 20), "the browser did not connect"
+            img, uv, hit = _shot_showing(tab, spy, column, save=str(tmp_path / "live.png"))
+            running = program.is_alive()
+            samples = len(viewer.timeline.snapshot().t)
+        assert hit.all(), f"no robot colour on the column at {uv} (see {tmp_path})"
+        assert orange_mask(img).sum() > 1500
+        assert running and samples > 0, "the screenshot should catch the program running"
+        program.join(timeout=40)  # the browser is gone; the program goes on to its end
+        assert not program.is_alive()
+        assert "error" not in outcome, outcome.get("error")
+        rec = controller.recording()
+        assert viewer.finished and len(viewer.timeline.snapshot().t) == len(rec.t)
+        # the last frame stays: the viewer shows the recording's final pose
+        viewer.show_time(rec.t[-1])
+        np.testing.assert_allclose(viewer.actual.frames[-1].position,
+                                   controller.robot.fkine(rec.q[-1])[:3, 3], atol=1e-6)
