@@ -33,18 +33,20 @@ from robolang.server import start_local_server  # noqa: E402
 
 
 def bench_thesis(robot, server, repeat, substeps=2):
-    best = None
+    """Best of ``repeat`` runs, each measure on its own: (sim, servo wall, run wall, rec, cpu)."""
+    servo = wall = cpu = float("inf")
+    sim = rec = None
     for _ in range(repeat):
         c = Controller(robot, server=server, substeps=substeps)
         t0 = time.perf_counter()
         rep = run_thesis(c, settle=0.0)["program"]
-        wall = time.perf_counter() - t0
+        wall = min(wall, time.perf_counter() - t0)
         rec = c.recording()
         c.close()
-        row = (rep["simulated_time_s"], rep["servo_wall_s"], wall, rec, rep["servo_cpu_s"])
-        if best is None or row[1] < best[1]:
-            best = row
-    return best
+        sim = rep["simulated_time_s"]
+        servo = min(servo, rep["servo_wall_s"])
+        cpu = min(cpu, rep["servo_cpu_s"])
+    return sim, servo, wall, rec, cpu
 
 
 def bench_cache(robot, server, repeat):
@@ -78,7 +80,7 @@ def bench_cache(robot, server, repeat):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
     import os
     load0 = os.getloadavg()

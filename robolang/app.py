@@ -50,8 +50,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--realtime", action="store_true", help="pace the robot to wall-clock time")
     p.add_argument("--no-torque-ff", action="store_true",
                    help="servo with velocity feedforward only (no precomputed torque)")
-    p.add_argument("--plant", choices=PLANTS, default="payload",
-                   help="the simulated robot vs the controller's model (default: payload)")
+    p.add_argument("--plant", choices=PLANTS, default="masses",
+                   help="the simulated robot against the controller's model: link masses "
+                        "+10 %% (default), a 3 kg payload, both, or exactly the model")
     p.add_argument("--save", metavar="RUN_FILE",
                    help="save the run (trajectories, events, report) for `robolang view`")
     p.add_argument("--view", action="store_true", help="show the run in the browser viewer")

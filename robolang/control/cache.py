@@ -67,12 +67,17 @@ class TrajectoryCache:
         Where entries persist (created on first write); None keeps them in memory only.
     max_memory : int
         Entries kept in memory (least recently used dropped first).
+    max_bytes : int
+        Array bytes kept in memory (128 MiB; a 10 s trajectory with poses is ~1.5 MB).
+        The directory is not bounded (``clear`` empties it).
     """
 
-    def __init__(self, directory=None, *, max_memory: int = 256):
+    def __init__(self, directory=None, *, max_memory: int = 256, max_bytes: int = 128 << 20):
         self.directory = None if directory is None else Path(directory)
         self.max_memory = int(max_memory)
+        self.max_bytes = int(max_bytes)
         self._mem: OrderedDict[str, Trajectory] = OrderedDict()
+        self._bytes = 0
         self.hits = 0
         self.misses = 0
         self.bad_files = 0
@@ -114,6 +119,7 @@ class TrajectoryCache:
     def clear(self) -> int:
         """Forget every entry, in memory and on disk; return the number of files removed."""
         self._mem.clear()
+        self._bytes = 0
         return 0 if self.directory is None else clear_cache_dir(self.directory)
 
     def disk_entries(self) -> int:
@@ -124,10 +130,15 @@ class TrajectoryCache:
 
     # ------------------------------------------------------------------ internals
     def _remember(self, key: str, traj: Trajectory) -> None:
+        old = self._mem.pop(key, None)
+        if old is not None:
+            self._bytes -= _nbytes(old)
         self._mem[key] = traj
-        self._mem.move_to_end(key)
-        while len(self._mem) > self.max_memory:
-            self._mem.popitem(last=False)
+        self._bytes += _nbytes(traj)
+        while len(self._mem) > 1 and (len(self._mem) > self.max_memory
+                                      or self._bytes > self.max_bytes):
+            _, dropped = self._mem.popitem(last=False)
+            self._bytes -= _nbytes(dropped)
 
     def _write(self, key: str, traj: Trajectory) -> None:
         final = self.path(key)
@@ -171,6 +182,10 @@ class TrajectoryCache:
         except Exception:  # any unreadable file is a miss; the next put replaces it
             self.bad_files += 1
             return None
+
+
+def _nbytes(traj: Trajectory) -> int:
+    return sum(getattr(traj, f).nbytes for f in _FIELDS if getattr(traj, f) is not None)
 
 
 def clear_cache_dir(directory) -> int:

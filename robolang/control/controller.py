@@ -126,7 +126,7 @@ class Controller:
         self._q_end = q0.copy()                              # reference at rest
         self._noticed_trapezoid = False
         self._motions: list[dict] = []
-        self._stats: list[tuple] = []       # (q_ref, q, tau, saturated) of every motion
+        self._stats: list[tuple] = []       # (e, e_tool, tau, saturated) of every motion
         self._servo_wall = 0.0
         self._servo_cpu = 0.0
         self._closed = False
@@ -286,9 +286,9 @@ class Controller:
         """The run report: every motion and the program totals (JSON-able)."""
         if self._stats:
             cols = list(zip(*self._stats))
-            total = stretch_stats(self.robot, *(np.concatenate(c) for c in cols))
+            total = stretch_stats(self.robot.n, *(np.concatenate(c) for c in cols))
         else:
-            total = stretch_stats(self.robot, np.zeros((0, self.robot.n)), None, None, None)
+            total = stretch_stats(self.robot.n, None, None, None, None)
         sim = self._step * self.dt
         total.update({
             "motions": len(self._motions),
@@ -329,6 +329,10 @@ class Controller:
         self._event("notice", text)
         if self._output is not None:
             self._output(f"note: {text}")
+
+    def record_event(self, kind: str, text: str) -> None:
+        """Record an event of the program (e.g. ``"print"`` for PRINT output) at this time and line."""
+        self._event(str(kind), str(text))
 
     def discard_vias(self) -> int:
         """Forget pending via points (the interpreter calls it after a VIA MISMATCH)."""
@@ -451,8 +455,11 @@ class Controller:
         tau_ff = traj.tau[:m] if self.torque_ff else np.zeros_like(q_ref)
         run = self._stream(q_ref, qd_ref, tau_ff, poll=True)
         done = len(run.q)
-        info.update(stretch_stats(self.robot, q_ref[:done], run.q, run.tau, run.saturated))
-        self._stats.append((q_ref[:done], run.q, run.tau, run.saturated))
+        p_ref = None if traj.T is None else traj.T[:done, :3, 3]
+        e = q_ref[:done] - run.q
+        et = tool_error(self.robot, q_ref[:done], run.q, p_ref)
+        info.update(stretch_stats(self.robot.n, e, et, run.tau, run.saturated))
+        self._stats.append((e, et, run.tau, run.saturated))
         if run.stopped is not None:
             info["interrupted"] = True
             self._motions.append(info)

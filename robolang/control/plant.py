@@ -25,8 +25,6 @@ step, the same numbers on every run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
 
@@ -116,21 +114,6 @@ def _rebuild(model, dyn: np.ndarray):
     robot = from_arrays(meta, arrays)
     robot.name = f"{model.name} plant"
     return robot
-
-
-@dataclass
-class PlantState:
-    """Joint positions and velocities of the plant, (n,) each (views into one (2n,) array)."""
-
-    x: np.ndarray
-
-    @property
-    def q(self) -> np.ndarray:
-        return self.x[: self.x.size // 2]
-
-    @property
-    def qd(self) -> np.ndarray:
-        return self.x[self.x.size // 2:]
 
 
 class Plant:

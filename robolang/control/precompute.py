@@ -237,9 +237,13 @@ def _segment_times(request) -> np.ndarray:
 def trapezoid_path(robot, points, times, *, dt: float) -> tuple[Trajectory, list[str]]:
     """Point-to-point trapezoids through ``points (k+1, n)`` with segment ``times (k,)``.
 
-    Each segment uses :func:`robolang.motion.trapezoid` with its given time; a segment
-    too short for the robot's speed/acceleration limits takes its shortest time instead
-    (a note says so). The segments are joined end to start (the shared sample once).
+    Each segment is :func:`robolang.motion.trapezoid` (one path coordinate σ for all
+    joints) with its given time; a segment too short for the limits takes its shortest
+    time instead (a note says so). The limits hold both on the DH joint rates and on
+    ``robot.limit_rates`` (the IRB-6's ABB axis rates, which its motors limit): the
+    profile's ``σ̇_max = min_j min(v_j/|Δ_j|, v_j/|LΔ_j|)`` (likewise ``σ̈_max``) is handed to
+    the trapezoid as per-joint limits ``σ̇_max·|Δ_j|``. The segments are joined end to start
+    (the shared sample once), so the robot stops at every point.
 
     Returns
     -------
@@ -247,19 +251,17 @@ def trapezoid_path(robot, points, times, *, dt: float) -> tuple[Trajectory, list
     notes : list of str
     """
     points = np.asarray(points, dtype=float)
-    # a hair inside the limits, so that the check's strict comparison passes the samples
-    # that the profile puts exactly on them
-    qd_max, qdd_max = robot.qd_max * (1 - 1e-9), robot.qdd_max * (1 - 1e-9)
     notes: list[str] = []
     parts = []
     t0 = 0.0
     for i in range(points.shape[0] - 1):
         T = float(times[i]) if i < len(times) else None
+        qd_lim, qdd_lim = _segment_limits(robot, points[i + 1] - points[i])
         try:
-            seg = trapezoid(points[i], points[i + 1], qd_max=qd_max, qdd_max=qdd_max, dt=dt,
+            seg = trapezoid(points[i], points[i + 1], qd_max=qd_lim, qdd_max=qdd_lim, dt=dt,
                             time=T)
         except MotionRefused as exc:
-            seg = trapezoid(points[i], points[i + 1], qd_max=qd_max, qdd_max=qdd_max, dt=dt,
+            seg = trapezoid(points[i], points[i + 1], qd_max=qd_lim, qdd_max=qdd_lim, dt=dt,
                             time=exc.min_time)
             notes.append(f"segment {i + 1} takes {seg.duration:.3f} s instead of {T:.3f} s "
                          f"(the trapezoid's limits)")
@@ -268,6 +270,28 @@ def trapezoid_path(robot, points, times, *, dt: float) -> tuple[Trajectory, list
         t0 += seg.duration
     t, q, qd, qdd = (np.concatenate(c) for c in zip(*parts))
     return Trajectory(t, q, qd, qdd), notes
+
+
+def _segment_limits(robot, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-joint speed/acceleration limits for the trapezoid of one straight joint move.
+
+    A hair (1e-9) inside the limits, so that the check's strict comparison passes the
+    samples the profile puts exactly on them.
+    """
+    rates = getattr(robot, "limit_rates", None)
+    d_dh = np.abs(delta)
+    d_lim = np.abs(np.asarray(rates(delta), dtype=float)) if rates is not None else d_dh
+    out = []
+    for lim in (robot.qd_max, robot.qdd_max):
+        with np.errstate(divide="ignore"):
+            s = min(np.min(np.where(d_dh > 0, lim / d_dh, np.inf)),
+                    np.min(np.where(d_lim > 0, lim / d_lim, np.inf)))
+        if not np.isfinite(s):                       # nothing moves
+            out.append(np.asarray(lim, dtype=float))
+            continue
+        s *= 1.0 - 1e-9
+        out.append(np.where(d_dh > 0, s * d_dh, 1.0))
+    return out[0], out[1]
 
 
 def _validate(traj: Trajectory, request, points: np.ndarray, n: int) -> None:
@@ -284,6 +308,11 @@ def _validate(traj: Trajectory, request, points: np.ndarray, n: int) -> None:
         raise ProtocolError("the server's trajectory does not start at the requested start")
     if isinstance(request, JointRequest) and np.max(np.abs(traj.q[-1] - points[-1])) > _END_TOL:
         raise ProtocolError("the server's trajectory does not end at the requested point")
+    if not isinstance(request, JointRequest) and traj.T is not None:
+        miss = np.linalg.norm(traj.T[-1, :3, 3] - request.poses[-1][:3, 3])
+        if miss > max(10.0 * request.tol, 1e-4):
+            raise ProtocolError(f"the server's trajectory ends {miss * 1000:.3f} mm from the "
+                                f"requested end")
 
 
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "CartesianRequest",

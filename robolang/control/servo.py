@@ -18,7 +18,7 @@ discrete loop keeps ``ω·dt`` ≤ 0.15 (well inside the stability region of a 1
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -40,8 +40,8 @@ class Gains:
     Kp: np.ndarray
     Kd: np.ndarray
     Kff: np.ndarray
-    inertia: np.ndarray = field(default=None)
-    bandwidth_hz: np.ndarray = field(default=None)
+    inertia: np.ndarray | None = None
+    bandwidth_hz: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         """JSON-able form (lists of floats)."""

@@ -101,7 +101,10 @@ def trapezoid(q0, q1, *, qd_max, qdd_max, dt=0.001, time=None) -> Trajectory:
         T = 0.0 if time is None else float(time)
         t = sample_times(T, dt)
         z = np.zeros(t.size)
-        return _build(t, q0, delta, z, z, z)
+        traj = _build(t, q0, delta, z, z, z)
+        if t.size > 1:
+            traj.q[-1] = q1
+        return traj
     tri = V * V / A > 1.0
     Tmin = 2.0 * math.sqrt(1.0 / A) if tri else 1.0 / V + V / A
     if time is None:
@@ -159,7 +162,10 @@ def rectangular(q0, q1, *, qd_max, dt=0.001, time=None) -> Trajectory:
     t = sample_times(T, dt)
     if T == 0.0:
         z = np.zeros(t.size)
-        return _build(t, q0, delta, z + (0.0 if math.isinf(V) else 1.0), z, z)
+        traj = _build(t, q0, delta, z, z, z)
+        if t.size > 1:
+            traj.q[-1] = q1
+        return traj
     s = t / T
     sd = np.full(t.size, 1.0 / T)
     s[-1], sd[-1] = 1.0, 0.0

@@ -22,11 +22,25 @@ def add_repl_arguments(parser) -> None:
                              "one on the loopback interface)")
     parser.add_argument("--realtime", action="store_true",
                         help="stream setpoints at wall-clock pace (default: simulated time)")
+    parser.add_argument("--no-cache", action="store_true",
+                        help="keep computed trajectories in memory only (default: the "
+                             "persistent cache that robolang run uses)")
+    parser.add_argument("--plant", choices=_plants(), default="payload",
+                        help="the simulated robot vs the controller's model (default: "
+                             "payload, as robolang run)")
     parser.add_argument("--history", metavar="FILE", default=None,
                         help="history file (default: 'history' in the user's data directory)")
     parser.add_argument("--no-color", action="store_true",
                         help="no colours (also when the NO_COLOR variable is set)")
     parser.set_defaults(func=run_repl)
+
+
+def _plants() -> tuple:
+    try:
+        from ..control import PLANTS
+    except ImportError:
+        return ("payload",)
+    return tuple(PLANTS)
 
 
 def _address(text: str) -> str:
@@ -42,6 +56,11 @@ def _address(text: str) -> str:
     return f"{host}:{port}"
 
 
+def _machine_options(args) -> dict:
+    return dict(server=args.server, realtime=args.realtime, cache=not args.no_cache,
+                plant=args.plant)
+
+
 def run_repl(args) -> int:
     """Run the REPL: interactive on a terminal, line by line when stdin is piped.
 
@@ -52,7 +71,7 @@ def run_repl(args) -> int:
     if interactive:
         from . import ui
 
-        repl = Repl(write=ui.styled_writer(color), server=args.server, realtime=args.realtime)
+        repl = Repl(write=ui.styled_writer(color), **_machine_options(args))
         try:
             session = ui.make_prompt_session(repl, history=ui.open_history(args.history),
                                              color=color)
@@ -61,7 +80,7 @@ def run_repl(args) -> int:
             return ui.interactive(repl, session)
         finally:
             repl.close()
-    repl = Repl(server=args.server, realtime=args.realtime)
+    repl = Repl(**_machine_options(args))
     try:
         from .ui import piped
 

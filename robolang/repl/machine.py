@@ -38,6 +38,7 @@ del _name
 
 
 def build_controller(*, server: Optional[str] = None, realtime: bool = False,
+                     cache: bool = True, plant: str = "payload",
                      should_stop: Optional[Callable] = None,
                      output: Optional[Callable] = None, observers=()):
     """The simulated IRB-6's :class:`~robolang.control.Controller`, or a
@@ -49,6 +50,11 @@ def build_controller(*, server: Optional[str] = None, realtime: bool = False,
         ``HOST:PORT`` of a compute server; None starts the embedded one at IPRETRAJ.
     realtime : bool
         Stream setpoints at wall-clock pace instead of simulated time.
+    cache : bool
+        Keep computed trajectories in the user's cache directory (as ``robolang run``
+        does); False keeps them in memory only.
+    plant : str
+        The simulated robot (``robolang run --plant``; the same default).
     should_stop : callable() -> bool
         Polled by the controller before every setpoint.
     output : callable(str)
@@ -58,10 +64,13 @@ def build_controller(*, server: Optional[str] = None, realtime: bool = False,
     """
     try:
         from ..control import Controller
+        from ..control.cache import default_cache_dir
     except ImportError as exc:
         return NoMachine(f"robolang.control.Controller is missing ({exc})")
     try:
-        return Controller(server=server, realtime=realtime, should_stop=should_stop,
-                          output=output, observers=list(observers))
+        return Controller(server=server, realtime=realtime, plant=plant,
+                          cache_dir=default_cache_dir() if cache else None,
+                          should_stop=should_stop, output=output,
+                          observers=list(observers), name="repl")
     except RobolangError as exc:
         return NoMachine(str(exc))

@@ -48,19 +48,25 @@ class Repl:
         ``HOST:PORT`` of a compute server (default: the embedded one, at IPRETRAJ).
     realtime : bool
         Stream setpoints at wall-clock pace.
+    cache : bool
+        Use the persistent trajectory cache (as ``robolang run``); False: memory only.
+    plant : str
+        The simulated robot (see ``robolang run --plant``).
     viewer_factory : callable() -> viewer, optional
         Builds the viewer for VIEW (default ``robolang.viewer.Viewer``).
     """
 
     def __init__(self, machine=None, *, write: Optional[Callable] = None,
                  server: Optional[str] = None, realtime: bool = False,
+                 cache: bool = True, plant: str = "payload",
                  viewer_factory: Optional[Callable] = None):
         self._write = write if write is not None else _stdout_write
         self._break = threading.Event()
         self._column = 0
         if machine is None:
-            machine = build_controller(server=server, realtime=realtime,
-                                       should_stop=self.break_requested, output=self._note)
+            machine = build_controller(server=server, realtime=realtime, cache=cache,
+                                       plant=plant, should_stop=self.break_requested,
+                                       output=self._note)
         self.machine = machine
         self.program = Program(filename="<input>")
         self.interp = self._interpreter()

@@ -11,12 +11,14 @@ when the program stops the last frame stays visible until :meth:`Viewer.close`.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import html
 import io
 import json
 import logging
 import re
+import socket
 import threading
 import time
 
@@ -104,6 +106,7 @@ class Viewer:
         # a browser tab that closes mid-handshake is not an error worth a traceback
         logging.getLogger("websockets.server").setLevel(logging.CRITICAL)
 
+        _check_bindable(host, port)
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # viser's own banner; we print the URL
                 self.server = viser.ViserServer(host=host, port=port, label="robolang",
@@ -129,6 +132,7 @@ class Viewer:
         self.speed = 1.0
         self.error_scale = 1.0
         self._dirty = {"robot", "program", "markers", "events", "report", "plots"}
+        self._pending: collections.deque = collections.deque()  # (kind, dict) from observers
         self._shown = (None, None)  # (timeline version, index) last drawn
         self._tool_xyz = np.zeros((0, 3))
         self._last_plot = 0.0
@@ -138,6 +142,8 @@ class Viewer:
         self._last_status = 0.0
         self._line_shown = None
         self._workspace = None
+        self._markers_root = None
+        self._logged: set[str] = set()
         self._build_static()
         if robot is not None:
             self._set_robot(robot)
@@ -152,6 +158,7 @@ class Viewer:
         with self._lock:
             self._set_robot(robot)
             self.program = program_text or ""
+            self._drain()
             self.events, self.markers, self.report = [], [], {}
             self.finished = False
             self.time = 0.0
@@ -167,16 +174,19 @@ class Viewer:
         tl.append(t, q_ref, q, grip, line)
 
     def on_event(self, event: dict) -> None:
-        """Record an event ``{"t", "kind", "text", "line"}`` for the event log."""
-        with self._lock:
-            self.events.append(dict(event))
-            self._dirty.add("events")
+        """Record an event ``{"t", "kind", "text", "line"}`` for the event log (never blocks)."""
+        self._pending.append(("events", dict(event)))
 
     def on_marker(self, marker: dict) -> None:
-        """Show a ``{"kind": "target"|"via", "position": [x, y, z] m, "line"}`` marker."""
-        with self._lock:
-            self.markers.append(dict(marker))
-            self._dirty.add("markers")
+        """Show a ``{"kind": "target"|"via", "position": [x, y, z] m, "line"}`` marker (never blocks)."""
+        self._pending.append(("markers", dict(marker)))
+
+    def _drain(self) -> None:
+        """Move events and markers from the observer queue into the lists (under the lock)."""
+        while self._pending:
+            kind, item = self._pending.popleft()
+            (self.events if kind == "events" else self.markers).append(item)
+            self._dirty.add(kind)
 
     def on_finish(self, recording) -> None:
         """The run ended: take the recording's full data (torques, report)."""
@@ -193,6 +203,7 @@ class Viewer:
             self.program = recording.program or ""
             self.timeline.replace(recording.t, recording.q_ref, recording.q, recording.grip,
                                   recording.line, getattr(recording, "tau", None))
+            self._pending.clear()  # the recording has them all
             self.events = list(recording.events)
             self.markers = list(recording.markers)
             self.report = dict(recording.report)
@@ -367,6 +378,9 @@ class Viewer:
         if self._workspace is not None:
             self._workspace.remove()
             self._workspace = None
+        for plot in self.plots.values():  # their series are per joint
+            plot.remove()
+        self.plots = {}
         s = geo.robot_scale(robot)
         self.grid.remove()
         self.grid = sc.add_grid("/grid", width=2.0 * np.ceil(s), height=2.0 * np.ceil(s),
@@ -389,8 +403,11 @@ class Viewer:
                 with self._lock:
                     self._advance(now - last)
                     self._render()
-            except Exception:  # the viewer must never die (nor stop a program)
-                log.exception("viewer update failed")
+            except Exception as exc:  # the viewer must never die (nor stop a program)
+                key = f"{type(exc).__name__}: {exc}"
+                if key not in self._logged:  # once per distinct failure, not 30 times a second
+                    self._logged.add(key)
+                    log.exception("viewer update failed")
             last = now
 
     def _advance(self, wall_dt: float) -> None:
@@ -405,6 +422,7 @@ class Viewer:
         """Bring scene and GUI up to date with the run at ``self.time``; returns the sample index."""
         if self.timeline is None or self.robot is None:
             return -1
+        self._drain()
         s = self.timeline.snapshot()
         self._update_panels(s)
         if not len(s.t):
@@ -429,6 +447,9 @@ class Viewer:
         grip = "closed" if s.grip[i] >= 0.5 else "open"
         err = np.abs(self.robot.limit_coords(s.q_ref[i]) - self.robot.limit_coords(s.q[i])).max()
         state = "finished" if self.finished else "running"
+        errors = [e for e in self.events if e.get("kind") == "error"]
+        if errors:
+            state = f"stopped by an error at {float(errors[-1].get('t', 0.0)):.2f} s"
         self.status.content = (
             f"**{html.escape(self.name or 'live')}** ({state}) — t = {s.t[i]:.3f} s of "
             f"{s.duration:.3f} s  \nline {int(s.line[i])} · gripper **{grip}** · "
@@ -452,7 +473,7 @@ class Viewer:
             pts = np.repeat(self._tool_xyz[i: i + 1], 2, axis=0)
         seg = np.stack([pts[:-1], pts[1:]], axis=1)
         self.trace = self.server.scene.add_line_segments(
-            "/trace", seg.astype(np.float32), colors=TRACE_COLOR, thickness=0.006,
+            "/trace", seg.astype(np.float32), colors=TRACE_COLOR, thickness=0.01,
             visible=self.cb_trace.value)
 
     def _update_panels(self, s: Samples) -> None:
@@ -486,7 +507,10 @@ class Viewer:
 
     def _draw_markers(self) -> None:
         sc = self.server.scene
-        sc.add_frame("/markers", show_axes=False, visible=self.cb_markers.value)
+        if self._markers_root is not None:
+            self._markers_root.remove()  # with the markers of an earlier run
+        self._markers_root = sc.add_frame("/markers", show_axes=False,
+                                          visible=self.cb_markers.value)
         r = 0.6 * geo.link_radius(self.robot)
         for k, m in enumerate(self.markers):
             kind = m.get("kind", "target")
@@ -496,10 +520,9 @@ class Viewer:
 
     def _draw_workspace(self) -> None:
         if self.cb_workspace.value and self._workspace is None:
-            pts = geo.workspace_points(self.robot)
-            self._workspace = self.server.scene.add_point_cloud(
-                "/workspace", pts.astype(np.float32), colors=(120, 170, 230),
-                point_size=0.012, point_shape="circle")
+            seg = geo.workspace_outline(self.robot)
+            self._workspace = self.server.scene.add_line_segments(
+                "/workspace", seg.astype(np.float32), colors=(90, 150, 230), thickness=0.004)
         if self._workspace is not None:
             self._workspace.visible = self.cb_workspace.value
 
@@ -512,7 +535,7 @@ class Viewer:
         t = s.t[idx]
         c = self.robot.limit_coords(s.q[idx]) * factor
         e = (self.robot.limit_coords(s.q_ref[idx]) - self.robot.limit_coords(s.q[idx])) * factor
-        data = {"joints": (c, "joint coordinates"), "error": (e, "tracking error (reference − actual)")}
+        data = {"joints": (c, "joint angles"), "error": (e, "tracking error, reference − actual")}
         if s.tau is not None:
             data["torque"] = (s.tau[idx], "joint torques (N·m)")
         self.plot_holder.content = (f"{len(s.t)} samples, {s.duration:.2f} s"
@@ -530,6 +553,18 @@ class Viewer:
             with self.tab_plots:
                 self.plots[key] = self.server.gui.add_uplot(
                     arrays, series, title=title, scales={"x": {"time": False}}, aspect=1.6)
+
+
+def _check_bindable(host: str, port: int) -> None:
+    """Raise :class:`InputError` unless a TCP server can bind ``host`` (viser would hang)."""
+    if not isinstance(port, int) or not 0 <= port <= 65535:
+        raise InputError(f"viewer port must be 0 to 65535, got {port!r}")
+    try:
+        family, _, _, _, addr = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)[0]
+        with socket.socket(family, socket.SOCK_STREAM) as sock:
+            sock.bind((addr[0], 0))
+    except (OSError, UnicodeError) as exc:
+        raise InputError(f"the viewer cannot listen on {host!r}: {exc}") from None
 
 
 def recording_robot(recording):

@@ -16,7 +16,7 @@ from ..errors import InputError
 def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``robolang view``: the recording file and the viewer options."""
     parser.add_argument("run_file", metavar="RUN_FILE",
-                        help="a recording saved by `robolang run --record FILE`")
+                        help="a run saved by `robolang run --save FILE`")
     parser.add_argument("--speed", type=float, default=1.0,
                         help="playback speed, 0.1 to 10 times real time (default 1)")
     parser.add_argument("--host", default="127.0.0.1",

@@ -110,8 +110,13 @@ def segment_pose(p0, p1) -> tuple[np.ndarray, np.ndarray]:
 
 
 def robot_scale(robot) -> float:
-    """Characteristic size of a robot (m): the sum of its DH lengths and tool offset."""
-    s = float(np.sum(np.abs(robot.dh[:, 1])) + np.sum(np.abs(robot.dh[:, 3]))
+    """Characteristic size of a robot (m): its DH lengths, prismatic strokes and tool offset.
+
+    ``Σ|a_i| + Σ|d_i| + Σ_prismatic max(q_i) + |p_tool|`` — an upper bound of its reach.
+    """
+    hi = robot.dh_bounds()[1]
+    stroke = np.where((robot.sigma == 1) & np.isfinite(hi), np.abs(hi), 0.0)
+    s = float(np.sum(np.abs(robot.dh[:, 1])) + np.sum(np.abs(robot.dh[:, 3])) + stroke.sum()
               + np.linalg.norm(robot.tool[:3, 3]))
     return max(s, 0.2)
 
@@ -350,7 +355,61 @@ def workspace_points(robot, count: int = 20000, seed: int = 0) -> np.ndarray:
     span = np.where(robot.sigma == 1, 0.5 * robot_scale(robot), np.pi)
     lo = np.where(np.isfinite(lo), lo, -span)
     hi = np.where(np.isfinite(hi), hi, span)
-    q = np.random.default_rng(seed).uniform(lo, hi, size=(count, robot.n))
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(lo, hi, size=(count, robot.n))
+    # half of the samples on a face of the joint box: the workspace boundary is
+    # the image of the faces (and of singular sets), so the outline gets sharp
+    face = np.arange(count) % 2 == 1
+    j = rng.integers(0, robot.n, face.sum())
+    q[np.flatnonzero(face), j] = np.where(rng.random(face.sum()) < 0.5, lo[j], hi[j])
     c = robot.limit_coords(q)
     ok = np.all((c >= robot.qlim[0] - 1e-12) & (c <= robot.qlim[1] + 1e-12), axis=1)
     return robot.fkine(q[ok])[:, :3, 3]
+
+
+def workspace_profile(robot, count: int = 40000, bins: int = 72, seed: int = 0) -> np.ndarray:
+    """Outer boundary of the reachable workspace in the arm plane, ``(K, 2)`` as ``(ρ, z)``.
+
+    The tool positions of :func:`workspace_points`, in the base frame, are mapped
+    to the half plane ``ρ = √(x² + y²)``, ``z`` (the workspace of an arm whose
+    first joint turns about the base z axis is this region swept about z). Around
+    the centroid of that region, the farthest point in each of ``bins`` angular
+    sectors is kept; in angle order they outline the region (exact for a region
+    that is star-shaped about its centroid, a close outline otherwise).
+    """
+    p = workspace_points(robot, count, seed)
+    p = (p - robot.base[:3, 3]) @ robot.base[:3, :3]       # into the base frame
+    rz = np.column_stack([np.hypot(p[:, 0], p[:, 1]), p[:, 2]])
+    c = rz.mean(axis=0)
+    d = rz - c
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    k = np.minimum(((ang + np.pi) / (2 * np.pi) * bins).astype(int), bins - 1)
+    r = np.hypot(d[:, 0], d[:, 1])
+    order = np.lexsort((-r, k))                             # by sector, farthest first
+    first = order[np.r_[True, k[order][1:] != k[order][:-1]]]
+    return rz[first]
+
+
+def workspace_outline(robot, *, meridians: int = 13, count: int = 40000) -> np.ndarray:
+    """Line segments ``(S, 2, 3)`` (world) drawing the workspace limits.
+
+    The :func:`workspace_profile` revolved to ``meridians`` azimuths across the
+    first joint's range (±π when unlimited), plus the circles swept by the
+    profile's farthest and highest points over that range.
+    """
+    prof = workspace_profile(robot, count)
+    lo, hi = robot.dh_bounds()[:, 0]
+    if robot.sigma[0] or not (np.isfinite(lo) and np.isfinite(hi)) or hi - lo >= 2 * np.pi:
+        lo, hi = -np.pi, np.pi
+    az = np.linspace(lo, hi, meridians)
+    loop = np.vstack([prof, prof[:1]])                     # closed (ρ, z) polygon
+    pts = np.stack([np.cos(az)[:, None] * loop[None, :, 0], np.sin(az)[:, None] * loop[None, :, 0],
+                    np.broadcast_to(loop[:, 1], (meridians, len(loop)))], -1)  # (A, K+1, 3)
+    segs = [np.stack([pts[:, :-1], pts[:, 1:]], 2).reshape(-1, 2, 3)]
+    arc = np.linspace(lo, hi, 90)
+    for j in (np.argmax(prof[:, 0]), np.argmax(prof[:, 1])):
+        rho, z = prof[j]
+        ring = np.column_stack([rho * np.cos(arc), rho * np.sin(arc), np.full_like(arc, z)])
+        segs.append(np.stack([ring[:-1], ring[1:]], 1))
+    local = np.concatenate(segs)
+    return local @ robot.base[:3, :3].T + robot.base[:3, 3]

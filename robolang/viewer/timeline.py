@@ -93,15 +93,21 @@ class Timeline:
     def snapshot(self) -> Samples:
         """All samples so far as one :class:`Samples` (cached until the next change)."""
         with self._lock:
-            if self._cache is None:
-                if self._chunks:
-                    cols = [np.concatenate(c) for c in zip(*self._chunks)]
-                else:
-                    cols = [np.zeros(0), np.zeros((0, self.n)), np.zeros((0, self.n)),
-                            np.zeros(0), np.zeros(0, dtype=int)]
-                tau = self._tau if self._tau is not None and len(self._tau) == len(cols[0]) else None
-                self._cache = Samples(*cols, tau=tau)
-            return self._cache
+            if self._cache is not None:
+                return self._cache
+            chunks, tau, version = list(self._chunks), self._tau, self.version
+        # concatenate outside the lock: the program's thread may append meanwhile
+        if chunks:
+            cols = [np.concatenate(c) for c in zip(*chunks)]
+        else:
+            cols = [np.zeros(0), np.zeros((0, self.n)), np.zeros((0, self.n)),
+                    np.zeros(0), np.zeros(0, dtype=int)]
+        snap = Samples(*cols, tau=tau if tau is not None and len(tau) == len(cols[0]) else None)
+        with self._lock:
+            if self.version == version:
+                self._chunks = [tuple(cols)] if chunks else []
+                self._cache = snap
+        return snap
 
 
 def decimate(x: np.ndarray, max_points: int) -> np.ndarray:

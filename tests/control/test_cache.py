@@ -117,3 +117,19 @@ def test_key_depends_on_everything_that_determines_the_trajectory(robot, v, t, w
     assert cache_key(robot, req) != cache_key(robot, changed)
     assert cache_key(robot.__class__(tcp=0.05), req) != cache_key(robot, req)
     assert os.sep not in cache_key(robot, req)
+
+
+def test_memory_is_bounded_least_recently_used_first():
+    tr = _traj()
+    size = sum(getattr(tr, f).nbytes for f in ("t", "q", "qd", "qdd"))
+    cache = TrajectoryCache(max_memory=3, max_bytes=10 * size)
+    for k in "abcd":
+        cache.put(k * 64, tr)
+    assert len(cache) == 3 and cache.get("a" * 64) is None     # the oldest went first
+    cache.get("b" * 64)                                         # b is now the most recent
+    cache.put("e" * 64, tr)
+    assert cache.get("b" * 64) is not None and cache.get("c" * 64) is None
+    small = TrajectoryCache(max_bytes=int(1.5 * size))
+    small.put("x" * 64, tr)
+    small.put("y" * 64, tr)
+    assert len(small) == 1 and small.get("y" * 64) is not None

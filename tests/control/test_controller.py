@@ -4,6 +4,7 @@ import time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from robolang.control import Controller, Recording
 from robolang.control.experiments import THESIS, run_thesis
@@ -102,6 +103,7 @@ def test_recording_roundtrip_and_observers(robot, server, tmp_path):
     c.ipretraj()
     c.grip(True)
     c.jpos(A, 3.0)
+    c.record_event("print", "HELLO")
     c.close()
     assert obs.calls[0] == "start" and obs.calls[-1] == "finish"
     assert {"samples", "motion", "target", "grip"} <= set(obs.calls)
@@ -114,6 +116,8 @@ def test_recording_roundtrip_and_observers(robot, server, tmp_path):
     for name in ("t", "q_ref", "q", "tau", "tau_ff", "grip", "line"):
         assert np.array_equal(getattr(back, name), getattr(rec, name))
     assert back.report == rec.report and back.markers == rec.markers
+    assert {"kind": "print", "text": "HELLO", "line": 20} in [
+        {k: e[k] for k in ("kind", "text", "line")} for e in back.events]
     assert back.robot().fingerprint() == robot.fingerprint()
     (tmp_path / "bad.npz").write_bytes(b"junk")
     with pytest.raises(RobolangError):
@@ -136,4 +140,39 @@ def test_status_and_report_shape(robot):
     assert s["gripper"] == "open" and s["server"] == "off"
     rep = c.report()
     assert rep["program"]["motions"] == 1 and len(rep["program"]["max_error_deg"]) == 5
+    c.close()
+
+
+def test_realtime_feeds_observers_in_chunks(robot):
+    class Count:
+        n = 0
+
+        def on_samples(self, t, q_ref, q, grip, line):
+            Count.n += 1
+            assert len(t) <= 50
+
+    c = Controller(robot, realtime=True, observers=[Count()])
+    c.wait(0.2)
+    c.close()
+    assert Count.n == 4          # 200 samples in chunks of 50 (50 ms of simulated time)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.floats(-0.8, 0.8), min_size=5, max_size=5))
+def test_language_units_roundtrip_at_the_boundary(robot, frac):
+    """A target made from ABB angles inside the limits: JPOS then here() gives it back
+    (mm, ABB degrees), and JANG of those angles ends on the same pose (check-only jumps)."""
+    from robolang.robot.irb6 import abb_to_dh
+    a = np.degrees(np.array(frac) * robot.qlim[1])          # ABB degrees, inside the box
+    q = abb_to_dh(np.radians(a))
+    if robot.singularity_margins(q)["shoulder axis"] < 0.1:
+        return
+    p = robot.fkine(q)[:3, 3] * 1000.0
+    target = (p[0], p[1], p[2], a[3], a[4])
+    c = Controller(robot, check_only=True)
+    c.jpos(target, 10.0)
+    assert np.allclose(c.here(), target, atol=1e-6)
+    c.jang(tuple(a), 10.0)
+    assert np.allclose(c.status()["q_abb_deg"], a, atol=1e-3)
+    assert np.allclose(c.here()[:3], p, atol=1e-6)
     c.close()

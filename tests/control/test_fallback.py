@@ -78,3 +78,19 @@ def test_motions_before_ipretraj_use_trapezoid_with_one_notice(robot, sink):
     assert np.min(np.max(np.abs(rec.q_ref - q_via), axis=1)) < 1e-9
     assert rep["program"]["cache_hits"] == rep["program"]["cache_misses"] == 0
     assert THESIS_END.shape == (3,)
+
+
+def test_a_wrong_answer_from_the_server_is_not_trusted(robot, server, sink):
+    """A trajectory that does not start where the robot is never reaches the cache."""
+    from dataclasses import replace
+    c = Controller(robot, server=server, output=sink)
+    try:
+        c.ipretraj()
+        real = c.precompute.client.compute
+        c.precompute.client.compute = lambda req: replace(real(req), q=real(req).q + 0.01)
+        c.jpos(T2, 3.0)
+        rep = c.report()
+    finally:
+        c.close()
+    assert rep["motions"][0]["source"] == "fallback" and len(c.cache) == 0
+    assert sink.count("does not start at the requested start") == 1

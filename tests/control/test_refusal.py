@@ -54,3 +54,28 @@ def test_bad_arguments_are_input_errors(ctl):
         ctl.jpos((float("nan"), 0, 0, 0, 0), 1.0)
     with pytest.raises(InputError):
         Controller(server="nonsense")
+
+
+def test_cartesian_path_through_the_base_axis_is_refused(ctl):
+    """Both ends reachable, the straight line between them is not: refused before moving."""
+    before = ctl.here()
+    with pytest.raises((MotionRefused, UnreachableError)) as info:
+        ctl.cpos((-794.20, 4.76, 718.94, 5.97, -78.21), 4.0)
+    assert "singularity" in str(info.value) or "reach" in str(info.value)
+    assert ctl.here() == before and len(ctl.cache) == 0
+
+
+def test_refusal_reaches_the_program_with_its_line(robot, server):
+    from robolang.lang import Interpreter, parse
+    from robolang.lang.errors import ProgramRuntimeError
+    text = ("10 IPRETRAJ\n20 JPOS 794.20 4.76 718.94 5.97 -78.21 3.0\n"
+            "30 JPOS 1500 0 1000 0 0 2\n40 QPRETRAJ\n")
+    c = Controller(robot, server=server)
+    try:
+        with pytest.raises(ProgramRuntimeError) as info:
+            Interpreter(parse(text, "reach.rob"), c, output=lambda s: None).run()
+    finally:
+        c.close()
+    msg = str(info.value)
+    assert "30" in msg and "out of reach" in msg and "mm" in msg
+    assert len(c.report()["motions"]) == 1

@@ -92,3 +92,20 @@ def test_plant_integration_is_deterministic_and_converges(robot):
         return x
     assert np.array_equal(fall(2), fall(2))
     assert np.max(np.abs(fall(2)[:5] - fall(8)[:5])) < 2e-3
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(-0.6, 0.6), min_size=15, max_size=15),
+       st.lists(st.floats(0.05, 3.0), min_size=2, max_size=2))
+def test_trapezoid_path_stops_at_every_point_within_limits(robot, v, times):
+    from robolang.control import trapezoid_path
+    pts = robot.home() + np.array(v).reshape(3, 5)
+    traj, notes = trapezoid_path(robot, pts, np.array(times), dt=0.001)
+    assert traj.duration >= sum(times) - 1e-9
+    for p in pts:                                  # passes each point exactly, at rest
+        i = int(np.argmin(np.max(np.abs(traj.q - p), axis=1)))
+        assert np.max(np.abs(traj.q[i] - p)) < 1e-12 and np.max(np.abs(traj.qd[i])) < 1e-12
+    assert np.all(np.abs(traj.qd) <= robot.qd_max) and np.all(np.abs(traj.qdd) <= robot.qdd_max)
+    abb_qd, abb_qdd = robot.limit_rates(traj.qd), robot.limit_rates(traj.qdd)   # motor axes
+    assert np.all(np.abs(abb_qd) <= robot.qd_max) and np.all(np.abs(abb_qdd) <= robot.qdd_max)
+    assert np.all(np.diff(traj.t) > 0)

@@ -51,7 +51,7 @@ class Session:
         """Type into a real PromptSession. Each step is text to send (``\\r`` is Enter,
         ``\\t`` Tab, ``\\x03`` Ctrl-C, ``\\x04`` Ctrl-D) or a callable(session) -> bool to
         wait for before the next step. The session ends at BYE/EXIT/Ctrl-D; the driver
-        sends Ctrl-D at the end if the steps did not end it."""
+        sends Ctrl-C, Ctrl-D at the end in case the steps did not end it."""
         with create_pipe_input() as inp:
             session = ui.make_prompt_session(self.repl, input=inp, output=DummyOutput())
             self.session = session
@@ -59,18 +59,23 @@ class Session:
 
             def drive():
                 try:
+                    # keys typed before the application runs skip complete-while-typing
+                    end = time.monotonic() + timeout
+                    while not session.app.is_running and time.monotonic() < end:
+                        time.sleep(0.002)
                     for step in steps:
                         if callable(step):
                             end = time.monotonic() + timeout
                             while not step(session):
                                 if time.monotonic() > end:
-                                    failure.append(f"timed out waiting for {step}")
+                                    failure.append(f"timed out waiting for {step.__qualname__}; the line "
+                                                   f"is {session.default_buffer.text!r}")
                                     return
                                 time.sleep(0.005)
                         else:
                             inp.send_text(step)
-                finally:
-                    inp.send_text("\x04")
+                finally:  # abandon any half-typed line, then Ctrl-D on the empty line
+                    inp.send_text("\x03\x04")
 
             th = threading.Thread(target=drive, daemon=True)
             th.start()

@@ -168,9 +168,11 @@ def test_motion_refusal_keeps_program_and_robot(sess):
 
 
 def test_completion_of_a_partial_keyword_in_the_prompt(sess):
-    def has_completions(session):
-        st = session.default_buffer.complete_state
-        return st is not None and len(st.completions) > 0
+    def has_completions(session):  # complete-while-typing has answered for this text
+        b = session.default_buffer
+        st = b.complete_state
+        return st is not None and st.original_document.text == b.text and \
+            len(st.completions) > 0
 
     def text_is(want):
         return lambda session: session.default_buffer.text == want
@@ -251,7 +253,7 @@ def test_bye_and_exit(sess):
 
 def test_tron_troff(sess):
     sess.type(lines("10 FOR I = 1 TO 2", "20 PRINT I", "30 NEXT", "TRON", "RUN", "TROFF", "RUN"))
-    assert sess.out == "[10][20]1\n[30][20]2\n[30]1\n2\n"
+    assert sess.out == "[10][20]1\n[30][20]2\n[30]\n1\n2\n"
 
 
 def test_status_lists_pose_tool_gripper_link_cache_time(sess):

@@ -11,6 +11,7 @@ import base64
 import json
 import os
 import re
+import shutil
 import subprocess
 import tempfile
 import time
@@ -28,9 +29,9 @@ class Browser:
     """Headless Chromium showing one page; use as a context manager."""
 
     def __init__(self, chromium: str, url: str, *, width=1280, height=800, timeout=20.0):
-        self._profile = tempfile.TemporaryDirectory(prefix="robolang-chromium-")
+        self._profile = tempfile.mkdtemp(prefix="robolang-chromium-")
         self.proc = subprocess.Popen(
-            [chromium, *FLAGS, f"--user-data-dir={self._profile.name}",
+            [chromium, *FLAGS, f"--user-data-dir={self._profile}",
              f"--window-size={width},{height}", url],
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         self.timeout = timeout
@@ -76,6 +77,29 @@ class Browser:
         return self.call("Runtime.evaluate", expression=expression,
                          returnByValue=True)["result"].get("value")
 
+    def click_at(self, x: float, y: float) -> None:
+        """A left mouse click at page coordinates (CSS pixels)."""
+        for kind in ("mousePressed", "mouseReleased"):
+            self.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, button="left",
+                      clickCount=1)
+
+    def text_centre(self, text: str):
+        """Centre ``(x, y)`` of the first visible text node equal to ``text``, or None."""
+        return self.evaluate(
+            "(() => { const w = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);"
+            " while (w.nextNode()) { const n = w.currentNode;"
+            f"  if (n.textContent.trim() === {text!r}) {{"
+            "   const r = n.parentElement.getBoundingClientRect();"
+            "   if (r.width > 0) return [r.x + r.width / 2, r.y + r.height / 2]; } }"
+            " return null; })()")
+
+    def click_text(self, text: str) -> bool:
+        """Click the first visible text ``text``; False when there is none."""
+        xy = self.text_centre(text)
+        if xy is not None:
+            self.click_at(*xy)
+        return xy is not None
+
     def screenshot(self, path: str | None = None) -> bytes:
         png = base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
         if path:
@@ -93,7 +117,11 @@ class Browser:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
-            self._profile.cleanup()
+            for _ in range(20):  # chromium's helper processes may still be writing
+                shutil.rmtree(self._profile, ignore_errors=True)
+                if not os.path.exists(self._profile):
+                    break
+                time.sleep(0.1)
 
     def __enter__(self):
         return self

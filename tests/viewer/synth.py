@@ -21,8 +21,8 @@ def synth_recording(robot, *, duration=2.0, dt=0.001, lag=0.02, seed=0) -> Recor
     gripper closes half way, the line steps 20 → 30.
     """
     rng = np.random.default_rng(seed)
-    q0 = robot.home() if hasattr(robot, "home") else np.zeros(robot.n)
     lo, hi = robot.dh_bounds()
+    q0 = robot.home() if hasattr(robot, "home") else np.clip(0.0, lo, hi) + 0.1 * robot.sigma
     span = np.where(np.isfinite(hi - lo), 0.25 * (hi - lo), 0.5)
     q1 = q0 + rng.uniform(-1, 1, robot.n) * np.minimum(span, 0.6)
     t = np.arange(0.0, duration + dt / 2, dt)

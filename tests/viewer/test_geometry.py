@@ -67,7 +67,8 @@ def test_stanford_prismatic_rod_lies_on_joint_axis(u):
     d = (b - a) / np.linalg.norm(b - a)
     assert abs(abs(d @ z) - 1) < 1e-9
     o2 = frames[2, :3, 3]
-    assert np.linalg.norm(np.cross(o2 - a, z)) < 1e-9  # o2 on the rod's line
+    assert np.linalg.norm(np.cross(o2 - a, z)) < 1e-9  # o2 on the rod's line …
+    assert (o2 - a) @ (b - o2) > 0                      # … between its ends: it slides through
 
 
 @settings(max_examples=30, deadline=None)
@@ -141,3 +142,27 @@ def test_workspace_points_are_reachable_tool_positions(name):
         l1, l2, l3 = robot.lengths
         d = np.linalg.norm(pts - [0.0, 0.0, l1], axis=1)
         assert d.max() <= l2 + l3 + robot.tool_length + 1e-9
+
+
+@pytest.mark.parametrize("name", ["irb6", "puma560"])
+def test_workspace_profile_is_the_farthest_point_per_sector(name):
+    """Brute force: in each angular sector about the centroid, the profile holds the farthest point."""
+    robot = ROBOTS[name]
+    bins = 24
+    prof = geo.workspace_profile(robot, count=3000, bins=bins)
+    p = geo.workspace_points(robot, count=3000)
+    rz = np.column_stack([np.hypot(p[:, 0], p[:, 1]), p[:, 2]])
+    c = rz.mean(axis=0)
+    expected = []
+    for b in range(bins):
+        a0, a1 = -np.pi + 2 * np.pi * b / bins, -np.pi + 2 * np.pi * (b + 1) / bins
+        ang = np.arctan2(rz[:, 1] - c[1], rz[:, 0] - c[0])
+        inside = (ang >= a0) & (ang < a1)
+        if inside.any():
+            d = np.linalg.norm(rz[inside] - c, axis=1)
+            expected.append(rz[inside][np.argmax(d)])
+    np.testing.assert_allclose(prof, np.array(expected), atol=1e-12)
+    seg = geo.workspace_outline(robot, count=3000)
+    assert seg.shape[1:] == (2, 3) and np.all(np.isfinite(seg))
+    rho = np.hypot(seg[..., 0], seg[..., 1])
+    assert rho.max() == pytest.approx(geo.workspace_profile(robot, count=3000)[:, 0].max())

@@ -5,14 +5,21 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from robolang.control.recording import Recorder, Recording
+from robolang.control.recording import Recorder
 from robolang.errors import InputError, RobolangError
 from robolang.robot import load
 from robolang.viewer import Viewer, program_html, run_view
 from robolang.viewer import geometry as geo
 
 from .synth import PROGRAM, synth_recording
+
+
+_IRB6 = load("irb6")
+_REC = synth_recording(_IRB6, duration=1.0)
+_REC.name = "synthetic-1s"
 
 
 @pytest.fixture(scope="module")
@@ -57,6 +64,21 @@ def test_scene_nodes_exist_and_link_poses_equal_fkine(viewer, name):
         np.testing.assert_allclose(seg[-1, 1], F[-1, :3, 3], atol=1e-5)
 
 
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(t=st.floats(-0.5, 1.5, allow_nan=False))
+def test_link_poses_equal_fkine_at_any_time(viewer, t):
+    """Any displayed time shows the last sample at or before it (clamped to the run)."""
+    robot, rec = _IRB6, _REC
+    if viewer.robot is None or viewer.robot.name != "irb6" or viewer.name != "synthetic-1s":
+        viewer.load(rec)
+    i = viewer.show_time(t)
+    assert rec.t[i] <= max(t, 0.0) + 1e-12 and (i == len(rec.t) - 1 or rec.t[i + 1] > t)
+    F = robot.fkine_all(rec.q[i])
+    for k in range(robot.n + 2):
+        np.testing.assert_allclose(_pose(viewer.actual.frames[k]), F[k], atol=1e-6)
+
+
 def test_gripper_and_program_line_follow_the_run(viewer):
     robot = load("irb6")
     rec = synth_recording(robot, duration=1.0)
@@ -90,12 +112,20 @@ def test_playback_runs_at_the_chosen_speed(viewer):
     t0 = time.monotonic()
     assert viewer.wait_played(timeout=5.0)
     assert 0.2 < time.monotonic() - t0 < 1.5  # 3 s of run at 10×: ~0.3 s
-    viewer.btn_restart._impl.value = None
-    with viewer._lock:
-        viewer.time, viewer.playing = 0.0, True
     viewer.speed = 1.0
+    _click(viewer.btn_restart)
     time.sleep(0.5)
-    assert 0.3 < viewer.time < 0.8
+    assert viewer.playing and 0.3 < viewer.time < 0.8
+    _click(viewer.btn_play)  # pause
+    paused = viewer.time
+    time.sleep(0.3)
+    assert not viewer.playing and viewer.time == paused
+
+
+def _click(button):
+    """Run a GUI button's click callbacks as viser does for a browser click."""
+    for cb in button._impl.update_cb:
+        cb(SimpleNamespace(client=None, client_id=None, target=button))
 
 
 def test_live_feed_through_the_recorder(viewer):
@@ -142,10 +172,17 @@ def test_observer_calls_are_fast_and_a_bad_chunk_is_an_input_error(viewer):
 
 def test_two_robots_in_turn_rebuild_the_scene(viewer):
     viewer.load(synth_recording(load("stanford"), duration=0.5))
+    time.sleep(0.2)
     assert viewer.robot.name == "stanford" and len(viewer.actual.frames) == 8
-    viewer.load(synth_recording(load("irb6"), duration=0.5))
+    assert len(viewer.plots["joints"].data) == 7  # t and six joints
+    rec = synth_recording(load("irb6"), duration=0.5)
+    rec.markers = rec.markers[:1]
+    viewer.load(rec)
+    time.sleep(0.2)
     nodes = viewer.server.scene._handle_from_node_name
     assert "/actual/frame7" not in nodes and "/actual/rod" in nodes
+    assert "/markers/via0" in nodes and "/markers/target1" not in nodes
+    assert len(viewer.plots["joints"].data) == 6
 
 
 def test_workspace_on_demand(viewer):
@@ -177,3 +214,40 @@ def test_run_view_errors(tmp_path):
     args.speed = 20.0
     with pytest.raises(InputError, match="speed"):
         run_view(args)
+
+
+def test_finish_without_clients_closes_at_once_and_close_is_idempotent():
+    v = Viewer(port=0, verbose=False)
+    v.load(synth_recording(load("irb6"), duration=5.0))
+    t0 = time.monotonic()
+    v.finish(hold=False)
+    assert time.monotonic() - t0 < 2.5
+    v.close()  # again: no error
+
+
+@pytest.mark.parametrize("host, port", [("192.0.2.1", 8080), ("no such host.invalid", 8080),
+                                        ("127.0.0.1", 70000), ("127.0.0.1", -1)])
+def test_viewer_refuses_an_address_it_cannot_listen_on(host, port):
+    t0 = time.monotonic()
+    with pytest.raises(InputError):
+        Viewer(host=host, port=port, verbose=False)
+    assert time.monotonic() - t0 < 10
+
+
+def test_a_failing_update_is_logged_once_and_playback_goes_on(caplog, monkeypatch):
+    v = Viewer(port=0, verbose=False)
+    try:
+        v.load(synth_recording(load("irb6"), duration=2.0))
+        calls = []
+
+        def broken(s, i):
+            calls.append(i)
+            raise RuntimeError("boom")
+
+        monkeypatch.setattr(v, "_update_status", broken)
+        with caplog.at_level("ERROR", logger="robolang.viewer.app"):
+            time.sleep(0.6)
+        assert len(calls) > 3 and v._thread.is_alive() and v.time > 0.3
+        assert sum("viewer update failed" in r.getMessage() for r in caplog.records) == 1
+    finally:
+        v.close()

@@ -1,0 +1,175 @@
+"""Trajectory engine vs roboticstoolbox-python, same motions, same robot, same run.
+
+    python benchmarks/bench_motion.py            # the issue-3 cases and the 1k/10k/100k table
+    python benchmarks/bench_motion.py --quick    # 1k and 10k only
+
+Robot: robolang's IRB-6 (load("irb6")) and a roboticstoolbox ``DHRobot`` built from the
+same 20-column table (DH, masses, centres, inertias, Jm, G, B, Tc) and the same tool.
+
+* JPOS-like: 4 via segments (5 points), 10 s. Ours: ``joint_via`` + ``with_dynamics``
+  (rne with armature and friction, and fkine). Toolbox: ``mstraj`` + ``rne``.
+* CPOS-like: one straight line, 4 s. Ours: ``cartesian_via`` (Paul's drive transform, the
+  IRB-6's batched closed-form IK at every sample, differences) + ``with_dynamics``.
+  Toolbox: ``ctraj`` + ``ikine_LM`` (its C++ Levenberg–Marquardt, one call per pose,
+  warm-started from the previous solution) + ``rne``.
+
+Sample counts are set by dt on the same motion (N = duration/dt). Timing: best of a few
+repeats with ``time.perf_counter``; printed, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from robolang.motion import cartesian_via, joint_via, with_dynamics
+from robolang.robot import load
+from robolang.robot.irb6 import abb_to_dh
+
+
+def toolbox_robot(robot):
+    import roboticstoolbox as rtb
+    from spatialmath import SE3
+
+    links = []
+    for row, lo, hi in zip(robot.dyn, robot.qlim[0], robot.qlim[1]):
+        alpha, a, theta, d = row[:4]
+        m, rx, ry, rz = row[5:9]
+        links.append(rtb.RevoluteDH(
+            d=d, a=a, alpha=alpha, offset=theta, m=m, r=[rx, ry, rz], I=row[9:15],
+            Jm=row[15], G=row[16], B=row[17], Tc=[row[18], row[19]]))
+    return rtb.DHRobot(links, name="irb6 (robolang table)", tool=SE3(robot.tool, check=False),
+                       base=SE3(robot.base, check=False))
+
+
+def best_of(fn, repeats):
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def jpos_case(robot):
+    deg = np.radians
+    pts = abb_to_dh(deg(np.array([[0, 0, 0, 0, 0], [40, 10, 10, 20, 30], [-30, 20, -10, 40, -60],
+                                  [20, -10, 15, -20, 90], [-10, 5, 5, 10, 0]], float)))
+    return pts, np.full(4, 2.5)
+
+
+def cpos_case(robot):
+    T0 = robot.target_to_pose(np.array([0.90, 0.0, 1.10]), np.radians(5.0), np.radians(-78.0))
+    T1 = robot.target_to_pose(np.array([0.70, 0.0, 0.80]), np.radians(-20.0), np.radians(-40.0))
+    return T0, T1, 4.0
+
+
+def ours_jpos(robot, pts, times, dt):
+    return with_dynamics(robot, joint_via(pts, times, tacc=0.2, dt=dt))
+
+
+def tb_jpos(tb, pts, times, dt):
+    import roboticstoolbox as rtb
+    tr = rtb.mstraj(pts[1:], dt=dt, tacc=0.4, tsegment=list(times), q0=pts[0])
+    return tr, tb.rne(tr.q, tr.qd, tr.qdd)
+
+
+def ours_cpos(robot, T0, T1, T, dt):
+    q0 = robot.ikine(T0)
+    return with_dynamics(robot, cartesian_via(robot, np.array([T0, T1]), [T], q0=q0, tacc=0.2,
+                                              dt=dt))
+
+
+def tb_cpos(tb, T0, T1, T, dt, q0):
+    import roboticstoolbox as rtb
+    from spatialmath import SE3
+    n = int(round(T / dt)) + 1
+    path = rtb.ctraj(SE3(T0, check=False), SE3(T1, check=False), n)
+    q = np.empty((n, tb.n))
+    prev = q0
+    for i, Ti in enumerate(path):
+        sol = tb.ikine_LM(Ti, q0=prev)
+        q[i] = prev = sol.q
+    qd = np.gradient(q, dt, axis=0)
+    qdd = np.gradient(qd, dt, axis=0)
+    return q, tb.rne(q, qd, qdd)
+
+
+def overshoot(robot):
+    """Peak speed / straight-line speed of one rest-to-rest segment, ours vs mstraj."""
+    import roboticstoolbox as rtb
+    q0, q1, T, tacc = np.zeros(1), np.ones(1), 2.0, 0.4
+    ours = joint_via([q0, q1], [T], tacc=tacc / 2)       # same blend duration (2·tacc here)
+    mst = rtb.mstraj(q1[None], dt=0.001, tacc=tacc, tsegment=[T], q0=q0)
+    line_ours = 1.0 / (T - tacc)
+    # mstraj's line part runs at dq/tseg
+    line_mst = 1.0 / T
+    return (ours.qd.max() / line_ours, ours.t[-1],
+            mst.qd.max() / line_mst, mst.t[-1], np.abs(mst.q[-1] - q1).max())
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="1k and 10k samples only")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    robot = load("irb6")
+    tb = toolbox_robot(robot)
+    pts, times = jpos_case(robot)
+    T0, T1, Tc = cpos_case(robot)
+    q0 = robot.ikine(T0)
+
+    # agreement first: the same model gives the same torques
+    q = np.random.default_rng(1).uniform(-1, 1, (50, 5))
+    d_rne = np.abs(robot.rne(q, q, q, armature=True, friction=True) - tb.rne(q, q, q)).max()
+    print(f"rne agreement ours vs Toolbox on 50 random states: max |dtau| = {d_rne:.2e} N·m")
+
+    print("\nJPOS-like: 4 segments, 10 s; CPOS-like: 1 line, 4 s. Times in ms (best of "
+          f"{args.repeats}); Toolbox CPOS with one ikine_LM call per pose.")
+    print(f"{'samples':>8} | {'ours JPOS':>10} {'mstraj+rne':>11} {'ratio':>6} | "
+          f"{'ours CPOS':>10} {'ctraj+ikLM+rne':>15} {'ratio':>6}")
+    sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
+    rows = []
+    for N in sizes:
+        dtj = 10.0 / N
+        dtc = Tc / N
+        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), args.repeats)
+        tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, dtj), 1 if N > 10_000 else args.repeats)
+        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), args.repeats)
+        if N <= 10_000:
+            tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0), 1)
+            cpos = f"{tbc * 1e3:15.1f} {tbc / tc:6.0f}"
+        else:
+            tbc = None
+            cpos = f"{'(not run)':>15} {'':>6}"
+        rows.append((N, tj, tbj, tc, tbc))
+        print(f"{N:8d} | {tj * 1e3:10.2f} {tbj * 1e3:11.1f} {tbj / tj:6.1f} | "
+              f"{tc * 1e3:10.2f} {cpos}")
+    for N, tj, tbj, tc, tbc in rows:
+        print(f"per sample at {N:>6}: ours JPOS {tj / N * 1e6:.2f} us, mstraj+rne "
+              f"{tbj / N * 1e6:.2f} us; ours CPOS {tc / N * 1e6:.2f} us"
+              + (f", Toolbox CPOS {tbc / N * 1e6:.0f} us" if tbc else ""))
+
+    # the two issue-3 headline cases at 1 kHz
+    tj, _ = best_of(lambda: ours_jpos(robot, pts, times, 0.001), args.repeats)
+    tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, 0.001), args.repeats)
+    tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, 0.001), args.repeats)
+    tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0), 1)
+    print(f"\nJPOS-like 10 s at 1 kHz with torques: ours {tj * 1e3:.1f} ms, mstraj+rne "
+          f"{tbj * 1e3:.1f} ms -> {tbj / tj:.1f}x (goal >= 10x)")
+    print(f"CPOS-like 4 s at 1 kHz with IK and torques: ours {tc * 1e3:.1f} ms, "
+          f"ctraj+ikine_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x (goal >= 100x)")
+    dev = np.abs(tb.fkine(qtb[-1]).A[:3, 3] - T1[:3, 3]).max()
+    print(f"  (Toolbox IK end-point error {dev * 1e3:.2e} mm; ours "
+          f"{np.abs(tr.T[-1][:3, 3] - T1[:3, 3]).max() * 1e3:.2e} mm)")
+
+    r_ours, T_ours, r_mst, T_mst, end_err = overshoot(robot)
+    print(f"\nOne rest-to-rest segment of 2 s, blends 0.4 s long: peak speed / line speed: "
+          f"ours {r_ours:.4f} (duration {T_ours:.3f} s), mstraj {r_mst:.4f} "
+          f"(duration {T_mst:.3f} s, end error {end_err:.1e})")
+
+
+if __name__ == "__main__":
+    main()

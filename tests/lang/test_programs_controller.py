@@ -1,0 +1,45 @@
+"""Every program in programs/ passes the real controller's check (check_only=True), except
+fails_check.rob, which must report exactly its five problems. Integration, not unit: the
+controller itself is tested in tests/control."""
+
+from pathlib import Path
+
+import pytest
+
+from robolang.lang import Interpreter, parse
+
+DIR = Path(__file__).parents[2] / "programs"
+PROGRAMS = sorted(DIR.glob("*.rob"))
+
+#: the thesis' CPOS at line 50 exceeds the elbow's speed limit by 0.08 deg/s with the
+#: current IRB-6 limits (reported to the lead); strict: the mark must go when it passes
+KNOWN = {"thesis.rob": "controller limits: elbow velocity 100.08 > 100 deg/s at line 50"}
+
+
+def check(path):
+    control = pytest.importorskip("robolang.control.controller")
+    c = control.Controller(check_only=True, output=lambda s: None)
+    try:
+        interp = Interpreter(parse(path.read_text(), path.name), c, output=lambda s: None,
+                             collect_errors=True, max_steps=100_000)
+        return interp.run()
+    finally:
+        try:
+            c.close()
+        except Exception:  # noqa: BLE001 - closing is the controller's business here
+            pass
+
+
+@pytest.mark.parametrize("path", [
+    pytest.param(p, marks=pytest.mark.xfail(reason=KNOWN[p.name], strict=True))
+    if p.name in KNOWN else p for p in PROGRAMS], ids=lambda p: p.name)
+def test_program_passes_controller_check(path):
+    result = check(path)
+    if path.name == "fails_check.rob":
+        assert [(p.code, p.lineno) for p in result.problems] == [
+            ("OUT OF REACH", 20), ("TIME TOO SHORT", 30), ("TOO FAST", 35), ("LIMIT", 40),
+            ("VIA MISMATCH", 60)]
+        assert all(p.cause is not None for p in result.problems[:4])
+    else:
+        assert result.problems == [], [p.headline for p in result.problems]
+        assert result.status in ("end", "stop")

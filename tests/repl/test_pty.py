@@ -1,0 +1,123 @@
+"""The real entry point: ``python -m robolang`` (no arguments → the REPL) under a
+pseudo-terminal, driven with pexpect; and piped standard input."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pexpect = pytest.importorskip("pexpect")
+
+ROOT = Path(__file__).resolve().parents[2]
+ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]|\x1b[()][A-Z0-9]|\r")
+
+
+class Terminal:
+    """A tiny terminal: answers prompt-toolkit's cursor-position requests (so it draws
+    its bottom toolbar) and matches patterns in the output with escapes removed."""
+
+    def __init__(self, child):
+        self.child = child
+        self.raw = ""
+        self.pos = 0
+
+    def wait(self, pattern: str, timeout: float = 30.0):
+        rx = re.compile(pattern)
+        end = time.monotonic() + timeout
+        while True:
+            text = ANSI.sub("", self.raw)
+            m = rx.search(text, self.pos)
+            if m:
+                self.pos = m.end()
+                return m
+            if time.monotonic() > end:
+                raise AssertionError(f"no {pattern!r} in the output; got {text[self.pos:]!r}")
+            try:
+                chunk = self.child.read_nonblocking(4096, timeout=0.1)
+            except pexpect.TIMEOUT:
+                continue
+            if "\x1b[6n" in chunk:
+                self.child.send("\x1b[1;1R")
+            self.raw += chunk
+
+    def wait_exit(self, timeout: float = 30.0) -> str:
+        """Read (answering cursor requests) until the program exits; the rest of the
+        output without escapes."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                chunk = self.child.read_nonblocking(4096, timeout=0.1)
+            except pexpect.TIMEOUT:
+                continue
+            except pexpect.EOF:
+                self.child.wait()
+                return ANSI.sub("", self.raw)[self.pos:]
+            if "\x1b[6n" in chunk:
+                self.child.send("\x1b[1;1R")
+            self.raw += chunk
+        raise AssertionError(f"still running; output {ANSI.sub('', self.raw)[self.pos:]!r}")
+
+
+def spawn(tmp_path, *args):
+    env = dict(os.environ, TERM="xterm", PYTHONPATH=str(ROOT))
+    env.pop("NO_COLOR", None)
+    child = pexpect.spawn(sys.executable, ["-m", "robolang", *args,], cwd=str(tmp_path),
+                          env=env, encoding="utf-8", timeout=30, dimensions=(30, 120))
+    return child, Terminal(child)
+
+
+def test_python_m_robolang_opens_the_repl_on_a_terminal(tmp_path):
+    child, term = spawn(tmp_path)
+    try:
+        term.wait(r"BYE or Ctrl-D leaves")
+        term.wait(r"server off .* robot idle")           # the bottom toolbar
+        child.sendline("PRINT 2*3")
+        term.wait(r"\n6\n")
+        child.sendline('10 PRINT "hello"')
+        child.sendline("LIST")
+        term.wait(r'\n10 PRINT "hello"\n')
+        child.sendline("BYE")
+        term.wait_exit()
+    finally:
+        child.close()
+    assert child.exitstatus == 0
+
+
+def test_ctrl_c_in_the_terminal_breaks_a_running_program(tmp_path):
+    history = tmp_path / "hist"
+    child, term = spawn(tmp_path, "repl", "--realtime", "--history", str(history))
+    try:
+        term.wait(r"BYE or Ctrl-D leaves")
+        child.sendline("10 WAIT 30")
+        child.sendline('20 PRINT "after"')
+        child.sendline("RUN")
+        term.wait(r"robot running|RUN\n")
+        time.sleep(0.5)
+        child.sendintr()                                 # Ctrl-C, a real SIGINT
+        term.wait(r"BREAK IN 10\n", timeout=10)
+        child.sendline("PRINT 1+1")
+        term.wait(r"\n2\n")
+        term.wait(r"robot stopped \(CONT\)")                # the prompt is back
+        child.sendcontrol("d")                           # Ctrl-D on an empty line
+        rest = term.wait_exit()
+    finally:
+        child.close()
+    assert child.exitstatus == 0
+    assert "10 WAIT 30" in history.read_text()
+
+
+def test_piped_stdin_reads_lines_without_prompt(tmp_path):
+    script = "PRINT 2*3\n10 PRINT \"x\"; 1\nLIST\nRUN\nPRINT 1/0\nBYE\nPRINT 99\n"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    r = subprocess.run([sys.executable, "-m", "robolang"], input=script, text=True,
+                       capture_output=True, cwd=str(tmp_path), env=env, timeout=60)
+    assert r.stdout == ('6\n10 PRINT "x"; 1\nx1\n?DIVISION BY ZERO: 1 / 0\n'
+                        '    PRINT 1 / 0\n')
+    assert r.returncode == 1  # a line failed
+    assert "Traceback" not in r.stderr
