@@ -55,7 +55,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "+10 %% (default), a 3 kg payload, both, or exactly the model")
     p.add_argument("--save", metavar="RUN_FILE",
                    help="save the run (trajectories, events, report) for `robolang view`")
-    p.add_argument("--view", action="store_true", help="show the run in the browser viewer")
+    p.add_argument("--view", action="store_true",
+                   help="show the run live in the browser viewer (implies --realtime)")
     p.add_argument("--port", type=int, default=8080, help="viewer port (default 8080)")
     p.add_argument("--hold", action="store_true",
                    help="with --view: keep the viewer open after the program ends")
@@ -115,7 +116,7 @@ def run_command(args) -> int:
         observers.append(viewer)
     trace_line = (lambda s: print(s, file=out, flush=True)) if args.trace else None
     controller = Controller(server=args.server, cache_dir=_cache_dir(args),
-                            torque_ff=not args.no_torque_ff, realtime=args.realtime,
+                            torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             name=name, program=text)

@@ -204,15 +204,19 @@ def robot_parts(robot) -> list[Part]:
             parts.append(Part(f"seg{s}", "box", k, T, (1.8 * r, 1.5 * r, float(length)), "body"))
         else:
             parts.append(Part(f"seg{s}", "cylinder", k, T, (r, float(length)), "body"))
-    if irb6:
+    if irb6 and robot.convention == "standard":  # frame 1 turns with the waist only
         parts += _irb6_motors(robot, r)
     parts += _gripper(robot, r)
     return parts
 
 
 def _irb6_motors(robot, r: float) -> list[Part]:
-    """Motor housings of the IRB-6: the axis-2/3 motors beside the column (link 1)."""
-    k = joint_frame_index(robot, 1)  # the shoulder-axis frame moves with the waist
+    """Motor housings of the IRB-6: the axis-2/3 motors beside the column, on frame 1.
+
+    Frame 1 (standard DH) sits on the shoulder axis and turns with the waist only;
+    its y axis points up.
+    """
+    k = 1
     return [Part("motor2", "cylinder", k, _place(y=-0.30, z=-1.6 * r), (0.07, 0.22), "dark"),
             Part("motor3", "cylinder", k, _place(y=-0.30, z=1.6 * r), (0.07, 0.22), "dark")]
 

@@ -64,9 +64,17 @@ class Terminal:
         raise AssertionError(f"still running; output {ANSI.sub('', self.raw)[self.pos:]!r}")
 
 
-def spawn(tmp_path, *args):
-    env = dict(os.environ, TERM="xterm", PYTHONPATH=str(ROOT))
+def clean_env(tmp_path, **extra) -> dict:
+    """The user's data and cache directories under ``tmp_path`` (no pollution)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), XDG_DATA_HOME=str(tmp_path / "data"),
+               XDG_CACHE_HOME=str(tmp_path / "cache"), **extra)
     env.pop("NO_COLOR", None)
+    env.pop("ROBOLANG_CACHE", None)
+    return env
+
+
+def spawn(tmp_path, *args):
+    env = clean_env(tmp_path, TERM="xterm")
     child = pexpect.spawn(sys.executable, ["-m", "robolang", *args,], cwd=str(tmp_path),
                           env=env, encoding="utf-8", timeout=30, dimensions=(30, 120))
     return child, Terminal(child)
@@ -87,11 +95,14 @@ def test_python_m_robolang_opens_the_repl_on_a_terminal(tmp_path):
     finally:
         child.close()
     assert child.exitstatus == 0
+    # the history went to the user's data directory
+    assert 'PRINT 2*3' in (tmp_path / "data" / "robolang" / "history").read_text()
 
 
 def test_ctrl_c_in_the_terminal_breaks_a_running_program(tmp_path):
     history = tmp_path / "hist"
-    child, term = spawn(tmp_path, "repl", "--realtime", "--history", str(history))
+    child, term = spawn(tmp_path, "repl", "--realtime", "--no-cache", "--history",
+                         str(history))
     try:
         term.wait(r"BYE or Ctrl-D leaves")
         child.sendline("10 WAIT 30")
@@ -114,7 +125,7 @@ def test_ctrl_c_in_the_terminal_breaks_a_running_program(tmp_path):
 
 def test_piped_stdin_reads_lines_without_prompt(tmp_path):
     script = "PRINT 2*3\n10 PRINT \"x\"; 1\nLIST\nRUN\nPRINT 1/0\nBYE\nPRINT 99\n"
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = clean_env(tmp_path)
     r = subprocess.run([sys.executable, "-m", "robolang"], input=script, text=True,
                        capture_output=True, cwd=str(tmp_path), env=env, timeout=60)
     assert r.stdout == ('6\n10 PRINT "x"; 1\nx1\n?DIVISION BY ZERO: 1 / 0\n'

@@ -221,21 +221,26 @@ def test_ctrl_c_during_a_long_motion_then_cont(tmp_path):
 
 
 def test_request_break_from_a_timer_thread_stops_between_setpoints():
-    """The break request may come from another thread (the toolbar app or a timer)."""
+    """The break request may come from another thread (a timer, a GUI)."""
     import threading
+
+    fired = threading.Event()
+
+    def fire(s):
+        s.repl.request_break()
+        fired.set()
 
     def arm(s):
         if s.polls == 1:
-            threading.Timer(0.0, s.repl.request_break).start()
-        if s.polls < 4000:  # the motion is 5000 samples; a break lands well before its end
-            return
-        raise AssertionError("the break request was not seen")
+            threading.Timer(0.0, fire, args=(s,)).start()
+        if s.polls == 1000:  # give the timer thread its turn by then
+            assert fired.wait(10)
 
     s = Session(should_stop=arm)
     try:
         s.type(lines("10 JPOS 800 0 1000 5 -78 5", "RUN"))
         assert s.out.endswith("BREAK IN 10\n")
-        assert s.controller.status()["time_s"] < 4.2
+        assert s.controller.status()["time_s"] <= 1.0 + 0.1 + 1e-9   # + the 0.1 s hold
     finally:
         s.repl.close()
 
@@ -368,3 +373,28 @@ def test_view_starts_the_viewer_on_the_live_robot(sess):
     assert sess.out.count(f"viewer: {v.url}") == 2
     snap = v.timeline.snapshot()
     assert snap.duration == pytest.approx(1.0, abs=0.01)    # the motion streamed to it
+
+
+def test_ctrl_c_stops_an_endless_loop_between_statements():
+    import threading
+    import time
+
+    s = Session()
+
+    def press_when_running():
+        end = time.monotonic() + 20
+        while not (s.repl.running and s.repl.interp.variables.get("N", 0) > 100):
+            if time.monotonic() > end:
+                return
+            time.sleep(0.01)
+        s.repl.request_break()
+
+    try:
+        presser = threading.Thread(target=press_when_running)
+        presser.start()
+        s.type(lines("5 N = 0", "10 N = N + 1", "20 GOTO 10", "RUN"))
+        presser.join()
+        assert "BREAK IN 10" in s.out or "BREAK IN 20" in s.out
+        assert s.repl.interp.variables["N"] > 100 and s.repl.interp.can_continue
+    finally:
+        s.repl.close()
