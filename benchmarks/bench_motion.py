@@ -8,7 +8,7 @@ same 20-column table (DH, masses, centres, inertias, Jm, G, B, Tc) and the same 
 
 * JPOS-like: 4 via segments (5 points), 10 s. Ours: ``joint_via`` + ``with_dynamics``
   (rne with armature and friction, and fkine). Toolbox: ``mstraj`` + ``rne``.
-* CPOS-like: one straight line, 4 s. Ours: ``cartesian_via`` (Paul's drive transform, the
+* CPOS-like: one straight line in the arm's vertical plane, 4 s. Ours: ``cartesian_via`` (Paul's drive transform, the
   IRB-6's batched closed-form IK at every sample, differences) + ``with_dynamics``.
   Toolbox: ``ctraj`` + ``ikine_LM`` (its C++ Levenberg–Marquardt, one call per pose,
   warm-started from the previous solution) + ``rne``.
@@ -62,7 +62,9 @@ def jpos_case(robot):
 
 def cpos_case(robot):
     T0 = robot.target_to_pose(np.array([0.90, 0.0, 1.10]), np.radians(5.0), np.radians(-78.0))
-    T1 = robot.target_to_pose(np.array([0.70, 0.0, 0.80]), np.radians(-20.0), np.radians(-40.0))
+    # same orientation, in the plane y = 0: every pose on ctraj's path is exactly reachable by
+    # the 5-axis arm, so the Toolbox's 6-D ikine_LM converges
+    T1 = robot.target_to_pose(np.array([0.70, 0.0, 0.80]), np.radians(5.0), np.radians(-78.0))
     return T0, T1, 4.0
 
 
@@ -95,6 +97,24 @@ def tb_cpos(tb, T0, T1, T, dt, q0):
     qd = np.gradient(q, dt, axis=0)
     qdd = np.gradient(qd, dt, axis=0)
     return q, tb.rne(q, qd, qdd)
+
+
+def breakdown(robot, tb, pts, times, repeats):
+    """Where the JPOS time goes, ours and the Toolbox's, at 1 kHz (10 000 samples)."""
+    import roboticstoolbox as rtb
+    t_plan, tr = best_of(lambda: joint_via(pts, times, tacc=0.2, dt=0.001), repeats)
+    t_rne, _ = best_of(lambda: robot.rne(tr.q, tr.qd, tr.qdd, armature=True, friction=True),
+                       repeats)
+    t_fk, _ = best_of(lambda: robot.fkine(tr.q), repeats)
+    t_ms, m = best_of(lambda: rtb.mstraj(pts[1:], dt=0.001, tacc=0.4, tsegment=list(times),
+                                         q0=pts[0]), repeats)
+    t_trne, _ = best_of(lambda: tb.rne(m.q, m.qd, m.qdd), repeats)
+    print(f"  breakdown: joint_via {t_plan * 1e3:.2f} ms vs mstraj {t_ms * 1e3:.1f} ms "
+          f"({t_ms / t_plan:.0f}x); our rne {t_rne * 1e3:.2f} ms vs Toolbox rne "
+          f"{t_trne * 1e3:.2f} ms ({t_trne / t_rne:.1f}x); our fkine (T, no Toolbox "
+          f"counterpart) {t_fk * 1e3:.2f} ms")
+    print(f"  without the poses: ours {(t_plan + t_rne) * 1e3:.1f} ms vs "
+          f"{(t_ms + t_trne) * 1e3:.1f} ms -> {(t_ms + t_trne) / (t_plan + t_rne):.1f}x")
 
 
 def overshoot(robot):
@@ -159,6 +179,7 @@ def main():
     tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0), 1)
     print(f"\nJPOS-like 10 s at 1 kHz with torques: ours {tj * 1e3:.1f} ms, mstraj+rne "
           f"{tbj * 1e3:.1f} ms -> {tbj / tj:.1f}x (goal >= 10x)")
+    breakdown(robot, tb, pts, times, args.repeats)
     print(f"CPOS-like 4 s at 1 kHz with IK and torques: ours {tc * 1e3:.1f} ms, "
           f"ctraj+ikine_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x (goal >= 100x)")
     dev = np.abs(tb.fkine(qtb[-1]).A[:3, 3] - T1[:3, 3]).max()

@@ -70,8 +70,9 @@ def _scale_factor(robot, traj):
     """Smallest time factor s ≥ 1 with velocity, acceleration and torque inside the limits,
     or None when no slowing down helps (torque over the limit even at rest)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        sv = np.nanmax(np.abs(traj.qd) / robot.qd_max, initial=0.0)
-        sa = math.sqrt(np.nanmax(np.abs(traj.qdd) / robot.qdd_max, initial=0.0))
+        sv = np.nanmax(np.abs(limit_rates(robot, traj.qd)) / robot.qd_max, initial=0.0)
+        sa = math.sqrt(np.nanmax(np.abs(limit_rates(robot, traj.qdd)) / robot.qdd_max,
+                                 initial=0.0))
     s = max(1.0, float(sv), sa)
     if np.all(np.isinf(robot.tau_max)) or _torque_ok(robot, traj, s):
         return s
@@ -87,6 +88,35 @@ def _scale_factor(robot, traj):
         if hi - lo < 1e-6 * hi:
             break
     return hi
+
+
+def limit_map(robot):
+    """Linear part ``A (n, n)`` of ``robot.limit_coords`` (affine: identity for most robots,
+    the ABB-angle map for the IRB-6), so that velocities and accelerations in the limit
+    coordinates are ``qd·Aᵀ``, ``qdd·Aᵀ``.
+
+    Raises
+    ------
+    InputError
+        If ``limit_coords`` is not affine (checked at two points).
+    """
+    n = robot.n
+    L = lambda q: np.asarray(robot.limit_coords(q), dtype=np.float64).reshape(-1, n)
+    b = L(np.zeros((1, n)))[0]
+    A = (L(np.eye(n)) - b).T
+    probe = np.linspace(-1.0, 1.3, n)[None]
+    if not np.allclose(L(probe)[0], A @ probe[0] + b, atol=1e-9):
+        raise InputError("robot.limit_coords must be affine for the velocity checks")
+    return A
+
+
+def limit_rates(robot, x) -> np.ndarray:
+    """Joint rates or accelerations ``(m, n)`` in the coordinates ``qd_max``/``qdd_max``
+    apply to: ``robot.limit_rates`` (ABB axis rates for the IRB-6), or the linear part of
+    ``robot.limit_coords`` for a robot without it."""
+    if hasattr(robot, "limit_rates"):
+        return np.asarray(robot.limit_rates(x), dtype=np.float64).reshape(x.shape)
+    return x @ limit_map(robot).T
 
 
 def _violations(robot, traj, singular_margin):
@@ -105,7 +135,8 @@ def _violations(robot, traj, singular_margin):
         i, j = f
         lim = lo[j] if L[i, j] < lo[j] else hi[j]
         out.append((i, 1, "position", j, float(L[i, j]), float(lim)))
-    checks = [("velocity", traj.qd, robot.qd_max), ("acceleration", traj.qdd, robot.qdd_max)]
+    checks = [("velocity", limit_rates(robot, traj.qd), robot.qd_max),
+              ("acceleration", limit_rates(robot, traj.qdd), robot.qdd_max)]
     if traj.tau is not None:
         checks.append(("torque", traj.tau, robot.tau_max))
     for order, (kind, x, lim) in enumerate(checks, start=2):
@@ -173,9 +204,10 @@ def check(robot, traj, *, singular_margin=None) -> None:
     ----------
     robot : robolang.robot.Robot
     traj : Trajectory
-        Checked for finite (reachable) positions, ``robot.qlim`` in ``robot.limit_coords``
-        space, ``|qd| ≤ qd_max``, ``|qdd| ≤ qdd_max`` and, when ``traj.tau`` is set,
-        ``|tau| ≤ tau_max``.
+        Checked for finite (reachable) positions and — all in ``robot.limit_coords`` space
+        (ABB angles for the IRB-6, whose speed limits are those of its absolute axes) —
+        ``robot.qlim``, ``|qd| ≤ qd_max``, ``|qdd| ≤ qdd_max``; and, when ``traj.tau`` is
+        set, the joint torques ``|tau| ≤ tau_max``.
     singular_margin : dict[str, float] or None
         Singularity test (Cartesian motions): names of ``robot.singularity_margins`` or
         ``"manipulability"`` mapped to the smallest allowed value (m / rad / Yoshikawa

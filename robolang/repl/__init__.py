@@ -25,9 +25,9 @@ def add_repl_arguments(parser) -> None:
     parser.add_argument("--no-cache", action="store_true",
                         help="keep computed trajectories in memory only (default: the "
                              "persistent cache that robolang run uses)")
-    parser.add_argument("--plant", choices=_plants(), default="payload",
+    parser.add_argument("--plant", choices=_plants(), default="masses",
                         help="the simulated robot vs the controller's model (default: "
-                             "payload, as robolang run)")
+                             "masses, as robolang run)")
     parser.add_argument("--history", metavar="FILE", default=None,
                         help="history file (default: 'history' in the user's data directory)")
     parser.add_argument("--no-color", action="store_true",

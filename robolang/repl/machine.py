@@ -38,7 +38,7 @@ del _name
 
 
 def build_controller(*, server: Optional[str] = None, realtime: bool = False,
-                     cache: bool = True, plant: str = "payload",
+                     cache: bool = True, plant: str = "masses",
                      should_stop: Optional[Callable] = None,
                      output: Optional[Callable] = None, observers=()):
     """The simulated IRB-6's :class:`~robolang.control.Controller`, or a

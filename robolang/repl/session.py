@@ -61,7 +61,7 @@ class Repl:
                  cache: bool = True, plant: str = "payload",
                  viewer_factory: Optional[Callable] = None):
         self._write = write if write is not None else _stdout_write
-        self._break = threading.Event()
+        self._break = False  # a plain flag: set from a signal handler, so no lock
         self._column = 0
         if machine is None:
             machine = build_controller(server=server, realtime=realtime, cache=cache,
@@ -80,6 +80,7 @@ class Repl:
         self.viewer = None
         self._viewer_factory = viewer_factory
         self._status: dict = {}
+        self._traced: Optional[int] = None
         self.running = False
         self.refresh_status()
 
@@ -118,7 +119,7 @@ class Repl:
             return
         line = self.program.get(event.lineno)
         first = line is not None and line.stmts and event.text == A.format_stmt(line.stmts[0])
-        if first or event.lineno != getattr(self, "_traced", None):
+        if first or event.lineno != self._traced:
             self.write(f"[{event.lineno}]")
         self._traced = event.lineno
 
@@ -133,10 +134,10 @@ class Repl:
     # ------------------------------------------------------------------ break requests
     def request_break(self) -> None:
         """Ask the running program to stop (Ctrl-C); safe from a signal handler or thread."""
-        self._break.set()
+        self._break = True
 
     def break_requested(self) -> bool:
-        return self._break.is_set()
+        return self._break
 
     @contextmanager
     def sigint_breaks(self):
@@ -204,7 +205,7 @@ class Repl:
 
     # ------------------------------------------------------------------ running
     def _run(self, go: Callable, immediate: bool = False) -> None:
-        self._break.clear()
+        self._break = False
         self._traced = None
         self.running = True
         try:
@@ -212,15 +213,24 @@ class Repl:
                 result = go()
         except ProgramRuntimeError as exc:
             self.error(exc)
+            if not immediate:  # a failed program's via points must not bend the next move
+                self._discard_vias()
             return
         finally:
             self.running = False
-            self._break.clear()
+            self._break = False
         if result.status == "break":
             where = f" IN {result.lineno}" if result.lineno is not None else ""
             self.message(f"BREAK{where}", "break")
         elif result.status == "stop" and not immediate:
             self.message(f"STOP IN {result.lineno}", "break")
+
+    def _discard_vias(self) -> None:
+        discard = getattr(self.machine, "discard_vias", None)
+        n = discard() if discard is not None else 0
+        if n:
+            self.message(f"note: {n} pending via point{'s' if n > 1 else ''} of the "
+                         f"stopped program dropped", "info")
 
     # ------------------------------------------------------------------ commands
     def cmd_list(self, arg: str) -> None:
@@ -230,10 +240,11 @@ class Repl:
             self.write(text + "\n")
 
     def cmd_run(self, arg: str) -> None:
-        if arg.startswith('"') or (arg and not arg.isdigit()):
+        if arg.startswith('"'):
             self.cmd_load(arg)
             arg = ""
         start = _number(arg, "RUN") if arg else None
+        self._discard_vias()  # via points typed or left over do not belong to this run
         self._run(lambda: self.interp.run(start))
 
     def cmd_cont(self, arg: str) -> None:

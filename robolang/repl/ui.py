@@ -24,8 +24,8 @@ from prompt_toolkit.output import ColorDepth
 from prompt_toolkit.styles import Style
 
 from ..errors import ProgramError
-from ..lang import parse_line, tokenize
-from ..lang.parser import FUNCTIONS, KEYWORDS, STATEMENT_WORDS
+from ..lang import format_line, parse_line, tokenize
+from ..lang.parser import FUNCTIONS, STATEMENT_WORDS
 from .help import COMMANDS
 from .session import Repl
 
@@ -50,8 +50,6 @@ STYLE = Style.from_dict({
 })
 
 _LINE_TARGET_WORDS = {"GOTO", "GOSUB", "THEN", "RUN", "LIST", "DELETE"}
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\$?$")
-_DIGITS = re.compile(r"\d+$")
 
 
 # ---------------------------------------------------------------------------------------
@@ -72,14 +70,22 @@ def highlight(text: str) -> tuple:
 
     Tokens get ``class:rl.<kind>`` from :func:`robolang.lang.tokenize`; a REPL command
     word is ``class:rl.command``; a line that does not parse gets ``class:rl.error`` on
-    the token where the parser stopped (to the end of the line when it is the end).
+    the token where the parser stopped (see :func:`_error_span`).
     """
     if not text:
         return ()
     styles = [""] * len(text)
-    for span in tokenize(text):
+    spans = tokenize(text)
+    if spans and spans[-1].kind == "error" and spans[-1].start > 0:
+        # the lexer's look-ahead drops the token before an unreadable character (an
+        # unclosed string): the text before the error lexes on its own
+        spans = tokenize(text[: spans[-1].start]) + spans[-1:]
+    for span in spans:
+        kind = span.kind
+        if kind == "error" and span.text.startswith('"'):
+            kind = "string"  # a string still being typed
         for i in range(span.start, min(span.end, len(text))):
-            styles[i] = f"class:rl.{span.kind}"
+            styles[i] = f"class:rl.{kind}"
     cmd = _command_word(text)
     if cmd is not None:
         for i in range(*cmd):
@@ -99,21 +105,43 @@ def highlight(text: str) -> tuple:
 
 
 def _error_span(text: str) -> Optional[tuple]:
+    """(start, end) of the error to mark in a typed line, or None.
+
+    Only definite errors are marked: a line that merely is not finished yet (the parser
+    wants more at its end, a motion with too few values so far, a statement word still
+    being typed) is left alone; Enter prints the full message in any case.
+    """
     try:
         parse_line(text)
     except ProgramError as exc:
         col = getattr(exc, "column", None)
+        message = getattr(exc, "message", str(exc))
+        stripped = text.rstrip()
         if col is None:
             return 0, len(text)
         start = min(max(col - 1, 0), len(text))
-        if start >= len(text.rstrip()):  # "expected ..., got the end of the line"
-            start = len(text.rstrip()) - 1 if text.rstrip() else 0
-            return max(start, 0), len(text)
+        if start >= len(stripped) or _unfinished(message, stripped, start):
+            return None
         m = re.match(r"\S+", text[start:])
         return start, start + (m.end() if m else 1)
     except Exception:  # highlighting must never fail
         return None
     return None
+
+
+def _unfinished(message: str, stripped: str, start: int) -> bool:
+    if message.startswith("this string is not closed"):
+        return True
+    counts = re.search(r"\((\d+)(?: or (\d+))? values?\), got (\d+)", message)
+    if counts:
+        want = max(int(g) for g in counts.groups()[:2] if g)
+        return int(counts.group(3)) < want
+    if message.startswith("unknown statement"):
+        word = re.match(r"[A-Za-z_][A-Za-z0-9_]*", stripped[start:])
+        if word and word.end() + start == len(stripped):
+            up = word.group(0).upper()
+            return any(w.startswith(up) for w in (*STATEMENT_WORDS, *COMMANDS))
+    return False
 
 
 class RobolangLexer(Lexer):
@@ -161,6 +189,8 @@ class RobolangCompleter(Completer):
         head = before[: len(before) - len(word)]
         if not word and not complete_event.completion_requested:
             return
+        if _in_text(before):
+            return
         prev = re.findall(r"[A-Za-z_][A-Za-z0-9_]*|\d+|[:=(),;]", head)
         prev_word = prev[-1].upper() if prev else ""
         if prev_word in _LINE_TARGET_WORDS and (not word or word.isdigit()):
@@ -199,10 +229,16 @@ class RobolangCompleter(Completer):
         for line in self.repl.program.lines:
             n = str(line.number)
             if n.startswith(word):
-                from ..lang import format_line
-
                 yield Completion(n, start_position=-len(word),
                                  display_meta=format_line(line)[len(n) + 1:][:40])
+
+
+def _in_text(before: str) -> bool:
+    """The cursor is inside a string or a comment (nothing to complete there)."""
+    spans = tokenize(before)
+    if any(sp.kind == "comment" for sp in spans):
+        return True
+    return bool(spans) and spans[-1].kind == "error" and spans[-1].text.startswith('"')
 
 
 # ---------------------------------------------------------------------------------------
@@ -248,8 +284,12 @@ def make_prompt_session(repl: Repl, *, history: Optional[History] = None, color:
     )
 
 
-def styled_writer(color: bool, output=None):
-    """A ``write(text, style)`` for the Repl that colours errors and notices."""
+def styled_writer(color: bool, output=None, stream=None):
+    """A ``write(text, style)`` for the Repl: errors, notices and breaks in colour
+    (through prompt-toolkit), plain text straight to ``stream`` (default stdout; a
+    program's PRINT loop must not pay for styling)."""
+    import sys
+
     from prompt_toolkit import print_formatted_text
 
     def write(text: str, style: str = "") -> None:
@@ -257,7 +297,9 @@ def styled_writer(color: bool, output=None):
             print_formatted_text(FormattedText([(f"class:out.{style}", text)]), end="",
                                  style=STYLE, output=output)
         else:
-            print_formatted_text(text, end="", output=output)
+            out = stream if stream is not None else sys.stdout
+            out.write(text)
+            out.flush()
 
     return write
 

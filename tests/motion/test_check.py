@@ -63,6 +63,15 @@ def test_velocity_with_shortest_time(irb6):
         compute(irb6, JointRequest(req.points, np.array([best - 0.002]), tacc=0.3))
 
 
+def test_speed_limits_are_in_abb_angles(irb6):
+    # shoulder 75 deg/s, upper arm -37.5 deg/s (ABB): the DH elbow angle q3 = a2 - 90 - a3 moves
+    # at 112.5 deg/s, over the 100 deg/s limit, but the limit is the ABB axis' and it is fine
+    pts = np.array([abb(0, -30, 0, 0, 0), abb(0, 30, -30, 0, 0)])
+    tr = joint_via(pts, [1.0], tacc=0.1)
+    assert np.degrees(np.abs(tr.qd[:, 2]).max()) > 110.0
+    check(irb6, tr)
+
+
 def test_acceleration_names_the_segment(irb6):
     pts = np.array([abb(0, 0, 0, 0, 0), abb(10, 0, 0, 0, 0), abb(70, 0, 0, 0, 0)])
     req = JointRequest(pts, np.array([2.0, 1.0]), tacc=0.1)
@@ -147,3 +156,10 @@ def test_bad_arguments(irb6, puma):
         check(irb6, tr)
     with pytest.raises(InputError):
         check(puma, tr, singular_margin=0.1)
+
+
+def test_limit_map_matches_the_robot_layer(irb6, puma):
+    from robolang.motion.check import limit_map
+    qd = np.random.default_rng(0).normal(size=(7, 5))
+    np.testing.assert_allclose(qd @ limit_map(irb6).T, irb6.limit_rates(qd), atol=1e-12)
+    np.testing.assert_allclose(limit_map(puma), np.eye(6), atol=1e-12)

@@ -74,9 +74,7 @@ def test_thesis_example_program_computes_and_checks(irb6):
     np.testing.assert_array_equal(jpos.q[-1], q[1])
     assert jpos.t[-1] == 5.0 and jpos.tau.shape == (5001, 5) and jpos.T.shape == (5001, 4, 4)
     poses = np.array([jpos.T[-1], irb6_target(irb6, *EXAMPLE[2]), irb6_target(irb6, *EXAMPLE[3])])
-    # (with the IRB-6 limits of robolang.robot.irb6 the 1.0 s CVIA segment needs the elbow at
-    # 100.08 deg/s against its 100 deg/s limit, so the check is left to the controller tests)
-    cpos = compute(irb6, CartesianRequest(poses, [1.0, 4.0], jpos.q[-1]), check=False)
+    cpos = compute(irb6, CartesianRequest(poses, [1.0, 4.0], jpos.q[-1]))
     np.testing.assert_allclose(cpos.T[-1][:3, 3], poses[-1][:3, 3], atol=1e-12)
     assert cpos.t[-1] == 5.0
     # feedforward torques hold the arm against gravity at the end

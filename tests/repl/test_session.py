@@ -197,7 +197,7 @@ def test_ctrl_c_during_a_long_motion_then_cont(tmp_path):
     try:
         s.type(lines('10 PRINT "start"', "20 X = 7", "30 JPOS 800 0 1000 5 -78 1",
                      "40 JPOS 700 200 900 5 -78 10", '50 PRINT "done"; X', "RUN"))
-        assert s.out == "start\nBREAK IN 40\n" or s.out.endswith("BREAK IN 40\n")
+        assert s.out == "start\nBREAK IN 40\n"
         assert fired
         held = tool(s)
         t_break = s.controller.status()["time_s"]
@@ -207,8 +207,11 @@ def test_ctrl_c_during_a_long_motion_then_cont(tmp_path):
         s.clear()
         s.type(lines("PRINT X", "STATUS"))
         assert s.out.startswith("7\n") and "stopped, CONT resumes" in s.out
-        # the robot holds: the pose does not drift while the REPL waits
-        assert np.allclose(tool(s), held, atol=0.05)
+        # the robot holds: after the stop the servo keeps it at rest where it stopped
+        rec = s.controller.recording()
+        qd = np.degrees(np.diff(rec.q[-21:], axis=0)) / s.controller.dt
+        assert np.abs(qd).max() < 0.1                                    # deg/s
+        assert np.degrees(np.abs(rec.q[-1] - rec.q[-100])).max() < 0.05  # deg
         s.clear()
         s.type(lines("CONT"))
         assert s.out == "done7\n"
@@ -398,3 +401,14 @@ def test_ctrl_c_stops_an_endless_loop_between_statements():
         assert s.repl.interp.variables["N"] > 100 and s.repl.interp.can_continue
     finally:
         s.repl.close()
+
+
+def test_a_failed_run_leaves_no_via_point_behind(sess):
+    sess.type(lines("10 JVIA 900 0 1100 5 -78 2", "20 PRINT 1/0", "30 JPOS 800 0 1000 5 -78 2",
+                    "RUN"))
+    assert "?DIVISION BY ZERO IN 20" in sess.out
+    assert sess.controller.status()["pending_vias"] == 0
+    assert "1 pending via point of the stopped program dropped" in sess.notes
+    # the next motion goes straight to its target (in 2 s), not through the old via point
+    sess.type(lines("JPOS 800 100 1000 5 -78 2"))
+    assert sess.controller.report()["motions"][-1]["duration_s"] == pytest.approx(2.0)

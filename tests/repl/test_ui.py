@@ -27,6 +27,8 @@ def test_highlight_kinds():
     assert styles("REM all of this")["REM all of this"] == "class:rl.comment"
     assert styles("PRINT SIN(30)")["SIN"] == "class:rl.function"
     assert styles("LIST 10-20")["LIST"] == "class:rl.command"
+    h = styles('10 PRINT "not closed yet')            # typing a string: PRINT stays a keyword
+    assert h["PRINT"] == "class:rl.keyword" and h['"not closed yet'] == "class:rl.string"
 
 
 def test_highlight_marks_the_syntax_error():
@@ -35,8 +37,10 @@ def test_highlight_marks_the_syntax_error():
     assert bad == ["7"]                           # the extra seventh value
     frags = highlight("20 PRNT 1")
     assert [t for s, t in frags if s == "class:rl.error"] == ["PRNT"]
-    frags = highlight("FOR I = 1")                # the line ends too early: its end is marked
-    assert any(s == "class:rl.error" for s, _ in frags)
+    assert [t for s, t in highlight("10 FOR I = 1 TI 3") if s == "class:rl.error"] == ["TI"]
+    # a line still being typed is not an error yet
+    for unfinished in ("FOR I = 1", "10 JPOS 800 0 1000", "PRI", "10 GOS", "PRINT (1 +"):
+        assert not any(s == "class:rl.error" for s, _ in highlight(unfinished)), unfinished
     assert not any(s == "class:rl.error" for s, _ in highlight("10 FOR I = 1 TO 3"))
     assert not any(s == "class:rl.error" for s, _ in highlight("RENUM 100,10"))
 
@@ -74,6 +78,8 @@ def test_completion_of_statements_commands_variables_and_lines():
     assert complete(repl, "40 IF COUNT > 1 TH") == [("THEN", -2)]
     assert complete(repl, "40 IF COUNT > 1 THEN pr") == [("PRINT", -2)]
     assert complete(repl, "40 FOR I = 1 ", requested=True)[0][0] in ("COUNT", "I", "SPEED")
+    assert complete(repl, 'PRINT "co') == []                  # not inside a string
+    assert complete(repl, "10 REM co") == [] and complete(repl, "PRINT 1 ' co") == []
     assert complete(repl, "") == []                           # nothing unless asked
     assert complete(repl, "10 ") == []
 
