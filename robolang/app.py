@@ -188,8 +188,8 @@ def check_command(args) -> int:
         print(p)
     n = report.get("motions", 0)
     if problems:
-        print(f"{name}: {len(problems)} problem{'s' if len(problems) != 1 else ''}, "
-              f"{n} motion{'s' if n != 1 else ''} checked")
+        print(f"{name}: {len(problems)} problem{'s' if len(problems) != 1 else ''}; "
+              f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
         return EXIT_PROGRAM
     print(f"{name}: OK, {n} motion{'s' if n != 1 else ''} checked, nothing moved")
     return EXIT_OK

@@ -120,8 +120,9 @@ def limit_rates(robot, x) -> np.ndarray:
 
 
 def _violations(robot, traj, singular_margin):
-    """Candidate violations ``(sample index, kind order, kind, joint index or name,
-    value, limit)``, at most one per kind."""
+    """Candidate violations ``(first sample over, kind order, kind, joint index or name,
+    value, limit)``, at most one per kind; ``value`` is the joint's peak for that kind (the
+    worst sample), so ``value − limit`` is the amount."""
     q, out = traj.q, []
     bad = ~np.all(np.isfinite(q), axis=1)
     if bad.any():
@@ -133,8 +134,10 @@ def _violations(robot, traj, singular_margin):
     f = _first((L < lo) | (L > hi))
     if f is not None:
         i, j = f
-        lim = lo[j] if L[i, j] < lo[j] else hi[j]
-        out.append((i, 1, "position", j, float(L[i, j]), float(lim)))
+        excess = np.maximum(lo[j] - L[:, j], L[:, j] - hi[j])
+        k = int(np.argmax(excess))               # the peak: how far past the limit it goes
+        lim = lo[j] if L[k, j] < lo[j] else hi[j]
+        out.append((i, 1, "position", j, float(L[k, j]), float(lim)))
     checks = [("velocity", limit_rates(robot, traj.qd), robot.qd_max),
               ("acceleration", limit_rates(robot, traj.qdd), robot.qdd_max)]
     if traj.tau is not None:
@@ -143,7 +146,8 @@ def _violations(robot, traj, singular_margin):
         f = _first(np.abs(x) > lim)
         if f is not None:
             i, j = f
-            out.append((i, order, kind, j, float(x[i, j]), float(lim[j])))
+            k = int(np.argmax(np.abs(x[:, j])))
+            out.append((i, order, kind, j, float(x[k, j]), float(lim[j])))
     if singular_margin:
         for name, thr in sorted(singular_margin.items()):
             if name == "manipulability":
@@ -173,8 +177,10 @@ def _message(robot, traj, kind, i, j, value, limit, min_time):
     name = robot.names[j]
     pris = bool(sigma[j])
     order = {"position": 0, "velocity": 1, "acceleration": 2, "torque": 3}[kind]
-    msg = (f"joint '{name}' {kind} {_fmt(value, pris, order)} at t = {t:.3f} s exceeds "
-           f"the limit {_fmt(limit, pris, order)}")
+    over = abs(value - limit) if kind == "position" else abs(value) - limit
+    msg = (f"joint '{name}' {kind} exceeds the limit {_fmt(limit, pris, order)} at "
+           f"t = {t:.3f} s, by up to {_fmt(over, pris, order)} "
+           f"(peak {_fmt(value, pris, order)})")
     if kind in ("velocity", "acceleration", "torque"):
         if min_time is None:
             msg += "; no slower timing passes (over the limit even at rest)"
@@ -217,7 +223,9 @@ def check(robot, traj, *, singular_margin=None) -> None:
     ------
     MotionRefused
         The earliest violation (ties in the order reach, position, velocity, acceleration,
-        torque, singularity).
+        torque, singularity): ``time`` when it starts, ``joint``, ``value`` the peak of that
+        quantity for that joint (the worst sample; for singularities the first below the
+        margin), ``limit``, ``min_time``.
     """
     first = first_violation(robot, traj, singular_margin=singular_margin)
     if first is None:

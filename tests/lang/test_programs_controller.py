@@ -11,9 +11,6 @@ from robolang.lang import Interpreter, parse
 DIR = Path(__file__).parents[2] / "programs"
 PROGRAMS = sorted(DIR.glob("*.rob"))
 
-#: the thesis' CPOS at line 50 exceeds the elbow's speed limit by 0.08 deg/s with the
-#: current IRB-6 limits (reported to the lead); strict: the mark must go when it passes
-KNOWN = {"thesis.rob": "controller limits: elbow velocity 100.08 > 100 deg/s at line 50"}
 
 
 def check(path):
@@ -24,15 +21,10 @@ def check(path):
                              collect_errors=True, max_steps=100_000)
         return interp.run()
     finally:
-        try:
-            c.close()
-        except Exception:  # noqa: BLE001 - closing is the controller's business here
-            pass
+        c.close()
 
 
-@pytest.mark.parametrize("path", [
-    pytest.param(p, marks=pytest.mark.xfail(reason=KNOWN[p.name], strict=True))
-    if p.name in KNOWN else p for p in PROGRAMS], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
 def test_program_passes_controller_check(path):
     result = check(path)
     if path.name == "fails_check.rob":

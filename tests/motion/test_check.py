@@ -31,7 +31,9 @@ def test_position_limit_in_abb_angles(irb6):
     assert e.limit == pytest.approx(math.radians(40.0)) and e.value > e.limit
     first = np.argmax(irb6.limit_coords(tr.q)[:, 2] > math.radians(40.0))
     assert e.time == tr.t[first]
-    assert "joint 'elbow' position 40.0" in str(e) and "the limit 40.00 deg" in str(e)
+    assert e.value == pytest.approx(math.radians(50.0))           # the peak: 10° too far
+    assert ("joint 'elbow' position exceeds the limit 40.00 deg at t = "
+            f"{e.time:.3f} s, by up to 10.00 deg (peak 50.00 deg)") == str(e)
     assert e.min_time is None
 
 
@@ -40,7 +42,7 @@ def test_prismatic_position_in_mm():
     q0 = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     tr = joint_via([q0, q0 + [0, 0, 0.5, 0, 0, 0]], [3.0])
     e = refusal(st, tr)
-    assert e.joint == "reach" and "1270.0 mm" in str(e)
+    assert e.joint == "reach" and "the limit 1270.0 mm" in str(e) and "by up to 230.0 mm" in str(e)
 
 
 def test_velocity_with_shortest_time(irb6):
@@ -49,8 +51,10 @@ def test_velocity_with_shortest_time(irb6):
     tr = with_dynamics(irb6, joint_via(req.points, req.times, tacc=0.3))
     e = refusal(irb6, tr)
     assert e.kind == "velocity" and e.joint == "waist"
-    assert math.radians(95.0) < e.value < math.radians(96.0) and e.limit == irb6.qd_max[0]
-    assert "joint 'waist' velocity 95." in str(e) and "the limit 95.00 deg/s" in str(e)
+    assert e.value == pytest.approx(math.radians(90 / 0.8)) and e.limit == irb6.qd_max[0]
+    assert e.time == tr.t[np.argmax(np.abs(tr.qd[:, 0]) > irb6.qd_max[0])]
+    assert ("joint 'waist' velocity exceeds the limit 95.00 deg/s at t = "
+            f"{e.time:.3f} s, by up to 17.50 deg/s (peak 112.50 deg/s)") in str(e)
     assert "shortest time that passes" in str(e)
     with pytest.raises(MotionRefused) as c:
         compute(irb6, req)
