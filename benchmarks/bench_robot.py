@@ -88,6 +88,15 @@ def main() -> None:
         lambda: irb6.rne(qi, qi, qi, armature=True, friction=True),
         (lambda: peer6.rne(qi, qi, qi)) if peer6 else None)
 
+    if peer:
+        k = slice(0, 50)
+        d_fk = max(np.abs(puma.fkine(x) - peer.fkine(x).A).max() for x in q[k])
+        d_rne = np.abs(puma.rne(q[k], qd[k], qdd[k], armature=True, friction=True)
+                       - peer.rne(q[k], qd[k], qdd[k])).max()
+        d_6 = np.abs(irb6.rne(qi[k], qi[k], qi[k], armature=True, friction=True)
+                     - peer6.rne(qi[k], qi[k], qi[k])).max()
+        print(f"agreement with the Toolbox on 50 samples: Puma fkine {d_fk:.1e}, "
+              f"Puma rne {d_rne:.1e} N·m, IRB-6 rne {d_6:.1e} N·m")
     print(f"\n{N} samples, best of 3 (Toolbox: one run), microseconds per sample\n")
     print(f"| {'operation':<46} | {'robolang':>9} | {'Toolbox':>9} | {'speed-up':>8} |")
     print(f"|{'-' * 48}|{'-' * 11}|{'-' * 11}|{'-' * 10}|")

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ._arrays import batch_poses, batch_vectors, unbatch
-from .dh import dh_modified, dh_standard
+from .dh import chain, dh_modified, dh_standard
 from .dynamics import Dynamics
 
 #: Column names of the 20-column robot matrix (SPEC §2).
@@ -228,11 +228,12 @@ class Robot:
     def fkine(self, q) -> np.ndarray:
         """Tool pose in the world frame ``base·A_1·…·A_n·tool``: ``(4, 4)`` or ``(N, 4, 4)``."""
         qb, single = batch_vectors(q, self.n)
-        A = self.link_transforms(qb)
-        T = np.broadcast_to(self.base, (qb.shape[0], 4, 4))
-        for i in range(self.n):
-            T = T @ A[:, i]
-        return unbatch(T @ self.tool, single)
+        alpha, a, theta, d = self.dh.T
+        rev = self.sigma == 0
+        th = np.where(rev, qb + theta, theta)
+        dd = np.where(rev, d, qb + d)
+        T = chain(self.base, th, dd, a, alpha, self.convention) @ self.tool
+        return unbatch(T, single)
 
     def jacob0(self, q) -> np.ndarray:
         """Geometric Jacobian in the world frame, rows ``[vx vy vz ωx ωy ωz]``.
