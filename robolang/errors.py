@@ -18,7 +18,15 @@ class InputError(RobolangError, ValueError):
 
 
 class UnreachableError(InputError):
-    """A pose cannot be reached by the robot (outside its workspace)."""
+    """A pose cannot be reached by the robot (outside its workspace).
+
+    ``index`` is the position of the first unreachable pose in a batch (None for a
+    single pose).
+    """
+
+    def __init__(self, message, *, index=None):
+        super().__init__(message)
+        self.index = index
 
 
 class ModelError(InputError):

@@ -113,7 +113,8 @@ def ikine_dls(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 200) -> 
         raise UnreachableError(
             f"{where} is out of reach of {robot.name}: best position error "
             f"{np.linalg.norm(e[:3]) * 1000:.3f} mm, orientation error "
-            f"{np.degrees(np.linalg.norm(e[3:])):.3f} deg after {max_iter} iterations")
+            f"{np.degrees(np.linalg.norm(e[3:])):.3f} deg after {max_iter} iterations",
+            index=None if single else i)
     rev = robot.sigma == 0
     path = np.vstack([q0[None], q])  # unwrap along the path, starting next to q0
     path[:, rev] = np.unwrap(path[:, rev], axis=0)
@@ -132,8 +133,10 @@ def _solve_path(robot, Tb, q0, *, tol, max_iter):
     idx = np.arange(N)
     guess = np.column_stack([np.interp(idx, anchors, qa[:, k]) for k in range(robot.n)])
     q, ok, err = _iterate(robot, Tb, guess, tol=tol, max_iter=max_iter)
-    for i in np.flatnonzero(~ok):  # rare: retry from the neighbour that converged
+    for i in np.flatnonzero(~ok):  # rare: retry from the neighbour, in path order
         start = q[i - 1] if i > 0 and ok[i - 1] else q0
         qi, oki, erri = _iterate(robot, Tb[i:i + 1], start[None], tol=tol, max_iter=max_iter)
         q[i], ok[i], err[i] = qi[0], oki[0], erri[0]
+        if not oki[0]:
+            break  # the caller reports this first unreachable pose; no need to try the rest
     return q, ok, err

@@ -318,7 +318,8 @@ class IRB6(Robot):
         if np.any(nz < 1e-9):
             i = int(np.argmax(nz < 1e-9))
             raise UnreachableError(_where(i, N, single) + " has its tool axis perpendicular "
-                                   "to the arm plane; a 5-axis IRB-6 cannot point it there")
+                                   "to the arm plane; a 5-axis IRB-6 cannot point it there",
+                                   index=None if single else i)
         Zp /= nz[:, None]
         Rp = _rotate_onto(R, Z, Zp)
         W = p - self.tool_length * Zp
@@ -332,7 +333,8 @@ class IRB6(Robot):
             side = "beyond the arm's reach" if D[i] > 0 else "too close to the shoulder"
             raise UnreachableError(
                 f"{_where(i, N, single)} is out of reach: the wrist centre is {dist * 1000:.1f} mm "
-                f"from the shoulder axis, {side} ({lim * 1000:.1f} mm)")
+                f"from the shoulder axis, {side} ({lim * 1000:.1f} mm)",
+                index=None if single else i)
         q3 = -np.arccos(np.clip(D, -1.0, 1.0))
         q2 = np.arctan2(h, r) - np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
         beta = np.arctan2(Zp[:, 2], np.einsum("ij,ij->i", Zp, er))

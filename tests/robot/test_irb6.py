@@ -179,3 +179,11 @@ def test_limit_rates_are_abb_rates(irb6):
     puma = load("puma560")
     assert np.array_equal(puma.limit_rates(qd[:, :5].repeat(2, axis=1)[:, :6]),
                           qd[:, :5].repeat(2, axis=1)[:, :6])
+
+
+def test_unreachable_error_names_the_pose_index(irb6):
+    Tb = irb6.fkine(random_q(irb6, np.random.default_rng(6), 6))
+    Tb[4, :3, 3] = [3.0, 0.0, 0.7]
+    with pytest.raises(UnreachableError) as info:
+        irb6.ikine(Tb)
+    assert info.value.index == 4
