@@ -216,26 +216,32 @@ def cache_command(args) -> int:
     return EXIT_OK
 
 
-def _joint_list(values, fmt="{:.3f}") -> str:
-    return " ".join(fmt.format(v) for v in values)
+def _joint_list(values, nd=3) -> str:
+    return " ".join(f"{round(float(v), nd) + 0.0:.{nd}f}" for v in values)
 
 
 def format_report(report: dict, *, name: str = "", timing: bool = True) -> str:
-    """The run report as text. ``timing=False`` leaves out wall-clock figures."""
+    """The run report as text.
+
+    ``timing=False`` (the ``--trace`` mode) leaves out wall-clock figures and rounds the
+    simulation figures coarser — errors to 0.01 mm / 0.01°, torques to 1 N·m — than the
+    servo's friction dead band moves them, so the text is the same on every machine.
+    """
     p = report["program"]
+    e_nd, t_nd = (3, 1) if timing else (2, 0)
     lines = [f"--- run report{': ' + name if name else ''} ---"]
     lines.append(f"motions {p['motions']} ({p['fallbacks']} on fallback, "
                  f"{p['trapezoid_motions']} on the controller's trapezoid), "
                  f"{p['samples']} samples, simulated {p['simulated_time_s']:.3f} s")
     lines.append(f"cache {p['cache_hits']} hits, {p['cache_misses']} misses; torque feedforward "
                  f"{'on' if p['torque_ff'] else 'off'}; plant {p['plant']}")
-    lines.append(f"tracking error max (deg)  {_joint_list(p['max_error_deg'])}")
-    lines.append(f"tracking error RMS (deg)  {_joint_list(p['rms_error_deg'])}")
-    lines.append(f"tool error max {p['max_tool_error_mm']:.3f} mm, "
-                 f"RMS {p['rms_tool_error_mm']:.3f} mm")
-    lines.append(f"peak torque (N·m)         {_joint_list(p['peak_torque_Nm'], '{:.1f}')}")
+    lines.append(f"tracking error max (deg)  {_joint_list(p['max_error_deg'], e_nd)}")
+    lines.append(f"tracking error RMS (deg)  {_joint_list(p['rms_error_deg'], e_nd)}")
+    lines.append(f"tool error max {_joint_list([p['max_tool_error_mm']], e_nd)} mm, "
+                 f"RMS {_joint_list([p['rms_tool_error_mm']], e_nd)} mm")
+    lines.append(f"peak torque (N·m)         {_joint_list(p['peak_torque_Nm'], t_nd)}")
     if any(p.get("saturated_samples", [])):
-        lines.append(f"saturated samples         {_joint_list(p['saturated_samples'], '{:d}')}")
+        lines.append(f"saturated samples         {_joint_list(p['saturated_samples'], 0)}")
     if timing:
         rt = p.get("realtime_factor")
         lines.append(f"compute {p['compute_time_s']:.3f} s, servo simulation "

@@ -34,9 +34,9 @@ REALTIME_CHUNK = 50
 STOP_HOLD = 100
 
 
-def _fmt_target(tg) -> str:
-    """Rounded to 0.01 mm / 0.01°, without a sign on zero (deterministic trace text)."""
-    return " ".join(f"{(round(float(v), 2) + 0.0):.2f}" for v in tg)
+def _fmt_target(tg, nd: int = 2) -> str:
+    """Rounded to ``nd`` decimals of mm / °, without a sign on zero (deterministic trace text)."""
+    return " ".join(f"{(round(float(v), nd) + 0.0):.{nd}f}" for v in tg)
 
 
 class Controller:
@@ -466,8 +466,10 @@ class Controller:
             self._interrupt(op)
         self._q_end = traj.q[-1].copy()
         self._motions.append(info)
-        self._tr(f"  reached {_fmt_target(self._target_of(self._x[:self.robot.n]))}; "
-                 f"max tool error {info['max_tool_error_mm']:.2f} mm")
+        # the pose reached, to 0.1 mm / 0.1°: coarser than the servo's friction dead band
+        # (about ±0.03° on the wrist roll), so the trace is the same on every machine
+        self._tr(f"  reached {_fmt_target(self._target_of(self._x[:self.robot.n]), 1)}; "
+                 f"max tool error {round(info['max_tool_error_mm'], 1) + 0.0:.1f} mm")
 
     def _target_of(self, q) -> tuple:
         from ..robot.irb6 import dh_to_abb
