@@ -144,6 +144,8 @@ def run_command(args) -> int:
         controller.close()
     report = controller.report()
     print(format_report(report, name=name, timing=not args.trace), file=out)
+    x, y, z, t4, t5 = (round(v, 1) + 0.0 for v in controller.here())
+    print(f"robot at x {x:.1f} y {y:.1f} z {z:.1f} mm, t4 {t4:.1f} t5 {t5:.1f} deg", file=out)
     if args.save:
         try:
             controller.recording().save(args.save)
