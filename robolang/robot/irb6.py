@@ -325,14 +325,17 @@ class IRB6(Robot):
         W = p - self.tool_length * Zp
         r = np.einsum("ij,ij->i", W, er)
         h = W[:, 2] - l1
-        D = (r ** 2 + h ** 2 - l2 ** 2 - l3 ** 2) / (2 * l2 * l3)
-        if np.any(np.abs(D) > 1 + 1e-12):
-            i = int(np.argmax(np.abs(D) > 1 + 1e-12))
+        with np.errstate(over="ignore", invalid="ignore"):  # huge targets: D is inf, refused
+            D = (r ** 2 + h ** 2 - l2 ** 2 - l3 ** 2) / (2 * l2 * l3)
+        bad = ~(np.abs(D) <= 1 + 1e-12)
+        if np.any(bad):
+            i = int(np.argmax(bad))
             dist = np.hypot(r[i], h[i])
-            lim = l2 + l3 if D[i] > 0 else abs(l3 - l2)
-            side = "beyond the arm's reach" if D[i] > 0 else "too close to the shoulder"
+            lim = l2 + l3 if not D[i] < 0 else abs(l3 - l2)
+            side = "beyond the arm's reach" if not D[i] < 0 else "too close to the shoulder"
+            shown = f"{dist * 1000:.1f} mm" if dist < 1e6 else f"{dist * 1000:.3g} mm"
             raise UnreachableError(
-                f"{_where(i, N, single)} is out of reach: the wrist centre is {dist * 1000:.1f} mm "
+                f"{_where(i, N, single)} is out of reach: the wrist centre is {shown} "
                 f"from the shoulder axis, {side} ({lim * 1000:.1f} mm)",
                 index=None if single else i)
         q3 = -np.arccos(np.clip(D, -1.0, 1.0))

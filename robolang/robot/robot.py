@@ -28,6 +28,8 @@ DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
                "Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz", "Jm", "G", "B", "Tc+", "Tc-")
 
 GRAVITY = (0.0, 0.0, -9.81)
+#: Joint speeds below this (rad/s or m/s) count as standstill for Coulomb friction.
+STANDSTILL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -278,12 +280,16 @@ class Robot:
     def friction(self, qd) -> np.ndarray:
         """Joint friction torque ``G²·B·q̇ + |G|·Tc±·sgn(q̇)`` (Toolbox convention).
 
-        Tc+ applies for q̇ > 0, Tc− for q̇ < 0, nothing at q̇ = 0. This is the
-        torque the motor must supply against friction (positive with q̇ > 0).
+        Tc+ applies for q̇ > :data:`STANDSTILL`, Tc− for q̇ < −STANDSTILL, nothing in
+        between. This is the torque the motor must supply against friction (positive
+        with q̇ > 0). The tiny standstill band keeps rounding noise (velocities of
+        1e-14 rad/s from differenced positions of a joint that stands still) from
+        switching the Coulomb term; the Toolbox's rule is the same with a band of 0.
         """
         qd = np.asarray(qd, dtype=float)
         G = self.G
-        coulomb = np.where(qd > 0, self.Tc[:, 0], np.where(qd < 0, self.Tc[:, 1], 0.0))
+        coulomb = np.where(qd > STANDSTILL, self.Tc[:, 0],
+                           np.where(qd < -STANDSTILL, self.Tc[:, 1], 0.0))
         return G ** 2 * self.B * qd + np.abs(G) * coulomb
 
     def rne(self, q, qd, qdd, *, armature=False, friction=False, gravity=GRAVITY) -> np.ndarray:

@@ -3,29 +3,15 @@
 import numpy as np
 import pytest
 
-from tests.robot.helpers import random_q
+from tests.robot.helpers import close, random_q, samples as _samples
 from tests.robot.reference_ne import inertia_reference, rne_reference
 
 MODELS = ("irb6", "puma560", "stanford")
-RTOL = 1e-9
-
-
-def close(a, b, rtol=RTOL):
-    """Relative agreement, scaled by the magnitude of the reference (at least 1)."""
-    a, b = np.asarray(a), np.asarray(b)
-    scale = max(1.0, float(np.abs(b).max()))
-    return np.abs(a - b).max() <= rtol * scale
 
 
 @pytest.fixture(params=MODELS)
 def robot(request, robots):
     return robots[request.param]
-
-
-def _samples(robot, seed=0, N=12):
-    rng = np.random.default_rng(seed)
-    q = random_q(robot, rng, N)
-    return q, rng.normal(size=q.shape), rng.normal(size=q.shape)
 
 
 @pytest.mark.parametrize("armature,friction", [(False, False), (True, False), (False, True), (True, True)])
@@ -76,30 +62,12 @@ def test_accel_inverts_rne(robot):
     assert np.allclose(robot.accel(q[0], qd[0], robot.rne(q[0], qd[0], qdd[0])), qdd[0], atol=1e-7)
 
 
-# --------------------------------------------------------------------- the Toolbox as a peer
-rtb = pytest.importorskip("roboticstoolbox", reason="roboticstoolbox-python (extra 'bench') is not installed")
-
-
-@pytest.fixture(params=["puma560", "stanford"])
-def pair(request, robots):
-    peer = {"puma560": rtb.models.DH.Puma560, "stanford": rtb.models.DH.Stanford}[request.param]()
-    return robots[request.param], peer
-
-
-def test_toolbox_kinematics(pair):
-    robot, peer = pair
-    q, _, _ = _samples(robot, seed=5)
-    for qq, T, J in zip(q, robot.fkine(q), robot.jacob0(q)):
-        assert close(T, peer.fkine(qq).A)
-        assert close(J, peer.jacob0(qq))
-
-
-def test_toolbox_dynamics(pair):
-    robot, peer = pair
-    q, qd, qdd = _samples(robot, seed=6)
-    for qq, v, a in zip(q, qd, qdd):
-        assert close(robot.gravload(qq), peer.gravload(qq))
-        assert close(robot.inertia(qq, armature=True), peer.inertia(qq))
-        assert close(robot.rne(qq, v, a, armature=True, friction=True), peer.rne(qq, v, a))
-        nofric = peer.nofriction(coulomb=True, viscous=True)
-        assert close(robot.rne(qq, v, a, armature=True), nofric.rne(qq, v, a))
+def test_coulomb_friction_ignores_rounding_noise(robots):
+    """A joint at standstill up to rounding (|q̇| ~ 1e-14) gets no Coulomb torque."""
+    r = robots["puma560"]
+    noise = np.array([4e-14, -4e-14, 0.0, 1e-12, -1e-12, 0.0])
+    assert np.allclose(r.friction(noise), r.G ** 2 * r.B * noise, atol=1e-20)
+    real = np.array([1e-3, -1e-3, 0.0, 0.0, 0.0, 0.0])
+    f = r.friction(real)
+    assert np.isclose(f[0], r.G[0] ** 2 * r.B[0] * 1e-3 + abs(r.G[0]) * r.Tc[0, 0])
+    assert np.isclose(f[1], -r.G[1] ** 2 * r.B[1] * 1e-3 + abs(r.G[1]) * r.Tc[1, 1])
