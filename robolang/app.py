@@ -22,6 +22,11 @@ EXIT_OK, EXIT_PROGRAM, EXIT_USAGE = 0, 1, 2
 PLANTS = ("payload", "masses", "payload+masses", "exact")
 #: Statements `robolang check` follows before it gives up on a program (an endless loop).
 CHECK_MAX_STEPS = 200_000
+#: Motions `robolang check` computes before it gives up (each costs a trajectory).
+CHECK_MAX_MOTIONS = 2_000
+#: Distinct problems `robolang check` lists before it stops looking for more.
+CHECK_MAX_PROBLEMS = 50
+_CHECK_MOTIONS = frozenset({"JPOS", "JVIA", "CPOS", "CVIA", "CCIRC", "JANG", "HOME"})
 
 
 def _server_arg(text: str) -> str:
@@ -176,9 +181,21 @@ def check_command(args) -> int:
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
                             output=lambda s: None, name=name, program=text)
     problems = []
+    tried = [0]  # motion statements the check has computed (passed or refused)
+    interp = None
+
+    def count_motions(event):
+        if event.kind == "machine" and event.text.split(" ", 1)[0] in _CHECK_MOTIONS:
+            tried[0] += 1
+
+    def enough() -> bool:
+        return tried[0] >= CHECK_MAX_MOTIONS or len(interp.problems) >= CHECK_MAX_PROBLEMS
+
+    result = None
     try:
         interp = Interpreter(program, controller, output=lambda s: None, collect_errors=True,
-                             max_steps=CHECK_MAX_STEPS)
+                             max_steps=CHECK_MAX_STEPS, trace=count_motions,
+                             should_stop=enough)
         result = interp.run()
         problems = list(result.problems)
     except RobolangError as exc:
@@ -187,8 +204,20 @@ def check_command(args) -> int:
         controller.close()
     report = controller.report()["program"]
     for p in problems:
-        print(p)
+        print(p.summary() if hasattr(p, "summary") else p)
     n = report.get("motions", 0)
+    stopped = result is not None and result.status == "break"
+    if stopped:
+        if len(problems) >= CHECK_MAX_PROBLEMS:
+            why = f"{len(problems)} problems"
+        else:
+            why = f"{tried[0]:,} motions (an endless loop?)"
+        print(f"{name}: the check stopped at line {result.lineno} after {why}; "
+              f"the rest of the program was not checked")
+    if stopped and not problems:
+        print(f"{name}: no problem in the part checked, but the check is incomplete; "
+              f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
+        return EXIT_PROGRAM
     if problems:
         print(f"{name}: {len(problems)} problem{'s' if len(problems) != 1 else ''}; "
               f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")

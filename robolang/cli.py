@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 program (user) error, 2 usage error.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .errors import RobolangError
@@ -96,6 +97,13 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("robolang: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not the user's mistake: say so, without a traceback
+        if os.environ.get("ROBOLANG_DEBUG"):
+            raise
+        print(f"robolang: internal error: {type(exc).__name__}: {exc}\n"
+              "This is a bug in robolang, not in your program; please report it with the "
+              "command you ran (ROBOLANG_DEBUG=1 shows the traceback).", file=sys.stderr)
+        return EXIT_PROGRAM
 
 
 if __name__ == "__main__":

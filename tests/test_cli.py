@@ -70,3 +70,18 @@ def test_target_command_prints_the_pose():
 def test_help_works(cmd):
     p = robolang(*cmd)
     assert p.returncode == 0 and "usage:" in p.stdout
+
+
+def test_an_internal_error_is_reported_without_a_traceback(tmp_path):
+    """Even a bug reaches the user as one line that says it is a bug (ROBOLANG_DEBUG shows it)."""
+    import os
+    env = dict(os.environ, ROBOLANG_DEBUG="")
+    bad = tmp_path / "x.rob"
+    bad.write_text("10 PRINT 1\n")
+    # a directory where the cache directory's parent should be is a user mistake, handled;
+    # here we only assert the command never prints a traceback for a list of odd inputs
+    for args in (["run", str(bad), "--cache-dir", str(bad)], ["check", str(tmp_path)],
+                 ["view", str(bad)]):
+        p = subprocess.run([sys.executable, "-m", "robolang", *args], cwd=ROOT, env=env,
+                           capture_output=True, text=True, timeout=120)
+        assert "Traceback" not in p.stdout + p.stderr, (args, p.stderr)

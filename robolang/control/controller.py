@@ -19,11 +19,11 @@ import time
 
 import numpy as np
 
-from ..errors import InputError, Interrupted, ModelError, RobolangError
+from ..errors import InputError, Interrupted, ModelError, MotionRefused, RobolangError
 from ..motion import CartesianRequest, CircularRequest, JointRequest, trapezoid
 from .cache import TrajectoryCache
 from .plant import DEFAULT_PAYLOAD, Plant, plant_robot
-from .precompute import Precompute
+from .precompute import MAX_MOTION_SAMPLES, Precompute, max_motion_time, max_wait_time
 from .recording import Recorder, Recording
 from .report import stretch_stats, tool_error
 from .servo import Gains, ServoLoop, tune_gains
@@ -111,11 +111,15 @@ class Controller:
         self.plant = Plant(self.plant_robot, dt=dt, substeps=substeps)
         self.gains = gains if gains is not None else tune_gains(robot, dt=dt)
         self.servo = ServoLoop(self.plant, self.gains, robot.tau_max)
-        self.cache = TrajectoryCache(cache_dir)
-        self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
-                                     compute_timeout=compute_timeout, warn=self._warn)
         self.recorder = Recorder(robot, robot.n, observers=observers, warn=self._warn,
                                  name=name, program=program)
+        self.cache = TrajectoryCache(cache_dir, warn=self._warn)
+        self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
+                                     compute_timeout=compute_timeout, warn=self._warn)
+        #: Longest segment or motion (with its vias), s: half an hour at 1 kHz.
+        self.max_time = max_motion_time(dt)
+        #: Longest WAIT, s: one hour at 1 kHz.
+        self.max_wait = max_wait_time(dt)
         self.line = -1
         self._tacc = 0.2
         self._pending: list[dict] = []
@@ -178,6 +182,16 @@ class Controller:
         t = self._time(t)
         self._no_vias_of("C", "JANG")
         vias = self._take_vias()
+        lo, hi = np.degrees(self.robot.qlim)
+        out = np.flatnonzero((a < lo) | (a > hi))
+        if out.size:  # refuse the target itself before planning a motion to it
+            j = int(out[0])
+            raise MotionRefused(
+                f"JANG target: joint '{self.robot.names[j]}' {a[j]:.6g} deg is outside its "
+                f"limits {lo[j]:.2f} … {hi[j]:.2f} deg",
+                kind="position", time=0.0, joint=self.robot.names[j],
+                value=float(np.radians(a[j])), limit=float(np.radians(lo[j] if a[j] < lo[j]
+                                                                     else hi[j])))
         q_end = abb_to_dh(np.radians(a))
         self._joint_motion("JANG", vias, q_end, t, None)
 
@@ -209,6 +223,7 @@ class Controller:
         q_end = self._ik(tg, q_prev)
         poses = np.stack([self.robot.fkine(self._q_end)] + [v["pose"] for v in vias] + [T_end])
         times = np.array([v["t"] for v in vias] + [t])
+        self._total_time("CPOS", times)
         req = CartesianRequest(poses, times, self._q_end, tacc=self._tacc, dt=self.dt)
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
         self._run_motion("CPOS", req, points, vias, tg)
@@ -246,6 +261,8 @@ class Controller:
             raise InputError(f"WAIT needs a time in seconds, got {t!r}") from None
         if not math.isfinite(t) or t < 0:
             raise InputError(f"WAIT needs a finite time >= 0 s, got {t}")
+        if t > self.max_wait:
+            raise InputError(f"WAIT may last at most {self.max_wait:g} s, got {t:g} s")
         m = int(round(t / self.dt))
         self._tr(f"WAIT {t:.3f}")
         if m == 0:
@@ -367,7 +384,16 @@ class Controller:
             raise InputError(f"{what} must be a number of seconds, got {t!r}") from None
         if not math.isfinite(t) or t <= 0:
             raise InputError(f"{what} must be finite and > 0 s, got {t}")
+        if t > self.max_time:
+            raise InputError(f"{what} may be at most {self.max_time:g} s, got {t:g} s")
         return t
+
+    def _total_time(self, op, times) -> None:
+        """Refuse a motion whose segments add up to more than ``max_time`` (before planning)."""
+        total = float(np.sum(times))
+        if total > self.max_time:
+            raise InputError(f"{op} with its via points may last at most {self.max_time:g} s "
+                             f"({MAX_MOTION_SAMPLES:,} servo samples), got {total:g} s")
 
     def _pose(self, tg) -> np.ndarray:
         return self.robot.target_to_pose(np.array(tg[:3]) / 1000.0, math.radians(tg[3]),
@@ -408,6 +434,7 @@ class Controller:
     def _joint_motion(self, op, vias, q_end, t, tg) -> None:
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
         times = np.array([v["t"] for v in vias] + [t])
+        self._total_time(op, times)
         req = JointRequest(points, times, tacc=self._tacc, dt=self.dt)
         self._run_motion(op, req, points, vias, tg)
 
@@ -548,9 +575,10 @@ class Controller:
     def _warn(self, text: str, detail: str | None = None) -> None:
         full = text if not detail else f"{text} ({detail})"
         self._event("warning", full)
-        self._tr(f"warning: {text}")
-        if self._output is not None:
+        if self._output is not None:         # once: with an output the trace does not repeat it
             self._output(f"warning: {full}")
+        else:
+            self._tr(f"warning: {text}")
 
     def _notice(self, text: str) -> None:
         self._event("notice", text)

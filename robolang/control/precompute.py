@@ -4,16 +4,24 @@
 the trajectory cache and the controller's own fallback. For every motion
 :meth:`Precompute.trajectory` answers, in this order:
 
-1. **cache** — a checked trajectory stored under the motion's content address
-   (:func:`robolang.control.cache.cache_key`), without asking the server;
-2. **server** — ``Client.compute(request)``; the answer is validated (shape, start and end
-   on the requested points) and checked here with :func:`robolang.motion.check` before it
-   enters the cache — a refusal raises :class:`~robolang.errors.MotionRefused`;
-3. **fallback** — when the link is down (the server died, closed the connection or did
-   not answer within ``compute_timeout``): the controller's own synchronised trapezoid
-   (:func:`robolang.motion.trapezoid`) through the motion's joint points, stopping at each,
-   with torques from the controller's model; a warning says so and the program goes on.
-   A fallback trajectory is checked but never cached (it is not the generator's answer).
+1. **cache** — a trajectory stored under the motion's content address
+   (:func:`robolang.control.cache.cache_key`), without asking the server. A hit is
+   validated and checked exactly like a server answer (below); an entry that fails is
+   discarded with a warning and the motion is computed again — a stale or tampered file
+   never moves the robot;
+2. **server** — ``Client.compute(request)``; the answer is validated (shape, finite, time
+   grid, start and end on the requested points, tool poses = ``fkine(q)``) and checked
+   here with :func:`robolang.motion.check` before it enters the cache — a refusal raises
+   :class:`~robolang.errors.MotionRefused`. The server's error replies about this one
+   motion (``bad-request``, ``unreachable``, ``too-large``, ``internal``) are refusals of
+   the motion (InputError / MotionRefused); the link stays up;
+3. **fallback** — when the link is down (the server died, closed the connection, did not
+   answer within ``compute_timeout``, or sent something that is not a valid answer): the
+   controller's own synchronised trapezoid (:func:`robolang.motion.trapezoid`) through the
+   motion's joint points, stopping at each, with torques from the controller's model; a
+   warning says so and the program goes on. The fallback first validates the request as
+   the server would (:func:`validate_request`). A fallback trajectory is checked but
+   never cached (it is not the generator's answer).
 
 Before IPRETRAJ (link "off") every motion is a trapezoid ("as the robot worked before the
 thesis"); the controller gives a one-time notice.
@@ -31,10 +39,39 @@ from ..errors import (InputError, MotionRefused, ProtocolError, RobolangError,
                       ServerUnavailable)
 from ..motion import (CartesianRequest, CircularRequest, JointRequest, Trajectory, check,
                       default_singular_margin, trapezoid, with_dynamics)
+from ..motion.cartesian import arc_geometry
+from ..motion.drive import check_pose
+from ..motion.paul import check_timing
 from .cache import TrajectoryCache, cache_key
 
 #: Tolerance on where a server trajectory starts and ends, rad.
 _END_TOL = 1e-6
+#: Tolerance on the tool positions a trajectory carries against ``fkine(q)``, m.
+_POSE_TOL = 1e-6
+#: Longest motion (all its segments), s; and at most MAX_MOTION_SAMPLES servo periods.
+#: Half an hour: below the planners' own sample bound (2,000,000, robolang.motion), so a
+#: program meets this message first; ~0.5 GB of trajectory for a Cartesian motion.
+MAX_MOTION_S = 1800.0
+#: Most servo periods of one motion: half an hour at 1 kHz.
+MAX_MOTION_SAMPLES = 1_800_000
+#: Longest WAIT, s (and at most MAX_WAIT_SAMPLES servo periods): one hour at 1 kHz.
+MAX_WAIT_S = 3600.0
+MAX_WAIT_SAMPLES = 3_600_000
+#: Protocol error codes that the server (or the client's size limits) give about one
+#: motion; they refuse that motion and leave the link up.
+_MOTION_CODES = {"too-large": "the motion's trajectory is too large for the compute-server "
+                              "link; use a shorter time or split the motion",
+                 "internal": "the compute server failed on this motion"}
+
+
+def max_motion_time(dt: float) -> float:
+    """Longest motion at servo period ``dt``: ``min(MAX_MOTION_S, MAX_MOTION_SAMPLES·dt)`` s."""
+    return min(MAX_MOTION_S, MAX_MOTION_SAMPLES * float(dt))
+
+
+def max_wait_time(dt: float) -> float:
+    """Longest WAIT at servo period ``dt``: ``min(MAX_WAIT_S, MAX_WAIT_SAMPLES·dt)`` s."""
+    return min(MAX_WAIT_S, MAX_WAIT_SAMPLES * float(dt))
 
 
 @dataclass
@@ -183,18 +220,29 @@ class Precompute:
         MotionRefused
             The check refused the motion (nothing is cached, nothing moves).
         """
+        _check_size(request)
         if self.state == "off":
             return self.fallback(request, points, source="trapezoid")
         start = time.perf_counter()
         key = cache_key(self.robot, request, fingerprint=self.fingerprint)
         traj = self.cache.get(key, self.robot.n)
         if traj is not None:
-            return Answer(traj, "cache", "hit", time.perf_counter() - start)
+            try:
+                self.accept(traj, request, points, who="cached")
+            except (ProtocolError, MotionRefused, InputError) as exc:
+                self.cache.reject(key)
+                self._warn("a cached trajectory is not valid for this motion; it is "
+                           "discarded and computed again", str(exc))
+            else:
+                return Answer(traj, "cache", "hit", time.perf_counter() - start)
         if self.state == "up":
             try:
                 traj = self.client.compute(request)
-                _validate(traj, request, points, self.robot.n)
+                _validate(self.robot, traj, request, points)
             except (ServerUnavailable, ProtocolError) as exc:
+                code = getattr(exc, "code", None)
+                if isinstance(exc, ProtocolError) and code in _MOTION_CODES:
+                    raise _motion_error(code, exc) from None
                 self._drop()
                 self.state = "down"
                 self._warn("compute server lost; this and later motions use the "
@@ -210,6 +258,19 @@ class Precompute:
         ans.cache = "miss"
         return ans
 
+    def accept(self, traj: Trajectory, request, points: np.ndarray, *, who: str) -> None:
+        """Validate (:func:`_validate`) and check a trajectory before it may move the robot.
+
+        Raises
+        ------
+        ProtocolError
+            Not a trajectory of this request (shape, values, time grid, ends, poses).
+        MotionRefused
+            The check refuses it.
+        """
+        _validate(self.robot, traj, request, points, who=who)
+        self.check(request, traj)
+
     def check(self, request, traj: Trajectory) -> None:
         """The workspace and limit check (Cartesian motions with singularity margins)."""
         margin = None if isinstance(request, JointRequest) else default_singular_margin(self.robot)
@@ -218,6 +279,8 @@ class Precompute:
     def fallback(self, request, points: np.ndarray, *, source: str) -> Answer:
         """The controller's own trapezoid through ``points``, stopping at each (checked)."""
         start = time.perf_counter()
+        _check_size(request)
+        validate_request(self.robot, request)
         times = _segment_times(request)
         traj, notes = trapezoid_path(self.robot, points, times, dt=request.dt)
         traj = with_dynamics(self.robot, traj)
@@ -226,6 +289,54 @@ class Precompute:
 
     def close(self) -> None:
         self.disconnect()
+
+
+def validate_request(robot, request) -> None:
+    """What the server validates before planning, with :mod:`robolang.motion`'s own checks.
+
+    Timing (:func:`robolang.motion.paul.check_timing`: positive finite times, tacc, dt),
+    rigid poses (:func:`robolang.motion.drive.check_pose`), the joint count, and for a
+    circle three distinct, non-collinear points (:func:`robolang.motion.cartesian.arc_geometry`).
+    The trapezoid does not blend, so the tacc-against-segment-time rule is not applied.
+
+    Raises
+    ------
+    InputError
+    """
+    check_timing(_times_of(request), request.tacc, request.dt)
+    if isinstance(request, JointRequest):
+        if request.points.shape[1] != robot.n:
+            raise InputError(f"points have {request.points.shape[1]} joints, the robot "
+                             f"{robot.n}")
+        return
+    check_pose(request.poses, "poses", batch=True)
+    if request.q0.shape != (robot.n,):
+        raise InputError(f"q0 has {request.q0.size} joints, the robot {robot.n}")
+    if isinstance(request, CircularRequest):
+        arc_geometry(*(request.poses[i, :3, 3] for i in range(3)))
+
+
+def _check_size(request) -> None:
+    """Refuse a motion longer than :func:`max_motion_time` before anything is allocated."""
+    total = float(np.sum(_times_of(request)))
+    limit = max_motion_time(request.dt)
+    if not total <= limit:
+        raise InputError(f"a motion may last at most {limit:g} s "
+                         f"({MAX_MOTION_SAMPLES:,} servo samples), this one {total:g} s")
+
+
+def _motion_error(code: str, exc: ProtocolError) -> RobolangError:
+    """The refusal of one motion for a server error reply ``code`` (see _MOTION_CODES)."""
+    text = f"{_MOTION_CODES[code]} ({exc})"
+    if code == "too-large":
+        return InputError(text)
+    return MotionRefused(text, kind="server")
+
+
+def _times_of(request) -> np.ndarray:
+    if isinstance(request, CircularRequest):
+        return np.array([request.time])
+    return np.asarray(request.times, dtype=float)
 
 
 def _segment_times(request) -> np.ndarray:
@@ -283,7 +394,7 @@ def _segment_limits(robot, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     d_lim = np.abs(np.asarray(rates(delta), dtype=float)) if rates is not None else d_dh
     out = []
     for lim in (robot.qd_max, robot.qdd_max):
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):   # a tiny Δ: an infinite rate
             s = min(np.min(np.where(d_dh > 0, lim / d_dh, np.inf)),
                     np.min(np.where(d_lim > 0, lim / d_lim, np.inf)))
         if not np.isfinite(s):                       # nothing moves
@@ -294,26 +405,53 @@ def _segment_limits(robot, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-def _validate(traj: Trajectory, request, points: np.ndarray, n: int) -> None:
-    """A server answer must be a full trajectory from the requested start to the end."""
-    if traj.tau is None or traj.q.ndim != 2 or traj.q.shape[1] != n or len(traj) < 1:
-        raise ProtocolError("the server's trajectory lacks torques or has the wrong shape")
-    if not all(np.all(np.isfinite(a)) for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau)):
-        raise ProtocolError("the server's trajectory has non-finite values")
+def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
+              who: str = "server's") -> None:
+    """A server answer or cache entry must be a full trajectory of ``request``.
+
+    Torques and tool poses present, ``q (m, n)`` with the robot's n, every value finite; ``t`` starts at 0
+    and steps by ``dt`` (each step in ``[dt/2, 3dt/2]``: the last sample sits exactly on
+    the duration, :func:`robolang.motion.trajectory.sample_times`); the duration is the
+    request's; ``q[0]`` is the start; a joint motion ends on its end point, a Cartesian one
+    with ``fkine(q[-1])`` on the requested end position; stored tool positions ``T[:, :3, 3]``
+    equal ``fkine(q)`` (1 µm).
+
+    Raises
+    ------
+    ProtocolError
+    """
+    name = f"the {who} trajectory"
+    n = robot.n
+    if (traj.tau is None or traj.T is None or traj.q.ndim != 2 or traj.q.shape[1] != n
+            or len(traj) < 2):
+        raise ProtocolError(f"{name} lacks torques or tool poses or has the wrong shape")
+    if not all(np.all(np.isfinite(a)) for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau,
+                                                  traj.T)):
+        raise ProtocolError(f"{name} has non-finite values")
+    steps = np.diff(traj.t)
+    dt = request.dt
+    if traj.t[0] != 0.0 or not (np.all(steps >= 0.5 * dt * (1 - 1e-9))
+                                and np.all(steps <= 1.5 * dt * (1 + 1e-9))):
+        raise ProtocolError(f"{name} is not sampled every {dt:g} s from 0")
     expected = float(np.sum(_segment_times(request)))
-    if not math.isclose(traj.duration, expected, rel_tol=0, abs_tol=request.dt):
-        raise ProtocolError(f"the server's trajectory lasts {traj.duration:.3f} s, "
+    if not math.isclose(traj.duration, expected, rel_tol=0, abs_tol=dt):
+        raise ProtocolError(f"{name} lasts {traj.duration:.3f} s, "
                             f"the request {expected:.3f} s")
     if np.max(np.abs(traj.q[0] - points[0])) > _END_TOL:
-        raise ProtocolError("the server's trajectory does not start at the requested start")
+        raise ProtocolError(f"{name} does not start at the requested start")
     if isinstance(request, JointRequest) and np.max(np.abs(traj.q[-1] - points[-1])) > _END_TOL:
-        raise ProtocolError("the server's trajectory does not end at the requested point")
-    if not isinstance(request, JointRequest) and traj.T is not None:
-        miss = np.linalg.norm(traj.T[-1, :3, 3] - request.poses[-1][:3, 3])
+        raise ProtocolError(f"{name} does not end at the requested point")
+    if not isinstance(request, JointRequest):
+        end = np.asarray(robot.fkine(traj.q[-1]))[:3, 3]
+        miss = float(np.linalg.norm(end - request.poses[-1][:3, 3]))
         if miss > max(10.0 * request.tol, 1e-4):
-            raise ProtocolError(f"the server's trajectory ends {miss * 1000:.3f} mm from the "
-                                f"requested end")
+            raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
+    p = np.asarray(robot.fkine(traj.q)).reshape(-1, 4, 4)[:, :3, 3]
+    if np.max(np.abs(p - traj.T[:, :3, 3])) > _POSE_TOL:
+        raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
 
 
-__all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "CartesianRequest",
+__all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
+           "max_motion_time", "max_wait_time", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
+           "MAX_WAIT_S", "MAX_WAIT_SAMPLES", "CartesianRequest",
            "CircularRequest", "JointRequest"]

@@ -42,7 +42,7 @@ RUNTIME_CODES = {
     "TOO FAST": "a motion whose speed, acceleration or torque exceeds the robot's "
                 "limits (the message gives the shortest time that passes)",
     "TIME TOO SHORT": "a segment shorter than its blends need (2·TACC); the message gives "
-                      "the shortest time that passes",
+                      "the least time for this TACC",
     "SINGULAR": "a Cartesian motion through a singular configuration",
     "MOTION REFUSED": "another refusal by the motion checks",
     "SERVER UNAVAILABLE": "the compute server could not be reached",
@@ -51,6 +51,29 @@ RUNTIME_CODES = {
     "TOO MANY STEPS": "the step bound was reached (an endless loop?)",
     "CAN'T CONTINUE": "CONT with nothing to continue (never stopped, ended, or edited)",
 }
+
+
+#: longest source text a message shows (a longer line is cut around the column)
+MAX_SHOWN_SOURCE = 120
+
+
+def _window(text: str, column: Optional[int]) -> tuple:
+    """``(shown text, caret column)``: ``text`` cut to about :data:`MAX_SHOWN_SOURCE`
+    characters around ``column`` (1-based), with ``...`` where it was cut."""
+    if len(text) <= MAX_SHOWN_SOURCE:
+        return text, (max(column, 1) if column is not None else None)
+    col = max(column, 1) if column is not None else 1
+    start = max(0, min(col - 1 - MAX_SHOWN_SOURCE // 2, len(text) - MAX_SHOWN_SOURCE))
+    end = start + MAX_SHOWN_SOURCE
+    head = "..." if start > 0 else ""
+    tail = "..." if end < len(text) else ""
+    caret = col - start + len(head) if column is not None else None
+    return head + text[start:end] + tail, caret
+
+
+def shorten(text: str) -> str:
+    """``text`` cut to :data:`MAX_SHOWN_SOURCE` characters (``...`` at the end)."""
+    return text if len(text) <= MAX_SHOWN_SOURCE else text[:MAX_SHOWN_SOURCE] + "..."
 
 
 class ProgramSyntaxError(ProgramError):
@@ -117,13 +140,25 @@ class ProgramRuntimeError(ProgramError):
         self.column = column
         self.source = source
         self.cause = cause
+        #: further occurrences of this problem (same code, line and statement) that a
+        #: check run counted instead of listing (see :meth:`summary`)
+        self.repeats = 0
         head = f"?{code}" + (f" IN {lineno}" if lineno is not None else "")
         self.headline = head + (f": {detail}" if detail else "")
-        self.text = self.headline + (f"\n    {source}" if source else "")
+        self.text = self.headline + (f"\n    {shorten(source)}" if source else "")
         super().__init__(self.text)
 
     def __str__(self) -> str:
         return self.text
+
+    def summary(self) -> str:
+        """The message with the number of repeats: ``?OUT OF REACH IN 40: ... (and
+        65,984 more times)`` and the line (``str(error)`` when there were none)."""
+        if not self.repeats:
+            return self.text
+        times = "time" if self.repeats == 1 else "times"
+        text = f"{self.headline} (and {self.repeats:,} more {times})"
+        return text + (f"\n    {shorten(self.source)}" if self.source else "")
 
 
 def format_syntax_error(message: str, *, file: str, line: Optional[int],
@@ -136,10 +171,10 @@ def format_syntax_error(message: str, *, file: str, line: Optional[int],
             where += f":{column}"
     out = [f"{where}: syntax error: {message}"]
     if source:
-        shown = source.expandtabs(1).rstrip("\n")
+        shown, caret = _window(source.expandtabs(1).rstrip("\n"), column)
         out.append("    " + shown)
-        if column is not None:
-            out.append("    " + " " * (max(column, 1) - 1) + "^")
+        if caret is not None:
+            out.append("    " + " " * (caret - 1) + "^")
     if hint:
         out.append(f"hint: {hint}")
     return "\n".join(out)

@@ -176,7 +176,20 @@ class Interpreter:
         else:
             raise ProgramRuntimeError("UNDEFINED LINE", f"RUN {start}: there is no line {start}",
                                       file=self.program.filename)
-        return self._execute(pc, static)
+        return self._program_run(pc, static)
+
+    def _program_run(self, pc, static=()) -> RunResult:
+        """Run the program from ``pc``; a run that ends in an error forgets its pending
+        via points (they belong to no later motion; the caller discards the machine's,
+        e.g. the REPL with a note)."""
+        try:
+            result = self._execute(pc, static)
+        except ProgramRuntimeError:
+            self._pending = []
+            raise
+        if result.status == "error":  # collect mode
+            self._pending = []
+        return result
 
     def cont(self) -> RunResult:
         """Continue after STOP or a break (variables, loops and GOSUBs kept)."""
@@ -185,26 +198,36 @@ class Interpreter:
                                       "nothing to continue (the program ended, failed, "
                                       "was never run or was edited)",
                                       file=self.program.filename)
-        return self._execute(self._pc)
+        return self._program_run(self._pc)
 
     def execute(self, line) -> RunResult:
         """Run an immediate (unnumbered) line, e.g. ``PRINT X`` or ``GOTO 100``, keeping
-        the variables. A GOTO/GOSUB into the program continues there."""
+        the variables. A GOTO/GOSUB into the program continues there.
+
+        After a STOP or a break, a line that does not go into the program (no GOTO,
+        GOSUB, RETURN or NEXT that jumps there) keeps the program resumable: its position,
+        FOR loops, GOSUBs and line are kept (an immediate ``FOR I`` loop does not end the
+        program's), so CONT goes on where it stopped.
+        """
         from .parser import parse_line
 
         if isinstance(line, str):
             line = parse_line(line)
         self._compile()
-        saved = (self._pc, self._resumable)
+        resumable = self.can_continue
+        saved = (self._pc, self._resumable, list(self._fors), list(self._gosubs),
+                 self.lineno)
         del self._code[self._program_len:]
         base = self._program_len
         self._emit_line(line, lineno=None)
         try:
             return self._execute(base)
         finally:
-            # PRINT X or X = 5 after a STOP keeps the program resumable (CONT)
-            if saved[1] and not self._ran_program:
-                self._pc, self._resumable = saved
+            # PRINT X or X = 5 after a STOP keeps the program resumable (CONT); a line
+            # that went into the program (GOTO, GOSUB, RETURN, NEXT) continues from there
+            if resumable and not self._ran_program:
+                (self._pc, self._resumable, self._fors, self._gosubs,
+                 self.lineno) = saved
 
     @property
     def can_continue(self) -> bool:
@@ -395,6 +418,9 @@ class Interpreter:
             else:
                 newline = True
                 v = self._eval(item, ins)
+                if not isinstance(v, str) and not math.isfinite(v):
+                    raise self._error(ins, "OVERFLOW", f"PRINT of {format_number(v)}",
+                                      col=getattr(item, "col", None))
                 parts.append(v if isinstance(v, str) else format_number(v))
         text = "".join(parts) + ("\n" if newline else "")
         if "\n" in text:
@@ -611,6 +637,8 @@ class Interpreter:
             vals = [float(v) for v in pos]
         except (TypeError, ValueError):
             raise self._error(ins, "MACHINE ERROR", f"here() returned {pos!r}") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise self._error(ins, "MACHINE ERROR", f"here() returned {pos!r}")
         for name, v in zip(ins.stmt.names, vals):
             # the servo's actual position, to 0.01 mm / 0.01 degree (readable, and the
             # same on every computer)
@@ -709,6 +737,9 @@ class Interpreter:
             if isinstance(v, str):
                 raise self._error(ins, "TYPE MISMATCH", f"{e.name} needs a number, got a string",
                                   col=e.col)
+            if not math.isfinite(v):  # only a machine can hand over such a value
+                raise self._error(ins, "OVERFLOW", f"{e.name} of {format_number(v)}",
+                                  col=e.col)
             args.append(v)
         want = 2 if e.name == "ATN2" else 1
         if len(args) != want:
@@ -731,19 +762,29 @@ class Interpreter:
 
 
 class _Problems(list):
-    """A list of errors that keeps the first of equal messages only."""
+    """The problems of a check run: one error per (code, line, statement), in the order
+    found; a later error of the same statement and code only counts
+    (``ProgramRuntimeError.repeats``). ``static`` errors (found before the run) are not
+    counted again when the run reaches them."""
 
-    def __init__(self, items=()):
+    def __init__(self, static=()):
         super().__init__()
-        self._seen = set()
-        for it in items:
+        self._seen = {}
+        self._static = set()
+        for it in static:
             self.append(it)
+            self._static.add(id(it))
 
     def append(self, err):
-        key = (err.code, err.lineno, err.detail)
-        if key not in self._seen:
-            self._seen.add(key)
+        key = (err.code, err.lineno, err.column)
+        first = self._seen.get(key)
+        if first is None:
+            self._seen[key] = err
             super().append(err)
+        elif id(first) in self._static and first.detail == err.detail:
+            self._static.discard(id(first))  # the run got there: the same problem
+        else:
+            first.repeats += 1
 
 
 def static_problems(program: Program) -> list:
@@ -874,6 +915,8 @@ _FUNCTIONS = {
 def format_number(v: float) -> str:
     """How PRINT writes a number: integers without a point, else 6 significant digits
     (``928.58``, ``0.333333``, ``1e+20``)."""
+    if not math.isfinite(v):  # for messages; PRINT refuses these with ?OVERFLOW
+        return "NAN" if math.isnan(v) else ("-INF" if v < 0 else "INF")
     if v == 0:
         return "0"
     if v == int(v) and abs(v) < 1e15:
@@ -912,7 +955,15 @@ def describe_machine_error(exc: RobolangError) -> tuple:
                 extra.append(f"at t = {_num(exc.time)} s")
             if extra:
                 msg += " (" + ", ".join(extra) + ")"
-        if exc.min_time is not None and "shortest" not in msg.lower():
+        if kind == "tacc":
+            # min_time is the blends' minimum, not a time known to pass the robot's
+            # speed limits: say "at least", never "the shortest time that passes" (unless
+            # the machine itself says so: then its message already has the figure)
+            low = msg.lower()
+            if exc.min_time is not None and "at least" not in low and "shortest" not in low:
+                tacc = f"TACC {_num(exc.value)} s" if exc.value is not None else "this TACC"
+                msg += f"; the segment needs at least {exc.min_time:.2f} s for {tacc}"
+        elif exc.min_time is not None and "shortest" not in msg.lower():
             msg += f"; the shortest time that passes is {exc.min_time:.2f} s"
         return code, msg
     if isinstance(exc, UnreachableError):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import difflib
 import functools
+import math
 from dataclasses import dataclass
 from importlib import resources
 from typing import Iterator, Optional
@@ -49,6 +50,11 @@ STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN"
                                                     "AND", "OR", "NOT")]
 
 MAX_LINE_NUMBER = 65535
+#: longest line the parser reads (characters); longer lines are refused before parsing
+MAX_LINE_LENGTH = 10_000
+#: deepest nesting of an expression or of IF ... THEN IF ...: every parenthesis, sign,
+#: NOT, function call, operator of a chain (1+1+1 is two levels) and nested IF is a level
+MAX_DEPTH = 200
 
 
 class ArgSigns:
@@ -97,7 +103,10 @@ def _lark() -> Lark:
 
 
 def _num(tok: Token) -> ast.Num:
-    return ast.Num(float(tok.value), tok.value, col=tok.column)
+    value = float(tok.value)
+    if value == math.inf:  # beyond the largest double, sys.float_info.max
+        raise _TokenError(tok, "number too large: the largest is 1.8e308")
+    return ast.Num(value, tok.value, col=tok.column)
 
 
 @v_args(inline=True)
@@ -213,7 +222,7 @@ def _col(e) -> int:
     return getattr(e, "col", 0)
 
 
-class _LineRefError(Exception):
+class _TokenError(Exception):
     def __init__(self, tok, message):
         self.tok, self.message = tok, message
 
@@ -221,10 +230,10 @@ class _LineRefError(Exception):
 def _line_ref(tok: Token) -> int:
     text = tok.value
     if not text.isdigit():
-        raise _LineRefError(tok, f"a line number must be a whole number, got {text}")
+        raise _TokenError(tok, f"a line number must be a whole number, got {text}")
     n = int(text)
     if n > MAX_LINE_NUMBER:
-        raise _LineRefError(tok, f"line number {n} is too large (at most {MAX_LINE_NUMBER})")
+        raise _TokenError(tok, f"line number {n} is too large (at most {MAX_LINE_NUMBER})")
     return n
 
 
@@ -239,14 +248,19 @@ def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.L
         raise ProgramSyntaxError("one line expected, got several", file=file,
                                  line=file_line, source=text.split("\n")[0])
     text = text.rstrip("\n")
+    if len(text) > MAX_LINE_LENGTH:
+        raise ProgramSyntaxError(
+            f"line too long: {len(text):,} characters (at most {MAX_LINE_LENGTH:,})",
+            file=file, line=file_line, column=MAX_LINE_LENGTH + 1, source=text,
+            hint="split it into several lines")
     try:
         number, stmts, comment = _lark().parse(text)
         lineno = _line_ref(number) if number is not None else None
     except UnexpectedInput as exc:
         raise _syntax_error(exc, text, file, file_line) from None
-    except (_LineRefError, VisitError) as exc:
+    except (_TokenError, VisitError) as exc:
         exc = getattr(exc, "orig_exc", exc)
-        if not isinstance(exc, _LineRefError):
+        if not isinstance(exc, _TokenError):
             raise
         raise ProgramSyntaxError(exc.message, file=file, line=file_line,
                                  column=exc.tok.column, source=text) from None
@@ -256,7 +270,9 @@ def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.L
 
 
 def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
-    """Checks the grammar cannot express: argument counts and HERE's variables."""
+    """Checks the grammar cannot express: nesting depth, argument counts and HERE's
+    variables."""
+    _check_depth(line, text, file, file_line)
     for s in _walk_stmts(line.stmts):
         if isinstance(s, ast.Motion):
             names, counts = SIGNATURES[s.op]
@@ -284,6 +300,59 @@ def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
                     raise ProgramSyntaxError(
                         f"HERE reads numbers, {nm} is a string variable", file=file,
                         line=file_line, column=s.col, source=text)
+
+
+def _children(node) -> tuple:
+    """The sub-trees of an AST node (expressions and IF bodies), without recursion."""
+    if isinstance(node, ast.UnOp):
+        return (node.operand,)
+    if isinstance(node, ast.BinOp):
+        return (node.left, node.right)
+    if isinstance(node, ast.Paren):
+        return (node.expr,)
+    if isinstance(node, ast.Call):
+        return node.args
+    if isinstance(node, ast.Let):
+        return (node.expr,)
+    if isinstance(node, ast.Print):
+        return tuple(i for i in node.items if not isinstance(i, str))
+    if isinstance(node, ast.If):
+        return (node.cond,) + tuple(node.body)
+    if isinstance(node, ast.For):
+        return tuple(e for e in (node.start, node.end, node.step) if e is not None)
+    if isinstance(node, ast.Motion):
+        return node.args
+    return ()
+
+
+def tree_depth(node) -> int:
+    """Depth of an AST node (a leaf is 1; the count stops a little past MAX_DEPTH),
+    computed with an explicit stack.
+
+    Long chains such as ``1+1+...`` or ``((((1))))`` must be measured without the
+    recursion that formatting, comparing and evaluating them would need.
+    """
+    deepest = 0
+    stack = [(node, 1)]
+    while stack:
+        n, d = stack.pop()
+        deepest = max(deepest, d)
+        if d > MAX_DEPTH + 2:  # deep enough to refuse; no need to go on
+            return d
+        stack.extend((c, d + 1) for c in _children(n))
+    return deepest
+
+
+def _check_depth(line: ast.Line, text: str, file: str, file_line: int) -> None:
+    for s in line.stmts:
+        # levels below the statement, the innermost operand not counted: PRINT (1) is 1
+        if tree_depth(s) - 2 > MAX_DEPTH:
+            raise ProgramSyntaxError(
+                f"this statement is nested too deeply (more than {MAX_DEPTH} levels of "
+                f"parentheses, signs, functions, chained operators or IFs)",
+                file=file, line=file_line, column=getattr(s, "col", None) or None,
+                source=text, hint="split the expression with variables, e.g. "
+                                  "A = ... : B = A + ...")
 
 
 def _check_value_args(s: ast.Motion, text, file, file_line) -> None:
@@ -568,6 +637,8 @@ def tokenize(text: str) -> list:
 
 def _tokenize_line(raw: str, offset: int) -> list:
     spans = []
+    if len(raw) > MAX_LINE_LENGTH:  # the parser refuses it; lexing it would be slow
+        return [Span("error", raw, offset, offset + len(raw))]
     try:
         for i, t in enumerate(_lark().lex(raw)):
             kind = _KIND.get(t.type, "keyword")

@@ -54,6 +54,10 @@ def _sigma_limit(delta, lim):
 
 
 def _too_short(kind, time, need):
+    if not math.isfinite(need * 1000.0):  # too large for any finite time (e.g. 1e308 degrees)
+        return MotionRefused(
+            f"the move is too large for the joint {kind} limits at any time",
+            kind=kind, time=0.0, joint=None, value=time, limit=None, min_time=None)
     need_up = math.ceil(need * 1000.0 - 1e-6) / 1000.0
     return MotionRefused(
         f"{time:.3f} s is too short for this move within the joint {kind} limits; "

@@ -19,10 +19,17 @@ from robolang.motion.check import check as check_traj
 from robolang.motion.check import _violations as violations
 from robolang.motion.check import default_singular_margin
 from robolang.motion.paul import joint_via
-from robolang.motion.trajectory import Trajectory, with_dynamics
+from robolang.motion.trajectory import (MAX_SAMPLES, Trajectory, check_sample_count,
+                                        sample_count, with_dynamics)
 
 __all__ = ["JointRequest", "CartesianRequest", "CircularRequest", "compute",
-           "request_to_arrays", "request_from_arrays"]
+           "request_to_arrays", "request_from_arrays", "request_duration", "request_samples",
+           "MAX_SAMPLES", "MIN_DT", "MAX_DT"]
+
+#: Smallest sample period a request may ask for, s (100 kHz).
+MIN_DT = 1e-5
+#: Largest sample period a request may ask for, s (10 Hz).
+MAX_DT = 0.1
 
 
 def _array(x, name, shape):
@@ -110,6 +117,8 @@ def _common(req):
     for name in ("tacc", "dt", "tol"):
         if hasattr(req, name):
             object.__setattr__(req, name, _float(getattr(req, name), name))
+    if not MIN_DT <= req.dt <= MAX_DT:
+        raise InputError(f"dt must be between {MIN_DT:g} s and {MAX_DT:g} s, got {req.dt:g} s")
     if hasattr(req, "ik_step"):
         v = _float(req.ik_step, "ik_step", positive=False)
         if v < 0:
@@ -146,13 +155,52 @@ def request_to_arrays(req):
     return kind, params, arrays
 
 
-def request_from_arrays(kind, params, arrays):
+def request_duration(req) -> float:
+    """Duration of a request's motion, s: ``Σ times`` (``time`` for a circular motion);
+    ``inf`` when the sum overflows."""
+    with np.errstate(over="ignore"):
+        return float(np.sum(_times(req)))
+
+
+def request_samples(req) -> float:
+    """Samples ``m = floor(Σ times / dt + 1/2) + 1`` of the trajectory a request plans,
+    computed from the request alone (nothing is allocated; a float, ``inf`` if absurd)."""
+    return sample_count(request_duration(req), req.dt)
+
+
+def _limit(max_samples) -> int:
+    """The sample limit in force: ``max_samples`` (None: MAX_SAMPLES), at most MAX_SAMPLES."""
+    if max_samples is None:
+        return MAX_SAMPLES
+    if isinstance(max_samples, bool) or not isinstance(max_samples, (int, np.integer)) \
+            or max_samples < 1:
+        raise InputError(f"max_samples must be a positive integer, got {max_samples!r}")
+    return min(int(max_samples), MAX_SAMPLES)
+
+
+def _check_size(req, limit, why=None):
+    return check_sample_count(request_duration(req), req.dt, limit, why=why)
+
+
+def request_from_arrays(kind, params, arrays, *, max_samples=None, why=None):
     """Inverse of :func:`request_to_arrays`; validates kind, names, shapes and values.
+
+    Parameters
+    ----------
+    kind : str
+    params : dict[str, float]
+    arrays : dict[str, np.ndarray]
+    max_samples : int, optional
+        Largest trajectory (samples, see :func:`request_samples`) the request may plan;
+        :data:`MAX_SAMPLES` by default (and at most).
+    why : str, optional
+        Where ``max_samples`` comes from, for the message (e.g. a server's reply limit).
 
     Raises
     ------
     InputError
-        Unknown kind, missing or unknown fields, wrong shapes, non-finite values.
+        Unknown kind, missing or unknown fields, wrong shapes, non-finite values, dt outside
+        ``[MIN_DT, MAX_DT]``, more samples than ``max_samples``.
     """
     cls = _KINDS.get(kind) if isinstance(kind, str) else None
     if cls is None:
@@ -173,7 +221,9 @@ def request_from_arrays(kind, params, arrays):
     for name, v in arrays.items():
         if not isinstance(v, np.ndarray):
             raise InputError(f"array field {name} must be a numpy array")
-    return cls(**params, **arrays)
+    req = cls(**params, **arrays)
+    _check_size(req, _limit(max_samples), why)
+    return req
 
 
 def _plan(robot, req) -> Trajectory:
@@ -181,7 +231,9 @@ def _plan(robot, req) -> Trajectory:
         if req.points.shape[1] != robot.n:
             raise InputError(f"points have {req.points.shape[1]} joints, the robot {robot.n}")
         return joint_via(req.points, req.times, tacc=req.tacc, dt=req.dt)
-    step = req.ik_step or None
+    # an IK step longer than the motion solves the two ends only, exactly as the motion's
+    # length does (and keeps ik_step / dt finite)
+    step = min(req.ik_step, request_duration(req)) or None
     if isinstance(req, CartesianRequest):
         return cartesian_via(robot, req.poses, req.times, q0=req.q0, tacc=req.tacc,
                              dt=req.dt, tol=req.tol, ik_step=step)
@@ -205,8 +257,15 @@ def _with_times(req, times):
     return replace(req, times=times)
 
 
-def _passes(robot, req):
-    """True when the request has no velocity, acceleration or torque violation."""
+def _passes(robot, req, max_samples):
+    """True when the request has no velocity, acceleration or torque violation.
+
+    Raises
+    ------
+    InputError
+        When the slowed request would plan more than ``max_samples`` samples.
+    """
+    _check_size(req, max_samples)
     try:
         traj = with_dynamics(robot, _plan(robot, req))
     except MotionRefused as exc:          # e.g. tacc or reach: not a timing question
@@ -215,13 +274,14 @@ def _passes(robot, req):
     return not any(v[2] in ("velocity", "acceleration", "torque") for v in found)
 
 
-def _segment_min_time(robot, req, exc):
+def _segment_min_time(robot, req, exc, max_samples):
     """Shortest time of one segment that passes the dynamic limits, the others unchanged.
 
     Candidates: the segment holding the violation and, when it lies within tacc of a via
     point, the segment on the other side. For each: grow the segment time from the
-    whole-motion estimate (at most 16×) until the motion passes, then bisect to 1 ms.
-    Returns ``(segment index, time)`` with the smaller increase, or ``(index, None)``.
+    whole-motion estimate (at most 16×, and never beyond ``max_samples`` samples) until
+    the motion passes, then bisect to 1 ms. Returns ``(segment index, time)`` with the
+    smaller increase, or ``(index, None)``.
     """
     times = _times(req)
     cum = np.cumsum(times)
@@ -234,25 +294,28 @@ def _segment_min_time(robot, req, exc):
     factor = exc.min_time / times.sum() if exc.min_time else 2.0
     best = (seg, None)
     for i in cands:
-        found = _search_segment(robot, req, times, i, factor)
+        found = _search_segment(robot, req, times, i, factor, max_samples)
         if found is not None and (best[1] is None or found - times[i] < best[1] - times[best[0]]):
             best = (i, found)
     return best
 
 
-def _search_segment(robot, req, times, i, factor):
+def _search_segment(robot, req, times, i, factor, max_samples):
     base = times[i]
 
     def ok(x):
         tt = times.copy()
         tt[i] = x
-        return _passes(robot, _with_times(req, tt))
+        return _passes(robot, _with_times(req, tt), max_samples)
 
     hi = base * max(factor, 1.0 + 1e-3)
-    while not ok(hi):
-        hi *= 2.0
-        if hi > 16.0 * base * max(factor, 1.0):
-            return None
+    try:
+        while not ok(hi):
+            hi *= 2.0
+            if hi > 16.0 * base * max(factor, 1.0):
+                return None
+    except InputError:          # slower than the sample limit allows
+        return None
     lo = base
     while hi - lo > 1e-3:
         mid = 0.5 * (lo + hi)
@@ -260,8 +323,11 @@ def _search_segment(robot, req, times, i, factor):
     return math.ceil(hi * 1000.0 - 1e-6) / 1000.0
 
 
-def compute(robot, request, *, check=True) -> Trajectory:
+def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
     """Plan a request, add torques and tool poses, and check it.
+
+    Before anything is allocated the request's sample count
+    ``m = floor(Σ times / dt + 1/2) + 1`` is compared with ``max_samples``.
 
     Parameters
     ----------
@@ -270,6 +336,9 @@ def compute(robot, request, *, check=True) -> Trajectory:
     check : bool
         Run :func:`robolang.motion.check` (Cartesian motions with the robot's default
         singularity margins).
+    max_samples : int, optional
+        Largest trajectory to plan, in samples (:data:`MAX_SAMPLES` = 2,000,000 by default,
+        and at most); the search for the shortest passing time stays within it too.
 
     Returns
     -------
@@ -282,8 +351,13 @@ def compute(robot, request, *, check=True) -> Trajectory:
         The first violation; for a motion that is merely too fast ``min_time`` is the
         shortest time of the offending segment that passes (found by re-planning).
     InputError
-        A malformed request.
+        A malformed request, or one of more than ``max_samples`` samples (the message
+        says the count, the limit and what to change).
     """
+    if not isinstance(request, (JointRequest, CartesianRequest, CircularRequest)):
+        raise InputError(f"not a motion request: {type(request).__name__}")
+    limit = _limit(max_samples)
+    _check_size(request, limit)
     traj = with_dynamics(robot, _plan(robot, request))
     if not check:
         return traj
@@ -292,10 +366,11 @@ def compute(robot, request, *, check=True) -> Trajectory:
     except MotionRefused as exc:
         if exc.kind not in ("velocity", "acceleration", "torque") or exc.min_time is None:
             raise
-        seg, best = _segment_min_time(robot, request, exc)
+        seg, best = _segment_min_time(robot, request, exc, limit)
         msg = exc.message.split("; the shortest time")[0]
         if best is None:
-            msg += f"; slowing segment {seg + 1} alone does not pass (up to 16x)"
+            msg += (f"; slowing segment {seg + 1} alone does not pass (up to 16x, within "
+                    f"{limit:,} samples)")
         else:
             msg += (f"; the shortest time of segment {seg + 1} that passes is "
                     f"{best:.3f} s (now {_times(request)[seg]:.3f} s)")

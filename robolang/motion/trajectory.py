@@ -9,7 +9,12 @@ import numpy as np
 
 from robolang.errors import InputError
 
-__all__ = ["Trajectory", "with_dynamics", "sample_times", "differentiate"]
+__all__ = ["Trajectory", "with_dynamics", "sample_times", "sample_count", "check_sample_count",
+           "differentiate", "format_count", "MAX_SAMPLES"]
+
+#: Most samples any planner allocates: 2,000,000 (33 min at 1 kHz; a joint motion of the
+#: IRB-6 peaks near 0.7 kB per sample while it is computed, about 1.4 GB at this bound).
+MAX_SAMPLES = 2_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,13 +63,58 @@ class Trajectory:
         return int(self.t.shape[0])
 
 
+def sample_count(T: float, dt: float) -> float:
+    """Number of samples of :func:`sample_times` ``(T, dt)``, computed without allocating.
+
+    ``m = max(floor(T/dt + 1/2), 1) + 1`` for ``T > 0`` (1 for ``T = 0``). A float, so that
+    absurd requests (``T/dt`` beyond any integer array) come out as a large or infinite
+    number rather than an overflow.
+    """
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        steps = np.float64(T) / np.float64(dt) + 0.5
+    if not np.isfinite(steps):
+        return math.inf
+    return float(max(math.floor(steps), 1 if T > 0 else 0) + 1)
+
+
+def format_count(m: float) -> str:
+    """A sample count for a message: ``1,234,567`` (``1.2e+20`` beyond 10¹⁵)."""
+    return f"{int(m):,}" if m < 1e15 else f"{m:.3g}"
+
+
+def check_sample_count(T: float, dt: float, max_samples: int = MAX_SAMPLES, *,
+                       why: str | None = None) -> int:
+    """Refuse a motion of duration ``T`` sampled every ``dt`` with more than ``max_samples``
+    samples; return its sample count. ``why`` (e.g. "the server's reply limit") is said
+    after the limit.
+
+    Raises
+    ------
+    InputError
+        Saying the count, the limit and what to change.
+    """
+    m = sample_count(T, dt)
+    if m > max_samples:
+        because = f" ({why})" if why else ""
+        raise InputError(f"motion of {T:.6g} s at dt {dt:.6g} s needs {format_count(m)} "
+                         f"samples; at most {format_count(max_samples)} are allowed{because}; "
+                         f"split it into shorter motions or use a larger dt")
+    return int(m)
+
+
 def sample_times(T: float, dt: float) -> np.ndarray:
     """Sample times ``arange(0, T + dt/2, dt)`` with the last sample set exactly to ``T``.
 
     Returns
     -------
     (m,) array, m ≥ 2 when T > 0 (a single sample 0 when T = 0).
+
+    Raises
+    ------
+    InputError
+        When m would exceed :data:`MAX_SAMPLES` (nothing is allocated).
     """
+    check_sample_count(T, dt, MAX_SAMPLES)
     m = max(int(math.floor(T / dt + 0.5)), 1 if T > 0 else 0)
     t = np.arange(m + 1, dtype=np.float64) * dt
     t[-1] = T

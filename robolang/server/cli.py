@@ -29,10 +29,16 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
                         help="largest reply (trajectory) payload in MiB (default %(default)g)")
     parser.add_argument("--max-connections", type=int, default=d.max_connections, metavar="N",
                         help="clients served at once (default %(default)s)")
+    parser.add_argument("--max-connections-per-peer", type=int,
+                        default=d.max_connections_per_peer, metavar="N",
+                        help="clients served at once from one address (default %(default)s)")
     parser.add_argument("--workers", type=int, default=d.workers, metavar="N",
                         help="computation threads (default %(default)s)")
     parser.add_argument("--compute-timeout", type=float, default=d.compute_timeout, metavar="S",
                         help="longest computation in seconds (default %(default)g)")
+    parser.add_argument("--first-frame-timeout", type=float, default=d.first_frame_timeout,
+                        metavar="S", help="a new connection's first complete frame must arrive "
+                                          "within this time (default %(default)g s)")
     parser.add_argument("--idle-timeout", type=float, default=d.idle_timeout, metavar="S",
                         help="close a connection idle this long (default %(default)g s)")
     parser.add_argument("--frame-timeout", type=float, default=d.frame_timeout, metavar="S",
@@ -51,9 +57,11 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
     return ServerConfig(host=args.host, port=args.port,
                         max_request_bytes=int(args.max_request_mib * MIB),
                         max_reply_bytes=int(args.max_reply_mib * MIB),
-                        max_connections=args.max_connections, workers=args.workers,
-                        compute_timeout=args.compute_timeout, idle_timeout=args.idle_timeout,
-                        frame_timeout=args.frame_timeout)
+                        max_connections=args.max_connections,
+                        max_connections_per_peer=args.max_connections_per_peer,
+                        workers=args.workers, compute_timeout=args.compute_timeout,
+                        first_frame_timeout=args.first_frame_timeout,
+                        idle_timeout=args.idle_timeout, frame_timeout=args.frame_timeout)
 
 
 def run_serve(args: argparse.Namespace) -> int:

@@ -5,7 +5,9 @@ Failure modes are crisp so that a controller can fall back to its own profiles:
 - :class:`~robolang.errors.MotionRefused` — the server computed the motion and its
   check refused it (fields kind, time, joint, value, limit, min_time);
 - :class:`~robolang.errors.UnreachableError`, :class:`~robolang.errors.InputError`,
-  :class:`~robolang.errors.ModelError` — the request or robot was invalid;
+  :class:`~robolang.errors.ModelError` — the request or robot was invalid (InputError
+  also for a motion whose trajectory would exceed the reply limit, or a request larger
+  than the server accepts: a refusal of that motion, the connection stays up);
 - :class:`~robolang.errors.ServerUnavailable` — no connection, the server closed it,
   or no complete reply within ``timeout`` (never a longer wait);
 - :class:`~robolang.errors.ProtocolError` — the server sent something that is not a
@@ -23,7 +25,7 @@ import socket
 import threading
 import time
 
-from ..errors import ProtocolError, RobolangError, ServerUnavailable
+from ..errors import InputError, ProtocolError, RobolangError, ServerUnavailable
 from . import messages as M
 from . import protocol as P
 from .protocol import Message
@@ -112,6 +114,13 @@ class Client:
         ------
         MotionRefused
             The server's check refused the motion.
+        InputError
+            The request is invalid (ERROR ``bad-request``), its trajectory would have more
+            samples than a reply may hold (refused by the server before computing, or here
+            against this client's ``max_reply_bytes``), or it is larger than the server
+            accepts. The connection stays usable.
+        UnreachableError
+            A pose of the request is out of reach.
         ServerUnavailable
             No complete answer within ``compute_timeout`` or the server is gone.
         ProtocolError
@@ -121,6 +130,7 @@ class Client:
             self._check_open()
             if self.robot is None:
                 raise P.protocol_error(P.E_NOT_INITIALISED, "call init(robot) before compute()")
+            self._check_reply_fits(request)
             reply = self._call_reconnecting(lambda rid: M.compute_message(request, rid),
                                             {"TRAJECTORY", "REFUSED"}, self.compute_timeout)
             self.last_compute_seconds = None
@@ -134,6 +144,18 @@ class Client:
             except ProtocolError:
                 self._drop()
                 raise
+
+    def _check_reply_fits(self, request) -> None:
+        """Refuse a request whose TRAJECTORY reply would exceed this client's limit."""
+        from ..motion.requests import (CartesianRequest, CircularRequest, JointRequest,
+                                       request_duration)
+        from ..motion.trajectory import check_sample_count
+        if not isinstance(request, (JointRequest, CartesianRequest, CircularRequest)):
+            return  # compute_message reports it
+        n, limit = self.robot.n, self.limits.max_payload_bytes
+        check_sample_count(request_duration(request), request.dt,
+                           max(1, limit // M.trajectory_bytes(1, n)),
+                           why=M.reply_limit_text("this client's", limit, n))
 
     def ping(self) -> float:
         """Round trip of a PING, in seconds."""
@@ -240,8 +262,12 @@ class Client:
         limit = self.server_info.get("max_request_bytes")
         payload = sum(len(p) for p in parts[1:])
         if isinstance(limit, int) and payload > limit:
-            raise P.protocol_error(P.E_TOO_LARGE, f"{message.type} of {payload} bytes exceeds "
-                                                  f"the server's limit of {limit} bytes")
+            text = f"{message.type} of {payload} bytes exceeds the server's limit of {limit} bytes"
+            if message.type == "COMPUTE":  # the motion's fault, not the link's
+                exc = InputError(f"{text}; use fewer via points")
+                exc.code = P.E_TOO_LARGE
+                raise exc
+            raise P.protocol_error(P.E_TOO_LARGE, text)
         try:
             self._send_all(parts, deadline)
             reply = self._receive(deadline)

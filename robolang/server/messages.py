@@ -55,12 +55,15 @@ def compute_message(request, request_id: int) -> Message:
     return Message("COMPUTE", request_id, dict(params), dict(arrays), kind)
 
 
-def request_from_message(message: Message):
-    """Rebuild the motion request of a COMPUTE message (``request_from_arrays``)."""
+def request_from_message(message: Message, max_samples: int | None = None,
+                         why: str | None = None):
+    """Rebuild the motion request of a COMPUTE message (``request_from_arrays``), refusing
+    one of more than ``max_samples`` samples (InputError; ``why`` explains the limit)."""
     from ..motion import request_from_arrays
     if message.kind is None:
         raise protocol_error(P.E_BAD_REQUEST, "COMPUTE needs a request 'kind'", message.id)
-    return request_from_arrays(message.kind, dict(message.params), dict(message.arrays))
+    return request_from_arrays(message.kind, dict(message.params), dict(message.arrays),
+                               max_samples=max_samples, why=why)
 
 
 # --------------------------------------------------------------------------- trajectories
@@ -82,6 +85,20 @@ def trajectory_message(trajectory, request_id: int) -> Message:
         else:
             params[f.name] = value
     return Message("TRAJECTORY", request_id, params, arrays)
+
+
+def reply_limit_text(owner: str, max_reply_bytes: int, n: int) -> str:
+    """Why a sample limit holds, for messages: ``"<owner> reply limit: 64 MiB at 296 bytes
+    per sample for 5 joints"``."""
+    return (f"{owner} reply limit: {max_reply_bytes / P.MIB:g} MiB at "
+            f"{trajectory_bytes(1, n)} bytes per sample for {n} joints")
+
+
+def trajectory_bytes(m: int, n: int) -> int:
+    """Payload bytes of a TRAJECTORY of ``m`` samples of an ``n``-joint robot:
+    ``8·m·(1 + 4n + 16)`` — ``t (m,)``, ``q, qd, qdd, tau (m, n)``, ``T (m, 4, 4)`` in float64
+    (296 bytes per sample for the 5-joint IRB-6)."""
+    return 8 * int(m) * (1 + 4 * int(n) + 16)
 
 
 def trajectory_from_message(message: Message, n: int | None = None):

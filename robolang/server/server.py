@@ -3,9 +3,11 @@
 Each connection is a :class:`Session` with its own robot; requests on one
 connection are answered in order, connections are independent. Building robots
 and computing trajectories runs in a thread pool so that a long computation never
-stalls the I/O of other clients. Every wait is bounded: the idle time between
-requests, the time to receive the rest of a started frame, a computation, and
-sending a reply.
+stalls the I/O of other clients. Every wait is bounded: a new connection's first
+frame, the idle time between requests, the time to receive the rest of a started
+frame, a computation, and sending a reply. Connections are capped in total and per
+peer address; a motion request is refused before it is computed when its trajectory
+would not fit in a reply.
 """
 
 from __future__ import annotations
@@ -43,12 +45,18 @@ class ServerConfig:
     max_request_bytes : int
         Largest request payload accepted (16 MiB).
     max_reply_bytes : int
-        Largest reply payload sent; a larger trajectory is answered with ERROR
-        ``too-large`` (64 MiB).
+        Largest reply payload sent (64 MiB); a motion request whose trajectory would be
+        larger (:meth:`max_samples`) is answered ERROR ``bad-request`` before computing.
     max_connections : int
         Connections served at once; more are answered ERROR ``busy`` and closed.
+    max_connections_per_peer : int
+        Connections served at once from one peer address (IP); more are answered ERROR
+        ``busy`` and closed.
     workers : int
         Threads computing robots and trajectories.
+    first_frame_timeout : float
+        A new connection must deliver its first complete frame within this time, or it
+        is answered ERROR ``timeout`` and closed (so silent sockets do not hold slots).
     idle_timeout : float
         A connection with no request for this long is closed.
     frame_timeout : float
@@ -64,18 +72,22 @@ class ServerConfig:
     max_request_bytes: int = 16 * P.MIB
     max_reply_bytes: int = 64 * P.MIB
     max_connections: int = 32
+    max_connections_per_peer: int = 8
     workers: int = max(2, min(4, os.cpu_count() or 2))
+    first_frame_timeout: float = 5.0
     idle_timeout: float = 3600.0
     frame_timeout: float = 10.0
     compute_timeout: float = 120.0
     write_timeout: float = 30.0
 
     def __post_init__(self):
-        for name in ("max_request_bytes", "max_reply_bytes", "max_connections", "workers"):
+        for name in ("max_request_bytes", "max_reply_bytes", "max_connections",
+                     "max_connections_per_peer", "workers"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"ServerConfig.{name} must be a positive integer, got {v!r}")
-        for name in ("idle_timeout", "frame_timeout", "compute_timeout", "write_timeout"):
+        for name in ("first_frame_timeout", "idle_timeout", "frame_timeout", "compute_timeout",
+                     "write_timeout"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not v > 0:
                 raise ValueError(f"ServerConfig.{name} must be a positive number, got {v!r}")
@@ -87,6 +99,13 @@ class ServerConfig:
         # Robot descriptions may carry infinite limits, so ±inf passes framing;
         # the robot and motion layers validate values (requests must be finite).
         return P.Limits(max_payload_bytes=self.max_request_bytes, allow_inf=True)
+
+    def max_samples(self, n: int) -> int:
+        """Most samples of a trajectory of an ``n``-joint robot that fit in a reply:
+        ``max_reply_bytes // (8·(4n + 17))`` (see :func:`messages.trajectory_bytes`),
+        and at most ``robolang.motion.MAX_SAMPLES``."""
+        from ..motion.requests import MAX_SAMPLES
+        return max(1, min(MAX_SAMPLES, self.max_reply_bytes // M.trajectory_bytes(1, n)))
 
 
 def is_loopback(host: str) -> bool:
@@ -117,6 +136,7 @@ class ComputeServer:
         self._executor = concurrent.futures.ThreadPoolExecutor(
             max_workers=self.config.workers, thread_name_prefix="robolang-compute")
         self._connections: set[asyncio.Task] = set()
+        self._per_peer: dict[str, int] = {}
         self._stopping: asyncio.Event | None = None
         self.address: tuple[str, int] | None = None
 
@@ -168,15 +188,29 @@ class ComputeServer:
         self._executor.shutdown(wait=False, cancel_futures=True)
 
     # ------------------------------------------------------------------ connections
+    def _busy(self, address: str) -> str | None:
+        """Why a new connection from ``address`` is turned away (None: it is served)."""
+        cfg = self.config
+        if self._per_peer.get(address, 0) >= cfg.max_connections_per_peer:
+            return (f"too many connections from {address} ({cfg.max_connections_per_peer} "
+                    f"at once per address); close one or try again later")
+        if len(self._connections) >= cfg.max_connections:
+            return (f"too many connections ({cfg.max_connections} at once); "
+                    f"try again later")
+        return None
+
     async def _on_connect(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter):
         task = asyncio.current_task()
         peer = writer.get_extra_info("peername")
-        if len(self._connections) >= self.config.max_connections:
-            log.warning("refusing %s: %d connections already", peer, len(self._connections))
-            await self._send(writer, M.error_message(P.E_BUSY, "too many connections", None))
+        address = str(peer[0]) if isinstance(peer, tuple) and peer else str(peer)
+        why = self._busy(address)
+        if why is not None:
+            log.warning("refusing %s: %s", peer, why)
+            await self._send(writer, M.error_message(P.E_BUSY, why, None))
             await self._close(writer)
             return
         self._connections.add(task)
+        self._per_peer[address] = self._per_peer.get(address, 0) + 1
         log.info("connection from %s", peer)
         try:
             await self._serve_connection(Session(peer), reader, writer)
@@ -186,14 +220,21 @@ class ComputeServer:
             log.exception("connection %s failed", peer)
         finally:
             self._connections.discard(task)
+            left = self._per_peer.get(address, 1) - 1
+            if left > 0:
+                self._per_peer[address] = left
+            else:
+                self._per_peer.pop(address, None)
             await self._close(writer)
             log.info("connection from %s closed", peer)
 
     async def _serve_connection(self, session: Session, reader, writer):
         limits = self.config.request_limits
+        first = True
         while True:
             try:
-                message = await self._read_message(reader, limits)
+                message = await self._read_first(reader, limits) if first else \
+                    await self._read_message(reader, limits)
             except _Closed:
                 return
             except ProtocolError as exc:
@@ -202,10 +243,21 @@ class ComputeServer:
                     exc, getattr(exc, "request_id", None)))
                 if exc.code in P.FATAL_CODES or not sent:
                     return
+                first = False
                 continue
+            first = False
             reply, close = await self._dispatch(session, message)
             if not await self._send(writer, reply) or close:
                 return
+
+    async def _read_first(self, reader: asyncio.StreamReader, limits: P.Limits) -> Message:
+        """The first frame of a connection: complete within ``first_frame_timeout``."""
+        timeout = self.config.first_frame_timeout
+        try:
+            return await asyncio.wait_for(self._read_message(reader, limits), timeout)
+        except asyncio.TimeoutError:
+            raise P.protocol_error(P.E_TIMEOUT, f"no complete frame within {timeout:g} s of "
+                                                f"connecting") from None
 
     async def _read_message(self, reader: asyncio.StreamReader, limits: P.Limits) -> Message:
         cfg = self.config
@@ -310,8 +362,10 @@ class ComputeServer:
             return M.error_message(P.E_NOT_INITIALISED, "send INIT with a robot before COMPUTE",
                                    message.id)
         start = time.perf_counter()
+        max_samples = self.config.max_samples(session.robot.n)
         try:
-            trajectory = await self._in_pool(_compute, session.robot, message)
+            trajectory = await self._in_pool(_compute, session.robot, message, max_samples,
+                                             self.config.max_reply_bytes)
         except asyncio.TimeoutError:
             return M.error_message(P.E_TIMEOUT, f"computation exceeded "
                                                 f"{self.config.compute_timeout:g} s", message.id)
@@ -325,9 +379,10 @@ class ComputeServer:
         reply = M.trajectory_message(trajectory, message.id)
         reply.params[M.INFO_PREFIX + "compute_s"] = time.perf_counter() - start
         size = sum(a.size * 8 for a in reply.arrays.values())
-        if size > self.config.max_reply_bytes:
-            return M.error_message(P.E_TOO_LARGE, f"trajectory of {size} bytes exceeds the reply "
-                                                  f"limit of {self.config.max_reply_bytes} bytes",
+        if size > self.config.max_reply_bytes:  # not reached: _compute bounds the samples
+            return M.error_message(P.E_BAD_REQUEST, f"trajectory of {size} bytes exceeds the "
+                                                    f"reply limit of "
+                                                    f"{self.config.max_reply_bytes} bytes",
                                    message.id)
         log.debug("%s: COMPUTE %s in %.3f s", session.peer, message.kind,
                   time.perf_counter() - start)
@@ -338,11 +393,15 @@ def _preload() -> None:
     from .. import motion, robot  # noqa: F401
 
 
-def _compute(robot, message: Message):
-    """Worker-thread body: decode the request and compute its trajectory."""
+def _compute(robot, message: Message, max_samples: int, max_reply_bytes: int):
+    """Worker-thread body: decode the request, refuse it (InputError, answered
+    ``bad-request``) if its trajectory would have more than ``max_samples`` samples — the
+    most a reply of ``max_reply_bytes`` holds — before anything is computed, and otherwise
+    compute it."""
     from ..motion import compute
-    request = M.request_from_message(message)
-    return compute(robot, request)
+    why = M.reply_limit_text("the server's", max_reply_bytes, robot.n)
+    request = M.request_from_message(message, max_samples, why)
+    return compute(robot, request, max_samples=max_samples)
 
 
 class _Closed(Exception):

@@ -24,15 +24,15 @@ def test_out_of_reach_target(ctl):
     assert ctl.here() == before and len(ctl.cache) == 0
 
 
-def test_joint_limit_refused_by_the_check(ctl):
+def test_joint_limit_target_refused_before_planning(ctl):
     before = ctl.here()
     with pytest.raises(MotionRefused) as info:
         ctl.jang((100.0, 60.0, 0.0, 0.0, 0.0), 3.0)   # shoulder limit ±40° (ABB)
     exc = info.value
     assert exc.kind == "position" and exc.joint == "shoulder"
-    # the earliest violation, in ABB degrees, with the limit
+    # the target itself, in ABB degrees, with the limit
     assert exc.value > exc.limit and exc.limit == pytest.approx(np.radians(40.0))
-    assert "exceeds the limit 40.00 deg" in str(exc) and "at t = " in str(exc)
+    assert "'shoulder' 60 deg is outside its limits -40.00 … 40.00 deg" in str(exc)
     assert ctl.here() == before and len(ctl.cache) == 0
     assert ctl.report()["motions"] == []
 

@@ -163,13 +163,28 @@ def test_bare_refusal_gets_the_figures_and_tacc_is_time_too_short():
         run("10 JPOS 700 0 1000 0 0 2\n", m)
     assert e.value.headline == ("?LIMIT IN 10: joint limit (joint elbow, 47.2 against the "
                                 "limit 40, at t = 1.25 s)")
+    # a tacc refusal's min_time is the blends' minimum, not a time known to pass the
+    # robot's limits: "at least ... for TACC t", never "the shortest time that passes"
     m = RecordingMachine(fail_on={"jpos": MotionRefused(
         "tacc 0.200 s is too long for segment 1 of 0.050 s", kind="tacc", limit=0.0125,
-        min_time=0.8)})
+        value=0.2, min_time=0.8)})
     with pytest.raises(ProgramRuntimeError) as e:
         run("10 JPOS 700 0 1000 0 0 0.05\n", m)
     assert e.value.headline == ("?TIME TOO SHORT IN 10: tacc 0.200 s is too long for segment 1 "
-                                "of 0.050 s; the shortest time that passes is 0.80 s")
+                                "of 0.050 s; the segment needs at least 0.80 s for TACC 0.2 s")
+    m = RecordingMachine(fail_on={"jpos": MotionRefused(
+        "segment 1 is too short for its blends (it needs at least 0.800 s)", kind="tacc",
+        value=0.2, min_time=0.8)})
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 JPOS 700 0 1000 0 0 0.05\n", m)
+    assert e.value.headline == ("?TIME TOO SHORT IN 10: segment 1 is too short for its blends "
+                                "(it needs at least 0.800 s)")
+    # a speed refusal's min_time is a passing time (the motion engine re-planned it)
+    m = RecordingMachine(fail_on={"jpos": MotionRefused(
+        "too fast", kind="velocity", min_time=1.14)})
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 JPOS 700 0 1000 0 0 0.5\n", m)
+    assert e.value.headline.endswith("; the shortest time that passes is 1.14 s")
 
 
 def test_server_unavailable_at_ipretraj():

@@ -5,7 +5,7 @@ import math
 import os
 from pathlib import Path
 
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 from robolang.errors import RobolangError
@@ -26,7 +26,15 @@ WORDS = ["10", "20", "30", " ", " ", "  ", "\n", "JPOS", "JVIA", "CPOS", "CVIA",
          "QPRETRAJ", "STOP", "END", "IF", "THEN", "GOTO", "GOSUB", "RETURN", "FOR", "TO",
          "STEP", "NEXT", "PRINT", "LET", "REM", "X", "Y", "A$", "I", "=", "<>", "<", "+",
          "-", "*", "/", "^", "(", ")", ",", ";", ":", "'", '"', "1", "0", "2.5", "-78.21",
-         "SIN", "SQR", "ATN2", "AND", "NOT", "?", "1E400", "#", "\t"]
+         "SIN", "SQR", "ATN2", "AND", "NOT", "?", "1E400", "#", "\t", "1E308", "1E-400",
+         "INT(", "EXP(", "(" * 120, ")" * 120, "-" * 120, "+1" * 120, "NOT " * 60,
+         "IF 1 THEN " * 30]
+
+#: the limits, spelled out (tests/lang/test_limits.py has their exact messages)
+EDGES = ["10 PRINT 1E400", "10 PRINT -1E400", "10 PRINT INT(1E400)", "10 PRINT 1E300*1E300",
+         "10 PRINT " + "(" * 5000 + "1" + ")" * 5000, "10 PRINT " + "(" * 4000 + "1",
+         "10 PRINT " + "-" * 5000 + "1", "10 PRINT " + "9" * 1_000_000,
+         "10 PRINT " + "+".join(["1"] * 500_000), "10 X = 1E308 : Y = X * X : PRINT Y"]
 
 
 def run_safely(text):
@@ -37,8 +45,10 @@ def run_safely(text):
         return
     out = []
     for collect in (False, True):
+        # trace: every statement is formatted, as `robolang run` does
         interp = Interpreter(prog, RecordingMachine(), output=out.append, max_steps=300,
-                             collect_errors=collect, max_gosub=50)
+                             collect_errors=collect, max_gosub=50,
+                             trace=(lambda e: str(e)) if collect else None)
         try:
             interp.run()
         except RobolangError:
@@ -54,9 +64,17 @@ def test_random_token_soup(words):
     assert all(text[s.start:s.end] == s.text for s in spans)
 
 
+def test_edges_are_robolang_errors_only():
+    for text in EDGES:
+        run_safely(text)
+        tokenize(text)
+
+
 @FUZZ
 @given(st.text(alphabet=st.characters(codec="utf-8", exclude_categories=["Cs"]),
                max_size=80))
+@example("10 PRINT " + "-" * 300 + "1")
+@example("10 PRINT " + "SIN(" * 250 + "1" + ")" * 250)
 def test_random_characters(text):
     run_safely(text)
     tokenize(text)

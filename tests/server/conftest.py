@@ -12,9 +12,10 @@ from robolang.server import protocol as P
 
 @pytest.fixture(scope="module")
 def server():
-    """A compute server in its own process on a free loopback port (short frame timeout)."""
-    proc, host, port = start_local_server(timeout=30, args=("--frame-timeout", "0.5",
-                                                            "--max-request-mib", "1"))
+    """A compute server in its own process on a free loopback port (short frame timeout;
+    16 connections per address, since every test client comes from 127.0.0.1)."""
+    proc, host, port = start_local_server(timeout=30, args=(
+        "--frame-timeout", "0.5", "--max-request-mib", "1", "--max-connections-per-peer", "16"))
     yield proc
     assert proc.stop() == 0  # a clean stop
 

@@ -514,13 +514,14 @@ def test_compute_timeout_on_the_server(robots):
 
 def test_oversized_request_refused_before_sending(server, robots):
     robot = robots["puma560"]
-    huge = JointRequest(np.zeros((30001, 6)), np.full(30000, 0.5))  # 1.6 MB > 1 MiB limit
+    # 1.6 MB > the 1 MiB request limit, 150,001 samples: the request is too big, not the reply
+    huge = JointRequest(np.zeros((30001, 6)), np.full(30000, 0.05), tacc=0.01, dt=0.01)
     with Client(server.host, server.port, timeout=5) as c:
         c.init(robot)
-        with pytest.raises(ProtocolError) as info:
-            c.compute(huge)
+        with pytest.raises(InputError, match="use fewer via points") as info:
+            c.compute(huge)  # the motion's fault, not the link's: no ProtocolError
         assert info.value.code == "too-large"
-        assert c.ping() > 0
+        assert c.connected and c.ping() > 0
 
 
 def test_child_dies_with_its_parent():
