@@ -92,22 +92,25 @@ def _cache_dir(args):
     return default_cache_dir()
 
 
-def _parse(text: str, filename: str):
+def _load(path: str):
+    """``(text, name, program)`` of a program file, or the exit code after a message."""
+    text = _read(path)
+    if text is None:
+        return EXIT_USAGE
     from .lang import parse
-    return parse(text, filename)
+    try:
+        return text, os.path.basename(path), parse(text, path)
+    except RobolangError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_PROGRAM
 
 
 def run_command(args) -> int:
     """``robolang run FILE``: run a program, print its output and the run report."""
-    text = _read(args.file)
-    if text is None:
-        return EXIT_USAGE
-    name = os.path.basename(args.file)
-    try:
-        program = _parse(text, args.file)
-    except RobolangError as exc:
-        print(exc, file=sys.stderr)
-        return EXIT_PROGRAM
+    loaded = _load(args.file)
+    if isinstance(loaded, int):
+        return loaded
+    text, name, program = loaded
 
     from .control import Controller
     from .lang import Interpreter
@@ -165,15 +168,10 @@ def run_command(args) -> int:
 
 def check_command(args) -> int:
     """``robolang check FILE``: parse and check every reachable motion before any runs."""
-    text = _read(args.file)
-    if text is None:
-        return EXIT_USAGE
-    name = os.path.basename(args.file)
-    try:
-        program = _parse(text, args.file)
-    except RobolangError as exc:
-        print(exc, file=sys.stderr)
-        return EXIT_PROGRAM
+    loaded = _load(args.file)
+    if isinstance(loaded, int):
+        return loaded
+    text, name, program = loaded
 
     from .control import Controller
     from .lang import Interpreter

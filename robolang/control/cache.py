@@ -31,12 +31,12 @@ import functools
 import hashlib
 import json
 import os
-import tempfile
 from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_write
 from ..errors import InputError
 from ..motion import Trajectory, request_to_arrays
 
@@ -222,19 +222,7 @@ class TrajectoryCache:
             v = getattr(traj, name)
             if v is not None:
                 arrays[name] = np.ascontiguousarray(v, dtype="<f8")
-        fd, tmp = tempfile.mkstemp(prefix=f".{key[:16]}.", suffix=".tmp", dir=final.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **arrays)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, final)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        atomic_write(final, lambda fh: np.savez(fh, **arrays))
 
     def _read(self, key: str, n: int | None) -> Trajectory | None:
         path = self.path(key)

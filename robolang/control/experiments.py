@@ -26,49 +26,15 @@ THESIS = (
 #: The last target of the thesis program, mm.
 THESIS_END = np.array([594.14, 554.94, 1160.23])
 
-#: Joint speed and acceleration limits (°/s, °/s²) under which the thesis program passes a
-#: check on DH joint rates: its CVIA segment (1 s for 0.72 m) turns the DH elbow at 112 °/s
-#: and 669 °/s² (the ABB elbow axis at 77 °/s and 365 °/s²).
-THESIS_QD_DEG = np.array([95.0, 75.0, 120.0, 115.0, 195.0])
-THESIS_QDD_DEG = np.array([400.0, 350.0, 700.0, 600.0, 800.0])
-
-
-def _passes_thesis(robot) -> bool:
-    """Whether ``robot``'s check admits the thesis motions (planned locally, no server)."""
-    from ..errors import MotionRefused
-    from ..motion import CartesianRequest, JointRequest, compute
-
-    def pose(tg):
-        return robot.target_to_pose(np.array(tg[:3]) / 1000.0, np.radians(tg[3]),
-                                    np.radians(tg[4]))
-    (_, v1, t1), (_, p1, t2), (_, v2, t3), (_, p2, t4) = THESIS[1:5]
-    q0 = robot.home()
-    qv = robot.ikine(pose(v1), q0)
-    q1 = robot.ikine(pose(p1), qv)
-    try:
-        compute(robot, JointRequest(np.stack([q0, qv, q1]), np.array([t1, t2])))
-        compute(robot, CartesianRequest(np.stack([robot.fkine(q1), pose(v2), pose(p2)]),
-                                        np.array([t3, t4]), q1))
-    except MotionRefused:
-        return False
-    return True
 
 
 def thesis_robot():
-    """The IRB-6 model on which the thesis program runs.
+    """The IRB-6 model the experiments run the thesis program on: ``load("irb6")``.
 
-    ``load("irb6")`` when its check admits the program (SPEC: it must run unchanged);
-    otherwise the same model with speed/acceleration limits raised to
-    ``max(default, THESIS_*)`` per joint — a stop-gap while the limits and the check's
-    coordinates (DH rates vs ABB axis rates, ``robot.limit_rates``) are being settled.
+    Its check admits the program unchanged (SPEC, "Must hold"); tests/control asserts it.
     """
     from ..robot import load
-    base = load("irb6")
-    if _passes_thesis(base):
-        return base
-    qd = np.maximum(base.qd_max, np.radians(THESIS_QD_DEG))
-    qdd = np.maximum(base.qdd_max, np.radians(THESIS_QDD_DEG))
-    return load("irb6", qd_max=qd, qdd_max=qdd)
+    return load("irb6")
 
 
 def run_thesis(controller, settle: float = 0.5) -> dict:

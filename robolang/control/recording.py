@@ -11,13 +11,12 @@ document (name, program, robot meta, events, markers, report), written atomicall
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_write
 from ..errors import RobolangError
 
 RECORDING_FORMAT = "robolang-recording-v1"
@@ -66,20 +65,7 @@ class Recording:
             arrays[f"robot.{k}"] = np.ascontiguousarray(v, dtype=np.float64)
         arrays["meta.json"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode(),
                                             dtype=np.uint8)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **arrays)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
     @classmethod
     def load(cls, path) -> "Recording":
@@ -92,8 +78,12 @@ class Recording:
                 a = {k: np.array(z[k]) for k in _SAMPLES}
                 robot_arrays = {k[6:]: np.array(z[k], dtype=np.float64) for k in z.files
                                 if k.startswith("robot.")}
-        except (OSError, KeyError, ValueError, UnicodeDecodeError, EOFError) as exc:
-            raise RobolangError(f"cannot read recording {path}: {exc}") from None
+        except OSError as exc:
+            raise RobolangError(f"cannot read recording {path}: {exc.strerror or exc}") from None
+        except (KeyError, ValueError, UnicodeDecodeError, EOFError):
+            # never numpy's own words here: they suggest unpickling the file
+            raise RobolangError(f"cannot read recording {path}: not a robolang recording "
+                                f"(make one with `robolang run FILE.rob --save RUN_FILE`)") from None
         M = a["t"].shape[0] if a["t"].ndim == 1 else -1
         n = a["q"].shape[1] if a["q"].ndim == 2 else -1
         ok = M >= 0 and n > 0 and all(a[k].shape == (M, n) for k in ("q_ref", "q", "tau", "tau_ff")) \
