@@ -23,6 +23,8 @@ from .dh import rotation_log
 
 #: Anchors solved sequentially along a batch before the batched pass.
 N_ANCHORS = 24
+#: Random restarts (besides zeros and mid-limits) before a pose is called unreachable.
+N_RESTARTS = 3
 
 
 def pose_error(T_goal: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -106,6 +108,16 @@ def ikine_dls(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 200) -> 
         q, ok, err = _iterate(robot, Tb, q0[None], tol=tol, max_iter=max_iter)
     else:
         q, ok, err = _solve_path(robot, Tb, q0, tol=tol, max_iter=max_iter)
+    if not np.all(ok):  # before calling a pose unreachable, restart it from other guesses
+        i = int(np.argmax(~ok))
+        for guess in _restarts(robot, q0):
+            qi, oki, _ = _iterate(robot, Tb[i:i + 1], guess[None], tol=tol, max_iter=max_iter)
+            if oki[0]:
+                q[i], ok[i] = qi[0], True
+                break
+        if N > 1 and ok[i] and not np.all(ok):
+            rest, ok_rest, _ = _solve_path(robot, Tb[i + 1:], q[i], tol=tol, max_iter=max_iter)
+            q[i + 1:], ok[i + 1:] = rest, ok_rest
     if not np.all(ok):
         i = int(np.argmax(~ok))
         e = pose_error(Tb[i:i + 1], robot.fkine(q[i])[None])[0]
@@ -120,6 +132,19 @@ def ikine_dls(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 200) -> 
     path[:, rev] = np.unwrap(path[:, rev], axis=0)
     q = path[1:]
     return q[0] if single else q
+
+
+def _restarts(robot, q0, k: int = N_RESTARTS) -> np.ndarray:
+    """Other initial guesses for a pose that failed from ``q0``: zeros, the middle of the
+    limits and ``k`` seeded random configurations inside them (deterministic)."""
+    lo, hi = robot.qlim
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    rng = np.random.default_rng(20240611)
+    guesses = np.vstack([np.zeros(robot.n), 0.5 * (lo + hi), rng.uniform(lo, hi, (k, robot.n))])
+    if robot.kind != "dh":  # limits in other coordinates (IRB-6: ABB); use them as angles
+        guesses = guesses[:1]
+    return guesses[np.any(np.abs(guesses - q0) > 1e-12, axis=1)]
 
 
 def _solve_path(robot, Tb, q0, *, tol, max_iter):

@@ -117,3 +117,12 @@ def test_fingerprint_differs_with_the_robot(robots):
     from robolang.robot.irb6 import IRB6
     assert IRB6(tcp=0.1).fingerprint() != robots["irb6"].fingerprint()
     assert robots["puma560"].fingerprint() != robots["stanford"].fingerprint()
+
+
+def test_numerical_ik_near_the_stretched_arm(robots):
+    """A reachable pose 0.001 rad from the Puma's stretched singularity still solves
+    (restarts from other guesses before a pose is called unreachable)."""
+    r = robots["puma560"]
+    q = np.array([0.0, -np.pi / 2 + 0.001, np.pi / 2 - 0.001, 0.0, 0.3, 0.0])
+    T = r.fkine(q)
+    assert np.abs(r.fkine(r.ikine(T)) - T).max() < 1e-9
