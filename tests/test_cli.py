@@ -85,3 +85,22 @@ def test_an_internal_error_is_reported_without_a_traceback(tmp_path):
         p = subprocess.run([sys.executable, "-m", "robolang", *args], cwd=ROOT, env=env,
                            capture_output=True, text=True, timeout=120)
         assert "Traceback" not in p.stdout + p.stderr, (args, p.stderr)
+
+
+def test_run_against_a_separately_started_server(tmp_path):
+    """`robolang serve` in one process, `robolang run --server HOST:PORT` in another."""
+    import re
+    server = subprocess.Popen([sys.executable, "-m", "robolang", "serve", "--port", "0"],
+                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = server.stdout.readline()
+        found = re.search(r"listening on (127\.0\.0\.1:\d+)", line)
+        assert found, line
+        p = robolang("run", "programs/thesis.rob", "--trace", "--server", found.group(1),
+                     "--cache-dir", str(tmp_path / "c"))
+        assert p.returncode == 0, p.stderr
+        assert p.stdout.count("server (cache miss)") == 2
+        assert "0 on fallback" in p.stdout
+    finally:
+        server.terminate()
+        assert server.wait(timeout=10) == 0
