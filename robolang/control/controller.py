@@ -457,8 +457,9 @@ class Controller:
         self.recorder.marker("target", end_T[:3, 3], self.line)
         source = ans.source + (f" (cache {ans.cache})" if ans.cache else "")
         segs = len(vias) + 1
+        # every answer (cache, server, fallback, trapezoid) has passed the check by now
         self._tr(f"{op} {_fmt_target(shown)}: {segs} segment{'s' if segs > 1 else ''}, "
-                 f"{traj.duration:.3f} s, {source}")
+                 f"{traj.duration:.3f} s, {source}, checked")
         if ans.cache is not None:
             self._event("cache", f"{op}: cache {ans.cache}")
         if ans.source == "fallback":
