@@ -1,0 +1,655 @@
+"""Collision models of robots and of a robot in a scene, on coal through Pinocchio.
+
+A :class:`CollisionModel` is a kinematic :class:`pinocchio.Model` with a
+:class:`pinocchio.GeometryModel` of the robot's collision shapes (the gripper
+included), the name of the link each shape belongs to, the self-collision pairs
+that are checked, and a linear map from the robot's joint vector to the model's
+configuration (``q_model = q_map @ q + q_offset``), which carries joints that
+follow others — the IRB-6's parallelogram. It is built from any Pinocchio model
+with collision geometry (:func:`from_pinocchio`, e.g. a URDF's) or from a
+robolang DH robot with the viewer's primitive shapes (:func:`robot_collision_model`).
+
+A :class:`World` is a collision model placed in a :class:`~robolang.scene.Scene`:
+the scene's obstacles are geometry objects fixed to the base (Pinocchio's
+universe joint), with one geometry model for robot–obstacle pairs (whose coal
+requests carry the scene's clearance as their security margin) and one for the
+robot's own pairs, so that one call of ``pin.computeDistances`` returns the
+nearest pair of each kind. Rules (docs/scene.md):
+
+* two shapes on the same joint, or on a joint and its parent, are never a
+  self-collision pair (adjacent links), nor are shapes that touch in the
+  reference configuration (the robot's home): those contacts are part of its
+  design — the parallelogram's closed loop, a housing round a joint;
+* the floor (``z ≤ 0``) is not checked against shapes that touch it in the
+  reference configuration (what the robot stands on);
+* the clearance applies between the robot and obstacles; links only must not touch.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError, ModelError
+from .model import FLOOR_NAME, Box, Cylinder, Scene, Sphere
+
+__all__ = ["CollisionModel", "World", "from_pinocchio", "robot_collision_model",
+           "bounding_radius"]
+
+#: Distance (m) under which two shapes count as touching in the reference configuration.
+REST_TOUCH = 1e-4
+
+
+def bounding_radius(shape) -> float:
+    """Radius (m) of a sphere about the shape's origin that holds the whole coal shape.
+
+    Primitives exactly; anything else from its local axis-aligned bounding box.
+    """
+    if isinstance(shape, coal.Sphere):
+        return float(shape.radius)
+    if isinstance(shape, coal.Box):
+        return float(np.linalg.norm(shape.halfSide))
+    if isinstance(shape, (coal.Cylinder, coal.Capsule)):
+        extra = shape.radius if isinstance(shape, coal.Capsule) else 0.0
+        return float(np.hypot(shape.radius, shape.halfLength) + extra)
+    shape.computeLocalAABB()
+    box = shape.aabb_local
+    return float(max(np.linalg.norm(box.min_), np.linalg.norm(box.max_)))
+
+
+def _se3(T) -> pin.SE3:
+    T = np.asarray(T, dtype=float)
+    return pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
+
+
+def _joint_kinds(model: pin.Model) -> np.ndarray:
+    """1 for prismatic, 0 for revolute joints of the model (joint 1…), shape (nq,)."""
+    kinds = []
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        if jm.nq != 1 or jm.nv != 1:
+            raise ModelError(f"joint {model.names[j]!r} has {jm.nq} coordinates; the collision "
+                             f"check handles one-coordinate (revolute or prismatic) joints")
+        short = jm.shortname()
+        if "Prismatic" in short or short.startswith("JointModelP"):
+            kinds.append(1)
+        elif "Revolute" in short or short.startswith("JointModelR"):
+            kinds.append(0)
+        else:
+            raise ModelError(f"joint {model.names[j]!r} ({short}) is neither revolute nor "
+                             f"prismatic")
+    return np.array(kinds, dtype=int)
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionModel:
+    """A robot's collision shapes on a kinematic Pinocchio model.
+
+    Attributes
+    ----------
+    model : pinocchio.Model
+        Kinematics in the robot's base frame, ``nq`` one-coordinate joints.
+    geometry : pinocchio.GeometryModel
+        The robot's shapes (G of them), no collision pairs of its own.
+    links : tuple of str, length G
+        Name of the link each shape belongs to (what messages print).
+    self_pairs : tuple of (int, int)
+        Shape pairs checked for self-collision.
+    floor_rest : frozenset of int
+        Shapes resting on the floor (never checked against it).
+    q_map : ndarray, shape (nq, n)
+    q_offset : ndarray, shape (nq,)
+        Model configuration ``q_map @ q + q_offset`` of the robot's joint vector ``q (n,)``.
+    rate_weight : ndarray, shape (nq,)
+        For a revolute joint, an upper bound (m) of the distance from its axis of any
+        point of any shape it moves; 1 for a prismatic joint. A change ``Δ`` of the model
+        configuration moves no point of the robot by more than ``rate_weight @ |Δ|``
+        (docs/scene.md, the no-tunnelling bound).
+    """
+
+    model: pin.Model
+    geometry: pin.GeometryModel
+    links: tuple
+    self_pairs: tuple
+    floor_rest: frozenset
+    q_map: np.ndarray
+    q_offset: np.ndarray
+    rate_weight: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Length of the robot's joint vector."""
+        return self.q_map.shape[1]
+
+    def model_q(self, q) -> np.ndarray:
+        """Model configurations of joint vectors ``(n,)`` or ``(N, n)`` → ``(nq,)`` / ``(N, nq)``."""
+        q = np.asarray(q, dtype=float)
+        if q.shape[-1] != self.n:
+            raise InputError(f"joint vectors have {self.n} values, got shape {q.shape}")
+        return q @ self.q_map.T + self.q_offset
+
+    def displacement_bound(self, q) -> np.ndarray:
+        """Upper bound (m) of any robot point's travel between consecutive rows of ``q``.
+
+        Parameters
+        ----------
+        q : ndarray, shape (m, n)
+
+        Returns
+        -------
+        ndarray, shape (m − 1,)
+            ``rate_weight @ |q_map @ (q[k+1] − q[k])|`` — for the straight joint-space
+            segment between the two rows.
+        """
+        dq = np.diff(np.asarray(q, dtype=float), axis=0) @ self.q_map.T
+        return np.abs(dq) @ self.rate_weight
+
+
+def _rate_weights(model: pin.Model, geometry: pin.GeometryModel) -> np.ndarray:
+    """``rate_weight`` of :class:`CollisionModel` by the triangle inequality along the tree.
+
+    For joint j and a shape on joint k in j's subtree, the distance of any point of the
+    shape from j's origin is at most the sum of the joint-placement offsets on the path
+    j → k (plus the strokes of prismatic joints on it), the offset of the shape's
+    placement and its :func:`bounding_radius`.
+    """
+    kinds = _joint_kinds(model)
+    nq = model.njoints - 1
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    offset = np.array([np.linalg.norm(model.jointPlacements[j].translation)
+                       for j in range(model.njoints)])
+    stroke = np.zeros(model.njoints)
+    for j in range(1, model.njoints):
+        if kinds[j - 1]:
+            s = max(abs(lo[j - 1]), abs(hi[j - 1]))
+            if not np.isfinite(s) or s > 1e3:
+                raise ModelError(f"prismatic joint {model.names[j]!r} needs finite limits "
+                                 f"for the collision check's bound")
+            stroke[j] = s
+    w = np.zeros(nq)
+    for g in geometry.geometryObjects:
+        reach = np.linalg.norm(g.placement.translation) + bounding_radius(g.geometry)
+        k = g.parentJoint
+        # walk from the shape's joint to the root, accumulating the offsets
+        acc = reach
+        j = k
+        while j > 0:
+            if kinds[j - 1] == 0:
+                w[j - 1] = max(w[j - 1], acc)
+            acc += stroke[j] + offset[j]
+            j = model.parents[j]
+    w[kinds == 1] = 1.0
+    return w
+
+
+def _touching(model, geometry, pairs, q_ref) -> set:
+    """The pairs (i, j) of ``geometry`` whose shapes touch at configuration ``q_ref``."""
+    if not pairs:
+        return set()
+    gm = geometry.copy()
+    gm.removeAllCollisionPairs()
+    for i, j in pairs:
+        gm.addCollisionPair(pin.CollisionPair(i, j))
+    gd = gm.createData()
+    data = model.createData()
+    pin.updateGeometryPlacements(model, data, gm, gd, q_ref)
+    out = set()
+    for p, (i, j) in enumerate(pairs):
+        pin.computeDistance(gm, gd, p)
+        if gd.distanceResults[p].min_distance < REST_TOUCH:
+            out.add((i, j))
+    return out
+
+
+def from_pinocchio(model: pin.Model, geometry: pin.GeometryModel, *, links=None,
+                   q_map=None, q_offset=None, q_ref=None) -> CollisionModel:
+    """A collision model from any Pinocchio model and its collision geometry.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        One-coordinate (revolute or prismatic) joints, in the robot's base frame.
+    geometry : pinocchio.GeometryModel
+        Collision shapes (e.g. from ``pin.buildModelsFromUrdf(..., COLLISION)``);
+        its own collision pairs are ignored — the pairs follow the rules of the
+        module docstring.
+    links : sequence of str, optional
+        Link name of each shape (default: the name of its parent joint's body,
+        i.e. the Pinocchio joint name).
+    q_map : ndarray, shape (nq, n), optional
+    q_offset : ndarray, shape (nq,), optional
+        Model configuration of a robot joint vector (default identity, zero).
+    q_ref : ndarray, shape (n,), optional
+        Reference configuration for the rest contacts (default: zeros, or
+        Pinocchio's neutral configuration mapped back when the map is the identity).
+
+    Returns
+    -------
+    CollisionModel
+
+    Raises
+    ------
+    ModelError
+        A joint with more than one coordinate or a prismatic joint without limits.
+    """
+    nq = model.nq
+    if model.njoints - 1 != nq:
+        raise ModelError("the collision check handles one-coordinate joints only")
+    q_map = np.eye(nq) if q_map is None else np.asarray(q_map, dtype=float)
+    q_offset = np.zeros(nq) if q_offset is None else np.asarray(q_offset, dtype=float)
+    if q_map.shape[0] != nq or q_offset.shape != (nq,):
+        raise ModelError(f"q_map must be ({nq}, n) and q_offset ({nq},)")
+    n = q_map.shape[1]
+    q_ref = np.zeros(n) if q_ref is None else np.asarray(q_ref, dtype=float)
+    geometry = geometry.copy()
+    geometry.removeAllCollisionPairs()
+    G = geometry.ngeoms
+    if links is None:
+        links = tuple(model.names[g.parentJoint] for g in geometry.geometryObjects)
+    links = tuple(str(x) for x in links)
+    if len(links) != G:
+        raise ModelError(f"{len(links)} link names for {G} shapes")
+    parent = [g.parentJoint for g in geometry.geometryObjects]
+
+    def adjacent(i, j):
+        a, b = parent[i], parent[j]
+        return a == b or model.parents[a] == b or model.parents[b] == a
+
+    candidates = [(i, j) for i in range(G) for j in range(i + 1, G) if not adjacent(i, j)]
+    qm = q_map @ q_ref + q_offset
+    rest = _touching(model, geometry, candidates, qm)
+    self_pairs = tuple(p for p in candidates if p not in rest)
+    # shapes resting on the floor at the reference configuration
+    floor = pin.GeometryObject(FLOOR_NAME, 0, pin.SE3.Identity(), _floor_shape())
+    gm = geometry.copy()
+    f = gm.addGeometryObject(floor)
+    rest_floor = _touching(model, gm, [(i, f) for i in range(G)], qm)
+    floor_rest = frozenset(i for i, _ in rest_floor)
+    return CollisionModel(model, geometry, links, self_pairs, floor_rest, q_map, q_offset,
+                          _rate_weights(model, geometry))
+
+
+def _floor_shape():
+    return coal.Halfspace(np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+# ---------------------------------------------------------------------- DH robots
+def _dh_link_names(robot) -> list[str]:
+    """Names of the frames of ``fkine_all``: base, link 1…n, gripper (tool)."""
+    return ["base"] + [f"link {i}" for i in range(1, robot.n + 1)] + ["gripper"]
+
+
+#: Link names of the IRB-6 frames (docs/scene.md), and of its parallelogram parts.
+_IRB6_LINKS = ["base", "column", "lower arm", "upper arm", "wrist", "flange", "gripper"]
+_IRB6_LINKAGE = {"lever": "upper arm", "crank": "crank", "rod": "parallel rod"}
+
+
+def _coal_shape(part):
+    if part.kind == "box":
+        return coal.Box(*part.size)
+    if part.kind == "cylinder":
+        return coal.Cylinder(part.size[0], part.size[1])
+    if part.kind == "sphere":
+        return coal.Sphere(part.size[0])
+    raise ModelError(f"unknown part kind {part.kind!r}")
+
+
+def robot_collision_model(robot, *, grip: float = 1.0) -> CollisionModel:
+    """The collision model of a robolang DH robot: the viewer's primitive shapes.
+
+    The shapes, their sizes and poses are those of
+    :func:`robolang.viewer.geometry.robot_parts` (the gripper included, at state
+    ``grip``: 1 closed, 0 open), each fixed to the Pinocchio joint of its DH frame.
+    The IRB-6's parallelogram (:func:`~robolang.viewer.geometry.linkage_parts`)
+    rides on two extra joints that follow the arm: a crank on the shoulder axis
+    turning with the upper arm (``q2 + q3``) and the rod at its end, turned back by
+    ``−q3`` so that it stays parallel to the lower arm.
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+    grip : float
+        Gripper state of the fingers' pose.
+
+    Returns
+    -------
+    CollisionModel
+        In the robot's base frame; reference configuration ``robot.home()`` when the
+        robot has one, else zeros clipped into the joint bounds.
+    """
+    from ..robot.dynamics import link_fixed_transforms
+    from ..viewer.geometry import linkage_parts, linkage_poses, robot_parts
+
+    n = robot.n
+    placements, body = link_fixed_transforms(robot.dh, robot.convention)
+    model = pin.Model()
+    model.name = robot.name
+    parent = 0
+    lo, hi = robot.dh_bounds()
+    for i in range(n):
+        jm = pin.JointModelPZ() if robot.sigma[i] else pin.JointModelRZ()
+        parent = model.addJoint(parent, jm, _se3(placements[i]), robot.names[i])
+    model.lowerPositionLimit[:n] = np.where(np.isfinite(lo), lo, -1e9)
+    model.upperPositionLimit[:n] = np.where(np.isfinite(hi), hi, 1e9)
+    irb6 = getattr(robot, "kind", "dh") == "irb6" and robot.convention == "standard"
+    q_map = np.eye(n)
+    extra = []
+    if irb6:
+        from ..viewer.geometry import _irb6_linkage_dims
+        c, w = _irb6_linkage_dims(robot)
+        side = body[0].copy()           # the shoulder axis, offset sideways by w
+        side[:3, 3] += side[:3, 2] * w
+        crank = model.addJoint(1, pin.JointModelRZ(), _se3(side), "crank")
+        tip = np.eye(4)
+        tip[0, 3] = -c
+        rod = model.addJoint(crank, pin.JointModelRZ(), _se3(tip), "rod")
+        q_map = np.vstack([q_map, np.eye(n)[1] + np.eye(n)[2], -np.eye(n)[2]])
+        extra = [("lever", 3), ("crank", crank), ("rod", rod)]
+    q_offset = np.zeros(model.nq)
+    names = _IRB6_LINKS if irb6 else _dh_link_names(robot)
+    geometry = pin.GeometryModel()
+    links = []
+    for part in robot_parts(robot):
+        pose = np.array(part.pose)
+        pose[:3, 3] += (1.0 - grip) * part.open_shift
+        k = part.frame
+        if k == 0:
+            joint, local = 0, pose
+        elif k <= n:
+            joint, local = k, body[k - 1] @ pose
+        else:
+            joint, local = n, body[n - 1] @ robot.tool @ pose
+        geometry.addGeometryObject(pin.GeometryObject(part.name, joint, _se3(local),
+                                                      _coal_shape(part)))
+        links.append(names[k])
+    if extra:
+        # place the parallelogram parts from the viewer's poses at the home configuration
+        q0 = robot.home()
+        frames = robot.fkine_all(q0[None])
+        world = linkage_poses(robot, frames)
+        data = model.createData()
+        pin.forwardKinematics(model, data, q_map @ q0 + q_offset)
+        base_inv = np.linalg.inv(robot.base)
+        parts = {p.name: p for p in linkage_parts(robot)}
+        for name, joint in extra:
+            local = np.linalg.inv(data.oMi[joint].homogeneous) @ base_inv @ world[name][0]
+            geometry.addGeometryObject(pin.GeometryObject(name, joint, _se3(local),
+                                                          _coal_shape(parts[name])))
+            links.append(_IRB6_LINKAGE[name])
+    if hasattr(robot, "home"):
+        q_ref = robot.home()
+    else:
+        q_ref = np.clip(np.zeros(n), np.where(np.isfinite(lo), lo, 0.0),
+                        np.where(np.isfinite(hi), hi, 0.0))
+    return from_pinocchio(model, geometry, links=links, q_map=q_map, q_offset=q_offset,
+                          q_ref=q_ref)
+
+
+# ---------------------------------------------------------------------- a robot in a scene
+def _obstacle_shape(o):
+    if isinstance(o, Box):
+        return coal.Box(*o.size)
+    if isinstance(o, Cylinder):
+        return coal.Cylinder(o.radius, o.height)
+    if isinstance(o, Sphere):
+        return coal.Sphere(o.radius)
+    raise InputError(f"unknown obstacle {o!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class PairGroup:
+    """Collision pairs whose relative motion comes from the same set of joints.
+
+    Attributes
+    ----------
+    self_collision : bool
+        Robot–robot pairs (else robot–obstacle).
+    pairs : tuple of (int, int)
+        Shape indices (robot shape, obstacle or robot shape).
+    geometry : pinocchio.GeometryModel
+    data : pinocchio.GeometryData
+        A geometry model holding exactly these pairs, and its data.
+    weight : ndarray, shape (nq,)
+        ``rate_weight`` on the joints that move the pairs' shapes relative to each other
+        (0 elsewhere): ``weight @ |Δq_model|`` bounds their relative travel.
+    margin : float
+        Distance the pairs must keep (the clearance for obstacles, 0 between links).
+    """
+
+    self_collision: bool
+    pairs: tuple
+    geometry: pin.GeometryModel
+    data: pin.GeometryData
+    weight: np.ndarray
+    margin: float
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The nearest violating pair of one configuration.
+
+    Attributes
+    ----------
+    link : str
+        The robot link.
+    other : str
+        The obstacle's name as written (``FLOOR`` for the floor), or the other link.
+    self_collision : bool
+        ``other`` is a link of the robot.
+    distance : float
+        Signed distance (m); negative is a penetration of ``−distance``.
+    """
+
+    link: str
+    other: str
+    self_collision: bool
+    distance: float
+
+
+class World:
+    """A robot's collision model placed in a scene.
+
+    Parameters
+    ----------
+    collision : CollisionModel
+    scene : Scene
+    threads : int, optional
+        Threads for batched collision checks (default: up to 2).
+
+    Notes
+    -----
+    Pinocchio data, geometry data and the batch pool belong to this object: use
+    one ``World`` per thread.
+    """
+
+    def __init__(self, collision: CollisionModel, scene: Scene, *, threads: int | None = None):
+        self.collision = collision
+        self.scene = scene
+        self.clearance = scene.clearance
+        self.threads = max(1, min(2, os.cpu_count() or 1)) if threads is None else int(threads)
+        model = collision.model
+        G = collision.geometry.ngeoms
+        env = collision.geometry.copy()
+        self.obstacle_names: list[str] = []
+        pairs = []
+        if scene.floor:
+            f = env.addGeometryObject(pin.GeometryObject(FLOOR_NAME, 0, pin.SE3.Identity(),
+                                                         _floor_shape()))
+            self.obstacle_names.append(FLOOR_NAME)
+            pairs += [(i, f) for i in range(G) if i not in collision.floor_rest]
+        for o in scene.obstacles:
+            k = env.addGeometryObject(pin.GeometryObject(o.name, 0, _se3(o.pose()),
+                                                         _obstacle_shape(o)))
+            self.obstacle_names.append(o.name)
+            pairs += [(i, k) for i in range(G)]
+        for i, k in pairs:
+            env.addCollisionPair(pin.CollisionPair(i, k))
+        self.env_pairs = tuple(pairs)
+        slf = collision.geometry.copy()
+        for i, j in collision.self_pairs:
+            slf.addCollisionPair(pin.CollisionPair(i, j))
+        self._env, self._self = env, slf
+        self._env_data = self._data(env, self.clearance)
+        self._self_data = self._data(slf, 0.0)
+        self._data_kin = model.createData()
+        self._pools = None
+        self.groups = self._groups()
+
+    def _groups(self) -> list["PairGroup"]:
+        """The pairs split by the set of joints that move one shape relative to the other."""
+        model = self.collision.model
+        coll = self.collision
+
+        def chain(j):
+            out = set()
+            while j > 0:
+                out.add(j)
+                j = model.parents[j]
+            return out
+
+        parent = [g.parentJoint for g in self._env.geometryObjects]
+        sets: dict = {}
+        for i, k in self.env_pairs:
+            sets.setdefault((False, frozenset(chain(parent[i]))), []).append((i, k))
+        for i, j in coll.self_pairs:
+            sets.setdefault((True, frozenset(chain(parent[i]) ^ chain(parent[j]))),
+                            []).append((i, j))
+        groups = []
+        for (is_self, joints), pairs in sets.items():
+            gm = (self._self if is_self else self._env).copy()
+            gm.removeAllCollisionPairs()
+            for i, j in pairs:
+                gm.addCollisionPair(pin.CollisionPair(i, j))
+            weight = np.zeros(model.nq)
+            idx = [j - 1 for j in joints]
+            weight[idx] = coll.rate_weight[idx]
+            groups.append(PairGroup(is_self, tuple(pairs), gm, gm.createData(), weight,
+                                    0.0 if is_self else self.clearance))
+        return groups
+
+    def group_distance(self, group: "PairGroup", qm) -> tuple[float, int]:
+        """Signed distance (m) and index of the nearest pair of ``group`` at model
+        configuration ``qm (nq,)``."""
+        p = int(pin.computeDistances(self.collision.model, self._data_kin, group.geometry,
+                                     group.data, qm))
+        return float(group.data.distanceResults[p].min_distance), p
+
+    def describe(self, group: "PairGroup", p: int, distance: float) -> "Contact":
+        """The :class:`Contact` of pair ``p`` of ``group``."""
+        i, k = group.pairs[p]
+        links = self.collision.links
+        if group.self_collision:
+            return Contact(links[i], links[k], True, distance)
+        return Contact(links[i], self._env.geometryObjects[k].name, False, distance)
+
+    @staticmethod
+    def _data(gm, margin: float):
+        gd = gm.createData()
+        for r in gd.collisionRequests:
+            r.security_margin = margin
+        return gd
+
+    def _pool(self):
+        if self._pools is None:
+            pools = []
+            for gm in (self._env, self._self):
+                pool = pin.GeometryPool(self.collision.model, gm, self.threads)
+                margin = self.clearance if gm is self._env else 0.0
+                for gd in pool.getGeometryDatas():
+                    for r in gd.collisionRequests:
+                        r.security_margin = margin
+                pools.append(pool)
+            self._pools = pools
+        return self._pools
+
+    # ------------------------------------------------------------------ queries
+    def in_collision(self, q) -> bool:
+        """Whether one joint vector ``q (n,)`` touches an obstacle, comes within the
+        clearance of one, or touches itself."""
+        qm = self.collision.model_q(q)
+        model, data = self.collision.model, self._data_kin
+        if self._env.collisionPairs.__len__() and pin.computeCollisions(
+                model, data, self._env, self._env_data, qm, True):
+            return True
+        if len(self.collision.self_pairs):
+            pin.updateGeometryPlacements(model, data, self._self, self._self_data)
+            return bool(pin.computeCollisions(self._self, self._self_data, True))
+        return False
+
+    def in_collision_batch(self, q) -> np.ndarray:
+        """:meth:`in_collision` for a batch ``q (N, n)`` → ``(N,)`` bool (threaded)."""
+        qm = np.asfortranarray(self.collision.model_q(np.atleast_2d(q)).T)
+        out = np.zeros(qm.shape[1], dtype=bool)
+        env_pool, self_pool = self._pool()
+        if len(self.env_pairs):
+            out |= np.asarray(pin.computeCollisionsInParallel(self.threads, env_pool, qm, True),
+                              dtype=bool)
+        if len(self.collision.self_pairs):
+            out |= np.asarray(pin.computeCollisionsInParallel(self.threads, self_pool, qm, True),
+                              dtype=bool)
+        return out
+
+    def distances(self, q) -> tuple[float, int, float, int]:
+        """Nearest robot–obstacle and robot–robot pairs of one joint vector.
+
+        Returns
+        -------
+        d_env : float
+            Signed distance (m) of the nearest robot–obstacle pair (inf if none).
+        p_env : int
+            Its index in ``env_pairs`` (−1 if none).
+        d_self : float
+            Signed distance (m) of the nearest self pair (inf if none).
+        p_self : int
+            Its index in ``collision.self_pairs`` (−1 if none).
+        """
+        qm = self.collision.model_q(q)
+        model, data = self.collision.model, self._data_kin
+        d_env, p_env, d_self, p_self = np.inf, -1, np.inf, -1
+        if len(self.env_pairs):
+            p_env = int(pin.computeDistances(model, data, self._env, self._env_data, qm))
+            d_env = float(self._env_data.distanceResults[p_env].min_distance)
+        else:
+            pin.forwardKinematics(model, data, qm)
+        if len(self.collision.self_pairs):
+            pin.updateGeometryPlacements(model, data, self._self, self._self_data)
+            p_self = int(pin.computeDistances(self._self, self._self_data))
+            d_self = float(self._self_data.distanceResults[p_self].min_distance)
+        return d_env, p_env, d_self, p_self
+
+    def contact(self, q) -> Contact | None:
+        """The worst violation of one joint vector, or None when it is free.
+
+        The deepest (smallest signed distance) robot–obstacle pair closer than the
+        clearance, else the deepest touching self pair.
+        """
+        d_env, p_env, d_self, p_self = self.distances(q)
+        if p_env >= 0 and d_env < self.clearance:
+            i, k = self.env_pairs[p_env]
+            return Contact(self.collision.links[i], self._env.geometryObjects[k].name, False,
+                           d_env)
+        if p_self >= 0 and d_self < 0.0:
+            i, j = self.collision.self_pairs[p_self]
+            return Contact(self.collision.links[i], self.collision.links[j], True, d_self)
+        return None
+
+    def pair_distance(self, q, contact: Contact) -> float:
+        """Signed distance (m) at ``q (n,)`` of the nearest pair between the two named parts."""
+        qm = self.collision.model_q(q)
+        model, data = self.collision.model, self._data_kin
+        pin.forwardKinematics(model, data, qm)
+        links = self.collision.links
+        if contact.self_collision:
+            gm, gd = self._self, self._self_data
+            idx = [p for p, (i, j) in enumerate(self.collision.self_pairs)
+                   if {links[i], links[j]} == {contact.link, contact.other}]
+        else:
+            gm, gd = self._env, self._env_data
+            idx = [p for p, (i, k) in enumerate(self.env_pairs)
+                   if links[i] == contact.link and gm.geometryObjects[k].name == contact.other]
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        return min(float(pin.computeDistance(gm, gd, p).min_distance) for p in idx)

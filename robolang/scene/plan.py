@@ -1,0 +1,312 @@
+"""Collision-free joint paths with OMPL's RRT-Connect, and a timed trajectory along them.
+
+:func:`plan` searches the robot's limit coordinates (the box of ``qlim``) with
+OMPL's RRT-Connect and simplifies the path with OMPL's path simplifier; a state
+is valid when the robot keeps the clearance plus a *planning pad* from every
+obstacle and does not touch itself, and OMPL checks the straight segments at a
+resolution for which the pad covers the travel between two checked states
+(docs/scene.md). OMPL's random generator is seeded, so the same problem and seed
+give the same path. :func:`timed_path` turns the waypoints into a trajectory
+with Paul's joint vias (robolang.motion.joint_via) and checks it again against
+the scene (exactly, :func:`~robolang.scene.check.first_collision`) and the
+robot's limits (robolang.motion.check).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, MotionRefused
+from .check import first_collision
+from .collision import World, robot_collision_model
+from .model import Scene
+
+__all__ = ["Plan", "PlanRefused", "plan", "timed_path", "ompl_available", "PAD"]
+
+#: Extra distance (m) planned states keep from obstacles beyond the clearance, so that the
+#: straight segments between OMPL's checked states keep the clearance itself.
+PAD = 0.01
+
+
+def ompl_available() -> bool:
+    """Whether OMPL's Python bindings (the ``ompl`` package, extra ``scene``) import."""
+    try:
+        import ompl.base  # noqa: F401
+        import ompl.geometric  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class PlanRefused(MotionRefused):
+    """No collision-free path: ``kind`` is ``'start'`` or ``'goal'`` (in collision,
+    ``collision`` the :class:`~robolang.scene.check.Collision`), ``'budget'`` (no path
+    within the planning budget), ``'position'`` (outside the joint limits) or
+    ``'unavailable'`` (OMPL is not installed)."""
+
+    def __init__(self, message, *, kind, collision=None, time=None):
+        super().__init__(message, kind=kind, time=time)
+        self.collision = collision
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A collision-free joint path.
+
+    Attributes
+    ----------
+    waypoints : ndarray, shape (k, n)
+        Joint vectors from the start to the goal (DH joint coordinates); the straight
+        joint-space segments between them keep the clearance.
+    length : float
+        Length of the path in the limit coordinates (rad / m, Euclidean).
+    planning_time : float
+        Wall time (s) of the search and simplification.
+    seed : int
+    """
+
+    waypoints: np.ndarray
+    length: float
+    planning_time: float
+    seed: int
+
+
+def _limit_map(robot):
+    """Affine map ``c = L q + c0`` of :meth:`Robot.limit_coords` and its inverse."""
+    n = robot.n
+    c0 = np.asarray(robot.limit_coords(np.zeros((1, n))), dtype=float)[0]
+    L = (np.asarray(robot.limit_coords(np.eye(n)), dtype=float) - c0).T
+    probe = np.random.default_rng(0).normal(size=(4, n))
+    if not np.allclose(robot.limit_coords(probe), probe @ L.T + c0, atol=1e-9):
+        raise InputError(f"{robot.name}: its limit coordinates are not an affine map of the "
+                         f"joint angles; the planner needs one")
+    return L, c0, np.linalg.inv(L)
+
+
+def _world(robot, scene, clearance, world):
+    if world is not None:
+        return world
+    scene = scene if clearance is None else scene.with_clearance(clearance)
+    return World(robot_collision_model(robot), scene)
+
+
+def _endpoint(world, robot, q, which):
+    q = np.asarray(q, dtype=float).reshape(-1)
+    if q.shape != (robot.n,) or not np.all(np.isfinite(q)):
+        raise InputError(f"the {which} must be {robot.n} finite joint values, got {q!r}")
+    c = robot.limit_coords(q[None])[0]
+    lo, hi = robot.qlim
+    bad = np.flatnonzero((c < lo - 1e-9) | (c > hi + 1e-9))
+    if bad.size:
+        j = int(bad[0])
+        raise PlanRefused(f"{which} outside the joint limits: {robot.names[j]} is "
+                          f"{math.degrees(c[j]):.2f}°, limits {math.degrees(lo[j]):.2f}° … "
+                          f"{math.degrees(hi[j]):.2f}°", kind="position")
+    hit = first_collision(world, q[None], 1.0)
+    if hit is not None:
+        text = hit.message().split(" at t = ")[0]
+        pen = ""
+        if hit.self_collision or hit.distance < 0:
+            pen = f" (penetration {hit.depth * 1000:.0f} mm)"
+        else:
+            pen = f" ({hit.distance * 1000:.0f} mm, clearance {hit.clearance * 1000:.0f} mm)"
+        raise PlanRefused(f"{which} in collision: {text}{pen}", kind=which, collision=hit)
+    return q, c
+
+
+def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float = 1.0,
+         clearance: float | None = None, world: World | None = None, pad: float = PAD) -> Plan:
+    """A collision-free joint path from ``q_start`` to ``q_goal`` (OMPL RRT-Connect).
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+    scene : Scene
+    q_start, q_goal : array_like, shape (n,)
+        DH joint coordinates (rad / m).
+    seed : int
+        Seed of OMPL's random generator: the same problem and seed give the same path.
+    budget_s : float
+        Wall time (s) the search may take; the simplification runs to its end after it.
+    clearance : float, optional
+        Distance (m) to keep from obstacles (default: the scene's).
+    world : World, optional
+        A prepared robot-in-scene (saves building it; ``scene`` and ``clearance`` are then
+        not used).
+    pad : float
+        Extra distance (m) planned states keep from obstacles (see module docstring).
+
+    Returns
+    -------
+    Plan
+
+    Raises
+    ------
+    PlanRefused
+        ``kind='start'`` / ``'goal'``: that end is in collision (or within the clearance);
+        ``'position'``: outside the joint limits; ``'budget'``: no path found within
+        ``budget_s``; ``'unavailable'``: OMPL is not installed.
+    InputError
+        Bad arguments.
+    """
+    if not (isinstance(budget_s, (int, float)) and math.isfinite(budget_s) and budget_s > 0):
+        raise InputError(f"budget_s must be a positive number of seconds, got {budget_s!r}")
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be an integer ≥ 0, got {seed!r}")
+    if not ompl_available():
+        raise PlanRefused("no planner: OMPL is not installed (pip install 'robolang[scene]')",
+                          kind="unavailable")
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    world = _world(robot, scene, clearance, world)
+    qs, cs = _endpoint(world, robot, q_start, "start")
+    qg, cg = _endpoint(world, robot, q_goal, "goal")
+    L, c0, Linv = _limit_map(robot)
+    n = robot.n
+    lo, hi = robot.qlim
+    # states valid when the robot keeps clearance + pad from obstacles (self: no contact)
+    padded = World(world.collision, world.scene.with_clearance(world.clearance + pad),
+                   threads=1)
+
+    def valid(state) -> bool:
+        c = np.fromiter((state[i] for i in range(n)), float, n)
+        return not padded.in_collision(Linv @ (c - c0))
+
+    # the pad covers half the travel between checked states: |Δx| ≤ w·|Δq| ≤ ‖w_c‖·|Δc|
+    w_c = np.abs(world.collision.q_map @ Linv).T @ world.collision.rate_weight
+    step = 2.0 * pad / float(np.linalg.norm(w_c))
+    extent = float(np.linalg.norm(hi - lo))
+
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)       # OMPL's own progress lines
+    try:
+        ou.RNG.setSeed(int(seed) + 1)            # OMPL's seed 0 means "from the clock"
+        space = ob.RealVectorStateSpace(n)
+        bounds = ob.RealVectorBounds(n)
+        for j in range(n):
+            bounds.setLow(j, float(lo[j]))
+            bounds.setHigh(j, float(hi[j]))
+        space.setBounds(bounds)
+        ss = og.SimpleSetup(space)
+        ss.setStateValidityChecker(valid)
+        si = ss.getSpaceInformation()
+        si.setStateValidityCheckingResolution(min(0.5, step / extent))
+        start, goal = space.allocState(), space.allocState()
+        for j in range(n):
+            start[j] = float(cs[j])
+            goal[j] = float(cg[j])
+        ss.setStartAndGoalStates(start, goal)
+        ss.setPlanner(og.RRTConnect(si))
+        t0 = _time.perf_counter()
+        status = ss.solve(float(budget_s))
+        if not ss.haveExactSolutionPath():
+            raise PlanRefused(f"no path within the planning budget of {budget_s:.3g} s "
+                              f"(RRT-Connect, seed {seed}; {status.asString()})",
+                              kind="budget")
+        path = ss.getSolutionPath()
+        ss.getPathSimplifier().simplifyMax(path)
+        elapsed = _time.perf_counter() - t0
+        C = np.array([[path.getState(i)[j] for j in range(n)]
+                      for i in range(path.getStateCount())])
+    finally:
+        ou.setLogLevel(level)
+    C[0], C[-1] = cs, cg
+    Q = (C - c0) @ Linv.T
+    Q[0], Q[-1] = qs, qg
+    length = float(np.sum(np.linalg.norm(np.diff(C, axis=0), axis=1)))
+    return Plan(Q, length, elapsed, int(seed))
+
+
+def _segment_times(robot, waypoints, scale):
+    """Segment times (s) and the blend half-width tacc (s) for speed and acceleration."""
+    dc = np.abs(np.diff(robot.limit_coords(waypoints), axis=0))          # (k-1, n)
+    qd, qdd = robot.qd_max, robot.qdd_max
+    tacc = 1.5 * float(np.max(qd / qdd))
+    times = np.max(dc / qd, axis=1) * scale + 2.0 * tacc
+    return times, tacc
+
+
+def timed_path(robot, world: World, waypoints, *, dt: float = 0.001, scale: float = 1.25,
+               attempts: int = 4):
+    """A trajectory through the waypoints of a :class:`Plan`, checked again.
+
+    Paul's joint vias (``robolang.motion.joint_via``) through all the waypoints, with
+    segment times from the speed limits (times ``scale``) and blends long enough for the
+    acceleration limits. The blends cut the corners, so the trajectory is checked
+    again against the scene; if it collides, the motion stops at every waypoint instead
+    (straight segments, as planned). Either is then checked against the robot's limits
+    (``robolang.motion.check``); a limit violation slows it down by 1.5 and tries again.
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+    world : World
+    waypoints : array_like, shape (k, n)
+    dt : float
+        Sample time (s).
+    scale : float
+        Factor (≥ 1) on the speed-limited segment times.
+    attempts : int
+        Slow-downs tried on a limit violation.
+
+    Returns
+    -------
+    robolang.motion.Trajectory
+        With torques and tool poses (``with_dynamics``).
+
+    Raises
+    ------
+    robolang.scene.check.CollisionRefused
+        Even the stop-at-every-waypoint motion collides (the waypoints were not planned
+        in this world).
+    MotionRefused
+        The robot's limits are still violated after ``attempts`` slow-downs.
+    """
+    from ..motion import check, joint_via, with_dynamics
+    from .check import CollisionRefused
+
+    P = np.asarray(waypoints, dtype=float)
+    if P.ndim != 2 or P.shape[0] < 2 or P.shape[1] != robot.n:
+        raise InputError(f"waypoints must have shape (k ≥ 2, {robot.n}), got {P.shape}")
+    last = None
+    for attempt in range(attempts + 1):
+        times, tacc = _segment_times(robot, P, scale * 1.5 ** attempt)
+        traj = joint_via(P, times, tacc=tacc, dt=dt)
+        hit = first_collision(world, traj.q, t=traj.t)
+        if hit is not None:                     # stop at each waypoint: the planned polyline
+            parts = [joint_via(P[i:i + 2], times[i:i + 1], tacc=tacc, dt=dt)
+                     for i in range(len(P) - 1)]
+            traj = _concatenate(parts)
+            hit = first_collision(world, traj.q, t=traj.t)
+            if hit is not None:
+                raise CollisionRefused(hit)
+        traj = with_dynamics(robot, traj)
+        try:
+            check(robot, traj)
+            return traj
+        except MotionRefused as exc:
+            last = exc
+    raise last
+
+
+def _concatenate(parts):
+    """One trajectory of motions that each start and end at rest, one after the other."""
+    from ..motion import Trajectory
+
+    t, q, qd, qdd = [], [], [], []
+    offset = 0.0
+    for i, p in enumerate(parts):
+        sl = slice(0 if i == 0 else 1, None)
+        t.append(p.t[sl] + offset)
+        q.append(p.q[sl])
+        qd.append(p.qd[sl])
+        qdd.append(p.qdd[sl])
+        offset += float(p.t[-1])
+    return Trajectory(np.concatenate(t), np.concatenate(q), np.concatenate(qd),
+                      np.concatenate(qdd), None, None)
