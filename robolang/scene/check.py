@@ -28,8 +28,8 @@ __all__ = ["Collision", "CollisionRefused", "check_trajectory", "first_collision
 #: Deepest violation (m) the check may miss between two of its measurements.
 TOLERANCE = 1e-3
 
-#: Most samples of a contact searched for its deepest penetration.
-_DEPTH_SAMPLES = 4000
+#: Most steps (of ``tolerance`` travel each) searched for a contact's deepest penetration.
+_DEPTH_STEPS = 2000
 
 
 @dataclass(frozen=True)
@@ -138,16 +138,16 @@ def first_collision(world: World, q, dt=None, *, t=None, tolerance: float = TOLE
     tol = float(tolerance)
     for g in world.groups:
         travel = np.concatenate([[0.0], np.cumsum(dq @ g.weight)])  # (m,)
-        s, c = 0.0, 0.0
+        s, c, free = 0.0, 0.0, None
         while s < best[0]:
-            i = min(int(s), m - 2) if m > 1 else 0
-            f = s - i
-            qs = qm[i] if m == 1 else qm[i] + f * (qm[i + 1] - qm[i])
-            d, p = world.group_distance(g, qs)
+            d, p = world.group_distance(g, _at(qm, s))
             margin = d - g.margin
             if margin < 0:
+                if free is not None:                     # locate the entry by bisection
+                    s, p, d = _bisect(world, g, qm, free, s, p, d)
                 best = (s, g, (p, d))
                 break
+            free = s
             if travel[-1] - c <= margin:
                 break
             c += max(margin, tol)
@@ -165,17 +165,56 @@ def first_collision(world: World, q, dt=None, *, t=None, tolerance: float = TOLE
     contact = world.describe(g, p, d)
     i = min(int(s), m - 1)
     time = float(t[i] + (s - i) * (t[i + 1] - t[i])) if i < m - 1 else float(t[-1])
-    depth = max(0.0, -d)
-    # deepest penetration of the pair during this contact (the samples after s)
-    if d < 0:
-        stop = min(m, i + 1 + _DEPTH_SAMPLES)
-        for k in range(i + 1, stop):
-            dk = world.pair_distance(q[k], contact)
-            if dk >= 0:
-                break
-            depth = max(depth, -dk)
-    return Collision(time, contact.link, contact.other, contact.self_collision, d, depth,
-                     g.margin)
+    depth = _deepest(world, g, contact, qm, dq, s, tol) if d < 0 else 0.0
+    return Collision(time, contact.link, contact.other, contact.self_collision, d,
+                     max(depth, -d, 0.0), g.margin)
+
+
+def _deepest(world, group, contact, qm, dq, s, tol) -> float:
+    """Deepest penetration (m) of the contact's pair from parameter ``s`` on.
+
+    Marches along the motion in steps of ``tol`` of the group's travel bound (the
+    penetration changes by at most that much per step) until the pair separates,
+    for at most :data:`_DEPTH_STEPS` steps.
+    """
+    m = qm.shape[0]
+    travel = np.concatenate([[0.0], np.cumsum(dq @ group.weight)])
+    i = min(int(s), m - 2) if m > 1 else 0
+    c0 = travel[i] + (s - i) * (travel[i + 1] - travel[i]) if m > 1 else 0.0
+    cs = c0 + tol * np.arange(1, _DEPTH_STEPS + 1)
+    cs = cs[cs <= travel[-1]]
+    j = np.clip(np.searchsorted(travel, cs, side="right"), 1, m - 1)
+    seg = travel[j] - travel[j - 1]
+    f = np.where(seg > 0, (cs - travel[j - 1]) / np.where(seg > 0, seg, 1.0), 0.0)
+    qs = qm[j - 1] + f[:, None] * (qm[j] - qm[j - 1])           # (K, nq)
+    deepest = 0.0
+    for x in qs:
+        dk = world.pair_distance_model(x, contact)
+        if dk >= 0:
+            break
+        deepest = max(deepest, -dk)
+    return deepest
+
+
+def _at(qm, s: float) -> np.ndarray:
+    """Model configuration at parameter ``s`` (sample index, linear in between)."""
+    m = qm.shape[0]
+    if m == 1:
+        return qm[0]
+    i = min(int(s), m - 2)
+    return qm[i] + (s - i) * (qm[i + 1] - qm[i])
+
+
+def _bisect(world, group, qm, free: float, hit: float, p: int, d: float):
+    """Narrow ``(free, hit]`` down to the first violating parameter (8 halvings)."""
+    for _ in range(8):
+        mid = 0.5 * (free + hit)
+        dm, pm = world.group_distance(group, _at(qm, mid))
+        if dm - group.margin < 0:
+            hit, p, d = mid, pm, dm
+        else:
+            free = mid
+    return hit, p, d
 
 
 def check_trajectory(world: World, q, dt=None, *, t=None, tolerance: float = TOLERANCE) -> None:

@@ -497,6 +497,7 @@ class World:
         self._self_data = self._data(slf, 0.0)
         self._data_kin = model.createData()
         self._pools = None
+        self._pair_cache: dict = {}
         self.groups = self._groups()
 
     def _groups(self) -> list["PairGroup"]:
@@ -639,17 +640,29 @@ class World:
 
     def pair_distance(self, q, contact: Contact) -> float:
         """Signed distance (m) at ``q (n,)`` of the nearest pair between the two named parts."""
-        qm = self.collision.model_q(q)
+        return self.pair_distance_model(self.collision.model_q(q), contact)
+
+    def pair_distance_model(self, qm, contact: Contact) -> float:
+        """:meth:`pair_distance` at a model configuration ``qm (nq,)``."""
         model, data = self.collision.model, self._data_kin
+        gm, gd, idx = self._pairs_of(contact)
         pin.forwardKinematics(model, data, qm)
-        links = self.collision.links
-        if contact.self_collision:
-            gm, gd = self._self, self._self_data
-            idx = [p for p, (i, j) in enumerate(self.collision.self_pairs)
-                   if {links[i], links[j]} == {contact.link, contact.other}]
-        else:
-            gm, gd = self._env, self._env_data
-            idx = [p for p, (i, k) in enumerate(self.env_pairs)
-                   if links[i] == contact.link and gm.geometryObjects[k].name == contact.other]
         pin.updateGeometryPlacements(model, data, gm, gd)
         return min(float(pin.computeDistance(gm, gd, p).min_distance) for p in idx)
+
+    def _pairs_of(self, contact: Contact):
+        """Geometry model, data and pair indices between the two parts of a contact."""
+        key = (contact.link, contact.other, contact.self_collision)
+        if key not in self._pair_cache:
+            links = self.collision.links
+            if contact.self_collision:
+                gm, gd = self._self, self._self_data
+                idx = [p for p, (i, j) in enumerate(self.collision.self_pairs)
+                       if {links[i], links[j]} == {contact.link, contact.other}]
+            else:
+                gm, gd = self._env, self._env_data
+                idx = [p for p, (i, k) in enumerate(self.env_pairs)
+                       if links[i] == contact.link
+                       and gm.geometryObjects[k].name == contact.other]
+            self._pair_cache[key] = (gm, gd, idx)
+        return self._pair_cache[key]
