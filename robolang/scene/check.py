@@ -63,14 +63,16 @@ class Collision:
     depth: float
     clearance: float
 
-    def message(self) -> str:
-        """``link 'upper arm' hits WALL at t = 1.210 s (penetration 23 mm)`` and the like."""
+    def message(self, *, with_time: bool = True) -> str:
+        """``link 'upper arm' hits WALL at t = 1.210 s (penetration 23 mm)`` and the like
+        (without ``at t = …`` when ``with_time`` is false)."""
         other = f"link '{self.other}'" if self.self_collision else self.other
+        at = f" at t = {self.time:.3f} s" if with_time else ""
         if self.depth > 0 or self.distance < 0:
-            return (f"link '{self.link}' hits {other} at t = {self.time:.3f} s "
+            return (f"link '{self.link}' hits {other}{at} "
                     f"(penetration {self.depth * 1000:.0f} mm)")
-        return (f"link '{self.link}' comes within {self.distance * 1000:.0f} mm of {other} "
-                f"at t = {self.time:.3f} s (clearance {self.clearance * 1000:.0f} mm)")
+        return (f"link '{self.link}' comes within {self.distance * 1000:.0f} mm of {other}"
+                f"{at} (clearance {self.clearance * 1000:.0f} mm)")
 
 
 class CollisionRefused(MotionRefused):

@@ -493,8 +493,12 @@ class World:
         for i, j in collision.self_pairs:
             slf.addCollisionPair(pin.CollisionPair(i, j))
         self._env, self._self = env, slf
-        self._env_data = self._data(env, self.clearance)
-        self._self_data = self._data(slf, 0.0)
+        parent = [g.parentJoint for g in env.geometryObjects]
+        # static pairs (a shape on the base against an obstacle) must not touch; the
+        # clearance is a rule for what moves
+        self._env_margins = [0.0 if parent[i] == 0 else self.clearance for i, _ in pairs]
+        self._env_data = self._data(env, self._env_margins)
+        self._self_data = self._data(slf, [0.0] * len(collision.self_pairs))
         self._data_kin = model.createData()
         self._pools = None
         self._pair_cache: dict = {}
@@ -528,8 +532,11 @@ class World:
             weight = np.zeros(model.nq)
             idx = [j - 1 for j in joints]
             weight[idx] = coll.rate_weight[idx]
+            # shapes that never move relative to each other (the base and the obstacles)
+            # must not touch, but the clearance is a rule for motions
+            margin = 0.0 if is_self or not weight.any() else self.clearance
             groups.append(PairGroup(is_self, tuple(pairs), gm, gm.createData(), weight,
-                                    0.0 if is_self else self.clearance))
+                                    margin))
         return groups
 
     def group_distance(self, group: "PairGroup", qm) -> tuple[float, int]:
@@ -548,21 +555,24 @@ class World:
         return Contact(links[i], self._env.geometryObjects[k].name, False, distance)
 
     @staticmethod
-    def _data(gm, margin: float):
+    def _data(gm, margins):
         gd = gm.createData()
-        for r in gd.collisionRequests:
-            r.security_margin = margin
+        World._margins(gd, margins)
         return gd
+
+    @staticmethod
+    def _margins(gd, margins):
+        for r, m in zip(gd.collisionRequests, margins):
+            r.security_margin = m
 
     def _pool(self):
         if self._pools is None:
             pools = []
-            for gm in (self._env, self._self):
+            for gm, margins in ((self._env, self._env_margins),
+                                (self._self, [0.0] * len(self.collision.self_pairs))):
                 pool = pin.GeometryPool(self.collision.model, gm, self.threads)
-                margin = self.clearance if gm is self._env else 0.0
                 for gd in pool.getGeometryDatas():
-                    for r in gd.collisionRequests:
-                        r.security_margin = margin
+                    self._margins(gd, margins)
                 pools.append(pool)
             self._pools = pools
         return self._pools
@@ -625,18 +635,16 @@ class World:
     def contact(self, q) -> Contact | None:
         """The worst violation of one joint vector, or None when it is free.
 
-        The deepest (smallest signed distance) robot–obstacle pair closer than the
-        clearance, else the deepest touching self pair.
+        Over every pair group, the pair deepest below its margin (the clearance for a
+        moving shape against an obstacle, 0 otherwise), as ``Contact``.
         """
-        d_env, p_env, d_self, p_self = self.distances(q)
-        if p_env >= 0 and d_env < self.clearance:
-            i, k = self.env_pairs[p_env]
-            return Contact(self.collision.links[i], self._env.geometryObjects[k].name, False,
-                           d_env)
-        if p_self >= 0 and d_self < 0.0:
-            i, j = self.collision.self_pairs[p_self]
-            return Contact(self.collision.links[i], self.collision.links[j], True, d_self)
-        return None
+        qm = self.collision.model_q(q)
+        worst, found = 0.0, None
+        for g in self.groups:
+            d, p = self.group_distance(g, qm)
+            if d - g.margin < worst or (found is None and d - g.margin < 0):
+                worst, found = d - g.margin, (g, p, d)
+        return None if found is None else self.describe(*found)
 
     def pair_distance(self, q, contact: Contact) -> float:
         """Signed distance (m) at ``q (n,)`` of the nearest pair between the two named parts."""

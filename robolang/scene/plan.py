@@ -108,13 +108,8 @@ def _endpoint(world, robot, q, which):
                           f"{math.degrees(hi[j]):.2f}°", kind="position")
     hit = first_collision(world, q[None], 1.0)
     if hit is not None:
-        text = hit.message().split(" at t = ")[0]
-        pen = ""
-        if hit.self_collision or hit.distance < 0:
-            pen = f" (penetration {hit.depth * 1000:.0f} mm)"
-        else:
-            pen = f" ({hit.distance * 1000:.0f} mm, clearance {hit.clearance * 1000:.0f} mm)"
-        raise PlanRefused(f"{which} in collision: {text}{pen}", kind=which, collision=hit)
+        raise PlanRefused(f"{which} in collision: {hit.message(with_time=False)}", kind=which,
+                          collision=hit)
     return q, c
 
 
