@@ -501,6 +501,8 @@ class World:
         self._self_data = self._data(slf, [0.0] * len(collision.self_pairs))
         self._data_kin = model.createData()
         self._pools = None
+        self._has_env = bool(pairs)
+        self._has_self = bool(collision.self_pairs)
         self._pair_cache: dict = {}
         self.groups = self._groups()
 
@@ -581,15 +583,19 @@ class World:
     def in_collision(self, q) -> bool:
         """Whether one joint vector ``q (n,)`` touches an obstacle, comes within the
         clearance of one, or touches itself."""
-        qm = self.collision.model_q(q)
+        return self.in_collision_model(self.collision.model_q(q))
+
+    def in_collision_model(self, qm) -> bool:
+        """:meth:`in_collision` at a model configuration ``qm (nq,)``."""
         model, data = self.collision.model, self._data_kin
-        if self._env.collisionPairs.__len__() and pin.computeCollisions(
-                model, data, self._env, self._env_data, qm, True):
-            return True
-        if len(self.collision.self_pairs):
-            pin.updateGeometryPlacements(model, data, self._self, self._self_data)
-            return bool(pin.computeCollisions(self._self, self._self_data, True))
-        return False
+        if self._has_env:
+            if pin.computeCollisions(model, data, self._env, self._env_data, qm, True):
+                return True
+            if self._has_self:
+                pin.updateGeometryPlacements(model, data, self._self, self._self_data)
+        elif self._has_self:
+            pin.updateGeometryPlacements(model, data, self._self, self._self_data, qm)
+        return self._has_self and bool(pin.computeCollisions(self._self, self._self_data, True))
 
     def in_collision_batch(self, q) -> np.ndarray:
         """:meth:`in_collision` for a batch ``q (N, n)`` → ``(N,)`` bool (threaded)."""

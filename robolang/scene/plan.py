@@ -114,7 +114,8 @@ def _endpoint(world, robot, q, which):
 
 
 def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float = 1.0,
-         clearance: float | None = None, world: World | None = None, pad: float = PAD) -> Plan:
+         clearance: float | None = None, world: World | None = None, pad: float = PAD,
+         simplification: str = "shortcut") -> Plan:
     """A collision-free joint path from ``q_start`` to ``q_goal`` (OMPL RRT-Connect).
 
     Parameters
@@ -134,6 +135,10 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
         not used).
     pad : float
         Extra distance (m) planned states keep from obstacles (see module docstring).
+    simplification : {"shortcut", "max", "reduce"}
+        OMPL's path simplification: ``"shortcut"`` (default) reduces the vertices,
+        shortcuts partially and reduces again; ``"max"`` is ``simplifyMax`` (shorter
+        paths, about four times the time); ``"reduce"`` only reduces the vertices.
 
     Returns
     -------
@@ -152,6 +157,9 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
         raise InputError(f"budget_s must be a positive number of seconds, got {budget_s!r}")
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"seed must be an integer ≥ 0, got {seed!r}")
+    if simplification not in ("shortcut", "max", "reduce"):
+        raise InputError(f"simplification is 'shortcut', 'max' or 'reduce', got "
+                         f"{simplification!r}")
     if not ompl_available():
         raise PlanRefused("no planner: OMPL is not installed (pip install 'robolang[scene]')",
                           kind="unavailable")
@@ -169,9 +177,13 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
     padded = World(world.collision, world.scene.with_clearance(world.clearance + pad),
                    threads=1)
 
+    # limit coordinates straight to the collision model's configuration
+    M = world.collision.q_map @ Linv
+    m0 = world.collision.q_offset - M @ c0
+    index = range(n)
+
     def valid(state) -> bool:
-        c = np.fromiter((state[i] for i in range(n)), float, n)
-        return not padded.in_collision(Linv @ (c - c0))
+        return not padded.in_collision_model(M @ [state[i] for i in index] + m0)
 
     # the pad covers half the travel between checked states: |Δx| ≤ w·|Δq| ≤ ‖w_c‖·|Δc|
     w_c = np.abs(world.collision.q_map @ Linv).T @ world.collision.rate_weight
@@ -205,7 +217,15 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
                               f"(RRT-Connect, seed {seed}; {status.asString()})",
                               kind="budget")
         path = ss.getSolutionPath()
-        ss.getPathSimplifier().simplifyMax(path)
+        simplify = ss.getPathSimplifier()
+        if simplification == "max":
+            simplify.simplifyMax(path)
+        elif simplification == "shortcut":
+            simplify.reduceVertices(path)
+            simplify.partialShortcutPath(path)
+            simplify.reduceVertices(path)
+        else:
+            simplify.reduceVertices(path)
         elapsed = _time.perf_counter() - t0
         C = np.array([[path.getState(i)[j] for j in range(n)]
                       for i in range(path.getStateCount())])
