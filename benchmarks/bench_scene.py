@@ -1,0 +1,223 @@
+"""Collision checks and planning of robolang.scene, side by side with pyroboplan.
+
+    python benchmarks/bench_scene.py [--repeat 200] [--seeds 15]
+
+Prints, each as the median of N runs with the spread (min … max, or quartiles):
+
+1. one configuration checked (IRB-6 in a cell of a table, a pillar and a wall):
+   ``World.in_collision`` (boolean, clearance as coal's security margin) and
+   ``World.distances`` (signed distances of the nearest pairs);
+2. a 10 s five-segment joint motion of the IRB-6: computing it with robolang.motion
+   (``joint_via`` + ``with_dynamics``) and checking it against the cell without
+   tunnelling (``first_collision``), and their ratio;
+3. planning: OMPL RRT-Connect (robolang.scene.plan) and pyroboplan's RRT-Connect on the
+   Puma 560 and the same pillar, the same collision model (pyroboplan gets the World's
+   Pinocchio model and geometry with every pair), the same padding and the same
+   joint-space check resolution; planning time and joint-path length over many seeds;
+   and robolang's planner on the IRB-6 cell.
+
+pyroboplan pins pin==4.0.0 and drake; it is installed by hand (``pip install --no-deps
+pyroboplan meshcat``); without it the peer rows say so. Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import time
+
+import numpy as np
+
+from robolang.motion import joint_via, with_dynamics
+from robolang.robot import load
+from robolang.robot.irb6 import abb_to_dh
+from robolang.scene import Box, Scene, Sphere, World, robot_collision_model
+from robolang.scene.check import first_collision
+from robolang.scene.plan import PAD, PlanRefused, plan
+
+
+def stats(xs) -> str:
+    xs = np.asarray(xs, dtype=float)
+    q1, med, q3 = np.percentile(xs, [25, 50, 75])
+    return f"median {med:9.4g}  (quartiles {q1:.4g} … {q3:.4g}; min {xs.min():.4g}, " \
+           f"max {xs.max():.4g}; N = {xs.size})"
+
+
+def time_each(fn, args, repeat):
+    out = []
+    for a in args[:repeat]:
+        t = time.perf_counter()
+        fn(a)
+        out.append(time.perf_counter() - t)
+    return out
+
+
+IRB6_CELL = Scene((Box("TABLE", (0.9, -0.6, 0.35), (0.6, 0.5, 0.7)),
+                   Box("PILLAR", (0.95, 0.0, 0.9), (0.1, 0.3, 1.8)),
+                   Box("WALL", (-0.9, 0.0, 0.9), (0.002, 2.0, 1.8)),
+                   Sphere("LAMP", (0.0, 0.0, 2.2), 0.15)))
+
+
+def config_check(repeat: int) -> None:
+    robot = load("irb6")
+    world = World(robot_collision_model(robot), IRB6_CELL)
+    lo, hi = robot.qlim
+    rng = np.random.default_rng(0)
+    q = abb_to_dh(rng.uniform(lo, hi, size=(repeat, 5)))
+    busy = world.in_collision_batch(q).mean()
+    print(f"\n1. one IRB-6 configuration in the cell ({len(world.env_pairs)} robot–obstacle "
+          f"pairs, {len(world.collision.self_pairs)} self pairs; {busy:.0%} of the random "
+          f"configurations collide)")
+    for name, fn in (("in_collision", world.in_collision), ("distances", world.distances)):
+        for x in q[:20]:
+            fn(x)
+        t = np.array(time_each(fn, list(q), repeat)) * 1e6
+        print(f"   {name:13s} µs: {stats(t)}")
+    t = time.perf_counter()
+    world.in_collision_batch(q)
+    print(f"   in_collision_batch ({world.threads} threads): "
+          f"{(time.perf_counter() - t) / len(q) * 1e6:.1f} µs per configuration")
+
+
+def motion_check(repeat: int) -> None:
+    robot = load("irb6")
+    P = abb_to_dh(np.deg2rad([[0, 0, 0, 0, 0], [60, 20, -10, 30, 90], [120, -20, 20, -30, -90],
+                              [30, 10, 30, 60, 0], [-60, -30, -20, 0, 45], [0, 0, 0, 0, 0]]))
+    free = tuple(o for o in IRB6_CELL.obstacles if o.name not in ("PILLAR", "TABLE"))
+    world = World(robot_collision_model(robot), Scene(free))
+
+    def compute():
+        return with_dynamics(robot, joint_via(P, [2.0] * 5, tacc=0.3, dt=0.001))
+
+    traj = compute()
+    assert first_collision(world, traj.q, t=traj.t) is None
+    tc, tk = [], []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        compute()
+        tc.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        first_collision(world, traj.q, t=traj.t)
+        tk.append(time.perf_counter() - t)
+    tc, tk = np.array(tc) * 1e3, np.array(tk) * 1e3
+    print(f"\n2. a 10 s joint motion of the IRB-6 ({len(traj)} samples at 1 kHz), free in "
+          f"the cell without the table and the pillar")
+    print(f"   compute (joint_via + with_dynamics) ms: {stats(tc)}")
+    print(f"   check (first_collision)             ms: {stats(tk)}")
+    print(f"   ratio check / compute (medians): {np.median(tk) / np.median(tc):.2f}")
+
+
+def _pyroboplan():
+    try:
+        from pyroboplan.planning.path_shortcutting import shortcut_path
+        from pyroboplan.planning.rrt import RRTPlanner, RRTPlannerOptions
+    except ImportError as exc:
+        return None, f"pyroboplan cannot be imported ({exc}); install it with " \
+                     f"`pip install --no-deps pyroboplan meshcat`"
+    return (RRTPlanner, RRTPlannerOptions, shortcut_path), None
+
+
+def planning(seeds: int) -> None:
+    import pinocchio as pin
+
+    print("\n3. planning (RRT-Connect, then path simplification)")
+    # --- Puma 560 around a pillar: both planners
+    puma = load("puma560")
+    cell = Scene((Box("PILLAR", (0.6, 0.0, 0.4), (0.1, 0.1, 0.8)),))
+    world = World(robot_collision_model(puma), cell)
+    q0 = np.array([0.0, np.pi / 4, -np.pi, 0.0, np.pi / 4, 0.0])
+    qa, qb = q0.copy(), q0.copy()
+    qa[0], qb[0] = -1.0, 1.0
+    assert first_collision(world, np.stack([qa, qb]), 1.0) is not None
+    ours, lo, ko = [], [], []
+    for s in range(seeds):
+        p = plan(puma, cell, qa, qb, seed=s, budget_s=10.0, world=world)
+        ours.append(p.planning_time)
+        lo.append(p.length)
+        ko.append(len(p.waypoints))
+    w_c = world.collision.rate_weight[:6]
+    step = 2.0 * PAD / float(np.linalg.norm(w_c))
+    print(f"   Puma 560, waist −1 → 1 rad past a pillar (check resolution {step:.4f} rad, "
+          f"pad {PAD * 1000:.0f} mm; pyroboplan: the pillar grown by the pad)")
+    print(f"   robolang/OMPL  time ms : {stats(np.array(ours) * 1e3)}")
+    print(f"   robolang/OMPL  length  : {stats(lo)}   (waypoints median {np.median(ko):.0f})")
+    peer, why = _pyroboplan()
+    if peer is None:
+        print(f"   pyroboplan: not run — {why}")
+    else:
+        RRTPlanner, Options, shortcut_path = peer
+        # pyroboplan's padding is a security margin on every pair, the robot's own too;
+        # so it gets the pillar grown by the pad on every side instead, and no padding
+        grown = Scene((Box("PILLAR", (0.6, 0.0, 0.4), (0.1 + 2 * PAD, 0.1 + 2 * PAD,
+                                                        0.8 + 2 * PAD)),))
+        gm = World(world.collision, grown)._env.copy()
+        for i, j in world.collision.self_pairs:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
+        model = world.collision.model
+        rows = {"RRT-Connect": ([], [], [0]), "+ shortcut_path": ([], [], [0])}
+        failed = 0
+        for s in range(seeds):
+            opts = Options(max_step_size=step, rrt_connect=True, bidirectional_rrt=True,
+                           max_planning_time=10.0, rng_seed=s,
+                           collision_distance_padding=0.0)
+            planner = RRTPlanner(model, gm, options=opts)
+            with contextlib.redirect_stdout(io.StringIO()):
+                t = time.perf_counter()
+                path = planner.plan(qa, qb)
+                t_plan = time.perf_counter() - t
+                if not path:
+                    failed += 1
+                    continue
+                raw = np.array(path)
+                short = np.array(shortcut_path(model, gm, [x.copy() for x in path],
+                                               max_step_size=step))
+                t_short = time.perf_counter() - t
+            for key, P, tt in (("RRT-Connect", raw, t_plan), ("+ shortcut_path", short, t_short)):
+                ts, ls, bad = rows[key]
+                ts.append(tt)
+                ls.append(float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
+                bad[0] += first_collision(world, P, 1.0) is not None
+        for key, (ts, ls, bad) in rows.items():
+            if not ts:
+                continue
+            print(f"   pyroboplan {key:16s} time ms : {stats(np.array(ts) * 1e3)}"
+                  + (f"  ({failed} failed)" if failed else ""))
+            print(f"   pyroboplan {key:16s} length  : {stats(ls)}")
+            print(f"      paths that robolang's exact check refuses (original pillar): "
+                  f"{bad[0]} of {len(ls)}; time ratio of medians pyroboplan / robolang "
+                  f"{np.median(ts) / np.median(ours):.2f}, length "
+                  f"{np.median(ls) / np.median(lo):.2f}")
+    # --- the IRB-6 cell: robolang only
+    irb6 = load("irb6")
+    world = World(robot_collision_model(irb6), IRB6_CELL)
+    qa = abb_to_dh(np.deg2rad([-60, 10, 0, 0, 0]))
+    qb = abb_to_dh(np.deg2rad([60, 10, 0, 0, 0]))
+    for simp in ("shortcut", "max"):
+        ts, ls = [], []
+        for s in range(seeds):
+            try:
+                p = plan(irb6, IRB6_CELL, qa, qb, seed=s, budget_s=10.0, world=world,
+                         simplification=simp)
+            except PlanRefused as exc:
+                print(f"   IRB-6 seed {s}: {exc}")
+                continue
+            ts.append(p.planning_time)
+            ls.append(p.length)
+        print(f"   IRB-6 cell, waist −60° → 60° past the pillar, simplification={simp!r}")
+        print(f"   robolang/OMPL  time ms : {stats(np.array(ts) * 1e3)}")
+        print(f"   robolang/OMPL  length  : {stats(ls)}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=200)
+    ap.add_argument("--seeds", type=int, default=15)
+    args = ap.parse_args()
+    config_check(max(args.repeat, 20))
+    motion_check(max(3, args.repeat // 20))
+    planning(args.seeds)
+
+
+if __name__ == "__main__":
+    main()
