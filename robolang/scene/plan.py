@@ -138,7 +138,7 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
     simplification : {"shortcut", "max", "reduce"}
         OMPL's path simplification: ``"shortcut"`` (default) reduces the vertices,
         shortcuts partially and reduces again; ``"max"`` is ``simplifyMax`` (shorter
-        paths, about four times the time); ``"reduce"`` only reduces the vertices.
+        paths, three to four times the time); ``"reduce"`` only reduces the vertices.
 
     Returns
     -------

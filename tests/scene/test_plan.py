@@ -157,6 +157,7 @@ def test_self_collision_along_a_motion():
     q = np.linspace(abb_to_dh(np.deg2rad([0, 0, 30, 0, 0])),
                     abb_to_dh(np.deg2rad([0, 0, 90, 0, 0])), 7)
     hit = first_collision(world, q, 0.5)
-    assert hit is not None and hit.self_collision and "link 'column'" in hit.message() \
-        or hit.link == "column"
+    assert hit is not None and hit.self_collision
+    assert {hit.link, hit.other} == {"column", "upper arm"} and hit.depth > 0
     assert 0.0 < hit.time < 3.0
+    assert hit.message().startswith(f"link '{hit.link}' hits link '{hit.other}' at t = ")
