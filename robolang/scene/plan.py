@@ -238,12 +238,23 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
     return Plan(Q, length, elapsed, int(seed))
 
 
-def _segment_times(robot, waypoints, scale):
-    """Segment times (s) and the blend half-width tacc (s) for speed and acceleration."""
+def _segment_times(robot, waypoints, scale, *, stops=False):
+    """Segment times (s) and the blend half-width tacc (s) for speed and acceleration.
+
+    The straight part of segment i lasts ``scale ×`` the slowest joint's travel over its
+    speed limit; each segment is long enough for Paul's timing rule (docs/motion.md:
+    ``2·tacc`` in the middle, ``3·tacc`` first and last, ``4·tacc`` alone — every segment
+    alone when the motion ``stops`` at each waypoint).
+    """
     dc = np.abs(np.diff(robot.limit_coords(waypoints), axis=0))          # (k-1, n)
     qd, qdd = robot.qd_max, robot.qdd_max
     tacc = 1.5 * float(np.max(qd / qdd))
-    times = np.max(dc / qd, axis=1) * scale + 2.0 * tacc
+    k = dc.shape[0]
+    need = np.full(k, 4.0 if stops else 2.0)
+    if not stops:
+        need[0] += 1.0
+        need[-1] += 1.0
+    times = np.maximum(np.max(dc / qd, axis=1) * scale + 2.0 * tacc, need * tacc)
     return times, tacc
 
 
@@ -295,6 +306,7 @@ def timed_path(robot, world: World, waypoints, *, dt: float = 0.001, scale: floa
         traj = joint_via(P, times, tacc=tacc, dt=dt)
         hit = first_collision(world, traj.q, t=traj.t)
         if hit is not None:                     # stop at each waypoint: the planned polyline
+            times, tacc = _segment_times(robot, P, scale * 1.5 ** attempt, stops=True)
             parts = [joint_via(P[i:i + 2], times[i:i + 1], tacc=tacc, dt=dt)
                      for i in range(len(P) - 1)]
             traj = _concatenate(parts)

@@ -115,3 +115,18 @@ def test_no_violation_deeper_than_1mm_is_missed(coords, clearance):
         i = min(int(s), 1)
         x = q[i] + (s - i) * (q[i + 1] - q[i])
         assert sphere_box_distance(x, box.centre, box.size)[0] - clearance < 1e-9
+
+
+def test_a_short_graze_just_deeper_than_1mm_is_found():
+    """A ball of 5 mm radius passes a sphere of 5 mm radius 8.5 mm off centre: it is
+    inside for an 11 mm stretch only (chord 2·√(10² − 8.5²) mm), 1.5 mm deep at most,
+    and the motion is two samples 1 m apart."""
+    from robolang.scene import Sphere
+    world = World(point_robot(0.005), Scene((Sphere("S", (0.5, 0.0085, 0.5), 0.005),),
+                                            floor=False))
+    q = np.array([[0.0, 0.0, 0.5], [1.0, 0.0, 0.5]])
+    hit = first_collision(world, q, 1.0)
+    assert hit is not None and hit.other == "S"
+    # entry where (x − 0.5)² + 8.5² = 10² (mm): x = 0.5 − 0.0052678 m, at 1 m/s
+    assert hit.time == pytest.approx(0.5 - np.sqrt(0.01 ** 2 - 0.0085 ** 2), abs=1e-4)
+    assert hit.depth == pytest.approx(0.0015, abs=2e-4)

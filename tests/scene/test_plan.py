@@ -161,3 +161,23 @@ def test_self_collision_along_a_motion():
     assert {hit.link, hit.other} == {"column", "upper arm"} and hit.depth > 0
     assert 0.0 < hit.time < 3.0
     assert hit.message().startswith(f"link '{hit.link}' hits link '{hit.other}' at t = ")
+
+
+def test_six_axis_robot_in_a_scene():
+    """The Puma 560 (six joints, limits a box in its joint angles) swings its waist past a
+    pillar: the direct move hits it, the planned path does not, and the timed
+    trajectory is free as well."""
+    from robolang.robot import load
+    puma = load("puma560")
+    cell = Scene((Box("PILLAR", (0.6, 0.0, 0.4), (0.1, 0.1, 0.8)),))
+    world = World(robot_collision_model(puma), cell)
+    q0 = np.array([0.0, np.pi / 4, -np.pi, 0.0, np.pi / 4, 0.0])
+    qa, qb = q0.copy(), q0.copy()
+    qa[0], qb[0] = -1.0, 1.0
+    hit = first_collision(world, np.stack([qa, qb]), 1.0)
+    assert hit is not None and hit.other == "PILLAR"
+    p = plan(puma, cell, qa, qb, seed=0, budget_s=5.0, world=world)
+    assert first_collision(world, p.waypoints, 1.0) is None
+    traj = timed_path(puma, world, p.waypoints)
+    assert first_collision(world, traj.q, t=traj.t) is None
+    assert np.all(traj.q >= puma.qlim[0] - 1e-9) and np.all(traj.q <= puma.qlim[1] + 1e-9)
