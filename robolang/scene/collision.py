@@ -126,7 +126,7 @@ class CollisionModel:
         return self.q_map.shape[1]
 
     def model_q(self, q) -> np.ndarray:
-        """Model configurations of joint vectors ``(n,)`` or ``(N, n)`` → ``(nq,)`` / ``(N, nq)``."""
+        """Model configurations ``(nq,)`` / ``(N, nq)`` of joint vectors ``(n,)`` / ``(N, n)``."""
         q = np.asarray(q, dtype=float)
         if q.shape[-1] != self.n:
             raise InputError(f"joint vectors have {self.n} values, got shape {q.shape}")

@@ -65,7 +65,8 @@ class Plan:
     length : float
         Length of the path in the limit coordinates (rad / m, Euclidean).
     planning_time : float
-        Wall time (s) of the search and simplification.
+        Wall time (s) of :func:`plan`: the checks of both ends, the search and the
+        simplification (and building the World when none was given).
     seed : int
     """
 
@@ -163,6 +164,7 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
     if not ompl_available():
         raise PlanRefused("no planner: OMPL is not installed (pip install 'robolang[scene]')",
                           kind="unavailable")
+    t0 = _time.perf_counter()
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -210,7 +212,6 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
             goal[j] = float(cg[j])
         ss.setStartAndGoalStates(start, goal)
         ss.setPlanner(og.RRTConnect(si))
-        t0 = _time.perf_counter()
         status = ss.solve(float(budget_s))
         if not ss.haveExactSolutionPath():
             raise PlanRefused(f"no path within the planning budget of {budget_s:.3g} s "

@@ -5,8 +5,6 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from robolang.motion import joint_via
-from robolang.robot.irb6 import abb_to_dh
 from robolang.scene import Box, Scene, World
 from robolang.scene.check import CollisionRefused, check_trajectory, first_collision
 
