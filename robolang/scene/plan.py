@@ -25,7 +25,8 @@ from .check import first_collision
 from .collision import World, robot_collision_model
 from .model import Scene
 
-__all__ = ["Plan", "PlanRefused", "plan", "timed_path", "ompl_available", "PAD"]
+__all__ = ["Plan", "PlanRefused", "plan", "timed_path", "ompl_available", "toppra_available",
+           "PAD"]
 
 #: Extra distance (m) planned states keep from obstacles beyond the clearance, so that the
 #: straight segments between OMPL's checked states keep the clearance itself.
@@ -259,26 +260,44 @@ def _segment_times(robot, waypoints, scale, *, stops=False):
     return times, tacc
 
 
-def timed_path(robot, world: World, waypoints, *, dt: float = 0.001, scale: float = 1.25,
-               attempts: int = 4):
+def toppra_available() -> bool:
+    """Whether toppra (extra ``scene``) imports."""
+    try:
+        import toppra  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def timed_path(robot, world: World, waypoints, *, method: str = "vias", dt: float = 0.001,
+               scale: float = 1.25, attempts: int = 4):
     """A trajectory through the waypoints of a :class:`Plan`, checked again.
 
-    Paul's joint vias (``robolang.motion.joint_via``) through all the waypoints, with
-    segment times from the speed limits (times ``scale``) and blends long enough for the
-    acceleration limits. The blends cut the corners, so the trajectory is checked
-    again against the scene; if it collides, the motion stops at every waypoint instead
-    (straight segments, as planned). Either is then checked against the robot's limits
-    (``robolang.motion.check``); a limit violation slows it down by 1.5 and tries again.
+    ``method="vias"``: Paul's joint vias (``robolang.motion.joint_via``) through all the
+    waypoints, with segment times from the speed limits (times ``scale``) and blends long
+    enough for the acceleration limits. The blends cut the corners, so the trajectory is
+    checked again against the scene; if it collides, the motion stops at every waypoint
+    instead (straight segments, as planned).
+
+    ``method="toppra"``: a cubic spline through the waypoints in the limit coordinates,
+    timed by toppra (time-optimal under the speed, acceleration and — rigid body and
+    armature, without friction — torque limits, each at 99 % of the limit); if the spline
+    leaves the planned segments into a collision, the vias method is used instead.
+
+    Either is then given its torques (``with_dynamics``) and checked against the robot's
+    limits (``robolang.motion.check``); on a violation it is slowed down (vias: segment
+    times × 1.5; toppra: limits × 0.85) and tried again.
 
     Parameters
     ----------
     robot : robolang.robot.Robot
     world : World
     waypoints : array_like, shape (k, n)
+    method : {"vias", "toppra"}
     dt : float
         Sample time (s).
     scale : float
-        Factor (≥ 1) on the speed-limited segment times.
+        Factor (≥ 1) on the speed-limited segment times (vias).
     attempts : int
         Slow-downs tried on a limit violation.
 
@@ -293,27 +312,28 @@ def timed_path(robot, world: World, waypoints, *, dt: float = 0.001, scale: floa
         Even the stop-at-every-waypoint motion collides (the waypoints were not planned
         in this world).
     MotionRefused
-        The robot's limits are still violated after ``attempts`` slow-downs.
+        The robot's limits are still violated after ``attempts`` slow-downs
+        (``kind='unavailable'`` for toppra when it is not installed).
     """
-    from ..motion import check, joint_via, with_dynamics
-    from .check import CollisionRefused
+    from ..motion import check, with_dynamics
 
     P = np.asarray(waypoints, dtype=float)
     if P.ndim != 2 or P.shape[0] < 2 or P.shape[1] != robot.n:
         raise InputError(f"waypoints must have shape (k ≥ 2, {robot.n}), got {P.shape}")
+    if method not in ("vias", "toppra"):
+        raise InputError(f"method is 'vias' or 'toppra', got {method!r}")
+    if method == "toppra" and not toppra_available():
+        raise PlanRefused("no time-optimal parameterisation: toppra is not installed "
+                          "(pip install 'robolang[scene]')", kind="unavailable")
     last = None
     for attempt in range(attempts + 1):
-        times, tacc = _segment_times(robot, P, scale * 1.5 ** attempt)
-        traj = joint_via(P, times, tacc=tacc, dt=dt)
-        hit = first_collision(world, traj.q, t=traj.t)
-        if hit is not None:                     # stop at each waypoint: the planned polyline
-            times, tacc = _segment_times(robot, P, scale * 1.5 ** attempt, stops=True)
-            parts = [joint_via(P[i:i + 2], times[i:i + 1], tacc=tacc, dt=dt)
-                     for i in range(len(P) - 1)]
-            traj = _concatenate(parts)
-            hit = first_collision(world, traj.q, t=traj.t)
-            if hit is not None:
-                raise CollisionRefused(hit)
+        traj = None
+        if method == "toppra":
+            traj = _toppra(robot, P, 0.99 * 0.85 ** attempt, dt)
+            if first_collision(world, traj.q, t=traj.t) is not None:
+                method, traj = "vias", None
+        if traj is None:
+            traj = _vias(robot, world, P, scale * 1.5 ** attempt, dt)
         traj = with_dynamics(robot, traj)
         try:
             check(robot, traj)
@@ -321,6 +341,62 @@ def timed_path(robot, world: World, waypoints, *, dt: float = 0.001, scale: floa
         except MotionRefused as exc:
             last = exc
     raise last
+
+
+def _vias(robot, world, P, scale, dt):
+    """Paul's vias through ``P``, or a stop at every waypoint when the blends collide."""
+    from ..motion import joint_via
+    from .check import CollisionRefused
+
+    times, tacc = _segment_times(robot, P, scale)
+    traj = joint_via(P, times, tacc=tacc, dt=dt)
+    if first_collision(world, traj.q, t=traj.t) is None:
+        return traj
+    times, tacc = _segment_times(robot, P, scale, stops=True)
+    traj = _concatenate([joint_via(P[i:i + 2], times[i:i + 1], tacc=tacc, dt=dt)
+                         for i in range(len(P) - 1)])
+    hit = first_collision(world, traj.q, t=traj.t)
+    if hit is not None:
+        raise CollisionRefused(hit)
+    return traj
+
+
+def _toppra(robot, P, factor, dt):
+    """toppra's time-optimal timing of a cubic spline through ``P`` in limit coordinates."""
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    from ..motion import Trajectory
+    from ..motion.trajectory import sample_times
+
+    _, c0, Linv = _limit_map(robot)
+    C = robot.limit_coords(P)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(C, axis=0), axis=1))])
+    path = toppra.SplineInterpolator(s / s[-1], C)
+
+    def box(x):
+        return np.column_stack([-factor * x, factor * x])
+
+    def inv_dyn(c, cd, cdd):          # torques of limit-coordinate states (rad, rad/s, rad/s²)
+        single = np.ndim(c) == 1
+        q = (np.atleast_2d(c) - c0) @ Linv.T
+        tau = robot.rne(q, np.atleast_2d(cd) @ Linv.T, np.atleast_2d(cdd) @ Linv.T,
+                        armature=True)
+        return tau[0] if single else tau
+
+    limits = [constraint.JointVelocityConstraint(box(robot.qd_max)),
+              constraint.JointAccelerationConstraint(box(robot.qdd_max)),
+              constraint.JointTorqueConstraint(inv_dyn, box(robot.tau_max), np.zeros(robot.n))]
+    timed = algo.TOPPRA(limits, path, parametrizer="ParametrizeConstAccel").compute_trajectory()
+    if timed is None:
+        raise MotionRefused("toppra found no parameterisation of the path within the "
+                            "robot's limits", kind="toppra")
+    t = sample_times(float(timed.duration), dt)
+    q = (timed(t) - c0) @ Linv.T
+    qd, qdd = timed(t, 1) @ Linv.T, timed(t, 2) @ Linv.T
+    qd[0] = qd[-1] = qdd[0] = qdd[-1] = 0.0
+    return Trajectory(t, q, qd, qdd)
 
 
 def _concatenate(parts):

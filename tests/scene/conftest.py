@@ -14,7 +14,7 @@ import pytest
 
 from robolang.robot import load
 from robolang.scene import from_pinocchio, robot_collision_model
-from robolang.scene.plan import ompl_available
+from robolang.scene.plan import ompl_available, toppra_available
 
 
 @pytest.fixture(scope="session")
@@ -34,6 +34,15 @@ def require_ompl():
         if os.environ.get("CI") == "true":
             pytest.fail("OMPL (the 'scene' extra) is not installed: pip install -e '.[dev]'")
         pytest.skip("OMPL (the 'scene' extra) is not installed")
+
+
+@pytest.fixture
+def require_toppra():
+    """Time-optimal timing needs the ``scene`` extra; under CI it must be installed."""
+    if not toppra_available():
+        if os.environ.get("CI") == "true":
+            pytest.fail("toppra (the 'scene' extra) is not installed: pip install -e '.[dev]'")
+        pytest.skip("toppra (the 'scene' extra) is not installed")
 
 
 RADIUS = 0.05

@@ -181,3 +181,22 @@ def test_six_axis_robot_in_a_scene():
     traj = timed_path(puma, world, p.waypoints)
     assert first_collision(world, traj.q, t=traj.t) is None
     assert np.all(traj.q >= puma.qlim[0] - 1e-9) and np.all(traj.q <= puma.qlim[1] + 1e-9)
+
+
+@pytest.mark.usefixtures("require_toppra")
+def test_time_optimal_timing_rides_a_limit(irb6, world):
+    """toppra's timing of the planned path keeps every limit and, being time-optimal,
+    rides one of them almost all the time; it is faster than the vias timing."""
+    p = plan(irb6, world.scene, QA, QB, seed=1, budget_s=5.0, world=world)
+    fast = timed_path(irb6, world, p.waypoints, method="toppra")
+    slow = timed_path(irb6, world, p.waypoints, method="vias")
+    assert first_collision(world, fast.q, t=fast.t) is None
+    assert np.allclose(fast.q[0], QA) and np.allclose(fast.q[-1], QB, atol=1e-9)
+    v = np.abs(irb6.limit_rates(fast.qd)) / irb6.qd_max          # (m, n), ABB axes
+    a = np.abs(irb6.limit_rates(fast.qdd)) / irb6.qdd_max
+    tau = np.abs(fast.tau) / irb6.tau_max
+    assert v.max() <= 1.0 and tau.max() <= 1.0
+    assert a[1:-1].max() <= 1.0 + 1e-6
+    active = np.maximum(np.maximum(v, a), tau).max(axis=1)      # the tightest limit, (m,)
+    assert np.mean(active[1:-1] > 0.9) > 0.8
+    assert fast.duration < slow.duration
