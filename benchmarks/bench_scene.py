@@ -14,7 +14,8 @@ Prints, each as the median of N runs with the spread (min … max, or quartiles)
    Puma 560 and the same pillar, the same collision model (pyroboplan gets the World's
    Pinocchio model and geometry with every pair), the same padding and the same
    joint-space check resolution; planning time and joint-path length over many seeds;
-   and robolang's planner on the IRB-6 cell.
+   and robolang's planner on the IRB-6 cell;
+4. timing the IRB-6 paths with Paul's vias and with toppra: cost and motion duration.
 
 pyroboplan pins pin==4.0.0 and drake; it is installed by hand (``pip install --no-deps
 pyroboplan meshcat``); without it the peer rows say so. Not a test.
@@ -34,7 +35,7 @@ from robolang.robot import load
 from robolang.robot.irb6 import abb_to_dh
 from robolang.scene import Box, Scene, Sphere, World, robot_collision_model
 from robolang.scene.check import first_collision
-from robolang.scene.plan import PAD, PlanRefused, plan
+from robolang.scene.plan import PAD, PlanRefused, plan, timed_path
 
 
 def stats(xs) -> str:
@@ -207,6 +208,19 @@ def planning(seeds: int) -> None:
         print(f"   IRB-6 cell, waist −60° → 60° past the pillar, simplification={simp!r}")
         print(f"   robolang/OMPL  time ms : {stats(np.array(ts) * 1e3)}")
         print(f"   robolang/OMPL  length  : {stats(ls)}")
+    print("\n4. timing the IRB-6 paths (timed_path, re-checked against the cell and the limits)")
+    paths = [plan(irb6, IRB6_CELL, qa, qb, seed=s, budget_s=10.0, world=world).waypoints
+             for s in range(seeds)]
+    timed_path(irb6, world, paths[0], method="toppra")          # imports toppra
+    for method in ("vias", "toppra"):
+        cost, duration = [], []
+        for P in paths:
+            t = time.perf_counter()
+            traj = timed_path(irb6, world, P, method=method)
+            cost.append(time.perf_counter() - t)
+            duration.append(traj.duration)
+        print(f"   {method:6s} cost ms : {stats(np.array(cost) * 1e3)}")
+        print(f"   {method:6s} motion s: {stats(duration)}")
 
 
 def main() -> None:
