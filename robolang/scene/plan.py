@@ -7,9 +7,10 @@ obstacle and does not touch itself, and OMPL checks the straight segments at a
 resolution for which the pad covers the travel between two checked states
 (docs/scene.md). OMPL's random generator is seeded, so the same problem and seed
 give the same path. :func:`timed_path` turns the waypoints into a trajectory
-with Paul's joint vias (robolang.motion.joint_via) and checks it again against
-the scene (exactly, :func:`~robolang.scene.check.first_collision`) and the
-robot's limits (robolang.motion.check).
+with Paul's joint vias (robolang.motion.joint_via) or time-optimally with toppra,
+and checks it again against the scene (exactly,
+:func:`~robolang.scene.check.first_collision`) and the robot's limits
+(robolang.motion.check).
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ class PlanRefused(MotionRefused):
     """No collision-free path: ``kind`` is ``'start'`` or ``'goal'`` (in collision,
     ``collision`` the :class:`~robolang.scene.check.Collision`), ``'budget'`` (no path
     within the planning budget), ``'position'`` (outside the joint limits) or
-    ``'unavailable'`` (OMPL is not installed)."""
+    ``'unavailable'`` (OMPL, or toppra for :func:`timed_path`, is not installed)."""
 
     def __init__(self, message, *, kind, collision=None, time=None):
         super().__init__(message, kind=kind, time=time)
@@ -84,8 +85,8 @@ def _limit_map(robot):
     L = (np.asarray(robot.limit_coords(np.eye(n)), dtype=float) - c0).T
     probe = np.random.default_rng(0).normal(size=(4, n))
     if not np.allclose(robot.limit_coords(probe), probe @ L.T + c0, atol=1e-9):
-        raise InputError(f"{robot.name}: its limit coordinates are not an affine map of the "
-                         f"joint angles; the planner needs one")
+        raise InputError(f"{getattr(robot, 'name', 'robot')}: its limit coordinates are not "
+                         f"an affine map of the joint angles; the planner needs one")
     return L, c0, np.linalg.inv(L)
 
 
@@ -105,9 +106,13 @@ def _endpoint(world, robot, q, which):
     bad = np.flatnonzero((c < lo - 1e-9) | (c > hi + 1e-9))
     if bad.size:
         j = int(bad[0])
+        sigma = getattr(robot, "sigma", np.zeros(robot.n, dtype=int))
+
+        def fmt(x):
+            return f"{x * 1000:.1f} mm" if sigma[j] else f"{math.degrees(x):.2f}°"
+
         raise PlanRefused(f"{which} outside the joint limits: {robot.names[j]} is "
-                          f"{math.degrees(c[j]):.2f}°, limits {math.degrees(lo[j]):.2f}° … "
-                          f"{math.degrees(hi[j]):.2f}°", kind="position")
+                          f"{fmt(c[j])}, limits {fmt(lo[j])} … {fmt(hi[j])}", kind="position")
     hit = first_collision(world, q[None], 1.0)
     if hit is not None:
         raise PlanRefused(f"{which} in collision: {hit.message(with_time=False)}", kind=which,
@@ -159,6 +164,8 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
         raise InputError(f"budget_s must be a positive number of seconds, got {budget_s!r}")
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"seed must be an integer ≥ 0, got {seed!r}")
+    if not (isinstance(pad, (int, float)) and math.isfinite(pad) and pad > 0):
+        raise InputError(f"pad must be a positive distance (m), got {pad!r}")
     if simplification not in ("shortcut", "max", "reduce"):
         raise InputError(f"simplification is 'shortcut', 'max' or 'reduce', got "
                          f"{simplification!r}")

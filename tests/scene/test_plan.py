@@ -200,3 +200,15 @@ def test_time_optimal_timing_rides_a_limit(irb6, world):
     active = np.maximum(np.maximum(v, a), tau).max(axis=1)      # the tightest limit, (m,)
     assert np.mean(active[1:-1] > 0.9) > 0.8
     assert fast.duration < slow.duration
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"budget_s": 0.0}, "budget_s must be a positive"),
+    ({"seed": -1}, "seed must be an integer"),
+    ({"pad": 0.0}, "pad must be a positive"),
+    ({"simplification": "best"}, "simplification is 'shortcut', 'max' or 'reduce'"),
+])
+def test_bad_planner_arguments(irb6, world, kwargs, match):
+    from robolang.errors import InputError
+    with pytest.raises(InputError, match=match):
+        plan(irb6, world.scene, QA, QB, world=world, **kwargs)
