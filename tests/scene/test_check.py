@@ -128,3 +128,16 @@ def test_a_short_graze_just_deeper_than_1mm_is_found():
     # entry where (x − 0.5)² + 8.5² = 10² (mm): x = 0.5 − 0.0052678 m, at 1 m/s
     assert hit.time == pytest.approx(0.5 - np.sqrt(0.01 ** 2 - 0.0085 ** 2), abs=1e-4)
     assert hit.depth == pytest.approx(0.0015, abs=2e-4)
+
+
+@pytest.mark.parametrize("q, dt, match", [
+    (np.zeros((3, 2)), 0.1, "joint vectors have 3 values"),
+    (np.full((3, 3), np.nan), 0.1, "NaN or infinite"),
+    (np.zeros((3, 3)), 0.0, "dt must be a positive number"),
+    (np.zeros(3), 0.1, r"q must have shape \(m, n\)"),
+])
+def test_bad_motions_are_refused_with_a_message(q, dt, match):
+    from robolang.errors import InputError
+    world = World(point_robot(), Scene(floor=False))
+    with pytest.raises(InputError, match=match):
+        first_collision(world, q, dt)
