@@ -10,10 +10,13 @@ from robolang.motion.drive import drive_params, drive_transform
 from robolang.motion.paul import joint_via
 from robolang.motion.profiles import rectangular, trapezoid
 from robolang.motion.requests import (CartesianRequest, CircularRequest, JointRequest,
-                                      compute, request_from_arrays, request_to_arrays)
+                                      check_request, compute, request_from_arrays,
+                                      request_to_arrays)
+from robolang.motion.shortest import shortest_time
 from robolang.motion.trajectory import Trajectory, with_dynamics
 
 __all__ = ["Trajectory", "with_dynamics", "joint_via", "drive_params", "drive_transform",
            "cartesian_via", "circular", "trapezoid", "rectangular", "check",
            "default_singular_margin", "JointRequest", "CartesianRequest", "CircularRequest",
-           "compute", "request_to_arrays", "request_from_arrays"]
+           "compute", "check_request", "shortest_time", "request_to_arrays",
+           "request_from_arrays"]

@@ -17,7 +17,8 @@ import numpy as np
 
 from robolang.errors import InputError, MotionRefused
 
-__all__ = ["check", "first_violation", "default_singular_margin", "DEFAULT_MANIPULABILITY"]
+__all__ = ["check", "first_violation", "rest_violation", "default_singular_margin",
+           "DEFAULT_MANIPULABILITY", "POS_TOL", "RATE_RTOL"]
 
 #: Default singularity margins of the IRB-6 (``robot.singularity_margins``): wrist centre
 #: 50 mm from the shoulder (base) axis, elbow 5° from stretched.
@@ -26,6 +27,11 @@ IRB6_MARGINS = {"shoulder axis": 0.05, "elbow": math.radians(5.0)}
 DEFAULT_MANIPULABILITY = 1e-3
 
 _ORDER = ("reach", "position", "velocity", "acceleration", "torque", "singularity")
+#: Tolerance of the position limits, rad (m for prismatic joints): a target exactly on a
+#: limit passes although IK and blends leave it 1e-12 off; far below the printed 0.01°.
+POS_TOL = 1e-9
+#: Relative tolerance of the speed, acceleration and torque limits.
+RATE_RTOL = 1e-9
 
 
 def default_singular_margin(robot) -> dict[str, float]:
@@ -49,6 +55,17 @@ def _fmt(x, prismatic, order):
     if prismatic:
         return f"{x * 1000.0:.1f} mm{suffix}"
     return f"{math.degrees(x):.2f} deg{suffix}"
+
+
+def _fmt_excess(x, prismatic, order):
+    """An amount over a limit: as :func:`_fmt`, but with 3 significant digits when the
+    usual precision would round a real excess to zero."""
+    text = _fmt(x, prismatic, order)
+    shown = x if order == 3 else (x * 1000.0 if prismatic else math.degrees(x))
+    if x != 0 and round(abs(shown), 1 if (order == 3 or prismatic) else 2) == 0:
+        unit = text.split(" ", 1)[1]
+        text = f"{shown:.3g} {unit}"
+    return text
 
 
 def _first(over):
@@ -131,7 +148,7 @@ def _violations(robot, traj, singular_margin):
         q = np.where(np.isfinite(q), q, 0.0)
     L = np.asarray(robot.limit_coords(q), dtype=np.float64).reshape(q.shape)
     lo, hi = robot.qlim
-    f = _first((L < lo) | (L > hi))
+    f = _first((L < lo - POS_TOL) | (L > hi + POS_TOL))
     if f is not None:
         i, j = f
         excess = np.maximum(lo[j] - L[:, j], L[:, j] - hi[j])
@@ -143,7 +160,7 @@ def _violations(robot, traj, singular_margin):
     if traj.tau is not None:
         checks.append(("torque", traj.tau, robot.tau_max))
     for order, (kind, x, lim) in enumerate(checks, start=2):
-        f = _first(np.abs(x) > lim)
+        f = _first(np.abs(x) > lim * (1.0 + RATE_RTOL))
         if f is not None:
             i, j = f
             k = int(np.argmax(np.abs(x[:, j])))
@@ -161,8 +178,10 @@ def _violations(robot, traj, singular_margin):
     return out
 
 
-def _message(robot, traj, kind, i, j, value, limit, min_time):
-    t = float(traj.t[i])
+def _message(robot, t, kind, j, value, limit, min_time, *, closed_form=False):
+    """The refusal text of a violation starting at time ``t`` (s); ``closed_form``: a peak of
+    the continuous motion (no "shortest time" suffix: the caller adds it)."""
+    t = float(t)
     sigma = _units(robot)
     if kind == "reach":
         return f"the motion leaves the workspace at t = {t:.3f} s (no joint solution)"
@@ -179,14 +198,38 @@ def _message(robot, traj, kind, i, j, value, limit, min_time):
     order = {"position": 0, "velocity": 1, "acceleration": 2, "torque": 3}[kind]
     over = abs(value - limit) if kind == "position" else abs(value) - limit
     msg = (f"joint '{name}' {kind} exceeds the limit {_fmt(limit, pris, order)} at "
-           f"t = {t:.3f} s, by up to {_fmt(over, pris, order)} "
+           f"t = {t:.3f} s, by up to {_fmt_excess(over, pris, order)} "
            f"(peak {_fmt(value, pris, order)})")
-    if kind in ("velocity", "acceleration", "torque"):
+    if kind in ("velocity", "acceleration", "torque") and not closed_form:
         if min_time is None:
             msg += "; no slower timing passes (over the limit even at rest)"
         else:
             msg += f"; the shortest time that passes is {min_time:.3f} s"
     return msg
+
+
+def rest_violation(robot, traj):
+    """What any motion joining the trajectory's two rest points in its duration T must reach,
+    whatever its samples: per joint (limit coordinates) peak speed ``≥ D/T`` and peak
+    acceleration ``≥ 4·D/T²`` (D the distance). Returns ``(kind, joint, bound, limit,
+    needed_time)`` for the first bound over its limit, or None.
+
+    The acceleration bound: reaching D/2 by T/2 from rest needs ``a·(T/2)²/2 ≥ D/2``.
+    """
+    T = traj.duration
+    if len(traj) < 1 or T <= 0:
+        return None
+    ends = np.asarray(robot.limit_coords(traj.q[[0, -1]]), dtype=np.float64).reshape(2, -1)
+    D = np.abs(ends[1] - ends[0])
+    vmax, amax = np.asarray(robot.qd_max, float), np.asarray(robot.qdd_max, float)
+    for kind, bound, lim, need in (("velocity", D / T, vmax, D / vmax),
+                                   ("acceleration", 4.0 * D / (T * T), amax,
+                                    2.0 * np.sqrt(D / amax))):
+        over = np.nonzero(bound > lim * (1.0 + RATE_RTOL))[0]
+        if over.size:
+            j = int(over[0])
+            return kind, j, float(bound[j]), float(lim[j]), float(np.max(need))
+    return None
 
 
 def first_violation(robot, traj, *, singular_margin=None):
@@ -229,7 +272,19 @@ def check(robot, traj, *, singular_margin=None) -> None:
     """
     first = first_violation(robot, traj, singular_margin=singular_margin)
     if first is None:
-        return
+        rest = rest_violation(robot, traj)
+        if rest is None:
+            return
+        kind, j, bound, limit, need = rest
+        pris = bool(_units(robot)[j])
+        order = 1 if kind == "velocity" else 2
+        need = math.ceil(need * 1000.0 - 1e-6) / 1000.0
+        raise MotionRefused(
+            f"joint '{robot.names[j]}' {kind} exceeds the limit {_fmt(limit, pris, order)}: "
+            f"any motion between these rest points in {traj.duration:.6g} s reaches at least "
+            f"{_fmt(bound, pris, order)}; it needs at least {need:.3f} s",
+            kind=kind, time=0.0, joint=robot.names[j], value=bound, limit=limit,
+            min_time=need)
     i, kind, j, value, limit = first
     min_time = None
     if kind in ("velocity", "acceleration", "torque"):
@@ -237,6 +292,6 @@ def check(robot, traj, *, singular_margin=None) -> None:
         if s is not None:
             min_time = math.ceil(traj.duration * s * 1000.0 - 1e-6) / 1000.0
     joint = robot.names[j] if isinstance(j, int) else j
-    raise MotionRefused(_message(robot, traj, kind, i, j, value, limit, min_time),
+    raise MotionRefused(_message(robot, traj.t[i], kind, j, value, limit, min_time),
                         kind=kind, time=float(traj.t[i]), joint=joint, value=value,
                         limit=limit, min_time=min_time)

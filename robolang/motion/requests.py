@@ -16,13 +16,14 @@ import numpy as np
 from robolang.errors import InputError, MotionRefused
 from robolang.motion.cartesian import cartesian_via, circular
 from robolang.motion.check import check as check_traj
-from robolang.motion.check import _violations as violations
 from robolang.motion.check import default_singular_margin
 from robolang.motion.paul import joint_via
+from robolang.motion.shortest import kinematic_violation, shortest_time
 from robolang.motion.trajectory import (MAX_SAMPLES, Trajectory, check_sample_count,
                                         sample_count, with_dynamics)
 
-__all__ = ["JointRequest", "CartesianRequest", "CircularRequest", "compute",
+__all__ = ["JointRequest", "CartesianRequest", "CircularRequest", "compute", "check_request",
+           "kinematic_refusal",
            "request_to_arrays", "request_from_arrays", "request_duration", "request_samples",
            "MAX_SAMPLES", "MIN_DT", "MAX_DT"]
 
@@ -257,70 +258,83 @@ def _with_times(req, times):
     return replace(req, times=times)
 
 
-def _passes(robot, req, max_samples):
-    """True when the request has no velocity, acceleration or torque violation.
+def _refusal(robot, request, *, kind, time, joint, value, limit, text, segment,
+             max_samples):
+    """A timing refusal (``kind`` tacc, velocity, acceleration or torque) whose message ends
+    with the shortest time of the offending segment that passes every check
+    (:func:`robolang.motion.shortest.shortest_time`), or why there is none."""
+    times = _times(request)
+    name = robot.names[joint] if isinstance(joint, (int, np.integer)) else joint
+    if segment is None and kind == "tacc":      # tacc itself too short: no time helps
+        return MotionRefused(text, kind=kind, time=time, joint=name, value=value,
+                             limit=limit, min_time=None)
+    try:
+        new, (seg,) = shortest_time(robot, request, segment, max_samples=max_samples)
+    except MotionRefused as exc:
+        seg = segment if segment is not None else 0
+        best = None
+        text += f"; {exc.message}"
+    else:
+        best = float(new[seg])
+        text += (f"; the shortest time of segment {seg + 1} that passes is {best:.3f} s "
+                 f"(now {times[seg]:.3f} s)")
+    return MotionRefused(text, kind=kind, time=time, joint=name, value=value, limit=limit,
+                         min_time=best)
+
+
+def kinematic_refusal(robot, request, *, max_samples=None):
+    """The sampling-independent refusal of a request, or None.
+
+    :func:`robolang.motion.shortest.kinematic_violation` (timing rules; for a joint motion
+    the closed-form speed and acceleration peaks), as a :class:`MotionRefused` naming the
+    shortest passing time of the offending segment.
+    """
+    v = kinematic_violation(robot, request)
+    if v is None:
+        return None
+    if v["kind"] == "tacc":
+        text = v["message"]
+    else:
+        from robolang.motion.check import _message
+        text = _message(robot, v["time"], v["kind"], v["joint"], v["value"], v["limit"],
+                        None, closed_form=True)
+    return _refusal(robot, request, kind=v["kind"], time=v["time"], joint=v["joint"],
+                    value=v["value"], limit=v["limit"], text=text, segment=v["segment"],
+                    max_samples=max_samples)
+
+
+def check_request(robot, request, traj, *, max_samples=None, kinematic=True) -> None:
+    """Refuse a request's trajectory that the robot cannot follow.
+
+    First what holds whatever the sampling (:func:`kinematic_refusal`), then
+    :func:`robolang.motion.check` on the samples (Cartesian motions with the robot's
+    default singularity margins). A refusal for speed, acceleration, torque or timing
+    names the shortest time of the offending segment that passes every check.
+
+    ``kinematic=False`` skips the first part (the caller has just run it).
 
     Raises
     ------
-    InputError
-        When the slowed request would plan more than ``max_samples`` samples.
+    MotionRefused
     """
-    _check_size(req, max_samples)
+    exc = kinematic_refusal(robot, request, max_samples=max_samples) if kinematic else None
+    if exc is not None:
+        raise exc
     try:
-        traj = with_dynamics(robot, _plan(robot, req))
-    except MotionRefused as exc:          # e.g. tacc or reach: not a timing question
-        return exc.kind not in ("velocity", "acceleration", "torque")
-    found = violations(robot, traj, None)
-    return not any(v[2] in ("velocity", "acceleration", "torque") for v in found)
+        check_traj(robot, traj, singular_margin=_margin(robot, request))
+    except MotionRefused as exc:
+        if exc.kind not in ("velocity", "acceleration", "torque") or exc.min_time is None:
+            raise
+        text = exc.message.split("; the shortest time")[0]
+        raise _refusal(robot, request, kind=exc.kind, time=exc.time, joint=exc.joint,
+                       value=exc.value, limit=exc.limit, text=text,
+                       segment=_segment_at(request, exc.time),
+                       max_samples=max_samples) from None
 
 
-def _segment_min_time(robot, req, exc, max_samples):
-    """Shortest time of one segment that passes the dynamic limits, the others unchanged.
-
-    Candidates: the segment holding the violation and, when it lies within tacc of a via
-    point, the segment on the other side. For each: grow the segment time from the
-    whole-motion estimate (at most 16×, and never beyond ``max_samples`` samples) until
-    the motion passes, then bisect to 1 ms. Returns ``(segment index, time)`` with the
-    smaller increase, or ``(index, None)``.
-    """
-    times = _times(req)
-    cum = np.cumsum(times)
-    seg = int(np.clip(np.searchsorted(cum, exc.time, side="left"), 0, times.size - 1))
-    cands = [seg]
-    if seg > 0 and exc.time - cum[seg - 1] <= req.tacc:
-        cands.append(seg - 1)
-    if seg < times.size - 1 and cum[seg] - exc.time <= req.tacc:
-        cands.append(seg + 1)
-    factor = exc.min_time / times.sum() if exc.min_time else 2.0
-    best = (seg, None)
-    for i in cands:
-        found = _search_segment(robot, req, times, i, factor, max_samples)
-        if found is not None and (best[1] is None or found - times[i] < best[1] - times[best[0]]):
-            best = (i, found)
-    return best
-
-
-def _search_segment(robot, req, times, i, factor, max_samples):
-    base = times[i]
-
-    def ok(x):
-        tt = times.copy()
-        tt[i] = x
-        return _passes(robot, _with_times(req, tt), max_samples)
-
-    hi = base * max(factor, 1.0 + 1e-3)
-    try:
-        while not ok(hi):
-            hi *= 2.0
-            if hi > 16.0 * base * max(factor, 1.0):
-                return None
-    except InputError:          # slower than the sample limit allows
-        return None
-    lo = base
-    while hi - lo > 1e-3:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
-    return math.ceil(hi * 1000.0 - 1e-6) / 1000.0
+def _segment_at(request, t) -> int:
+    cum = np.cumsum(_times(request))
+    return int(np.clip(np.searchsorted(cum, t, side="left"), 0, cum.size - 1))
 
 
 def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
@@ -358,22 +372,11 @@ def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
         raise InputError(f"not a motion request: {type(request).__name__}")
     limit = _limit(max_samples)
     _check_size(request, limit)
+    if check:
+        exc = kinematic_refusal(robot, request, max_samples=limit)
+        if exc is not None:
+            raise exc
     traj = with_dynamics(robot, _plan(robot, request))
-    if not check:
-        return traj
-    try:
-        check_traj(robot, traj, singular_margin=_margin(robot, request))
-    except MotionRefused as exc:
-        if exc.kind not in ("velocity", "acceleration", "torque") or exc.min_time is None:
-            raise
-        seg, best = _segment_min_time(robot, request, exc, limit)
-        msg = exc.message.split("; the shortest time")[0]
-        if best is None:
-            msg += (f"; slowing segment {seg + 1} alone does not pass (up to 16x, within "
-                    f"{limit:,} samples)")
-        else:
-            msg += (f"; the shortest time of segment {seg + 1} that passes is "
-                    f"{best:.3f} s (now {_times(request)[seg]:.3f} s)")
-        raise MotionRefused(msg, kind=exc.kind, time=exc.time, joint=exc.joint,
-                            value=exc.value, limit=exc.limit, min_time=best) from None
+    if check:
+        check_request(robot, request, traj, max_samples=limit, kinematic=False)
     return traj

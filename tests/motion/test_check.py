@@ -29,7 +29,8 @@ def test_position_limit_in_abb_angles(irb6):
     e = refusal(irb6, tr)
     assert e.kind == "position" and e.joint == "elbow"
     assert e.limit == pytest.approx(math.radians(40.0)) and e.value > e.limit
-    first = np.argmax(irb6.limit_coords(tr.q)[:, 2] > math.radians(40.0))
+    # positions are compared with a tolerance of 1e-9 rad (docs/motion.md "Checks")
+    first = np.argmax(irb6.limit_coords(tr.q)[:, 2] > math.radians(40.0) + 1e-9)
     assert e.time == tr.t[first]
     assert e.value == pytest.approx(math.radians(50.0))           # the peak: 10° too far
     assert ("joint 'elbow' position exceeds the limit 40.00 deg at t = "

@@ -1,0 +1,590 @@
+"""Sampling-independent timing checks and the shortest feasible segment times.
+
+Three things decide whether a motion is fast enough for the robot, whatever its samples:
+
+* the **timing rules** (:func:`timing_violation`): every segment at least
+  :data:`MIN_SEGMENT_PERIODS` sample periods long, tacc at least one sample period, and
+  Paul's blends fitting their segments (:func:`robolang.motion.paul.corner_times`);
+* for a joint via motion, the **closed-form peaks** of Paul's quartic blends
+  (:func:`joint_peaks`): between blends the speed is the line speed, a blend only moves
+  monotonically from one line speed to the next, and its acceleration
+  ``3·Δv·h(1 − h)/tacc`` peaks at ``¾·|Δv|/tacc`` — exact continuous-time maxima, in the
+  robot's limit coordinates (``robot.limit_rates``);
+* torques from ``rne`` on the samples (continuous in time, so the sampled maximum converges
+  to the true one; only the segment under search is re-evaluated).
+
+:func:`shortest_time` returns the shortest segment times (1 ms grid) that pass all of them:
+in closed form for the kinematic part of a joint motion, then by bracketing only the
+offending segment for torque; Cartesian and circular motions are bracketed with re-plans.
+docs/motion.md ("Shortest feasible time") gives the derivation.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+
+from robolang.errors import InputError, MotionRefused
+from robolang.motion.paul import corner_times, nearest_corner, quartic
+
+__all__ = ["shortest_time", "timing_violation", "joint_peaks", "kinematic_violation",
+           "MIN_SEGMENT_PERIODS", "CPU_BUDGET_S", "RATE_RTOL"]
+
+#: Shortest segment, in sample (servo) periods: below it a segment's samples cannot show
+#: its blends (a 1 ms segment at 1 kHz is two samples, both at rest).
+MIN_SEGMENT_PERIODS = 4
+#: CPU seconds one :func:`shortest_time` call may spend before it gives up.
+CPU_BUDGET_S = 2.0
+#: Relative tolerance of every rate / torque comparison (far below the printed 0.01).
+RATE_RTOL = 1e-9
+#: The grid of the times :func:`shortest_time` names, s.
+GRID = 1e-3
+
+
+class OverBudget(Exception):
+    """The search spent more than its CPU budget."""
+
+
+def _ms_up(x: float) -> float:
+    """``x`` rounded up to the 1 ms grid (a hair of float noise below a grid point is on it)."""
+    return math.ceil(x / GRID - 1e-6) * GRID
+
+
+def _times(req) -> np.ndarray:
+    return np.array([req.time]) if hasattr(req, "time") else np.array(req.times, dtype=float)
+
+
+def _ends(k: int) -> np.ndarray:
+    """Per segment, how many motion ends (each shortens its line by tacc) it holds."""
+    c = np.zeros(k)
+    c[0] += 1.0
+    c[-1] += 1.0
+    return c
+
+
+def timing_violation(times, tacc: float, dt: float):
+    """The first segment that breaks a timing rule, or None.
+
+    Rules: ``tacc ≥ dt``; every segment time ``≥ MIN_SEGMENT_PERIODS·dt``; every line of
+    Paul's timing rule at least ``2·tacc`` (:func:`robolang.motion.paul.corner_times`:
+    ``T_1, T_k ≥ 3·tacc``, ``≥ 4·tacc`` for one segment, ``2·tacc`` between).
+
+    Returns
+    -------
+    None or (segment index, kind, message, min_time_of_the_rule)
+        ``kind`` is ``"tacc"`` (a timing rule; the lang layer's TIME TOO SHORT); segment and
+        time are None when tacc itself is too short (no segment time helps).
+    """
+    times = np.asarray(times, dtype=float)
+    if tacc < dt * (1.0 - 1e-9):
+        return (None, "tacc", f"tacc {tacc:.6g} s is shorter than one servo period; the "
+                f"smallest tacc that passes is {dt:.6g} s", None)
+    short = np.nonzero(times < MIN_SEGMENT_PERIODS * dt * (1.0 - 1e-9))[0]
+    need = tacc * (2.0 + _ends(times.size))
+    if times.size == 1:
+        need[0] = 4.0 * tacc
+    rule = np.nonzero(times < need * (1.0 - 1e-12))[0]
+    cands = []
+    if short.size:
+        i = int(short[0])
+        cands.append((i, "tacc", f"segment {i + 1} of {times[i]:.6g} s is shorter than "
+                      f"{MIN_SEGMENT_PERIODS} servo periods ({MIN_SEGMENT_PERIODS * dt:.6g} s)",
+                      MIN_SEGMENT_PERIODS * dt))
+    if rule.size:
+        i = int(rule[0])
+        fit = float(np.min(times / (need / tacc)))
+        cands.append((i, "tacc", f"tacc {tacc:.3f} s is too long for segment {i + 1} of "
+                      f"{times[i]:.3f} s (its blends need {need[i]:.3f} s); the largest tacc "
+                      f"that fits is {fit:.4f} s", float(need[i])))
+    return min(cands, key=lambda c: c[0]) if cands else None
+
+
+def _rate_map(robot, x):
+    from robolang.motion.check import limit_rates
+    return limit_rates(robot, np.atleast_2d(np.asarray(x, dtype=float)))
+
+
+def joint_peaks(robot, points, times, tacc):
+    """Exact peak speed of every line and peak acceleration of every blend of Paul's joint
+    via motion, in the robot's limit coordinates.
+
+    Parameters
+    ----------
+    points : (k+1, n) array
+        Joint points (DH), start first.
+    times : (k,) array
+    tacc : float
+
+    Returns
+    -------
+    corners : (k+1,) array
+        Corner times ``s`` of the timing rule.
+    W : (k, n) array
+        Line velocities in limit coordinates (the peak speed of line i is ``|W[i]|``).
+    A : (k+1, n) array
+        Peak acceleration ``¾·|W[c] − W[c−1]|/tacc`` of every blend (``W`` is 0 before the
+        start and after the end).
+
+    Raises
+    ------
+    MotionRefused
+        ``kind='tacc'`` when the blends do not fit (:func:`corner_times`).
+    """
+    s = corner_times(np.asarray(times, dtype=float), float(tacc))
+    D = _rate_map(robot, np.diff(np.asarray(points, dtype=float), axis=0))
+    W = D / np.diff(s)[:, None]
+    Wz = np.concatenate([np.zeros((1, W.shape[1])), W, np.zeros((1, W.shape[1]))])
+    return s, W, 0.75 * np.abs(np.diff(Wz, axis=0)) / tacc
+
+
+def kinematic_violation(robot, request):
+    """The first timing, speed or acceleration violation of a request that holds whatever
+    the sampling, or None.
+
+    Timing rules for every request; for a :class:`~robolang.motion.JointRequest` also the
+    closed-form peaks of :func:`joint_peaks` against ``qd_max``/``qdd_max`` (tolerance
+    :data:`RATE_RTOL`).
+
+    Returns
+    -------
+    None or dict
+        ``kind`` ("tacc", "velocity", "acceleration"), ``segment`` (index of the segment to
+        slow), ``time`` (s, when it starts), ``joint`` (index or None), ``value`` (the peak),
+        ``limit``, ``message`` (for "tacc") and ``rule_time`` (for "tacc": the rule's minimum).
+    """
+    times = _times(request)
+    tv = timing_violation(times, request.tacc, request.dt)
+    if tv is not None:
+        i, kind, msg, need = tv
+        if need is None:          # tacc below one period: no segment time helps
+            return {"kind": kind, "segment": None, "time": 0.0, "joint": None,
+                    "value": float(request.tacc), "limit": float(request.dt),
+                    "message": msg, "rule_time": None}
+        start = float(np.sum(times[:i]))
+        return {"kind": kind, "segment": i, "time": start, "joint": None,
+                "value": float(times[i]), "limit": need, "message": msg, "rule_time": need}
+    if not hasattr(request, "points"):
+        return None
+    tacc = request.tacc
+    s, W, A = joint_peaks(robot, request.points, times, tacc)
+    vmax = np.asarray(robot.qd_max, dtype=float) * (1.0 + RATE_RTOL)
+    amax = np.asarray(robot.qdd_max, dtype=float) * (1.0 + RATE_RTOL)
+    found = []
+    over_v = np.abs(W) > vmax
+    if over_v.any():
+        i, j = (int(x) for x in np.argwhere(over_v)[0])
+        # the line speed is reached where the incoming blend ends; it is first exceeded on
+        # that blend, where qd = v_in + Δv·(3h² − 2h³) crosses the limit (monotone in h)
+        vin = W[i - 1, j] if i > 0 else 0.0
+        h = _crossing(vin, W[i, j], robot.qd_max[j])
+        t0 = float(s[i] - tacc + 2.0 * tacc * h)
+        found.append((t0, 0, {"kind": "velocity", "segment": i, "time": max(t0, 0.0),
+                              "joint": j, "value": float(W[i, j]),
+                              "limit": float(robot.qd_max[j])}))
+    over_a = A > amax
+    if over_a.any():
+        c, j = (int(x) for x in np.argwhere(over_a)[0])
+        # 3|Δv|h(1 − h)/tacc > amax from h = (1 − √(1 − 4·amax·tacc/(3|Δv|)))/2
+        ratio = robot.qdd_max[j] / A[c, j] * 0.75      # amax·tacc/(3|Δv|)
+        h = 0.5 * (1.0 - math.sqrt(max(1.0 - 4.0 * ratio, 0.0)))
+        t0 = float(s[c] - tacc + 2.0 * tacc * h)
+        sign = np.sign((W[c, j] if c < W.shape[0] else 0.0) - (W[c - 1, j] if c > 0 else 0.0))
+        seg = min(c, W.shape[0] - 1)
+        found.append((t0, 1, {"kind": "acceleration", "segment": seg, "corner": c,
+                              "time": max(t0, 0.0), "joint": j,
+                              "value": float(sign * A[c, j]),
+                              "limit": float(robot.qdd_max[j])}))
+    if not found:
+        return None
+    return min(found, key=lambda f: (f[0], f[1]))[2]
+
+
+def _crossing(vin: float, vout: float, vmax: float) -> float:
+    """The h in [0, 1] where ``|vin + (vout − vin)(3h² − 2h³)|`` first reaches vmax (0 when
+    ``|vin|`` already does); bisection on a monotone scalar, 50 steps."""
+    if abs(vin) >= vmax:
+        return 0.0
+    f = lambda h: abs(vin + (vout - vin) * h * h * (3.0 - 2.0 * h)) - vmax
+    lo, hi = 0.0, 1.0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if f(mid) < 0 else (lo, mid)
+    return hi
+
+
+# ---------------------------------------------------------------- joint motions, closed form
+def _line_interval(D, w_prev, w_next, vmax, amax, tacc):
+    """Feasible interval ``(u_lo, u_hi)`` of ``u = 1/L`` (L the line length of one segment)
+    for the speed ``|D·u| ≤ vmax`` and both neighbouring blends
+    ``¾·|D·u − w|/tacc ≤ amax``, with the other lines fixed; also ``L ≥ 2·tacc``.
+
+    Parameters
+    ----------
+    D : (n,) array
+        The segment's displacement in limit coordinates.
+    w_prev, w_next : (n,) arrays
+        Line velocities before and after (0 at a motion end).
+    """
+    u_lo, u_hi = 0.0, 1.0 / (2.0 * tacc)
+    moving = np.abs(D) > 0
+    if moving.any():
+        u_hi = min(u_hi, float(np.min(vmax[moving] / np.abs(D[moving]))))
+    b = (4.0 / 3.0) * tacc * amax
+    for w in (w_prev, w_next):
+        if np.any(np.abs(w[~moving]) > b[~moving]):
+            return 1.0, 0.0                          # the fixed neighbour alone breaks it
+        if moving.any():
+            Dm, wm, bm = D[moving], w[moving], b[moving]
+            a1, a2 = (wm - bm) / Dm, (wm + bm) / Dm
+            u_lo = max(u_lo, float(np.max(np.minimum(a1, a2))))
+            u_hi = min(u_hi, float(np.min(np.maximum(a1, a2))))
+    return u_lo, u_hi
+
+
+def _joint_kinematic_min(robot, request, times, i):
+    """Shortest time of joint segment i (the others fixed) passing the timing rules and the
+    closed-form speed and acceleration peaks, unrounded; None if no time does."""
+    P = np.asarray(request.points, dtype=float)
+    tacc, dt = request.tacc, request.dt
+    k = times.size
+    D = _rate_map(robot, np.diff(P, axis=0))
+    ends = _ends(k)
+    L = times - tacc * ends
+    W = D / np.where(L > 0, L, np.inf)[:, None]
+    zero = np.zeros(P.shape[1])
+    w_prev = W[i - 1] if i > 0 else zero
+    w_next = W[i + 1] if i < k - 1 else zero
+    u_lo, u_hi = _line_interval(D[i], w_prev, w_next, np.asarray(robot.qd_max, float),
+                                np.asarray(robot.qdd_max, float), tacc)
+    if u_hi <= 0 or u_lo > u_hi * (1.0 + 1e-12):
+        return None
+    T = 1.0 / u_hi + tacc * ends[i]
+    return max(T, MIN_SEGMENT_PERIODS * dt), (1.0 / u_lo + tacc * ends[i]) if u_lo > 0 else math.inf
+
+
+def _joint_window(request, times, t0, t1):
+    """Samples of Paul's joint motion with ``times`` in ``[t0, t1]`` — exactly the samples
+    :func:`robolang.motion.joint_via` would give there (same grid, same formula)."""
+    P = np.asarray(request.points, dtype=float)
+    tacc, dt = request.tacc, request.dt
+    s = corner_times(times, tacc)
+    V = np.zeros((times.size + 2, P.shape[1]))
+    V[1:-1] = np.diff(P, axis=0) / np.diff(s)[:, None]
+    T = float(times.sum())
+    m = max(int(math.floor(T / dt + 0.5)), 1)
+    i0 = max(int(math.floor(t0 / dt)), 0)
+    i1 = min(int(math.ceil(t1 / dt)), m)
+    t = np.arange(i0, i1 + 1, dtype=float) * dt
+    if i1 == m:
+        t[-1] = T
+    c = nearest_corner(t, s)
+    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tacc)
+    q = P[c] + off
+    if i0 == 0:
+        q[0], qd[0], qdd[0] = P[0], 0.0, 0.0
+    if i1 == m:
+        q[-1], qd[-1], qdd[-1] = P[-1], 0.0, 0.0
+    return q, qd, qdd
+
+
+def _torque_ok(robot, q, qd, qdd) -> bool:
+    if np.all(np.isinf(robot.tau_max)):
+        return True
+    tau = np.asarray(robot.rne(q, qd, qdd, armature=True, friction=True))
+    return bool(np.all(np.abs(tau) <= np.asarray(robot.tau_max) * (1.0 + RATE_RTOL)))
+
+
+def _segment_window(request, times, i):
+    """Time window ``[t0, t1]`` whose samples depend on segment i's time: its line and the
+    blends at both of its corners."""
+    s = corner_times(times, request.tacc)
+    return max(s[i] - request.tacc, 0.0), min(s[i + 1] + request.tacc, float(times.sum()))
+
+
+# ---------------------------------------------------------------- the search
+class _Search:
+    def __init__(self, robot, request, max_samples, budget):
+        self.robot, self.req = robot, request
+        self.max_samples = max_samples
+        self.deadline = _time.process_time() + budget
+        self.budget = budget
+        self.evaluations = 0
+
+    def tick(self):
+        self.evaluations += 1
+        if _time.process_time() > self.deadline:
+            raise OverBudget(f"the search for the shortest time took more than its CPU "
+                             f"budget of {self.budget:g} s")
+
+    def fits(self, times) -> bool:
+        from robolang.motion.requests import MAX_SAMPLES
+        from robolang.motion.trajectory import sample_count
+        lim = MAX_SAMPLES if self.max_samples is None else self.max_samples
+        return sample_count(float(np.sum(times)), self.req.dt) <= lim
+
+    def joint_ok(self, times, windows=None, *, kinematic=True) -> bool:
+        """Timing rules and closed-form peaks (unless ``kinematic=False``), and torques on
+        the samples in ``windows`` (a list of ``(t0, t1)``; None: all samples)."""
+        self.tick()
+        if not self.fits(times):
+            raise InputError("slower than the sample limit allows")
+        req = _with_times(self.req, times)
+        if kinematic and kinematic_violation(self.robot, req) is not None:
+            return False
+        if windows is None:
+            windows = [(0.0, float(times.sum()))]
+        parts = [_joint_window(req, times, t0, t1) for t0, t1 in windows if t1 >= t0]
+        if not parts:
+            return True
+        q, qd, qdd = (np.concatenate(c) for c in zip(*parts))
+        return _torque_ok(self.robot, q, qd, qdd)
+
+    def planned_ok(self, times) -> bool:
+        """Full re-plan (Cartesian, circular): timing rules and sampled speed, acceleration and
+        torque."""
+        from robolang.motion.check import _violations
+        from robolang.motion.requests import _plan
+        from robolang.motion.trajectory import with_dynamics
+        self.tick()
+        if not self.fits(times):
+            raise InputError("slower than the sample limit allows")
+        req = _with_times(self.req, times)
+        if kinematic_violation(self.robot, req) is not None:
+            return False
+        try:
+            traj = with_dynamics(self.robot, _plan(self.robot, req))
+        except MotionRefused as exc:
+            if exc.kind in ("tacc", "velocity", "acceleration", "torque"):
+                return False
+            raise
+        return not any(v[2] in ("velocity", "acceleration", "torque")
+                       for v in _violations(self.robot, traj, None))
+
+
+def _with_times(req, times):
+    from dataclasses import replace
+    if hasattr(req, "time"):
+        return replace(req, time=float(times[0]))
+    return replace(req, times=np.asarray(times, dtype=float))
+
+
+def _bracket(ok, lo: float, hi: float | None = None, *, grow: float = 1.5, cap: float = 64.0):
+    """Smallest time on the 1 ms grid in ``[lo, cap·lo]`` with ``ok``, assuming ``ok`` is
+    monotone there; None if ``ok(cap·lo)`` fails. ``hi`` is a first guess for a passing time."""
+    lo = _ms_up(lo)
+    if ok(lo):
+        return lo
+    top = cap * max(lo, GRID)
+    x = _ms_up(max(hi if hi is not None else lo * grow, lo + GRID))
+    while not ok(x):
+        lo = x
+        if x >= top:
+            return None
+        x = _ms_up(min(x * grow, top))
+    a, b = round(lo / GRID), round(x / GRID)           # ok(a·GRID) false, ok(b·GRID) true
+    while b - a > 1:
+        mid = (a + b) // 2
+        a, b = (a, mid) if ok(mid * GRID) else (mid, b)
+    return b * GRID
+
+
+def shortest_time(robot, request, segments=None, *, max_samples=None,
+                  cpu_budget=CPU_BUDGET_S):
+    """The shortest times of some segments of a request that pass every timing check.
+
+    Every check whose outcome depends on the timing passes at the returned times: the
+    timing rules (:func:`timing_violation`), speed and acceleration (closed form for joint
+    motions, :func:`joint_peaks`; sampled for Cartesian and circular ones) and torque
+    (``rne`` on the samples). The other segments keep their times.
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+    request : JointRequest | CartesianRequest | CircularRequest
+        Times of the segments to choose are only placeholders (any positive value).
+    segments : int or sequence of int, optional
+        Segments to choose (0-based). None: the segment the first violation asks to slow
+        (the request must then fail a check). One segment is searched exactly on the
+        1 ms grid; several share one factor on their speed-bound times (then rounded up).
+    max_samples : int, optional
+        The search never plans beyond this many samples (default ``MAX_SAMPLES``).
+    cpu_budget : float
+        CPU seconds the search may spend (:data:`CPU_BUDGET_S`).
+
+    Returns
+    -------
+    times : (k,) array
+        The request's segment times with the chosen ones replaced; chosen times are on
+        the 1 ms grid, and 1 ms less (one segment) fails a check.
+    chosen : tuple of int
+        The segments chosen.
+
+    Raises
+    ------
+    MotionRefused
+        ``kind='timing'``: no time of the chosen segments passes (slowing them alone
+        does not help, the sample limit is reached, or the CPU budget ran out); the message
+        says which.
+    """
+    times = _times(request)
+    k = times.size
+    search = _Search(robot, request, max_samples, cpu_budget)
+    if segments is None:
+        segments = (_offending_segment(robot, request, search),)
+    elif isinstance(segments, (int, np.integer)):
+        segments = (int(segments),)
+    chosen = tuple(sorted({int(i) for i in segments}))
+    if not chosen or min(chosen) < 0 or max(chosen) >= k:
+        raise InputError(f"segments must be indices 0..{k - 1}, got {segments!r}")
+    try:
+        if len(chosen) == 1:
+            best = _one_segment(robot, request, times, chosen[0], search)
+            if best is None:
+                raise MotionRefused(f"slowing segment {chosen[0] + 1} alone does not pass",
+                                    kind="timing", min_time=None)
+            out = times.copy()
+            out[chosen[0]] = best
+            return out, chosen
+        return _common_factor(robot, request, times, chosen, search), chosen
+    except InputError:
+        lim = "MAX_SAMPLES" if max_samples is None else f"{max_samples:,}"
+        raise MotionRefused(f"no slower timing of segment(s) "
+                            f"{', '.join(str(i + 1) for i in chosen)} passes within "
+                            f"{lim} samples", kind="timing", min_time=None) from None
+    except OverBudget as exc:
+        raise MotionRefused(str(exc), kind="timing", min_time=None) from None
+
+
+def _offending_segment(robot, request, search) -> int:
+    """The segment the first violation asks to slow: the kinematic one's, else the segment
+    holding the first torque (or sampled) violation."""
+    v = kinematic_violation(robot, request)
+    if v is not None:
+        return int(v["segment"])
+    from robolang.motion.check import _violations
+    from robolang.motion.requests import _plan
+    from robolang.motion.trajectory import with_dynamics
+    traj = with_dynamics(robot, _plan(robot, request))
+    found = [f for f in _violations(robot, traj, None)
+             if f[2] in ("velocity", "acceleration", "torque")]
+    if not found:
+        raise InputError("the request passes every timing check; name the segments to choose")
+    t_bad = float(traj.t[min(found)[0]])
+    cum = np.cumsum(_times(request))
+    return int(np.clip(np.searchsorted(cum, t_bad, side="left"), 0, cum.size - 1))
+
+
+def _one_segment(robot, request, times, i, search):
+    if hasattr(request, "points"):
+        kin = _joint_kinematic_min(robot, request, times, i)
+        if kin is None:
+            return None
+        lo, top = kin
+        if not math.isfinite(top):
+            top = math.inf
+
+        def ok(x):
+            tt = times.copy()
+            tt[i] = x
+            if x > top * (1.0 + 1e-12):
+                return False
+            return search.joint_ok(tt, [_segment_window(request, tt, i)])
+        best = _bracket(ok, lo)
+        if best is None:
+            return None
+        # the search saw only the samples segment i moves; the others once, at the end
+        tt = times.copy()
+        for _ in range(3):
+            tt[i] = best
+            t0, t1 = _segment_window(request, tt, i)
+            if t0 <= 0.0 and t1 >= float(tt.sum()):
+                return best
+            if search.joint_ok(tt, [(0.0, t0 - 0.5 * request.dt),
+                                    (t1 + 0.5 * request.dt, float(tt.sum()))],
+                               kinematic=False):
+                return best
+            best = _ms_up(best + GRID)
+        return None
+    return _one_planned(robot, request, times, i, search)
+
+
+def _rest_bound(robot, dq, tacc_ends, dt):
+    """Speed-bound time of a joint displacement ``dq (n,)``: ``max_j |L·dq|_j/qd_max_j``
+    plus the blends at motion ends, at least MIN_SEGMENT_PERIODS·dt."""
+    D = np.abs(_rate_map(robot, dq)[0])
+    return max(float(np.max(D / np.asarray(robot.qd_max, float))) + tacc_ends,
+               MIN_SEGMENT_PERIODS * dt)
+
+
+def _planned_points(robot, request):
+    """Joint points (k+1, n) of a Cartesian / circular request's poses (closed-form IK from q0)."""
+    q = [np.asarray(request.q0, dtype=float)]
+    for T in request.poses[1:]:
+        q.append(np.asarray(robot.ikine(T, q0=q[-1]), dtype=float))
+    return np.stack(q)
+
+
+def _one_planned(robot, request, times, i, search):
+    def ok(x):
+        tt = times.copy()
+        tt[i] = x
+        return search.planned_ok(tt)
+    lo = max(_rule_min(request, times, i), MIN_SEGMENT_PERIODS * request.dt)
+    try:
+        P = _planned_points(robot, request)
+        if hasattr(request, "time"):
+            lo = max(lo, _rest_bound(robot, P[-1] - P[0], 2 * request.tacc, request.dt))
+        else:
+            lo = max(lo, _rest_bound(robot, P[i + 1] - P[i], request.tacc * _ends(times.size)[i],
+                                     request.dt))
+    except (InputError, ValueError):
+        pass
+    return _bracket(ok, lo, lo * 1.25)
+
+
+def _rule_min(request, times, i) -> float:
+    need = request.tacc * (2.0 + _ends(times.size))
+    if times.size == 1:
+        need[0] = 4.0 * request.tacc
+    return float(need[i])
+
+
+def _common_factor(robot, request, times, chosen, search):
+    """Several free segments: base times from the speed bound and the timing rules, one
+    factor λ ≥ 1 on all of them (bracketed), then each rounded up to 1 ms."""
+    ends = _ends(times.size)
+    if hasattr(request, "points"):
+        P = np.asarray(request.points, dtype=float)
+    else:
+        P = _planned_points(robot, request)
+    base = times.copy()
+    for i in chosen:
+        base[i] = max(_rest_bound(robot, P[i + 1] - P[i], request.tacc * ends[i], request.dt),
+                      _rule_min(request, times, i))
+    joint = hasattr(request, "points")
+
+    def at(lam):
+        tt = times.copy()
+        for i in chosen:
+            tt[i] = _ms_up(base[i] * lam)
+        return tt
+
+    def ok(lam):
+        tt = at(lam)
+        return search.joint_ok(tt, None) if joint else search.planned_ok(tt)
+    lo, hi = 1.0, 1.0
+    if not ok(1.0):
+        while True:
+            hi *= 1.5
+            if hi > 64.0:
+                raise MotionRefused(f"slowing segments {', '.join(str(i + 1) for i in chosen)} "
+                                    f"up to 64x does not pass", kind="timing", min_time=None)
+            if ok(hi):
+                break
+            lo = hi
+        while hi - lo > 1e-3 * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+    return at(hi)
