@@ -271,6 +271,9 @@ def format_report(report: dict, *, name: str = "", timing: bool = True) -> str:
     lines.append(f"peak torque (N·m)         {_joint_list(p['peak_torque_Nm'], t_nd)}")
     if any(p.get("saturated_samples", [])):
         lines.append(f"saturated samples         {_joint_list(p['saturated_samples'], 0)}")
+    if not p.get("clean", True):
+        lines.append(f"NOT CLEAN: {p['limit_violations']} samples past a joint limit, "
+                     f"{p['torque_saturated_s']:.3f} s at torque saturation")
     if timing:
         rt = p.get("realtime_factor")
         lines.append(f"compute {p['compute_time_s']:.3f} s, servo simulation "

@@ -20,12 +20,14 @@ import time
 import numpy as np
 
 from ..errors import InputError, Interrupted, ModelError, MotionRefused, RobolangError
-from ..motion import CartesianRequest, CircularRequest, JointRequest, trapezoid
+from ..motion import (CartesianRequest, CircularRequest, JointRequest, shortest_time,
+                      trapezoid)
+from .guard import guard_setpoints
 from .cache import TrajectoryCache
 from .plant import DEFAULT_PAYLOAD, Plant, plant_robot
-from .precompute import MAX_MOTION_SAMPLES, Precompute, max_motion_time, max_wait_time
+from .precompute import Precompute, max_motion_time, max_wait_time, motion_limit_text
 from .recording import Recorder, Recording
-from .report import stretch_stats, tool_error
+from .report import limit_stats, stretch_stats, tool_error
 from .servo import Gains, ServoLoop, tune_gains
 
 #: Samples per chunk handed to observers and to the wall-clock pacer in realtime mode.
@@ -117,11 +119,12 @@ class Controller:
         self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
                                      compute_timeout=compute_timeout, warn=self._warn)
         #: Longest segment or motion (with its vias), s: half an hour at 1 kHz.
-        self.max_time = max_motion_time(dt)
+        self.max_time = max_motion_time(dt, robot.n)
         #: Longest WAIT, s: one hour at 1 kHz.
         self.max_wait = max_wait_time(dt)
         self.line = -1
         self._tacc = 0.2
+        self._speed = 100.0
         self._pending: list[dict] = []
         self._grip = 0.0
         self._step = 0
@@ -157,29 +160,32 @@ class Controller:
         self._event("server", "QPRETRAJ: generator shut down")
         self._tr("QPRETRAJ generator shut down")
 
-    def jvia(self, target, t) -> None:
-        """Queue a joint-space via point for the next JPOS (segment time ``t``)."""
+    def jvia(self, target, t=None) -> None:
+        """Queue a joint-space via point for the next JPOS (segment time ``t``; None: the
+        shortest feasible, SPEED-scaled, chosen at the JPOS)."""
         self._via("J", target, t)
 
-    def cvia(self, target, t) -> None:
-        """Queue a Cartesian via point for the next CPOS (segment time ``t``)."""
+    def cvia(self, target, t=None) -> None:
+        """Queue a Cartesian via point for the next CPOS (segment time ``t``; None: the
+        shortest feasible, SPEED-scaled, chosen at the CPOS)."""
         self._via("C", target, t)
 
-    def jpos(self, target, t) -> None:
-        """Joint-space motion to ``target`` through the pending JVIA points."""
+    def jpos(self, target, t=None) -> None:
+        """Joint-space motion to ``target`` through the pending JVIA points (``t`` None: the
+        shortest feasible time of every check, scaled by 100/SPEED)."""
         tg = self._target(target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         self._no_vias_of("C", "JPOS")
         vias = self._take_vias()
         q_prev = vias[-1]["q"] if vias else self._q_end
         q_end = self._ik(tg, q_prev)
         self._joint_motion("JPOS", vias, q_end, t, tg)
 
-    def jang(self, q_abb, t) -> None:
+    def jang(self, q_abb, t=None) -> None:
         """Joint-space motion to the ABB angles ``q_abb`` (5, degrees) through pending JVIAs."""
         from ..robot.irb6 import abb_to_dh
         a = self._numbers(q_abb, self.robot.n, "JANG angles")
-        t = self._time(t)
+        t = self._time(t, optional=True)
         self._no_vias_of("C", "JANG")
         vias = self._take_vias()
         lo, hi = np.degrees(self.robot.qlim)
@@ -199,52 +205,72 @@ class Controller:
         """Joint-space motion to the home position (all ABB angles 0).
 
         Without ``t`` the time is 1.5× the fastest trapezoid to home, rounded up to
-        0.1 s, and at least ``4·tacc``.
+        0.1 s, and at least ``4·tacc`` — or the SPEED-scaled shortest feasible time when
+        that is longer.
         """
         self._no_vias_of("C", "HOME")
         vias = self._take_vias()
         q_end = np.asarray(self.robot.home(), dtype=float)
+        floor = None
         if t is None:
             start = vias[-1]["q"] if vias else self._q_end
             fast = trapezoid(start, q_end, qd_max=self.robot.qd_max,
                              qdd_max=self.robot.qdd_max, dt=self.dt).duration
-            t = max(math.ceil(15.0 * fast) / 10.0, 4.0 * self._tacc)
-        t = self._time(t)
-        self._joint_motion("HOME", vias, q_end, t, None)
+            floor = max(math.ceil(15.0 * fast) / 10.0, 4.0 * self._tacc)
+        else:
+            t = self._time(t)
+        self._joint_motion("HOME", vias, q_end, t, None, floor=floor)
 
-    def cpos(self, target, t) -> None:
+    def cpos(self, target, t=None) -> None:
         """Straight-line Cartesian motion to ``target`` through the pending CVIA points."""
         tg = self._target(target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         self._no_vias_of("J", "CPOS")
         vias = self._take_vias()
         q_prev = vias[-1]["q"] if vias else self._q_end
         T_end = self._pose(tg)
         q_end = self._ik(tg, q_prev)
         poses = np.stack([self.robot.fkine(self._q_end)] + [v["pose"] for v in vias] + [T_end])
-        times = np.array([v["t"] for v in vias] + [t])
-        self._total_time("CPOS", times)
-        req = CartesianRequest(poses, times, self._q_end, tacc=self._tacc, dt=self.dt)
+        make = lambda tt: CartesianRequest(poses, tt, self._q_end, tacc=self._tacc, dt=self.dt)
+        req, chosen = self._timed("CPOS", make, [v["t"] for v in vias] + [t])
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
-        self._run_motion("CPOS", req, points, vias, tg)
+        self._run_motion("CPOS", req, points, vias, tg, chosen)
 
-    def ccirc(self, via_target, end_target, t) -> None:
+    def ccirc(self, via_target, end_target, t=None) -> None:
         """Circular arc from here through ``via_target`` to ``end_target`` in time ``t``."""
         tv, te = self._target(via_target), self._target(end_target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         if self._pending:
             self._refuse_pending("CCIRC")
         q_via = self._ik(tv, self._q_end)
         q_end = self._ik(te, q_via)
         poses = np.stack([self.robot.fkine(self._q_end), self._pose(tv), self._pose(te)])
-        req = CircularRequest(poses, t, self._q_end, tacc=self._tacc, dt=self.dt)
+        make = lambda tt: CircularRequest(poses, float(tt[0]), self._q_end, tacc=self._tacc,
+                                          dt=self.dt)
+        req, chosen = self._timed("CCIRC", make, [t])
         self.recorder.marker("via", np.asarray(tv[:3]) / 1000.0, self.line)
-        self._run_motion("CCIRC", req, np.stack([self._q_end, q_via, q_end]), [], te)
+        self._run_motion("CCIRC", req, np.stack([self._q_end, q_via, q_end]), [], te, chosen)
 
     def tacc(self, t) -> None:
         """Set the half-width of the via-point transitions (s) for the following motions."""
-        self._tacc = self._time(t, "TACC")
+        v = self._time(t, "TACC")
+        if v < self.dt * (1.0 - 1e-9):
+            raise InputError(f"TACC must be at least one servo period ({self.dt:g} s), got "
+                             f"{v:g} s; the smallest TACC that passes is {self.dt:g} s")
+        self._tacc = v
         self._tr(f"TACC {self._tacc:.3f}")
+
+    def speed(self, percent) -> None:
+        """Set SPEED (percent, 1–100): a motion without a time runs at its shortest feasible
+        time scaled by 100/SPEED (docs/language.md "SPEED and motions without a time")."""
+        try:
+            v = float(percent)
+        except (TypeError, ValueError):
+            raise InputError(f"SPEED must be a number of percent, got {percent!r}") from None
+        if not (math.isfinite(v) and 1.0 <= v <= 100.0):
+            raise InputError(f"SPEED must be between 1 and 100 percent, got {v:g}")
+        self._speed = v
+        self._tr(f"SPEED {v:g}")
 
     def grip(self, closed: bool) -> None:
         """Close (True) or open (False) the gripper."""
@@ -320,6 +346,11 @@ class Controller:
             "torque_ff": self.torque_ff, "plant": self.plant_name, "dt": self.dt,
             "substeps": self.plant.substeps, "gains": self.gains.as_dict(),
             "check_only": self.check_only})
+        violations = sum(m.get("limit_violations", 0) for m in self._motions)
+        saturated = sum(m.get("torque_saturated_s", 0.0) for m in self._motions)
+        total.update({"limit_violations": int(violations),
+                      "torque_saturated_s": round(float(saturated), 6),
+                      "clean": violations == 0 and saturated == 0})
         return {"motions": [dict(m) for m in self._motions], "program": total}
 
     def recording(self) -> Recording:
@@ -375,9 +406,19 @@ class Controller:
 
     def _target(self, target) -> tuple:
         a = self._numbers(target, 5, "a target (x y z t4 t5)")
+        # t4, t5 are the ABB angles of the wrist bend and roll: they must lie within those
+        # joints' limits (the pose would wrap t5 modulo 360°); docs/control.md
+        lo, hi = np.degrees(self.robot.qlim)
+        tol = math.degrees(1e-9)
+        for k, name in ((3, "t4"), (4, "t5")):
+            if not (lo[k] - tol <= a[k] <= hi[k] + tol):
+                raise InputError(f"{name} = {a[k]:.6g} deg is outside the "
+                                 f"{self.robot.names[k]} limits {lo[k]:g} … {hi[k]:g} deg")
         return tuple(float(v) for v in a)
 
-    def _time(self, t, what="a segment time") -> float:
+    def _time(self, t, what="a segment time", *, optional=False):
+        if t is None and optional:        # no time: the shortest feasible, SPEED-scaled
+            return None
         try:
             t = float(t)
         except (TypeError, ValueError):
@@ -385,7 +426,8 @@ class Controller:
         if not math.isfinite(t) or t <= 0:
             raise InputError(f"{what} must be finite and > 0 s, got {t}")
         if t > self.max_time:
-            raise InputError(f"{what} may be at most {self.max_time:g} s, got {t:g} s")
+            raise InputError(f"{what} may be at most {self.max_time:g} s "
+                             f"({motion_limit_text(self.dt, self.robot.n)}), got {t:g} s")
         return t
 
     def _total_time(self, op, times) -> None:
@@ -393,7 +435,7 @@ class Controller:
         total = float(np.sum(times))
         if total > self.max_time:
             raise InputError(f"{op} with its via points may last at most {self.max_time:g} s "
-                             f"({MAX_MOTION_SAMPLES:,} servo samples), got {total:g} s")
+                             f"({motion_limit_text(self.dt, self.robot.n)}), got {total:g} s")
 
     def _pose(self, tg) -> np.ndarray:
         return self.robot.target_to_pose(np.array(tg[:3]) / 1000.0, math.radians(tg[3]),
@@ -404,7 +446,7 @@ class Controller:
 
     def _via(self, kind, target, t) -> None:
         tg = self._target(target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         other = "C" if kind == "J" else "J"
         self._no_vias_of(other, f"{kind}VIA")
         q_prev = self._pending[-1]["q"] if self._pending else self._q_end
@@ -412,7 +454,8 @@ class Controller:
         self._pending.append({"kind": kind, "target": tg, "t": t, "q": q,
                               "pose": self._pose(tg), "line": self.line})
         self.recorder.marker("via", np.asarray(tg[:3]) / 1000.0, self.line)
-        self._tr(f"{kind}VIA {_fmt_target(tg)} {t:.3f}: via point {len(self._pending)} pending")
+        shown = "shortest" if t is None else f"{t:.3f}"
+        self._tr(f"{kind}VIA {_fmt_target(tg)} {shown}: via point {len(self._pending)} pending")
 
     def _no_vias_of(self, kind, op) -> None:
         if self._pending and self._pending[0]["kind"] == kind:
@@ -431,14 +474,40 @@ class Controller:
         vias, self._pending = self._pending, []
         return vias
 
-    def _joint_motion(self, op, vias, q_end, t, tg) -> None:
+    def _joint_motion(self, op, vias, q_end, t, tg, *, floor=None) -> None:
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
-        times = np.array([v["t"] for v in vias] + [t])
-        self._total_time(op, times)
-        req = JointRequest(points, times, tacc=self._tacc, dt=self.dt)
-        self._run_motion(op, req, points, vias, tg)
+        make = lambda tt: JointRequest(points, tt, tacc=self._tacc, dt=self.dt)
+        req, chosen = self._timed(op, make, [v["t"] for v in vias] + [t], floor=floor)
+        self._run_motion(op, req, points, vias, tg, chosen)
 
-    def _run_motion(self, op, request, points, vias, tg) -> None:
+    def _timed(self, op, make, times, *, floor=None):
+        """The request of a motion whose segment ``times`` may hold None (no time given).
+
+        Segments without a time take :func:`robolang.motion.shortest_time` (every check)
+        scaled by 100/SPEED, rounded up to 1 ms; ``floor`` (HOME's historic default) is a
+        lower bound for them. Returns the request and a trace suffix naming the chosen
+        time(s) ("" when every segment had its time).
+        """
+        free = [i for i, t in enumerate(times) if t is None]
+        if not free:
+            tt = np.array(times, dtype=float)
+            self._total_time(op, tt)
+            return make(tt), ""
+        tt = np.array([1.0 if t is None else t for t in times], dtype=float)
+        best, _ = shortest_time(self.robot, make(tt), free)
+        scale = 100.0 / self._speed
+        for i in free:
+            tt[i] = math.ceil(best[i] * scale * 1000.0 - 1e-6) / 1000.0
+        if floor is not None and all(tt[i] <= floor for i in free):
+            tt[free] = floor                  # HOME's historic default decides: as before
+            self._total_time(op, tt)
+            return make(tt), ""
+        self._total_time(op, tt)
+        shown = " ".join(f"{tt[i]:.3f}" for i in free)
+        word = "time" if len(free) == 1 else "times"
+        return make(tt), f" ({word} {shown} s, shortest at SPEED {self._speed:g})"
+
+    def _run_motion(self, op, request, points, vias, tg, chosen="") -> None:
         if self.precompute.state == "off" and not self._noticed_trapezoid:
             self._noticed_trapezoid = True
             self._notice("no IPRETRAJ yet: the controller moves with its own trapezoid "
@@ -459,7 +528,9 @@ class Controller:
         segs = len(vias) + 1
         # every answer (cache, server, fallback, trapezoid) has passed the check by now
         self._tr(f"{op} {_fmt_target(shown)}: {segs} segment{'s' if segs > 1 else ''}, "
-                 f"{traj.duration:.3f} s, {source}, checked")
+                 f"{traj.duration:.3f} s, {source}, checked{chosen}")
+        if chosen and self._output is not None:
+            self._output(f"note: {op} at line {self.line} runs{chosen}")
         if ans.cache is not None:
             self._event("cache", f"{op}: cache {ans.cache}")
         if ans.source == "fallback":
@@ -480,13 +551,21 @@ class Controller:
             return
         m = len(traj) - 1
         q_ref, qd_ref = traj.q[:m], traj.qd[:m]
+        try:          # the last check before the servos (docs/control.md "Setpoint guard")
+            guard_setpoints(self.robot, self._q_end, traj.q, self.dt)
+        except MotionRefused as exc:
+            self._event("error", f"{op} refused: {exc}")
+            self._tr(f"{op} refused: {exc}")
+            raise
         tau_ff = traj.tau[:m] if self.torque_ff else np.zeros_like(q_ref)
+        q_before = self._x[: self.robot.n].copy()
         run = self._stream(q_ref, qd_ref, tau_ff, poll=True)
         done = len(run.q)
         p_ref = None if traj.T is None else traj.T[:done, :3, 3]
         e = q_ref[:done] - run.q
         et = tool_error(self.robot, q_ref[:done], run.q, p_ref)
         info.update(stretch_stats(self.robot.n, e, et, run.tau, run.saturated))
+        info.update(limit_stats(self.robot, q_before, run.q, run.saturated, self.dt))
         self._stats.append((e, et, run.tau, run.saturated))
         if run.stopped is not None:
             info["interrupted"] = True

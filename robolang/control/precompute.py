@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import (InputError, MotionRefused, ProtocolError, RobolangError,
                       ServerUnavailable)
 from ..motion import (CartesianRequest, CircularRequest, JointRequest, Trajectory, check,
-                      default_singular_margin, trapezoid, with_dynamics)
+                      check_request, trapezoid, with_dynamics)
 from ..motion.cartesian import arc_geometry
 from ..motion.drive import check_pose
 from ..motion.paul import check_timing
@@ -64,9 +64,35 @@ _MOTION_CODES = {"too-large": "the motion's trajectory is too large for the comp
                  "internal": "the compute server failed on this motion"}
 
 
-def max_motion_time(dt: float) -> float:
-    """Longest motion at servo period ``dt``: ``min(MAX_MOTION_S, MAX_MOTION_SAMPLES·dt)`` s."""
-    return min(MAX_MOTION_S, MAX_MOTION_SAMPLES * float(dt))
+#: Largest trajectory reply the controller's client accepts, bytes (64 MiB). It bounds the
+#: longest motion on every path (server, cache, fallback, before IPRETRAJ), so that what
+#: ``check`` passes is what ``run`` runs whether or not the generator is up.
+LINK_REPLY_BYTES = 64 * 1024 * 1024
+
+
+def link_max_samples(n: int) -> int:
+    """Most samples of one motion of an ``n``-joint robot that fit the link's reply limit:
+    ``LINK_REPLY_BYTES // (8·(1 + 4n + 16))`` (226,719 for the IRB-6)."""
+    from ..server.messages import trajectory_bytes
+    return LINK_REPLY_BYTES // trajectory_bytes(1, n)
+
+
+def max_motion_time(dt: float, n: int | None = None) -> float:
+    """Longest motion at servo period ``dt``, s: ``min(MAX_MOTION_S, MAX_MOTION_SAMPLES·dt)``
+    and, for an ``n``-joint robot, ``(link_max_samples(n) − 2)·dt`` (the samples
+    ``floor(T/dt + 1/2) + 1`` of a motion of that length fit the link)."""
+    limit = min(MAX_MOTION_S, MAX_MOTION_SAMPLES * float(dt))
+    if n is not None:
+        limit = min(limit, (link_max_samples(n) - 2) * float(dt))
+    return limit
+
+
+def motion_limit_text(dt: float, n: int) -> str:
+    """Why :func:`max_motion_time` is what it is, for messages."""
+    if max_motion_time(dt, n) < min(MAX_MOTION_S, MAX_MOTION_SAMPLES * float(dt)):
+        return (f"the longest trajectory the compute link carries: {link_max_samples(n):,} "
+                f"samples of {n} joints at dt {float(dt):g} s")
+    return f"at most {min(MAX_MOTION_SAMPLES, int(MAX_MOTION_S / float(dt))):,} servo samples"
 
 
 def max_wait_time(dt: float) -> float:
@@ -172,7 +198,8 @@ class Precompute:
             else:
                 host, port = self.address
             self.client = Client(host, port, timeout=self.timeout,
-                                 compute_timeout=self.compute_timeout)
+                                 compute_timeout=self.compute_timeout,
+                                 max_reply_bytes=LINK_REPLY_BYTES)
             self.client.init(self.robot)
         except (ServerUnavailable, ProtocolError) as exc:
             self._drop()
@@ -272,9 +299,12 @@ class Precompute:
         self.check(request, traj)
 
     def check(self, request, traj: Trajectory) -> None:
-        """The workspace and limit check (Cartesian motions with singularity margins)."""
-        margin = None if isinstance(request, JointRequest) else default_singular_margin(self.robot)
-        check(self.robot, traj, singular_margin=margin)
+        """The workspace and limit check of a generator's (server or cache) trajectory:
+        :func:`robolang.motion.check_request` — the timing rules and the request's
+        closed-form speed and acceleration peaks (whatever the samples), then the sampled
+        check (Cartesian motions with singularity margins); a refusal for timing names the
+        shortest passing time of the offending segment."""
+        check_request(self.robot, request, traj)
 
     def fallback(self, request, points: np.ndarray, *, source: str) -> Answer:
         """The controller's own trapezoid through ``points``, stopping at each (checked)."""
@@ -319,10 +349,11 @@ def validate_request(robot, request) -> None:
 def _check_size(request) -> None:
     """Refuse a motion longer than :func:`max_motion_time` before anything is allocated."""
     total = float(np.sum(_times_of(request)))
-    limit = max_motion_time(request.dt)
+    n = request.points.shape[1] if isinstance(request, JointRequest) else request.q0.size
+    limit = max_motion_time(request.dt, n)
     if not total <= limit:
         raise InputError(f"a motion may last at most {limit:g} s "
-                         f"({MAX_MOTION_SAMPLES:,} servo samples), this one {total:g} s")
+                         f"({motion_limit_text(request.dt, n)}), this one {total:g} s")
 
 
 def _motion_error(code: str, exc: ProtocolError) -> RobolangError:
@@ -452,6 +483,6 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
 
 
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
-           "max_motion_time", "max_wait_time", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
+           "max_motion_time", "max_wait_time", "link_max_samples", "LINK_REPLY_BYTES", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
            "MAX_WAIT_S", "MAX_WAIT_SAMPLES", "CartesianRequest",
            "CircularRequest", "JointRequest"]

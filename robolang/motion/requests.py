@@ -277,9 +277,14 @@ def _refusal(robot, request, *, kind, time, joint, value, limit, text, segment,
     else:
         best = float(new[seg])
         text += (f"; the shortest time of segment {seg + 1} that passes is {best:.3f} s "
-                 f"(now {times[seg]:.3f} s)")
+                 f"(now {_seconds(times[seg])} s)")
     return MotionRefused(text, kind=kind, time=time, joint=name, value=value, limit=limit,
                          min_time=best)
+
+
+def _seconds(x: float) -> str:
+    """A time for a message: 3 decimals, more significant digits below 10 ms."""
+    return f"{x:.3f}" if x >= 0.01 else f"{x:.3g}"
 
 
 def kinematic_refusal(robot, request, *, max_samples=None):
