@@ -377,6 +377,10 @@ def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
         raise InputError(f"not a motion request: {type(request).__name__}")
     limit = _limit(max_samples)
     _check_size(request, limit)
+    n = request.points.shape[1] if isinstance(request, JointRequest) else request.q0.size
+    if n != robot.n:
+        what = "points have" if isinstance(request, JointRequest) else "q0 has"
+        raise InputError(f"{what} {n} joints, the robot {robot.n}")
     if check:
         exc = kinematic_refusal(robot, request, max_samples=limit)
         if exc is not None:

@@ -6,14 +6,17 @@ motions by simple rules so that error paths can be tested:
 * a target farther than ``reach`` mm from the shoulder axis raises UnreachableError;
 * a JPOS/CPOS/CCIRC/JANG faster than ``max_speed`` mm/s (distance / time) raises
   MotionRefused(kind="velocity", min_time=...);
-* ``fail_on`` maps a method name to an exception to raise on its next call.
+* ``fail_on`` maps a method name to an exception to raise on its next call;
+* ``speed(percent)`` sets SPEED (1–100, InputError outside); a motion given ``t=None``
+  takes ``distance / max_speed`` (at least 0.1 s) scaled by 100/SPEED, rounded up to 1 ms,
+  and records that time.
 """
 
 from __future__ import annotations
 
 import math
 
-from robolang.errors import MotionRefused, UnreachableError
+from robolang.errors import InputError, MotionRefused, UnreachableError
 
 HOME = (700.0, 0.0, 1000.0, 5.0, -78.0)
 
@@ -26,6 +29,23 @@ class RecordingMachine:
         self.reach = reach
         self.max_speed = max_speed
         self.fail_on = dict(fail_on or {})
+        self.speed_percent = 100.0
+
+    def speed(self, percent):
+        self._maybe_fail("speed")
+        p = float(percent)
+        if not (math.isfinite(p) and 1.0 <= p <= 100.0):
+            raise InputError(f"SPEED must be between 1 and 100 percent, got {p:g}")
+        self.speed_percent = p
+        self.calls.append(("speed", p))
+
+    def _shortest(self, target, t):
+        """``t``, or for None the machine's shortest time scaled by 100/SPEED."""
+        if t is not None:
+            return t
+        d = math.dist(self.pos[:3], tuple(float(v) for v in target)[:3])
+        best = max(d / self.max_speed, 0.1) * 100.0 / self.speed_percent
+        return math.ceil(best * 1000.0 - 1e-6) / 1000.0
 
     def _maybe_fail(self, name):
         exc = self.fail_on.pop(name, None)
@@ -44,6 +64,7 @@ class RecordingMachine:
     def _move(self, name, target, t):
         self._maybe_fail(name)
         target = self._target(target)
+        t = self._shortest(target, t)
         d = math.dist(self.pos[:3], target[:3])
         if d / t > self.max_speed:
             raise MotionRefused("speed too high", kind="velocity", joint="q1",
@@ -60,29 +81,30 @@ class RecordingMachine:
         self._maybe_fail("qpretraj")
         self.calls.append(("qpretraj",))
 
-    def jvia(self, target, t):
+    def jvia(self, target, t=None):
         self._maybe_fail("jvia")
-        self.calls.append(("jvia", self._target(target), t))
+        self.calls.append(("jvia", self._target(target), self._shortest(target, t)))
 
-    def cvia(self, target, t):
+    def cvia(self, target, t=None):
         self._maybe_fail("cvia")
-        self.calls.append(("cvia", self._target(target), t))
+        self.calls.append(("cvia", self._target(target), self._shortest(target, t)))
 
-    def jpos(self, target, t):
+    def jpos(self, target, t=None):
         self._move("jpos", target, t)
 
-    def cpos(self, target, t):
+    def cpos(self, target, t=None):
         self._move("cpos", target, t)
 
-    def ccirc(self, via, end, t):
+    def ccirc(self, via, end, t=None):
         self._maybe_fail("ccirc")
         self._target(via)
         self._move("ccirc", end, t)
         self.calls[-1] = ("ccirc", tuple(map(float, via)), self.pos, t)
 
-    def jang(self, q, t):
+    def jang(self, q, t=None):
         self._maybe_fail("jang")
-        self.calls.append(("jang", tuple(map(float, q)), t))
+        self.calls.append(("jang", tuple(map(float, q)),
+                           t if t is not None else self._shortest(self.pos, None)))
 
     def home(self, t=None):
         self._maybe_fail("home")

@@ -1,0 +1,121 @@
+"""Sampling-independent timing checks and the shortest feasible time (docs/motion.md,
+"Shortest feasible time"). Expected values are derived by hand from the IRB-6's limits
+(docs/irb6.md: waist 95 °/s, 400 °/s²), never from the code under test."""
+
+import math
+
+import numpy as np
+import pytest
+
+from robolang.errors import MotionRefused
+from robolang.motion import JointRequest, check, compute, joint_via, shortest_time, with_dynamics
+from robolang.robot.irb6 import abb_to_dh
+
+
+def abb(*deg):
+    return abb_to_dh(np.radians(np.array(deg, dtype=float)))
+
+
+def ms_up(x):
+    return math.ceil(x * 1000.0 - 1e-9) / 1000.0
+
+
+def target_q(robot, tg, q0):
+    T = robot.target_to_pose(np.array(tg[:3]) / 1000.0, math.radians(tg[3]), math.radians(tg[4]))
+    return np.asarray(robot.ikine(T, q0=q0), dtype=float)
+
+
+def test_named_shortest_time_passes_and_2ms_less_fails(irb6):
+    # JPOS 900 0 1000 5 -78, then JPOS 600 550 1150 5 -78: the waist turns atan2(550, 600)
+    # on a line of T - 2*tacc (tacc 0.2): 95 deg/s needs T = 42.51°/95 + 0.4 = 0.8475 s
+    qa = target_q(irb6, (900, 0, 1000, 5, -78), np.asarray(irb6.home(), float))
+    qb = target_q(irb6, (600, 550, 1150, 5, -78), qa)
+    waist = math.degrees(math.atan2(550, 600))
+    expected = ms_up(waist / 95.0 + 0.4)
+    assert expected == 0.848
+    pts = np.stack([qa, qb])
+    for too_short in (0.05, 0.8):       # the tacc rule's 0.8 s is not enough: too fast
+        with pytest.raises(MotionRefused) as e:
+            compute(irb6, JointRequest(pts, [too_short]))
+        assert e.value.min_time == pytest.approx(expected)
+        assert f"the shortest time of segment 1 that passes is {expected:.3f} s" in str(e.value)
+    compute(irb6, JointRequest(pts, [expected]))
+    with pytest.raises(MotionRefused) as e:
+        compute(irb6, JointRequest(pts, [expected - 0.002]))
+    assert e.value.kind == "velocity" and e.value.joint == "waist"
+
+
+def test_peak_acceleration_between_samples_is_refused(irb6):
+    # dt 0.08 s, tacc 0.1 s: the start blend [0, 0.2] is sampled at h = 0.4 and 0.8 only,
+    # where 3·Δv·h(1-h)/tacc is 0.96 and 0.64 of its peak ¾·Δv/tacc. A line speed of
+    # 55 deg/s peaks at 412.5 deg/s² > 400: the samples show 396 deg/s² (and 264)
+    T = 2.0
+    tacc, dt = 0.1, 0.08
+    dist = 55.0 * (T - 2 * tacc)
+    req = JointRequest(np.array([abb(0, 0, 0, 0, 0), abb(dist, 0, 0, 0, 0)]), [T], tacc=tacc,
+                       dt=dt)
+    tr = with_dynamics(irb6, joint_via(req.points, req.times, tacc=tacc, dt=dt))
+    sampled = np.degrees(np.abs(irb6.limit_rates(tr.qdd)[:, 0]).max())
+    assert sampled < 400.0 < 0.75 * 55.0 / tacc
+    with pytest.raises(MotionRefused) as e:
+        compute(irb6, req)
+    assert e.value.kind == "acceleration" and e.value.joint == "waist"
+    assert math.degrees(e.value.value) == pytest.approx(412.5)
+
+
+def test_two_sample_motion_is_refused_by_the_rest_bounds(irb6):
+    # 0.0006 s at 1 kHz: two samples, both at rest. Any motion moving the waist 40° in
+    # 0.0006 s reaches at least 40/0.0006 deg/s
+    tr = with_dynamics(irb6, joint_via([abb(0, 0, 0, 0, 0), abb(40, 0, 0, 0, 0)], [0.0006],
+                                       tacc=0.0001))
+    assert len(tr) == 2 and not tr.qd.any()
+    with pytest.raises(MotionRefused) as e:
+        check(irb6, tr)
+    assert e.value.kind == "velocity" and e.value.joint == "waist"
+    assert math.degrees(e.value.value) == pytest.approx(40 / 0.0006)
+
+
+def test_segment_shorter_than_four_servo_periods(irb6):
+    q = abb(0, 0, 0, 0, 0)
+    req = JointRequest(np.stack([q, q, q, q]), [1.0, 0.003, 1.0], tacc=0.001)
+    with pytest.raises(MotionRefused) as e:
+        compute(irb6, req)
+    assert e.value.kind == "tacc" and "4 servo periods" in str(e.value)
+    assert e.value.min_time == pytest.approx(0.004)
+    with pytest.raises(MotionRefused) as e:
+        compute(irb6, JointRequest(np.stack([q, q]), [1.0], tacc=0.0001))
+    assert "the smallest tacc that passes is 0.001 s" in str(e.value)
+
+
+def test_exact_target_on_a_limit_passes_and_excess_never_prints_zero(irb6):
+    check(irb6, with_dynamics(irb6, joint_via([abb(0, 0, 0, 0, 0), abb(0, 0, 40, 0, 0)], [3.0])))
+    over = with_dynamics(irb6, joint_via([abb(0, 0, 0, 0, 0), abb(0, 0, 40.00001, 0, 0)], [3.0]))
+    with pytest.raises(MotionRefused) as e:
+        check(irb6, over)
+    assert "by up to 1e-05 deg" in str(e.value) and "by up to 0.00" not in str(e.value)
+
+
+def test_four_segment_shortest_matches_a_hand_derivation(irb6):
+    # waist only, tacc 0.15 s: points -90, -42, 6, 36, 84 deg; segments 1, 2, 4 run their
+    # lines at 60 deg/s (48° on lines of 0.95 - 0.15, 0.8 and 0.95 - 0.15 s). Segment 3
+    # (30°) is free: 95 deg/s needs T3 >= 30/95 = 0.3158 s (above the 2·tacc rule, 0.3 s);
+    # every blend then stays below 400 deg/s²: 0.75·60/0.15 = 300, 0.75·35/0.15 = 175
+    pts = np.array([abb(a, 0, 0, 0, 0) for a in (-90, -42, 6, 36, 84)])
+    req = JointRequest(pts, [0.95, 0.8, 0.1, 0.95], tacc=0.15)
+    times, chosen = shortest_time(irb6, req, 2)
+    expected = ms_up(30 / 95)
+    assert expected > 0.3 and 0.75 * 60 / 0.15 < 400 and 0.75 * 35 / 0.15 < 400
+    assert chosen == (2,) and times[2] == pytest.approx(expected)
+    compute(irb6, JointRequest(pts, times, tacc=0.15))
+    t2 = times.copy()
+    t2[2] -= 0.002
+    with pytest.raises(MotionRefused):
+        compute(irb6, JointRequest(pts, t2, tacc=0.15))
+
+
+def test_several_free_segments_pass(irb6):
+    pts = np.array([abb(a, 0, 0, 0, 0) for a in (0, 40, 80)])
+    req = JointRequest(pts, [1.0, 1.0], tacc=0.2)
+    times, chosen = shortest_time(irb6, req, [0, 1])
+    assert chosen == (0, 1)
+    compute(irb6, JointRequest(pts, times, tacc=0.2))
