@@ -48,6 +48,8 @@ from .cache import TrajectoryCache, cache_key
 _END_TOL = 1e-6
 #: Tolerance on the tool positions a trajectory carries against ``fkine(q)``, m.
 _POSE_TOL = 1e-6
+#: Samples at which those tool positions are compared (evenly spread, ends included).
+_POSE_SAMPLES = 257
 #: Longest motion (all its segments), s; and at most MAX_MOTION_SAMPLES servo periods.
 #: Half an hour: below the planners' own sample bound (2,000,000, robolang.motion), so a
 #: program meets this message first; ~0.5 GB of trajectory for a Cartesian motion.
@@ -445,7 +447,8 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
     the duration, :func:`robolang.motion.trajectory.sample_times`); the duration is the
     request's; ``q[0]`` is the start; a joint motion ends on its end point, a Cartesian one
     with ``fkine(q[-1])`` on the requested end position; stored tool positions ``T[:, :3, 3]``
-    equal ``fkine(q)`` (1 µm).
+    equal ``fkine(q)`` (1 µm) at 257 evenly spread samples (they feed the report and the
+    viewer only; the checks and the servos use q).
 
     Raises
     ------
@@ -477,8 +480,12 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
         miss = float(np.linalg.norm(end - request.poses[-1][:3, 3]))
         if miss > max(10.0 * request.tol, 1e-4):
             raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
-    p = np.asarray(robot.fkine(traj.q)).reshape(-1, 4, 4)[:, :3, 3]
-    if np.max(np.abs(p - traj.T[:, :3, 3])) > _POSE_TOL:
+    # the tool poses feed the report and the viewer, never a check or the servos: compare
+    # them at _POSE_SAMPLES evenly spread samples (first and last included) instead of
+    # recomputing fkine for the whole trajectory
+    idx = np.unique(np.linspace(0, len(traj) - 1, min(len(traj), _POSE_SAMPLES)).astype(int))
+    p = np.asarray(robot.fkine(traj.q[idx])).reshape(-1, 4, 4)[:, :3, 3]
+    if np.max(np.abs(p - traj.T[idx, :3, 3])) > _POSE_TOL:
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
 
 

@@ -268,14 +268,21 @@ def _refusal(robot, request, *, kind, time, joint, value, limit, text, segment,
     if segment is None and kind == "tacc":      # tacc itself too short: no time helps
         return MotionRefused(text, kind=kind, time=time, joint=name, value=value,
                              limit=limit, min_time=None)
-    try:
-        new, (seg,) = shortest_time(robot, request, segment, max_samples=max_samples)
-    except MotionRefused as exc:
-        seg = segment if segment is not None else 0
+    cands = (segment,) if isinstance(segment, (int, np.integer)) or segment is None \
+        else tuple(segment)
+    found, why = [], None
+    for cand in cands:          # the candidate needing the smaller increase wins
+        try:
+            new, (seg,) = shortest_time(robot, request, cand, max_samples=max_samples)
+        except MotionRefused as exc:
+            why = why or exc.message
+        else:
+            found.append((float(new[seg]) - times[seg], seg, float(new[seg])))
+    if not found:
         best = None
-        text += f"; {exc.message}"
+        text += f"; {why}"
     else:
-        best = float(new[seg])
+        _, seg, best = min(found)
         text += (f"; the shortest time of segment {seg + 1} that passes is {best:.3f} s "
                  f"(now {_seconds(times[seg])} s)")
     return MotionRefused(text, kind=kind, time=time, joint=name, value=value, limit=limit,
@@ -303,8 +310,12 @@ def kinematic_refusal(robot, request, *, max_samples=None):
         from robolang.motion.check import _message
         text = _message(robot, v["time"], v["kind"], v["joint"], v["value"], v["limit"],
                         None, closed_form=True)
+    segment = v["segment"]
+    if "corner" in v:           # a blend: slowing either of its two lines may help
+        segment = tuple(i for i in (v["corner"] - 1, v["corner"])
+                        if 0 <= i < _times(request).size)
     return _refusal(robot, request, kind=v["kind"], time=v["time"], joint=v["joint"],
-                    value=v["value"], limit=v["limit"], text=text, segment=v["segment"],
+                    value=v["value"], limit=v["limit"], text=text, segment=segment,
                     max_samples=max_samples)
 
 
@@ -333,13 +344,21 @@ def check_request(robot, request, traj, *, max_samples=None, kinematic=True) -> 
         text = exc.message.split("; the shortest time")[0]
         raise _refusal(robot, request, kind=exc.kind, time=exc.time, joint=exc.joint,
                        value=exc.value, limit=exc.limit, text=text,
-                       segment=_segment_at(request, exc.time),
+                       segment=_segments_at(request, exc.time),
                        max_samples=max_samples) from None
 
 
-def _segment_at(request, t) -> int:
-    cum = np.cumsum(_times(request))
-    return int(np.clip(np.searchsorted(cum, t, side="left"), 0, cum.size - 1))
+def _segments_at(request, t) -> tuple:
+    """The segment holding time t and, within tacc of a via, the one on the other side."""
+    times = _times(request)
+    cum = np.cumsum(times)
+    seg = int(np.clip(np.searchsorted(cum, t, side="left"), 0, cum.size - 1))
+    out = [seg]
+    if seg > 0 and t - cum[seg - 1] <= request.tacc:
+        out.append(seg - 1)
+    if seg < times.size - 1 and cum[seg] - t <= request.tacc:
+        out.append(seg + 1)
+    return tuple(out)
 
 
 def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:

@@ -308,13 +308,17 @@ class _Search:
     def __init__(self, robot, request, max_samples, budget):
         self.robot, self.req = robot, request
         self.max_samples = max_samples
-        self.deadline = _time.process_time() + budget
+        self.wall0 = _time.perf_counter()
+        self.cpu0 = _time.thread_time()
         self.budget = budget
         self.evaluations = 0
 
     def tick(self):
+        """Refuse to go on past the CPU budget (this thread's CPU time; it never exceeds
+        the wall time, so the cheap wall clock is read first)."""
         self.evaluations += 1
-        if _time.process_time() > self.deadline:
+        if (_time.perf_counter() - self.wall0 > self.budget
+                and _time.thread_time() - self.cpu0 > self.budget):
             raise OverBudget(f"the search for the shortest time took more than its CPU "
                              f"budget of {self.budget:g} s")
 
@@ -411,7 +415,8 @@ def shortest_time(robot, request, segments=None, *, max_samples=None,
     max_samples : int, optional
         The search never plans beyond this many samples (default ``MAX_SAMPLES``).
     cpu_budget : float
-        CPU seconds the search may spend (:data:`CPU_BUDGET_S`).
+        CPU seconds the search may spend (:data:`CPU_BUDGET_S`; the calling thread's
+        ``time.thread_time``).
 
     Returns
     -------

@@ -140,3 +140,23 @@ def test_speed_and_timeless_motions(robot, sink):
         assert "(time 1.644 s, shortest at SPEED 50)" in sink.lines[-1]
         c.jang((40, 0, 0, 0, 0), 3.0)                          # a given time is kept
         assert "3.000 s" in sink.lines[-1] and "shortest" not in sink.lines[-1]
+
+
+def test_timeless_cartesian_motion_and_home_at_low_speed(robot, server, sink):
+    out = []
+    with Controller(robot, server=server, check_only=True, trace=sink, output=out.append) as c:
+        c.ipretraj()
+        c.line = 30
+        c.cpos((900, 200, 1000, 5, -78))
+        line = sink.lines[-1]
+        assert "shortest at SPEED 100" in line and "checked" in line
+        assert any(o.startswith("note: CPOS at line 30 runs (time ") for o in out)
+        chosen = c.report()["motions"][-1]["duration_s"]
+        c.speed(1)
+        c.home()                      # 100x the shortest: longer than HOME's historic default
+        assert "shortest at SPEED 1)" in sink.lines[-1]
+    # the same straight line 2 ms faster is refused by the check
+    with Controller(robot, server=server, check_only=True) as c:
+        c.ipretraj()
+        with pytest.raises(MotionRefused):
+            c.cpos((900, 200, 1000, 5, -78), chosen - 0.002)
