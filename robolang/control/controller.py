@@ -125,6 +125,8 @@ class Controller:
         self.line = -1
         self._tacc = 0.2
         self._speed = 100.0
+        self._held_violations = 0          # limit violations / saturation while holding
+        self._held_saturated_s = 0.0
         self._pending: list[dict] = []
         self._grip = 0.0
         self._step = 0
@@ -346,8 +348,10 @@ class Controller:
             "torque_ff": self.torque_ff, "plant": self.plant_name, "dt": self.dt,
             "substeps": self.plant.substeps, "gains": self.gains.as_dict(),
             "check_only": self.check_only})
-        violations = sum(m.get("limit_violations", 0) for m in self._motions)
-        saturated = sum(m.get("torque_saturated_s", 0.0) for m in self._motions)
+        violations = (sum(m.get("limit_violations", 0) for m in self._motions)
+                      + self._held_violations)
+        saturated = (sum(m.get("torque_saturated_s", 0.0) for m in self._motions)
+                     + self._held_saturated_s)
         total.update({"limit_violations": int(violations),
                       "torque_saturated_s": round(float(saturated), 6),
                       "clean": violations == 0 and saturated == 0})
@@ -628,7 +632,11 @@ class Controller:
             tau_ff = np.broadcast_to(static, (m, n))
         else:
             tau_ff = np.zeros((m, n))
+        q_before = self._x[:n].copy()
         run = self._stream(q_ref, qd_ref, tau_ff, poll=poll)
+        held = limit_stats(self.robot, q_before, run.q, run.saturated, self.dt)
+        self._held_violations += held["limit_violations"]
+        self._held_saturated_s += held["torque_saturated_s"]
         if run.stopped is not None:
             self._interrupt("WAIT")
         return run
