@@ -187,7 +187,7 @@ def kinematic_violation(robot, request):
     if over_a.any():
         c, j = (int(x) for x in np.argwhere(over_a)[0])
         # 3|Δv|h(1 − h)/tacc > amax from h = (1 − √(1 − 4·amax·tacc/(3|Δv|)))/2
-        ratio = robot.qdd_max[j] / A[c, j] * 0.75      # amax·tacc/(3|Δv|)
+        ratio = 0.25 * robot.qdd_max[j] / A[c, j]      # amax·tacc/(3·|Δv|)
         h = 0.5 * (1.0 - math.sqrt(max(1.0 - 4.0 * ratio, 0.0)))
         t0 = float(s[c] - tacc + 2.0 * tacc * h)
         sign = np.sign((W[c, j] if c < W.shape[0] else 0.0) - (W[c - 1, j] if c > 0 else 0.0))
