@@ -160,3 +160,23 @@ def test_timeless_cartesian_motion_and_home_at_low_speed(robot, server, sink):
         c.ipretraj()
         with pytest.raises(MotionRefused):
             c.cpos((900, 200, 1000, 5, -78), chosen - 0.002)
+
+
+def test_limit_stats_counts_actual_samples_past_the_limits(robot):
+    from robolang.control.report import limit_stats
+    from robolang.robot.irb6 import abb_to_dh
+    dt = 0.001
+    lim = np.degrees(robot.qlim[1, 1])                      # shoulder upper limit, ABB deg
+    abb = np.zeros((4, 5))
+    abb[:, 1] = [lim - 0.05, lim, lim + 0.005, lim + 0.02]  # only the last is 0.01° past
+    q = abb_to_dh(np.radians(abb))
+    assert limit_stats(robot, q[0], q, np.zeros((4, 5), bool), dt)["limit_violations"] == 1
+    # waist steps: 0.5 % and 2 % over its speed limit in one servo period
+    v = np.degrees(robot.qd_max[0]) * dt
+    abb = np.zeros((3, 5))
+    abb[:, 0] = np.cumsum([0.0, 1.005 * v, 1.02 * v])
+    q = abb_to_dh(np.radians(abb))
+    sat = np.zeros((3, 5), bool)
+    sat[1:, 2] = True
+    out = limit_stats(robot, q[0], q, sat, dt)
+    assert out["limit_violations"] == 1 and out["torque_saturated_s"] == pytest.approx(0.002)
