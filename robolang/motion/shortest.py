@@ -337,6 +337,8 @@ class _Search:
         req = _with_times(self.req, times)
         if kinematic and kinematic_violation(self.robot, req) is not None:
             return False
+        if np.all(np.isinf(self.robot.tau_max)):
+            return True                    # no torque limit: nothing to sample
         if windows is None:
             windows = [(0.0, float(times.sum()))]
         parts = [_joint_window(req, times, t0, t1) for t0, t1 in windows if t1 >= t0]
