@@ -244,8 +244,9 @@ def _line_interval(D, w_prev, w_next, vmax, amax, tacc):
 
 
 def _joint_kinematic_min(robot, request, times, i):
-    """Shortest time of joint segment i (the others fixed) passing the timing rules and the
-    closed-form speed and acceleration peaks, unrounded; None if no time does."""
+    """Feasible times ``(shortest, longest)`` of joint segment i (the others fixed) for the
+    timing rules and the closed-form speed and acceleration peaks, unrounded (longest is
+    ``inf`` unless a neighbouring blend caps it); None if no time passes."""
     P = np.asarray(request.points, dtype=float)
     tacc, dt = request.tacc, request.dt
     k = times.size
