@@ -151,7 +151,8 @@ def kinematic_violation(robot, request):
     -------
     None or dict
         ``kind`` ("tacc", "velocity", "acceleration"), ``segment`` (index of the segment to
-        slow), ``time`` (s, when it starts), ``joint`` (index or None), ``value`` (the peak),
+        slow; ``corner`` too for a blend), ``time`` (s, when the earliest violation starts),
+        ``joint`` (index or None), ``value`` (that joint's peak over the motion),
         ``limit``, ``message`` (for "tacc") and ``rule_time`` (for "tacc": the rule's minimum).
     """
     times = _times(request)
@@ -174,44 +175,53 @@ def kinematic_violation(robot, request):
     found = []
     over_v = np.abs(W) > vmax
     if over_v.any():
-        i, j = (int(x) for x in np.argwhere(over_v)[0])
         # the line speed is reached where the incoming blend ends; it is first exceeded on
-        # that blend, where qd = v_in + Δv·(3h² − 2h³) crosses the limit (monotone in h)
-        vin = W[i - 1, j] if i > 0 else 0.0
-        h = _crossing(vin, W[i, j], robot.qd_max[j])
-        t0 = float(s[i] - tacc + 2.0 * tacc * h)
-        found.append((t0, 0, {"kind": "velocity", "segment": i, "time": max(t0, 0.0),
-                              "joint": j, "value": float(W[i, j]),
-                              "limit": float(robot.qd_max[j])}))
+        # that blend, where qd = v_in + Δv·(3h² − 2h³) crosses the limit (monotone in h);
+        # of every (line, joint) over, the earliest crossing
+        ii, jj = np.nonzero(over_v)
+        Wp = np.concatenate([np.zeros((1, W.shape[1])), W[:-1]])
+        h = _crossing(Wp[ii, jj], W[ii, jj], np.asarray(robot.qd_max, float)[jj])
+        t0 = s[ii] - tacc + 2.0 * tacc * h
+        b = int(np.lexsort((jj, t0))[0])
+        i, j = int(ii[b]), int(jj[b])
+        found.append((float(t0[b]), 0, {"kind": "velocity", "segment": i,
+                                        "time": max(float(t0[b]), 0.0), "joint": j,
+                                        "value": float(W[np.argmax(np.abs(W[:, j])), j]),
+                                        "limit": float(robot.qd_max[j])}))
     over_a = A > amax
     if over_a.any():
-        c, j = (int(x) for x in np.argwhere(over_a)[0])
-        # 3|Δv|h(1 − h)/tacc > amax from h = (1 − √(1 − 4·amax·tacc/(3|Δv|)))/2
-        ratio = 0.25 * robot.qdd_max[j] / A[c, j]      # amax·tacc/(3·|Δv|)
-        h = 0.5 * (1.0 - math.sqrt(max(1.0 - 4.0 * ratio, 0.0)))
-        t0 = float(s[c] - tacc + 2.0 * tacc * h)
-        sign = np.sign((W[c, j] if c < W.shape[0] else 0.0) - (W[c - 1, j] if c > 0 else 0.0))
-        seg = min(c, W.shape[0] - 1)
-        found.append((t0, 1, {"kind": "acceleration", "segment": seg, "corner": c,
-                              "time": max(t0, 0.0), "joint": j,
-                              "value": float(sign * A[c, j]),
-                              "limit": float(robot.qdd_max[j])}))
+        # 3|Δv|h(1 − h)/tacc > amax from h = (1 − √(1 − 4·amax·tacc/(3|Δv|)))/2, where
+        # amax·tacc/(3|Δv|) = amax/(4·peak); of every (corner, joint) over, the earliest
+        cc, jj = np.nonzero(over_a)
+        ratio = 0.25 * np.asarray(robot.qdd_max, float)[jj] / A[cc, jj]
+        h = 0.5 * (1.0 - np.sqrt(np.maximum(1.0 - 4.0 * ratio, 0.0)))
+        t0 = s[cc] - tacc + 2.0 * tacc * h
+        b = int(np.lexsort((jj, t0))[0])
+        c, j = int(cc[b]), int(jj[b])
+        Wz = np.concatenate([np.zeros((1, W.shape[1])), W, np.zeros((1, W.shape[1]))])
+        top = int(np.argmax(A[:, j]))                   # the joint's peak, at any corner
+        sign = np.sign(Wz[top + 1, j] - Wz[top, j])
+        found.append((float(t0[b]), 1, {"kind": "acceleration",
+                                        "segment": min(c, W.shape[0] - 1), "corner": c,
+                                        "time": max(float(t0[b]), 0.0), "joint": j,
+                                        "value": float(sign * A[top, j]),
+                                        "limit": float(robot.qdd_max[j])}))
     if not found:
         return None
     return min(found, key=lambda f: (f[0], f[1]))[2]
 
 
-def _crossing(vin: float, vout: float, vmax: float) -> float:
-    """The h in [0, 1] where ``|vin + (vout − vin)(3h² − 2h³)|`` first reaches vmax (0 when
-    ``|vin|`` already does); bisection on a monotone scalar, 50 steps."""
-    if abs(vin) >= vmax:
-        return 0.0
-    f = lambda h: abs(vin + (vout - vin) * h * h * (3.0 - 2.0 * h)) - vmax
-    lo, hi = 0.0, 1.0
+def _crossing(vin, vout, vmax):
+    """Per element, the h in [0, 1] where ``|vin + (vout − vin)(3h² − 2h³)|`` first reaches
+    vmax (0 where ``|vin|`` already does); vectorised bisection of a monotone function,
+    50 steps. Arrays of equal shape in and out."""
+    vin, vout, vmax = (np.asarray(x, dtype=float) for x in (vin, vout, vmax))
+    lo, hi = np.zeros_like(vin), np.ones_like(vin)
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if f(mid) < 0 else (lo, mid)
-    return hi
+        below = np.abs(vin + (vout - vin) * mid * mid * (3.0 - 2.0 * mid)) < vmax
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    return np.where(np.abs(vin) >= vmax, 0.0, hi)
 
 
 # ---------------------------------------------------------------- joint motions, closed form

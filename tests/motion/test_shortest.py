@@ -119,3 +119,30 @@ def test_several_free_segments_pass(irb6):
     times, chosen = shortest_time(irb6, req, [0, 1])
     assert chosen == (0, 1)
     compute(irb6, JointRequest(pts, times, tacc=0.2))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_closed_form_refusal_agrees_with_a_fine_sampling(irb6, seed):
+    # a second implementation of the same verdict: Paul's motion sampled at 10 kHz and the
+    # sampled check; the closed form must name the same kind and joint, a peak at least the
+    # sampled one (equal to 0.1 %), and a start time within one fine sample
+    rng = np.random.default_rng(seed)
+    lo, hi = np.degrees(irb6.qlim) * 0.7
+    pts = np.stack([abb(*rng.uniform(lo, hi)), abb(*rng.uniform(lo, hi))])
+    req = JointRequest(pts, [0.9], dt=0.001)
+    fine = with_dynamics(irb6, joint_via(pts, [0.9], dt=1e-4))
+    verdicts = []
+    for run in (lambda: check(irb6, fine), lambda: compute(irb6, req)):
+        try:
+            run()
+            verdicts.append(None)
+        except MotionRefused as exc:
+            verdicts.append(exc)
+    s, c = verdicts
+    assert (s is None) == (c is None)          # both pass, or both refuse ...
+    if c is not None:
+        assert (c.kind, c.joint) == (s.kind, s.joint)   # ... for the same reason
+    if c is not None and c.kind in ("velocity", "acceleration"):
+        assert abs(c.value) >= abs(s.value) * (1 - 1e-9)
+        assert abs(c.value) == pytest.approx(abs(s.value), rel=1e-3)
+        assert abs(c.time - s.time) <= 1.5e-4
