@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import (InputError, MotionRefused, ProtocolError, RobolangError,
                       ServerUnavailable)
 from ..motion import (CartesianRequest, CircularRequest, JointRequest, Trajectory, check,
-                      default_singular_margin, trapezoid, with_dynamics)
+                      check_request, trapezoid, with_dynamics)
 from ..motion.cartesian import arc_geometry
 from ..motion.drive import check_pose
 from ..motion.paul import check_timing
@@ -48,6 +48,8 @@ from .cache import TrajectoryCache, cache_key
 _END_TOL = 1e-6
 #: Tolerance on the tool positions a trajectory carries against ``fkine(q)``, m.
 _POSE_TOL = 1e-6
+#: Samples at which those tool positions are compared (evenly spread, ends included).
+_POSE_SAMPLES = 257
 #: Longest motion (all its segments), s; and at most MAX_MOTION_SAMPLES servo periods.
 #: Half an hour: below the planners' own sample bound (2,000,000, robolang.motion), so a
 #: program meets this message first; ~0.5 GB of trajectory for a Cartesian motion.
@@ -64,9 +66,35 @@ _MOTION_CODES = {"too-large": "the motion's trajectory is too large for the comp
                  "internal": "the compute server failed on this motion"}
 
 
-def max_motion_time(dt: float) -> float:
-    """Longest motion at servo period ``dt``: ``min(MAX_MOTION_S, MAX_MOTION_SAMPLES·dt)`` s."""
-    return min(MAX_MOTION_S, MAX_MOTION_SAMPLES * float(dt))
+#: Largest trajectory reply the controller's client accepts, bytes (64 MiB). It bounds the
+#: longest motion on every path (server, cache, fallback, before IPRETRAJ), so that what
+#: ``check`` passes is what ``run`` runs whether or not the generator is up.
+LINK_REPLY_BYTES = 64 * 1024 * 1024
+
+
+def link_max_samples(n: int) -> int:
+    """Most samples of one motion of an ``n``-joint robot that fit the link's reply limit:
+    ``LINK_REPLY_BYTES // (8·(1 + 4n + 16))`` (226,719 for the IRB-6)."""
+    from ..server.messages import trajectory_bytes
+    return LINK_REPLY_BYTES // trajectory_bytes(1, n)
+
+
+def max_motion_time(dt: float, n: int | None = None) -> float:
+    """Longest motion at servo period ``dt``, s: ``min(MAX_MOTION_S, MAX_MOTION_SAMPLES·dt)``
+    and, for an ``n``-joint robot, ``(link_max_samples(n) − 2)·dt`` (the samples
+    ``floor(T/dt + 1/2) + 1`` of a motion of that length fit the link)."""
+    limit = min(MAX_MOTION_S, MAX_MOTION_SAMPLES * float(dt))
+    if n is not None:
+        limit = min(limit, (link_max_samples(n) - 2) * float(dt))
+    return limit
+
+
+def motion_limit_text(dt: float, n: int) -> str:
+    """Why :func:`max_motion_time` is what it is, for messages."""
+    if max_motion_time(dt, n) < min(MAX_MOTION_S, MAX_MOTION_SAMPLES * float(dt)):
+        return (f"the longest trajectory the compute link carries: {link_max_samples(n):,} "
+                f"samples of {n} joints at dt {float(dt):g} s")
+    return f"at most {min(MAX_MOTION_SAMPLES, int(MAX_MOTION_S / float(dt))):,} servo samples"
 
 
 def max_wait_time(dt: float) -> float:
@@ -172,7 +200,8 @@ class Precompute:
             else:
                 host, port = self.address
             self.client = Client(host, port, timeout=self.timeout,
-                                 compute_timeout=self.compute_timeout)
+                                 compute_timeout=self.compute_timeout,
+                                 max_reply_bytes=LINK_REPLY_BYTES)
             self.client.init(self.robot)
         except (ServerUnavailable, ProtocolError) as exc:
             self._drop()
@@ -272,9 +301,12 @@ class Precompute:
         self.check(request, traj)
 
     def check(self, request, traj: Trajectory) -> None:
-        """The workspace and limit check (Cartesian motions with singularity margins)."""
-        margin = None if isinstance(request, JointRequest) else default_singular_margin(self.robot)
-        check(self.robot, traj, singular_margin=margin)
+        """The workspace and limit check of a generator's (server or cache) trajectory:
+        :func:`robolang.motion.check_request` — the timing rules and the request's
+        closed-form speed and acceleration peaks (whatever the samples), then the sampled
+        check (Cartesian motions with singularity margins); a refusal for timing names the
+        shortest passing time of the offending segment."""
+        check_request(self.robot, request, traj)
 
     def fallback(self, request, points: np.ndarray, *, source: str) -> Answer:
         """The controller's own trapezoid through ``points``, stopping at each (checked)."""
@@ -319,10 +351,11 @@ def validate_request(robot, request) -> None:
 def _check_size(request) -> None:
     """Refuse a motion longer than :func:`max_motion_time` before anything is allocated."""
     total = float(np.sum(_times_of(request)))
-    limit = max_motion_time(request.dt)
+    n = request.points.shape[1] if isinstance(request, JointRequest) else request.q0.size
+    limit = max_motion_time(request.dt, n)
     if not total <= limit:
         raise InputError(f"a motion may last at most {limit:g} s "
-                         f"({MAX_MOTION_SAMPLES:,} servo samples), this one {total:g} s")
+                         f"({motion_limit_text(request.dt, n)}), this one {total:g} s")
 
 
 def _motion_error(code: str, exc: ProtocolError) -> RobolangError:
@@ -414,7 +447,8 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
     the duration, :func:`robolang.motion.trajectory.sample_times`); the duration is the
     request's; ``q[0]`` is the start; a joint motion ends on its end point, a Cartesian one
     with ``fkine(q[-1])`` on the requested end position; stored tool positions ``T[:, :3, 3]``
-    equal ``fkine(q)`` (1 µm).
+    equal ``fkine(q)`` (1 µm) at 257 evenly spread samples (they feed the report and the
+    viewer only; the checks and the servos use q).
 
     Raises
     ------
@@ -446,12 +480,16 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
         miss = float(np.linalg.norm(end - request.poses[-1][:3, 3]))
         if miss > max(10.0 * request.tol, 1e-4):
             raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
-    p = np.asarray(robot.fkine(traj.q)).reshape(-1, 4, 4)[:, :3, 3]
-    if np.max(np.abs(p - traj.T[:, :3, 3])) > _POSE_TOL:
+    # the tool poses feed the report and the viewer, never a check or the servos: compare
+    # them at _POSE_SAMPLES evenly spread samples (first and last included) instead of
+    # recomputing fkine for the whole trajectory
+    idx = np.unique(np.linspace(0, len(traj) - 1, min(len(traj), _POSE_SAMPLES)).astype(int))
+    p = np.asarray(robot.fkine(traj.q[idx])).reshape(-1, 4, 4)[:, :3, 3]
+    if np.max(np.abs(p - traj.T[idx, :3, 3])) > _POSE_TOL:
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
 
 
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
-           "max_motion_time", "max_wait_time", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
+           "max_motion_time", "max_wait_time", "link_max_samples", "LINK_REPLY_BYTES", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
            "MAX_WAIT_S", "MAX_WAIT_SAMPLES", "CartesianRequest",
            "CircularRequest", "JointRequest"]
