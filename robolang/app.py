@@ -226,7 +226,8 @@ def check_command(args) -> int:
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``robolang cache``."""
-    p.add_argument("action", choices=("info", "clear"), help="show or empty the cache")
+    p.add_argument("action", nargs="?", default="info", choices=("info", "clear"),
+                   help="show (info, the default) or empty (clear) the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="cache directory (default: the user's)")
     p.set_defaults(func=cache_command)
 

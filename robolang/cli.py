@@ -1,6 +1,7 @@
 """The ``robolang`` command.
 
-Exit codes: 0 success, 1 program (user) error, 2 usage error.
+Exit codes: 0 success, 1 program (user) error, 2 usage error, 130 interrupted,
+141 standard output closed by its reader (``robolang run … | head``, quietly).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import sys
 from .errors import RobolangError
 
 EXIT_OK, EXIT_PROGRAM, EXIT_USAGE = 0, 1, 2
+#: Exit status when standard output is a closed pipe: 128 + SIGPIPE, as a shell reports it.
+EXIT_BROKEN_PIPE = 141
 
 
 def _cmd_target(args) -> int:
@@ -37,60 +40,119 @@ def _cmd_target(args) -> int:
     return EXIT_OK if inside else EXIT_PROGRAM
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="robolang",
-        description="A BASIC-like robot language on a compute server and a simulated ABB IRB-6.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+#: The sub-commands: name -> (module, function adding its arguments, help text).
+#: The parser lists them all without importing any; only the chosen one's module is
+#: imported, to add its options (docs/performance.md, start-up). Each adder sets ``func``.
+COMMANDS = {
+    "run": ("robolang.app", "add_run_arguments", "run a .rob program on the simulated IRB-6"),
+    "check": ("robolang.app", "add_check_arguments",
+              "check a whole .rob program before any motion"),
+    "repl": ("robolang.repl", "add_repl_arguments",
+             "the interactive robot monitor (the default)"),
+    "serve": ("robolang.server.cli", "add_serve_arguments", "run a compute server"),
+    "view": ("robolang.viewer.cli", "add_view_arguments",
+             "replay a saved run in the browser viewer"),
+    "cache": ("robolang.app", "add_cache_arguments",
+              "inspect (info, the default) or clear the trajectory cache"),
+    "target": ("robolang.cli", "add_target_arguments",
+               "joint angles and pose of an IRB-6 target x y z t4 t5"),
+}
+#: The command ``robolang`` runs without arguments.
+DEFAULT_COMMAND = "repl"
 
-    p = sub.add_parser("target", help="joint angles and pose of an IRB-6 target x y z t4 t5")
+
+class CommandUnavailable(RobolangError):
+    """A sub-command's module cannot be imported (a broken installation, not a user error)."""
+
+
+def add_target_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``robolang target``."""
     p.add_argument("values", nargs=5, type=float, metavar="V",
                    help="x y z (mm) t4 t5 (ABB degrees)")
     p.add_argument("--tcp", type=float, default=0.0,
                    help="tool centre point beyond the flange, mm (default 0: the flange centre)")
     p.set_defaults(func=_cmd_target)
 
-    from . import app
-    app.add_run_arguments(sub.add_parser("run", help="run a .rob program on the simulated IRB-6"))
-    app.add_check_arguments(sub.add_parser("check",
-                                           help="check a whole .rob program before any motion"))
-    _add_optional(sub, "robolang.server", "add_serve_arguments", "serve",
-                  "run a compute server")
-    _add_optional(sub, "robolang.viewer", "add_view_arguments", "view",
-                  "replay a saved run in the browser viewer")
-    app.add_cache_arguments(sub.add_parser("cache", help="inspect or clear the trajectory cache"))
-    _add_optional(sub, "robolang.repl", "add_repl_arguments", "repl",
-                  "the interactive robot monitor (the default)")
+
+def _version() -> str:
+    from . import __version__
+    return f"robolang {__version__}"
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``robolang`` parser; only ``command``'s options are added (its module imported).
+
+    Raises
+    ------
+    CommandUnavailable
+        ``command``'s module or its argument function cannot be imported.
+    """
+    parser = argparse.ArgumentParser(
+        prog="robolang",
+        description="A BASIC-like robot language on a compute server and a simulated ABB IRB-6.")
+    parser.add_argument("--version", action="version", version=_version())
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, adder, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        if name == command:
+            _adder(name, module, adder)(p)
     return parser
 
 
-def _add_optional(sub, module: str, adder: str, name: str, help_text: str) -> None:
-    """Register a sub-command whose implementation lives in another package."""
+def _adder(name: str, module: str, adder: str):
     import importlib
 
     try:
-        mod = importlib.import_module(module)
-        add = getattr(mod, adder)
-    except (ImportError, AttributeError):
-        return
-    p = sub.add_parser(name, help=help_text)
-    add(p)
+        return getattr(importlib.import_module(module), adder)
+    except (ImportError, AttributeError) as exc:
+        raise CommandUnavailable(f"the '{name}' command cannot be loaded ({type(exc).__name__}: "
+                                 f"{exc}); the installation is incomplete") from None
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The sub-command named in ``argv``: its first word that is not an option."""
+    for word in argv:
+        if word == "--":
+            return None
+        if not word.startswith("-"):
+            return word if word in COMMANDS else None
+    return None
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv:
-        argv = ["repl"] if "repl" in parser._subparsers._group_actions[0].choices else ["--help"]
+        argv = [DEFAULT_COMMAND]
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # the reader went away (`robolang run … | head`): stop quietly, and keep Python's
+        # own flush of stdout at exit from failing again
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: list[str]) -> int:
+    try:
+        parser = build_parser(_command_of(argv))
+    except CommandUnavailable as exc:
+        print(f"robolang: {exc}", file=sys.stderr)
+        return EXIT_PROGRAM
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: --help is 0, a usage error 2
+    except SystemExit as exc:  # argparse: --help and --version are 0, a usage error 2
         return int(exc.code or 0)
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:
+        raise
     except RobolangError as exc:
         print(f"robolang: {exc}", file=sys.stderr)
         return EXIT_PROGRAM

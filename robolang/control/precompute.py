@@ -136,7 +136,9 @@ class Precompute:
         self.compute_timeout = float(compute_timeout)
         self._warn = warn or (lambda text, detail=None: None)
         self.client = None
-        self.process = None
+        self._process = None        # the embedded server process, once started
+        self._start = None          # its start in progress (a _BackgroundStart)
+        self._start_error = None    # why the last start failed
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
         self.fallbacks = 0
         self.compute_s = 0.0
@@ -162,15 +164,18 @@ class Precompute:
                 return True
             except RobolangError:
                 self._drop()
+        if self.address is None:
+            # embedded: the process starts in the background now and is connected to at
+            # the first motion that needs it (docs/performance.md, start-up)
+            self._drop()
+            if self._start is None and (self._process is None or not self._process.alive()):
+                self._stop_process()
+                self._start = _BackgroundStart(max(self.timeout, 10.0))
+            self.state = "up"
+            return True
         try:
-            from ..server import Client, start_local_server
-            if self.address is None:
-                if self.process is None or not self.process.alive():
-                    self._stop_process()
-                    self.process = start_local_server(timeout=max(self.timeout, 10.0)).process
-                host, port = self.process.host, self.process.port
-            else:
-                host, port = self.address
+            from ..server import Client
+            host, port = self.address
             self.client = Client(host, port, timeout=self.timeout,
                                  compute_timeout=self.compute_timeout)
             self.client.init(self.robot)
@@ -181,6 +186,40 @@ class Precompute:
                        "trapezoid profile", str(exc))
             return False
         self.state = "up"
+        return True
+
+    @property
+    def process(self):
+        """The embedded server's :class:`~robolang.server.ServerProcess` (None if none).
+
+        Waits for a start in progress (:meth:`connect` starts it in the background).
+        """
+        start, self._start = self._start, None
+        if start is not None:
+            self._process, self._start_error = start.result()
+        return self._process
+
+    def _link_client(self) -> bool:
+        """Connect to the embedded server and INIT it, at the first motion that needs it.
+
+        Returns whether the link is up; on failure the link is down with a warning
+        (as a failed IPRETRAJ would give).
+        """
+        proc = self.process
+        try:
+            if proc is None:
+                raise self._start_error or ServerUnavailable("no compute server process")
+            from ..server import Client
+            self.client = Client(proc.host, proc.port, timeout=self.timeout,
+                                 compute_timeout=self.compute_timeout)
+            self.client.init(self.robot)
+        except (ServerUnavailable, ProtocolError) as exc:
+            self._drop()
+            self.state = "down"
+            what = "cannot reach the compute server" if proc is None else "compute server lost"
+            self._warn(f"{what}; this and later motions use the controller's trapezoid "
+                       "profile until the next IPRETRAJ", str(exc))
+            return False
         return True
 
     def disconnect(self) -> None:
@@ -198,7 +237,10 @@ class Precompute:
                 pass
 
     def _stop_process(self) -> None:
-        proc, self.process = self.process, None
+        start, self._start = self._start, None
+        if start is not None:       # never connected to: end it without waiting for it
+            start.cancel()
+        proc, self._process = self._process, None
         if proc is not None:
             try:
                 proc.stop(timeout=2.0)
@@ -235,7 +277,7 @@ class Precompute:
                            "discarded and computed again", str(exc))
             else:
                 return Answer(traj, "cache", "hit", time.perf_counter() - start)
-        if self.state == "up":
+        if self.state == "up" and (self.client is not None or self._link_client()):
             try:
                 traj = self.client.compute(request)
                 _validate(self.robot, traj, request, points)
@@ -289,6 +331,47 @@ class Precompute:
 
     def close(self) -> None:
         self.disconnect()
+
+
+class _BackgroundStart:
+    """:func:`robolang.server.start_local_server` in a thread, so that the embedded
+    server's start (about 0.3 s: its own imports) overlaps with the controller's work
+    until the first motion that is not a cache hit needs it."""
+
+    def __init__(self, timeout: float):
+        import threading
+        self._lock = threading.Lock()
+        self._cancelled = False
+        self._value = (None, None)
+        self._thread = threading.Thread(target=self._run, args=(timeout,), daemon=True,
+                                        name="robolang-server-start")
+        self._thread.start()
+
+    def _run(self, timeout: float) -> None:
+        try:
+            from ..server import start_local_server
+            proc = start_local_server(timeout=timeout).process
+        except ServerUnavailable as exc:
+            self._value = (None, exc)
+            return
+        with self._lock:
+            cancelled = self._cancelled
+            self._value = (proc, None)
+        if cancelled:
+            proc.stop(timeout=2.0)
+
+    def result(self):
+        """``(process, None)`` once the server listens, or ``(None, error)``."""
+        self._thread.join()
+        return self._value
+
+    def cancel(self) -> None:
+        """Stop the server as soon as it is up (or now, if it already is); do not wait."""
+        with self._lock:
+            self._cancelled = True
+            proc = self._value[0]
+        if proc is not None:
+            proc.stop(timeout=2.0)
 
 
 def validate_request(robot, request) -> None:

@@ -94,12 +94,67 @@ class ArgSigns:
             tok = nxt
 
 
+#: Lark options of the robolang grammar (LALR(1), basic lexer).
+_LARK_OPTIONS = dict(parser="lalr", lexer="basic", maybe_placeholders=True,
+                     propagate_positions=False)
+
+
 @functools.lru_cache(maxsize=1)
 def _lark() -> Lark:
     grammar = resources.files(__package__).joinpath("robolang.lark").read_text("utf-8")
-    # the transformer runs inside the LALR parser: no parse tree is built
-    return Lark(grammar, parser="lalr", lexer="basic", postlex=ArgSigns(),
-                maybe_placeholders=True, propagate_positions=False, transformer=_Build())
+    return build_lark(grammar, grammar_cache_dir())
+
+
+def grammar_cache_dir():
+    """Where the analysed grammar is kept between runs: ``<user cache dir>/grammar``."""
+    from pathlib import Path
+    try:
+        from platformdirs import user_cache_dir
+        return Path(user_cache_dir("robolang")) / "grammar"
+    except ImportError:  # pragma: no cover - platformdirs is a dependency
+        return Path.home() / ".cache" / "robolang" / "grammar"
+
+
+def build_lark(grammar: str, cache_dir=None) -> Lark:
+    """The LALR parser of ``grammar``, analysed once and then loaded from ``cache_dir``.
+
+    Building the LALR tables takes tens of milliseconds on every start; the analysed
+    parser is saved (``Lark.save``) to ``cache_dir/robolang-<sha256>.lark``, the digest
+    taken over the grammar text, the options and the lark and Python versions, so any
+    change of the grammar picks a new file (docs/performance.md, start-up). The file is
+    written atomically (:func:`robolang.atomic.atomic_write`); an unreadable one is
+    rebuilt; a cache directory that cannot be written is left alone. The transformer
+    (:class:`_Build`, run inside the LALR parser: no parse tree is built) and the
+    post-lexer are stored by reference to their classes, so code changes to them need
+    no new file.
+    """
+    if cache_dir is not None:
+        import hashlib
+        import sys
+        from pathlib import Path
+
+        import lark
+        key = "\0".join([grammar, repr(sorted(_LARK_OPTIONS.items())), lark.__version__,
+                         sys.version.split()[0]])
+        path = Path(cache_dir) / f"robolang-{hashlib.sha256(key.encode()).hexdigest()[:32]}.lark"
+        try:
+            with open(path, "rb") as fh:
+                parser = Lark.load(fh)
+            if isinstance(parser.options.transformer, _Build):
+                return parser
+        except FileNotFoundError:
+            pass
+        except Exception:  # a torn or foreign file: build again and replace it
+            pass
+    parser = Lark(grammar, postlex=ArgSigns(), transformer=_Build(), **_LARK_OPTIONS)
+    if cache_dir is not None:
+        from ..atomic import atomic_write
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(path, parser.save)
+        except OSError:
+            pass
+    return parser
 
 
 def _num(tok: Token) -> ast.Num:
