@@ -92,25 +92,41 @@ def _cache_dir(args):
     return default_cache_dir()
 
 
-def _load(path: str):
-    """``(text, name, program)`` of a program file, or the exit code after a message."""
+def _load(path: str, args=None):
+    """``(text, name, program, server_start)`` of a program file, or the exit code after a
+    message. ``server_start``: the embedded server, started before parsing when the
+    program has an IPRETRAJ and no ``--server`` is given (:func:`_prestart`)."""
     text = _read(path)
     if text is None:
         return EXIT_USAGE
+    start = _prestart(args, text)
     from .lang import parse
     try:
-        return text, os.path.basename(path), parse(text, path)
+        return text, os.path.basename(path), parse(text, path), start
     except RobolangError as exc:
+        if start is not None:
+            start.cancel()
         print(exc, file=sys.stderr)
         return EXIT_PROGRAM
 
 
+def _prestart(args, text: str):
+    """Begin starting the embedded compute server now, in the background, when the
+    program will ask for it (the word IPRETRAJ in its text) and no ``--server`` is given:
+    its start then overlaps with the imports, the parsing and the controller's set-up
+    (docs/performance.md, start-up). The first motion that is not a cache hit connects."""
+    if args is None or args.server is not None or "IPRETRAJ" not in text.upper():
+        return None
+    from .server.process import BackgroundStart
+    return BackgroundStart(10.0)
+
+
 def run_command(args) -> int:
     """``robolang run FILE``: run a program, print its output and the run report."""
-    loaded = _load(args.file)
+    loaded = _load(args.file, args)
     if isinstance(loaded, int):
         return loaded
-    text, name, program = loaded
+    text, name, program, start = loaded
 
     from .control import Controller
     from .lang import Interpreter
@@ -127,7 +143,7 @@ def run_command(args) -> int:
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
-                            name=name, program=text)
+                            name=name, program=text, server_start=start)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -168,16 +184,17 @@ def run_command(args) -> int:
 
 def check_command(args) -> int:
     """``robolang check FILE``: parse and check every reachable motion before any runs."""
-    loaded = _load(args.file)
+    loaded = _load(args.file, args)
     if isinstance(loaded, int):
         return loaded
-    text, name, program = loaded
+    text, name, program, start = loaded
 
     from .control import Controller
     from .lang import Interpreter
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
-                            output=lambda s: None, name=name, program=text)
+                            output=lambda s: None, name=name, program=text,
+                            server_start=start)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None

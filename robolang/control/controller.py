@@ -82,13 +82,17 @@ class Controller:
         Seconds for the server link (connect/INIT, one trajectory).
     name, program : str
         Program name and text for the recording.
+    server_start : robolang.server.process.BackgroundStart, optional
+        An embedded server already starting, for the first IPRETRAJ (see
+        :class:`~robolang.control.precompute.Precompute`).
     """
 
     def __init__(self, robot=None, *, server=None, cache_dir=None, torque_ff=True,
                  realtime=False, plant="masses", payload=DEFAULT_PAYLOAD, check_only=False,
                  observers=(), trace=None, output=None, should_stop=None, dt=0.001,
                  gains: Gains | None = None, substeps: int = 2, timeout: float = 5.0,
-                 compute_timeout: float = 10.0, name: str = "", program: str = ""):
+                 compute_timeout: float = 10.0, name: str = "", program: str = "",
+                 server_start=None):
         if robot is None:
             from ..robot import load
             robot = load("irb6")
@@ -115,7 +119,8 @@ class Controller:
                                  name=name, program=program)
         self.cache = TrajectoryCache(cache_dir, warn=self._warn)
         self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
-                                     compute_timeout=compute_timeout, warn=self._warn)
+                                     compute_timeout=compute_timeout, warn=self._warn,
+                                     server_start=server_start)
         #: Longest segment or motion (with its vias), s: half an hour at 1 kHz.
         self.max_time = max_motion_time(dt)
         #: Longest WAIT, s: one hour at 1 kHz.
@@ -331,7 +336,7 @@ class Controller:
         if self._closed:
             return
         self._closed = True
-        self.precompute.disconnect()
+        self.precompute.close()
         self.recorder.finish(self.recording())
 
     def __enter__(self):

@@ -124,10 +124,14 @@ class Precompute:
     warn : callable(text, detail)
         Receives warnings (link lost, fallback): a deterministic text and the
         underlying error's message (which may name addresses).
+    server_start : robolang.server.process.BackgroundStart, optional
+        An embedded server already starting (``robolang run`` begins one before it
+        parses the program); the first IPRETRAJ uses it, :meth:`close` ends it if unused.
     """
 
     def __init__(self, robot, *, server=None, cache: TrajectoryCache | None = None,
-                 timeout: float = 5.0, compute_timeout: float = 10.0, warn=None):
+                 timeout: float = 5.0, compute_timeout: float = 10.0, warn=None,
+                 server_start=None):
         self.robot = robot
         self.fingerprint = robot.fingerprint()
         self.address = None if server is None else parse_address(server)
@@ -139,6 +143,7 @@ class Precompute:
         self._process = None        # the embedded server process, once started
         self._start = None          # its start in progress (a _BackgroundStart)
         self._start_error = None    # why the last start failed
+        self._prestart = server_start   # a start begun before the program was parsed
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
         self.fallbacks = 0
         self.compute_s = 0.0
@@ -170,7 +175,8 @@ class Precompute:
             self._drop()
             if self._start is None and (self._process is None or not self._process.alive()):
                 self._stop_process()
-                self._start = _BackgroundStart(max(self.timeout, 10.0))
+                self._start = self._prestart or _background_start(max(self.timeout, 10.0))
+                self._prestart = None
             self.state = "up"
             return True
         try:
@@ -242,10 +248,7 @@ class Precompute:
             start.cancel()
         proc, self._process = self._process, None
         if proc is not None:
-            try:
-                proc.stop(timeout=2.0)
-            except Exception:  # pragma: no cover
-                pass
+            proc.retire()
 
     # ------------------------------------------------------------------ trajectories
     def trajectory(self, request, points: np.ndarray) -> Answer:
@@ -331,47 +334,14 @@ class Precompute:
 
     def close(self) -> None:
         self.disconnect()
+        start, self._prestart = self._prestart, None
+        if start is not None:
+            start.cancel()
 
 
-class _BackgroundStart:
-    """:func:`robolang.server.start_local_server` in a thread, so that the embedded
-    server's start (about 0.3 s: its own imports) overlaps with the controller's work
-    until the first motion that is not a cache hit needs it."""
-
-    def __init__(self, timeout: float):
-        import threading
-        self._lock = threading.Lock()
-        self._cancelled = False
-        self._value = (None, None)
-        self._thread = threading.Thread(target=self._run, args=(timeout,), daemon=True,
-                                        name="robolang-server-start")
-        self._thread.start()
-
-    def _run(self, timeout: float) -> None:
-        try:
-            from ..server import start_local_server
-            proc = start_local_server(timeout=timeout).process
-        except ServerUnavailable as exc:
-            self._value = (None, exc)
-            return
-        with self._lock:
-            cancelled = self._cancelled
-            self._value = (proc, None)
-        if cancelled:
-            proc.stop(timeout=2.0)
-
-    def result(self):
-        """``(process, None)`` once the server listens, or ``(None, error)``."""
-        self._thread.join()
-        return self._value
-
-    def cancel(self) -> None:
-        """Stop the server as soon as it is up (or now, if it already is); do not wait."""
-        with self._lock:
-            self._cancelled = True
-            proc = self._value[0]
-        if proc is not None:
-            proc.stop(timeout=2.0)
+def _background_start(timeout: float):
+    from ..server.process import BackgroundStart
+    return BackgroundStart(timeout)
 
 
 def validate_request(robot, request) -> None:

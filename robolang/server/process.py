@@ -81,6 +81,20 @@ class ServerProcess:
         _close_pipes(p)
         return p.returncode
 
+    def retire(self) -> None:
+        """End the child without waiting for it: close its stdin (it shuts down by itself,
+        in about 60 ms) and leave the waiting — SIGTERM, then SIGKILL, as :meth:`stop` —
+        to a daemon thread. The parent goes on at once; were it to exit first, the child
+        still sees end of file and ends."""
+        popen = self.popen
+        _live.discard(self)
+        try:
+            popen.stdin.close()
+        except (OSError, ValueError):
+            pass
+        threading.Thread(target=_reap, args=(popen,), daemon=True,
+                         name=f"robolang-server-{popen.pid}-reaper").start()
+
     def kill(self) -> None:
         """Kill the child at once (SIGKILL), as a crash would; for tests."""
         if self.popen.poll() is None:
@@ -177,6 +191,66 @@ def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
                                 f"{handle.stderr()[-2000:]}")
     _live.add(handle)
     return LocalServer(handle, handle.host, handle.port)
+
+
+def _reap(popen: subprocess.Popen, timeout: float = 2.0) -> None:
+    for step in (popen.terminate, popen.kill):
+        try:
+            popen.wait(timeout)
+            break
+        except subprocess.TimeoutExpired:
+            step()
+    else:
+        try:
+            popen.wait(timeout)
+        except subprocess.TimeoutExpired:  # pragma: no cover
+            return
+    _close_pipes(popen)
+
+
+class BackgroundStart:
+    """:func:`start_local_server` in a thread, so that the start of an embedded server
+    (about 0.3 s: the child's own imports) overlaps with the parent's work until the
+    first motion that is not a cache hit needs it (docs/performance.md, start-up).
+
+    Parameters
+    ----------
+    timeout : float
+        Seconds the child has to report its port.
+    """
+
+    def __init__(self, timeout: float):
+        self._lock = threading.Lock()
+        self._cancelled = False
+        self._value = (None, None)
+        self._thread = threading.Thread(target=self._run, args=(timeout,), daemon=True,
+                                        name="robolang-server-start")
+        self._thread.start()
+
+    def _run(self, timeout: float) -> None:
+        try:
+            proc = start_local_server(timeout=timeout).process
+        except ServerUnavailable as exc:
+            self._value = (None, exc)
+            return
+        with self._lock:
+            cancelled = self._cancelled
+            self._value = (proc, None)
+        if cancelled:
+            proc.retire()
+
+    def result(self):
+        """``(process, None)`` once the server listens, or ``(None, error)``."""
+        self._thread.join()
+        return self._value
+
+    def cancel(self) -> None:
+        """End the server as soon as it is up (now, if it already is); do not wait for it."""
+        with self._lock:
+            self._cancelled = True
+            proc = self._value[0]
+        if proc is not None:
+            proc.retire()
 
 
 def _drain_stdout(stream, lines: queue.Queue):
