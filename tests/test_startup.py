@@ -1,0 +1,153 @@
+"""Start-up behaviour of the `robolang` command: lazy sub-commands, --version, `cache`
+alone, a closed pipe, a broken sub-command, the grammar cache, the embedded server's
+background start (docs/performance.md, start-up). No timings: behaviour only."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import robolang
+from robolang.lang import parser as P
+
+ROOT = Path(__file__).resolve().parent.parent
+HEAVY = ("numpy", "pinocchio", "lark", "asyncio", "prompt_toolkit", "viser",
+         "robolang.control", "robolang.lang", "robolang.server.server", "robolang.repl",
+         "robolang.viewer", "robolang.motion", "robolang.robot")
+
+
+def python(code, *, env=None, timeout=120):
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=timeout, env=env)
+
+
+def robolang_cmd(*args, timeout=300, **kw):
+    return subprocess.run([sys.executable, "-m", "robolang", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout, **kw)
+
+
+@pytest.mark.parametrize("argv", [["run", "programs/thesis.rob"],
+                                  ["check", "programs/thesis.rob", "--no-cache"],
+                                  ["cache", "info"], []])
+def test_parsing_the_arguments_imports_no_heavy_module(argv):
+    """Building the parser and parsing a command line loads none of the engine."""
+    code = ("import sys\nfrom robolang import cli\n"
+            f"argv = {argv!r}\n"
+            "cli.build_parser(cli._command_of(argv)).parse_args(argv)\n"
+            f"heavy = {HEAVY!r}\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in heavy "
+            "or any(m == h or m.startswith(h + '.') for h in heavy)))\n")
+    p = python(code)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[]"
+
+
+def test_spawning_the_embedded_server_imports_no_numpy():
+    p = python("import sys\nimport robolang.server.process\n"
+               "print('numpy' in sys.modules, 'asyncio' in sys.modules)")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["False", "False"]
+
+
+def test_version():
+    p = robolang_cmd("--version")
+    assert p.returncode == 0
+    assert p.stdout.strip() == f"robolang {robolang.__version__}"
+
+
+def test_help_lists_every_sub_command():
+    p = robolang_cmd("--help")
+    assert p.returncode == 0
+    listed = [line.split()[0] for line in p.stdout.splitlines()
+              if line.startswith("    ") and line.split()]
+    assert sorted(listed) == sorted(["run", "check", "repl", "serve", "view", "cache",
+                                     "target"])
+
+
+def test_cache_alone_is_cache_info(tmp_path):
+    alone = robolang_cmd("cache", "--cache-dir", str(tmp_path))
+    info = robolang_cmd("cache", "info", "--cache-dir", str(tmp_path))
+    assert alone.returncode == info.returncode == 0
+    assert alone.stdout == info.stdout == f"{tmp_path}: 0 trajectories, 0.0 MB\n"
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """`robolang run … --trace | head -1`: no BrokenPipeError, no 'internal error'."""
+    p = subprocess.run(f"'{sys.executable}' -m robolang run programs/circle.rob --trace "
+                       f"--cache-dir '{tmp_path}' | head -1", shell=True, cwd=ROOT,
+                       capture_output=True, text=True, timeout=300)
+    assert p.stdout == "10 stmt IPRETRAJ\n"
+    assert p.stderr == ""
+
+
+def test_a_sub_command_that_cannot_be_imported_says_so():
+    """A broken module is an error naming the command, not a command that vanished."""
+    code = ("import sys\nsys.modules['robolang.viewer.cli'] = None\n"
+            "from robolang.cli import main\nsys.exit(main(%r))")
+    broken = python(code % (["view", "x.npz"],))
+    assert broken.returncode == 1
+    assert "the 'view' command cannot be loaded" in broken.stderr
+    assert "Traceback" not in broken.stderr
+    listing = python(code % (["--help"],))
+    assert listing.returncode == 0 and "    view " in listing.stdout
+
+
+# ------------------------------------------------------------------- the grammar cache
+GRAMMAR = (Path(P.__file__).parent / "robolang.lark").read_text("utf-8")
+
+
+def test_grammar_cache_is_written_once_and_gives_the_same_parser(tmp_path):
+    fresh = P.build_lark(GRAMMAR, None)
+    first = P.build_lark(GRAMMAR, tmp_path)
+    files = list(tmp_path.iterdir())
+    assert len(files) == 1 and files[0].suffix == ".lark"
+    stamp = files[0].stat().st_mtime_ns
+    loaded = P.build_lark(GRAMMAR, tmp_path)
+    assert [f.stat().st_mtime_ns for f in tmp_path.iterdir()] == [stamp]  # read, not rewritten
+    text = "JPOS 800 -5 1000 5.97 -78.21 2.0"
+    assert repr(loaded.parse(text)) == repr(fresh.parse(text)) == repr(first.parse(text))
+
+
+def test_grammar_change_picks_a_new_cache_file(tmp_path):
+    P.build_lark(GRAMMAR, tmp_path)
+    # the same grammar with another spelling of STOP: a different file, the new rule works
+    assert 'STOP: "STOP"i' in GRAMMAR
+    changed = GRAMMAR.replace('STOP: "STOP"i', 'STOP: "STOP"i | "@"', 1)
+    parser = P.build_lark(changed, tmp_path)
+    assert len(list(tmp_path.iterdir())) == 2
+    assert "stop" in repr(parser.parse("@")).lower()
+    with pytest.raises(Exception):
+        P.build_lark(GRAMMAR, tmp_path).parse("@")
+
+
+def test_a_torn_grammar_cache_file_is_rebuilt(tmp_path):
+    P.build_lark(GRAMMAR, tmp_path)
+    (path,) = tmp_path.iterdir()
+    path.write_bytes(path.read_bytes()[:100])
+    parser = P.build_lark(GRAMMAR, tmp_path)
+    assert repr(parser.parse("STOP")) == repr(P.build_lark(GRAMMAR, None).parse("STOP"))
+    assert path.stat().st_size > 100
+
+
+# ------------------------------------------------------------- the embedded server start
+def test_a_program_of_cache_hits_never_connects_to_the_server(tmp_path, robot):
+    from robolang.control import Controller
+
+    T = (794.20, 4.76, 718.94, 5.97, -78.21)
+    with Controller(robot, cache_dir=tmp_path) as c:
+        c.ipretraj()
+        c.jpos(T, 3.0)
+        assert c.precompute.client is not None        # computed: connected
+    with Controller(robot, cache_dir=tmp_path) as c:
+        c.ipretraj()
+        c.jpos(T, 3.0)
+        assert c.report()["program"]["cache_hits"] == 1
+        assert c.precompute.client is None            # every motion a hit: no link made
+
+
+@pytest.fixture(scope="module")
+def robot():
+    from robolang.robot import load
+    return load("irb6")
