@@ -143,7 +143,8 @@ def run_command(args) -> int:
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
-                            name=name, program=text, server_start=start)
+                            name=name, program=text, server_start=start,
+                            prefetch=args.realtime or args.view)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -162,6 +163,7 @@ def run_command(args) -> int:
             print(f"error: {exc}", file=out)
         status = EXIT_PROGRAM
     except KeyboardInterrupt:
+        controller.halt()               # a motion moving in the background stops too
         print("\nBREAK", file=sys.stderr)
         status = EXIT_PROGRAM
     finally:
@@ -289,6 +291,9 @@ def format_report(report: dict, *, name: str = "", timing: bool = True) -> str:
     lines.append(f"peak torque (N·m)         {_joint_list(p['peak_torque_Nm'], t_nd)}")
     if any(p.get("saturated_samples", [])):
         lines.append(f"saturated samples         {_joint_list(p['saturated_samples'], 0)}")
+    if timing and p.get("generator_wait_s") is not None:
+        lines.append(f"robot waited {p['generator_wait_s']:.3f} s for the generator "
+                     f"(motions computed while the previous one moved)")
     if timing:
         rt = p.get("realtime_factor")
         lines.append(f"compute {p['compute_time_s']:.3f} s, servo simulation "

@@ -15,6 +15,7 @@ docs/control.md states the semantics (pending vias, IPRETRAJ/QPRETRAJ, fallback,
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
@@ -85,6 +86,10 @@ class Controller:
     server_start : robolang.server.process.BackgroundStart, optional
         An embedded server already starting, for the first IPRETRAJ (see
         :class:`~robolang.control.precompute.Precompute`).
+    prefetch : bool
+        With ``realtime``: a motion moves in a worker thread and the call returns, so the
+        interpreter reaches the next motion statement and its trajectory is computed while
+        the robot moves (docs/control.md, prefetch). Every other call waits for the robot.
     """
 
     def __init__(self, robot=None, *, server=None, cache_dir=None, torque_ff=True,
@@ -92,7 +97,7 @@ class Controller:
                  observers=(), trace=None, output=None, should_stop=None, dt=0.001,
                  gains: Gains | None = None, substeps: int = 2, timeout: float = 5.0,
                  compute_timeout: float = 10.0, name: str = "", program: str = "",
-                 server_start=None):
+                 server_start=None, prefetch: bool = False):
         if robot is None:
             from ..robot import load
             robot = load("irb6")
@@ -139,10 +144,15 @@ class Controller:
         self._servo_wall = 0.0
         self._servo_cpu = 0.0
         self._closed = False
+        self.prefetch = bool(prefetch) and self.realtime and not self.check_only
+        self._mover = None                  # the motion moving in the background (prefetch)
+        self._idle_since = None             # wall time the last motion ended (prefetch)
+        self._generator_wait = 0.0          # wall time the robot stood waiting for motions
 
     # ================================================================== language API
     def ipretraj(self) -> None:
         """Start (or reach) the compute server and initialise its generator (IPRETRAJ)."""
+        self._sync()
         up = self.precompute.connect()
         self._noticed_trapezoid = False
         text = "generator ready" if up else "generator unavailable, fallback profiles"
@@ -154,6 +164,7 @@ class Controller:
 
         Pending via points are dropped with a warning (there is no JPOS/CPOS to pass them).
         """
+        self._sync()
         if self._pending:
             k = len(self._pending)
             self._pending = []
@@ -253,6 +264,7 @@ class Controller:
 
     def grip(self, closed: bool) -> None:
         """Close (True) or open (False) the gripper."""
+        self._sync()
         self._grip = 1.0 if closed else 0.0
         word = "closed" if closed else "open"
         self._event("grip", f"gripper {word}")
@@ -260,6 +272,7 @@ class Controller:
 
     def wait(self, t) -> None:
         """Hold the current position for ``t`` seconds (the servos keep running)."""
+        self._sync()
         try:
             t = float(t)
         except (TypeError, ValueError):
@@ -279,6 +292,7 @@ class Controller:
 
     def here(self) -> tuple:
         """The robot's actual position ``(x, y, z, t4, t5)`` in mm and ABB degrees."""
+        self._sync()
         from ..robot.irb6 import dh_to_abb
         q = self._x[: self.robot.n]
         T = self.robot.fkine(q)
@@ -288,6 +302,7 @@ class Controller:
 
     def status(self) -> dict:
         """Pose (ABB and DH degrees), tool position (mm), gripper, link, cache, simulated time."""
+        self._sync()
         from ..robot.irb6 import dh_to_abb
         q = self._x[: self.robot.n]
         return {"q_abb_deg": [round(float(v), 4) for v in np.degrees(dh_to_abb(q))],
@@ -306,6 +321,7 @@ class Controller:
 
     def report(self) -> dict:
         """The run report: every motion and the program totals (JSON-able)."""
+        self._sync()
         if self._stats:
             cols = list(zip(*self._stats))
             total = stretch_stats(self.robot.n, *(np.concatenate(c) for c in cols))
@@ -320,6 +336,7 @@ class Controller:
             "realtime_factor": round(sim / self._servo_wall, 1) if self._servo_wall > 0 else None,
             "cache_hits": self.cache.hits, "cache_misses": self.cache.misses,
             "compute_time_s": round(self.precompute.compute_s, 4),
+            "generator_wait_s": (round(self._generator_wait, 4) if self.prefetch else None),
             "fallbacks": sum(1 for m in self._motions if m["source"] == "fallback"),
             "trapezoid_motions": sum(1 for m in self._motions if m["source"] == "trapezoid"),
             "torque_ff": self.torque_ff, "plant": self.plant_name, "dt": self.dt,
@@ -329,6 +346,7 @@ class Controller:
 
     def recording(self) -> Recording:
         """The recording of everything run so far (with the report)."""
+        self._sync()
         return self.recorder.recording(self.report())
 
     def close(self) -> None:
@@ -336,8 +354,21 @@ class Controller:
         if self._closed:
             return
         self._closed = True
-        self.precompute.close()
+        try:
+            self._sync()                # a motion still moving (prefetch) ends first
+        except RobolangError:           # it was stopped (halt): recorded already
+            pass
+        finally:
+            self.precompute.close()
         self.recorder.finish(self.recording())
+
+    def halt(self) -> None:
+        """Stop the motion moving in the background (prefetch) now, as a stop request
+        would: the robot holds its position (for Ctrl-C; without prefetch a no-op)."""
+        try:
+            self._sync(stop=True)
+        except RobolangError:           # the Interrupted of the stopped motion
+            pass
 
     def __enter__(self):
         return self
@@ -348,6 +379,7 @@ class Controller:
     # ----------------------------------------------------------------- extras for lang/cli
     def notice(self, text: str) -> None:
         """A notice from the interpreter: recorded as an event and passed to ``output``."""
+        self._sync()
         self._event("notice", text)
         if self._output is not None:
             self._output(f"note: {text}")
@@ -448,12 +480,16 @@ class Controller:
             self._noticed_trapezoid = True
             self._notice("no IPRETRAJ yet: the controller moves with its own trapezoid "
                          "profile, point to point in joint space")
+        asked = time.monotonic()
         try:
             ans = self.precompute.trajectory(request, points)
         except RobolangError as exc:
+            self._sync()
             self._event("error", f"{op} refused: {exc}")
             self._tr(f"{op} refused: {exc}")
             raise
+        ready = time.monotonic()
+        self._sync()                        # the previous motion has ended (prefetch)
         for note in ans.notes:
             self._warn(f"{op}: {note}")
         traj = ans.traj
@@ -483,10 +519,29 @@ class Controller:
             info["checked_only"] = True
             self._motions.append(info)
             return
+        if not self.prefetch:
+            self._tr(self._move(op, traj, info))
+            return
+        # prefetch: the robot waited from when it stood idle (or the motion was asked for,
+        # if later) until the trajectory was ready; then the motion moves in the background
+        idle = asked if self._idle_since is None else max(asked, self._idle_since)
+        waited = max(0.0, ready - idle)
+        self._generator_wait += waited
+        info["generator_wait_s"] = round(waited, 4)
+        self._tr(f"  prefetched: the robot waited {waited:.3f} s for the generator"
+                 if waited > 0.0005 else "  prefetched: the robot did not wait")
+        self._q_end = traj.q[-1].copy()     # the next motion starts where this one ends
+        self._mover = _Mover(self, op, traj, info)
+
+    def _move(self, op, traj, info) -> str:
+        """Stream ``traj`` to the servos, record its statistics; the trace line of the end.
+
+        Raises :class:`~robolang.errors.Interrupted` after a stop request.
+        """
         m = len(traj) - 1
         q_ref, qd_ref = traj.q[:m], traj.qd[:m]
         tau_ff = traj.tau[:m] if self.torque_ff else np.zeros_like(q_ref)
-        run = self._stream(q_ref, qd_ref, tau_ff, poll=True)
+        run = self._stream(q_ref, qd_ref, tau_ff, poll=True, line=info["line"])
         done = len(run.q)
         p_ref = None if traj.T is None else traj.T[:done, :3, 3]
         e = q_ref[:done] - run.q
@@ -501,8 +556,30 @@ class Controller:
         self._motions.append(info)
         # the pose reached, to 0.1 mm / 0.1°: coarser than the servo's friction dead band
         # (about ±0.03° on the wrist roll), so the trace is the same on every machine
-        self._tr(f"  reached {_fmt_target(self._target_of(self._x[:self.robot.n]), 1)}; "
-                 f"max tool error {round(info['max_tool_error_mm'], 1) + 0.0:.1f} mm")
+        return (f"  reached {_fmt_target(self._target_of(self._x[:self.robot.n]), 1)}; "
+                f"max tool error {round(info['max_tool_error_mm'], 1) + 0.0:.1f} mm")
+
+    def _sync(self, *, stop: bool = False) -> None:
+        """Wait for the motion moving in the background (prefetch) to end; give its trace
+        line and raise its error (a stop request's Interrupted) here, in the caller's
+        thread. ``stop=True`` stops it first (the robot holds where it is)."""
+        mover, self._mover = self._mover, None
+        if mover is None:
+            return
+        if stop:
+            mover.stop()
+        try:
+            line = mover.result()
+        except KeyboardInterrupt:           # Ctrl-C while waiting: stop the robot, then go on
+            mover.stop()
+            try:
+                mover.result()
+            except RobolangError:
+                pass
+            raise
+        finally:
+            self._idle_since = time.monotonic()
+        self._tr(line)
 
     def _target_of(self, q) -> tuple:
         from ..robot.irb6 import dh_to_abb
@@ -510,11 +587,13 @@ class Controller:
         a = np.degrees(dh_to_abb(q))
         return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
 
-    def _stream(self, q_ref, qd_ref, tau_ff, *, poll: bool):
-        """Stream setpoints to the servos (chunks in realtime mode) and record them."""
+    def _stream(self, q_ref, qd_ref, tau_ff, *, poll: bool, line: int | None = None):
+        """Stream setpoints to the servos (chunks in realtime mode) and record them
+        (at program line ``line``, default the current one)."""
         from .servo import ServoRun
         m = len(q_ref)
-        stop = self.should_stop if poll else None
+        line = self.line if line is None else line
+        stop = self._stop_poll() if poll else None
         chunk = REALTIME_CHUNK if self.realtime else max(m, 1)
         qs, taus, sats = [], [], []
         stopped = None
@@ -528,7 +607,7 @@ class Controller:
             k = len(run.q)
             t = (self._step + np.arange(k)) * self.dt
             self.recorder.samples(t, q_ref[s:s + k], run.q, run.tau, tau_ff[s:s + k],
-                                  np.full(k, self._grip), np.full(k, self.line, dtype=np.int64))
+                                  np.full(k, self._grip), np.full(k, line, dtype=np.int64))
             self._step += k
             qs.append(run.q), taus.append(run.tau), sats.append(run.saturated)
             if run.stopped is not None:
@@ -542,6 +621,15 @@ class Controller:
         cat = (lambda a: np.concatenate(a) if a else np.zeros((0, n)))
         return ServoRun(cat(qs), cat(taus), np.concatenate(sats) if sats else
                         np.zeros((0, n), bool), stopped)
+
+    def _stop_poll(self):
+        """The stop request the servo polls: ``should_stop`` or a close while moving."""
+        mover, asked = self._mover, self.should_stop
+        if mover is None or threading.current_thread() is not mover.thread:
+            return asked
+        if asked is None:
+            return mover.stopping.is_set
+        return lambda: mover.stopping.is_set() or asked()
 
     def _hold(self, m: int, *, poll: bool):
         """Hold the reference at rest for ``m`` samples (feedforward of the static torque)."""
@@ -591,3 +679,33 @@ class Controller:
         self._tr(f"note: {text}")
         if self._output is not None:
             self._output(f"note: {text}")
+
+
+class _Mover:
+    """One motion moving in a worker thread (:meth:`Controller._move`), for prefetch."""
+
+    def __init__(self, controller: Controller, op: str, traj, info: dict):
+        self.stopping = threading.Event()
+        self._value = None
+        self._error = None
+        self.thread = threading.Thread(target=self._run, args=(controller, op, traj, info),
+                                       daemon=True, name=f"robolang-motion-{info['index']}")
+        controller._mover = self            # set before it runs: its stop poll looks for it
+        self.thread.start()
+
+    def _run(self, controller, op, traj, info) -> None:
+        try:
+            self._value = controller._move(op, traj, info)
+        except BaseException as exc:        # handed to the controller's thread at _sync
+            self._error = exc
+
+    def stop(self) -> None:
+        self.stopping.set()
+
+    def result(self) -> str:
+        """The motion's trace line once it has ended; its error raised here."""
+        while self.thread.is_alive():
+            self.thread.join(0.05)          # in steps: Ctrl-C reaches the waiting thread
+        if self._error is not None:
+            raise self._error
+        return self._value

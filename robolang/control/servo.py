@@ -25,6 +25,11 @@ import pinocchio as pin
 
 from ..errors import InputError
 
+try:  # the clip ufunc itself: min(max(u, lo), hi) in one call, without np.clip's wrapper
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - numpy 1.x
+    from numpy.core.umath import clip as _clip
+
 #: Closed-loop natural frequencies (Hz) of the default tuning: arm joints, wrist joints.
 DEFAULT_BANDWIDTH_HZ = (15.0, 15.0, 15.0, 20.0, 20.0)
 DEFAULT_DAMPING = 1.0
@@ -160,41 +165,40 @@ class ServoLoop:
         K, lo, hi = self.K, self.lo, self.hi
         plant = self.plant
         model, data, aba = plant.model, plant.data, pin.aba
-        sub = plant.substeps
+        sub = range(plant.substeps)
         h = np.full(n, plant.h)                 # array × array beats array × float
         ieps = np.full(n, plant.inv_eps)
         visc, cmean = plant.viscous, plant.coulomb_mean
         skew = None if plant.symmetric else plant.coulomb_skew
-        tanh, mx, mn, dot = np.tanh, np.maximum, np.minimum, np.dot
+        tanh, clip, dot, copyto = np.tanh, _clip, np.dot, np.copyto
         mul, add, subtract, absolute = np.multiply, np.add, np.subtract, np.abs
         q, qd = x[:n], x[n:]
         kx, th, f, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         stopped = None
-        # the per-sample loop: preallocated buffers, no temporaries (see docs/control.md)
-        for k in range(m):
+        # the per-sample loop: preallocated buffers, no temporaries, out= given positionally
+        # (cheaper than as a keyword), rows taken by iteration (docs/control.md)
+        for k, ck, u, qk in zip(range(m), c, T, Q):
             if should_stop is not None and should_stop():
                 stopped = k
                 break
-            u = T[k]                            # u = c_k − [Kp Kd]·x, saturated
-            dot(K, x, out=kx)
-            subtract(c[k], kx, out=u)
-            mx(u, lo, out=u)
-            mn(u, hi, out=u)
-            Q[k] = q
-            mul(qd, ieps, out=th)               # friction, held over the period
-            tanh(th, out=th)
-            mul(visc, qd, out=f)
-            mul(cmean, th, out=tmp)
-            add(f, tmp, out=f)
+            dot(K, x, kx)                       # u = c_k − [Kp Kd]·x, saturated
+            subtract(ck, kx, u)
+            clip(u, lo, hi, u)
+            copyto(qk, q)
+            mul(qd, ieps, th)                   # friction, held over the period
+            tanh(th, th)
+            mul(visc, qd, f)
+            mul(cmean, th, tmp)
+            add(f, tmp, f)
             if skew is not None:
-                add(f, skew * absolute(th), out=f)
-            subtract(u, f, out=f)
-            for _ in range(sub):                # semi-implicit Euler substeps
+                add(f, skew * absolute(th), f)
+            subtract(u, f, f)
+            for _ in sub:                       # semi-implicit Euler substeps
                 a = aba(model, data, q, qd, f)
-                mul(a, h, out=tmp)
-                add(qd, tmp, out=qd)
-                mul(qd, h, out=tmp)
-                add(q, tmp, out=q)
+                mul(a, h, tmp)
+                add(qd, tmp, qd)
+                mul(qd, h, tmp)
+                add(q, tmp, q)
         if stopped is not None:
             Q, T = Q[:stopped], T[:stopped]
         sat = np.abs(T) >= self.hi * (1.0 - 1e-12)
