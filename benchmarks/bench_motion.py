@@ -1,7 +1,8 @@
 """Trajectory engine vs roboticstoolbox-python, same motions, same robot, same run.
 
-    python benchmarks/bench_motion.py            # the issue-3 cases and the 1k/10k/100k table
+    python benchmarks/bench_motion.py            # the headline cases and the 1k/10k/100k table
     python benchmarks/bench_motion.py --quick    # 1k and 10k only
+    python benchmarks/bench_motion.py --million  # and 1M samples (ours only: linearity)
 
 Robot: robolang's IRB-6 (load("irb6")) and a roboticstoolbox ``DHRobot`` built from the
 same 20-column table (DH, masses, centres, inertias, Jm, G, B, Tc) and the same tool.
@@ -10,8 +11,12 @@ same 20-column table (DH, masses, centres, inertias, Jm, G, B, Tc) and the same 
   (rne with armature and friction, and fkine). Toolbox: ``mstraj`` + ``rne``.
 * CPOS-like: one straight line in the arm's vertical plane, 4 s. Ours: ``cartesian_via`` (Paul's drive transform, the
   IRB-6's batched closed-form IK at every sample, differences) + ``with_dynamics``.
-  Toolbox: ``ctraj`` + ``ikine_LM`` (its C++ Levenberg–Marquardt, one call per pose,
-  warm-started from the previous solution) + ``rne``.
+  Toolbox: ``ctraj`` + ``ETS.ik_LM`` (its fastest documented IK: the compiled C++
+  Levenberg–Marquardt of the robot's ETS, one call per pose, warm-started from the
+  previous solution) + ``np.gradient`` + ``rne``. (``ikine_LM`` is the Python solver,
+  about 50 times slower: not the peer's fastest path, not used.)
+
+Minor page faults per call (``resource.getrusage``) are printed for ours.
 
 Sample counts are set by dt on the same motion (N = duration/dt). Timing: best of a few
 repeats with ``time.perf_counter``; printed, never asserted.
@@ -63,7 +68,7 @@ def jpos_case(robot):
 def cpos_case(robot):
     T0 = robot.target_to_pose(np.array([0.90, 0.0, 1.10]), np.radians(5.0), np.radians(-78.0))
     # same orientation, in the plane y = 0: every pose on ctraj's path is exactly reachable by
-    # the 5-axis arm, so the Toolbox's 6-D ikine_LM converges
+    # the 5-axis arm, so the Toolbox's 6-D ik_LM converges
     T1 = robot.target_to_pose(np.array([0.70, 0.0, 0.80]), np.radians(5.0), np.radians(-78.0))
     return T0, T1, 4.0
 
@@ -84,15 +89,19 @@ def ours_cpos(robot, T0, T1, T, dt):
                                               dt=dt))
 
 
-def tb_cpos(tb, T0, T1, T, dt, q0):
+def tb_cpos(tb, T0, T1, T, dt, q0, ets=None):
     import roboticstoolbox as rtb
     from spatialmath import SE3
+    ets = tb.ets() if ets is None else ets
     n = int(round(T / dt)) + 1
     path = rtb.ctraj(SE3(T0, check=False), SE3(T1, check=False), n)
     q = np.empty((n, tb.n))
     prev = q0
-    for i, Ti in enumerate(path):
-        sol = tb.ikine_LM(Ti, q0=prev)
+    ik = ets.ik_LM
+    for i, Ti in enumerate(path.A):
+        sol = ik(Ti, q0=prev)
+        if not sol.success:
+            raise RuntimeError(f"ETS.ik_LM failed at pose {i}")
         q[i] = prev = sol.q
     qd = np.gradient(q, dt, axis=0)
     qdd = np.gradient(qd, dt, axis=0)
@@ -130,13 +139,29 @@ def overshoot(robot):
             mst.qd.max() / line_mst, mst.t[-1], np.abs(mst.q[-1] - q1).max())
 
 
+def faults_per_call(fn, calls=3):
+    """Minor page faults per call of ``fn`` after one warm-up call (``resource.getrusage``)."""
+    import resource
+    fn()
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(calls):
+        fn()
+    return (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / calls
+
+
 def main():
+    import os
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="1k and 10k samples only")
+    ap.add_argument("--million", action="store_true",
+                    help="also 1,000,000 samples (ours only: linearity)")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
+          f"({os.cpu_count()} CPUs)")
     robot = load("irb6")
     tb = toolbox_robot(robot)
+    ets = tb.ets()
     pts, times = jpos_case(robot)
     T0, T1, Tc = cpos_case(robot)
     q0 = robot.ikine(T0)
@@ -147,41 +172,48 @@ def main():
     print(f"rne agreement ours vs Toolbox on 50 random states: max |dtau| = {d_rne:.2e} N·m")
 
     print("\nJPOS-like: 4 segments, 10 s; CPOS-like: 1 line, 4 s. Times in ms (best of "
-          f"{args.repeats}); Toolbox CPOS with one ikine_LM call per pose.")
+          f"{args.repeats}); Toolbox CPOS with one ETS.ik_LM (C++) call per pose.")
     print(f"{'samples':>8} | {'ours JPOS':>10} {'mstraj+rne':>11} {'ratio':>6} | "
-          f"{'ours CPOS':>10} {'ctraj+ikLM+rne':>15} {'ratio':>6}")
+          f"{'ours CPOS':>10} {'ctraj+ik_LM+rne':>15} {'ratio':>6} | faults/call J C")
     sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
+    if args.million:
+        sizes.append(1_000_000)
     rows = []
     for N in sizes:
         dtj = 10.0 / N
         dtc = Tc / N
-        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), args.repeats)
-        tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, dtj), 1 if N > 10_000 else args.repeats)
-        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), args.repeats)
-        if N <= 10_000:
-            tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0), 1)
-            cpos = f"{tbc * 1e3:15.1f} {tbc / tc:6.0f}"
+        big = N > 100_000
+        rep = 1 if big else args.repeats
+        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), rep)
+        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep)
+        fj = faults_per_call(lambda: ours_jpos(robot, pts, times, dtj), 1 if big else 3)
+        fc = faults_per_call(lambda: ours_cpos(robot, T0, T1, Tc, dtc), 1 if big else 3)
+        if big:
+            tbj = tbc = None
+            peer = f"{'(not run)':>11} {'':>6} | {tc * 1e3:10.2f} {'(not run)':>15} {'':>6}"
         else:
-            tbc = None
-            cpos = f"{'(not run)':>15} {'':>6}"
+            tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, dtj), 1 if N > 10_000 else rep)
+            tbc, _ = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0, ets), 1)
+            peer = (f"{tbj * 1e3:11.1f} {tbj / tj:6.1f} | {tc * 1e3:10.2f} {tbc * 1e3:15.1f} "
+                    f"{tbc / tc:6.1f}")
         rows.append((N, tj, tbj, tc, tbc))
-        print(f"{N:8d} | {tj * 1e3:10.2f} {tbj * 1e3:11.1f} {tbj / tj:6.1f} | "
-              f"{tc * 1e3:10.2f} {cpos}")
+        print(f"{N:8d} | {tj * 1e3:10.2f} {peer} | {fj:8.0f} {fc:.0f}")
     for N, tj, tbj, tc, tbc in rows:
-        print(f"per sample at {N:>6}: ours JPOS {tj / N * 1e6:.2f} us, mstraj+rne "
-              f"{tbj / N * 1e6:.2f} us; ours CPOS {tc / N * 1e6:.2f} us"
-              + (f", Toolbox CPOS {tbc / N * 1e6:.0f} us" if tbc else ""))
+        print(f"per sample at {N:>7}: ours JPOS {tj / N * 1e6:.2f} us"
+              + (f", mstraj+rne {tbj / N * 1e6:.2f} us" if tbj else "")
+              + f"; ours CPOS {tc / N * 1e6:.2f} us"
+              + (f", Toolbox CPOS {tbc / N * 1e6:.1f} us" if tbc else ""))
 
-    # the two issue-3 headline cases at 1 kHz
+    # the two headline cases at 1 kHz
     tj, _ = best_of(lambda: ours_jpos(robot, pts, times, 0.001), args.repeats)
     tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, 0.001), args.repeats)
     tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, 0.001), args.repeats)
-    tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0), 1)
+    tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0, ets), args.repeats)
     print(f"\nJPOS-like 10 s at 1 kHz with torques: ours {tj * 1e3:.1f} ms, mstraj+rne "
           f"{tbj * 1e3:.1f} ms -> {tbj / tj:.1f}x (goal >= 10x)")
     breakdown(robot, tb, pts, times, args.repeats)
     print(f"CPOS-like 4 s at 1 kHz with IK and torques: ours {tc * 1e3:.1f} ms, "
-          f"ctraj+ikine_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x (goal >= 100x)")
+          f"ctraj+ETS.ik_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x (goal >= 40x)")
     dev = np.abs(tb.fkine(qtb[-1]).A[:3, 3] - T1[:3, 3]).max()
     print(f"  (Toolbox IK end-point error {dev * 1e3:.2e} mm; ours "
           f"{np.abs(tr.T[-1][:3, 3] - T1[:3, 3]).max() * 1e3:.2e} mm)")
@@ -190,6 +222,7 @@ def main():
     print(f"\nOne rest-to-rest segment of 2 s, blends 0.4 s long: peak speed / line speed: "
           f"ours {r_ours:.4f} (duration {T_ours:.3f} s), mstraj {r_mst:.4f} "
           f"(duration {T_mst:.3f} s, end error {end_err:.1e})")
+    print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -151,3 +151,24 @@ def test_a_program_of_cache_hits_never_connects_to_the_server(tmp_path, robot):
 def robot():
     from robolang.robot import load
     return load("irb6")
+
+
+# ------------------------------------------------------------------- page faults
+def test_repeated_with_dynamics_calls_fault_no_pages_afresh():
+    """After one call, 10,000-sample with_dynamics calls reuse freed memory: next to no
+    minor page faults (about 1,350 per call before robolang.robot.memory)."""
+    code = ("import resource, numpy as np\n"
+            "from robolang.robot import load\n"
+            "from robolang.motion import joint_via, with_dynamics\n"
+            "r = load('irb6')\n"
+            "tr = joint_via(np.array([r.home(), r.home() + 0.5, r.home()]), [5.0, 5.0])\n"
+            "with_dynamics(r, tr)\n"
+            "f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+            "for _ in range(5):\n"
+            "    with_dynamics(r, tr)\n"
+            "print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0) / 5)\n")
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the allocator setting is glibc's")
+    p = python(code)
+    assert p.returncode == 0, p.stderr
+    assert float(p.stdout) < 50, p.stdout

@@ -9,7 +9,10 @@
 from __future__ import annotations
 
 from ..errors import ModelError
+from .memory import retain_freed_memory
 from .robot import DYN_COLUMNS, GRAVITY, Robot
+
+retain_freed_memory()   # batched calls reuse freed blocks instead of faulting new pages
 
 MODELS = ("irb6", "puma560", "stanford")
 

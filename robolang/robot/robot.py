@@ -316,10 +316,12 @@ class Robot:
             raise InputError(f"q, qd, qdd must have the same shape, got {qb.shape}, "
                              f"{qdb.shape}, {qddb.shape}")
         tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity))
+        if (armature or friction) and not tau.flags.writeable:
+            tau = tau.copy()                # the drive terms are added in place below
         if armature:
-            tau = tau + self.G ** 2 * self.Jm * qddb
+            tau += self.G ** 2 * self.Jm * qddb
         if friction:
-            tau = tau + self.friction(qdb)
+            tau += self.friction(qdb)
         return unbatch(tau, single)
 
     def gravload(self, q, *, gravity=GRAVITY) -> np.ndarray:
