@@ -78,6 +78,57 @@ def bench_cache(robot, server, repeat):
     return min(mem_t), min(disk_t), min(key_t)
 
 
+def bench_servo_step(robot, repeat, m=5000):
+    """Servo + plant per step against two ``pin.aba`` calls (the floor with 2 substeps),
+    interleaved, best of ``repeat``: (servo µs, floor µs, spread text)."""
+    import pinocchio as pin
+
+    from robolang.control.plant import Plant, plant_robot
+    from robolang.control.servo import ServoLoop, tune_gains
+    plant = Plant(plant_robot(robot, "masses"), substeps=2)
+    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    q0 = np.asarray(robot.home(), dtype=float)
+    t = np.arange(m) * 1e-3
+    q_ref = q0 + 0.3 * np.sin(t)[:, None]
+    qd_ref = 0.3 * np.cos(t)[:, None] * np.ones(robot.n)
+    tau = robot.rne(q_ref, qd_ref, 0 * q_ref, armature=True, friction=True)
+
+    def servo():
+        loop.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
+
+    def floor():
+        x = np.concatenate([q0, np.zeros(robot.n)])
+        q, qd, f = x[:robot.n], x[robot.n:], np.zeros(robot.n)
+        model, data, aba = plant.model, plant.data, pin.aba
+        for _ in range(m):
+            aba(model, data, q, qd, f)
+            aba(model, data, q, qd, f)
+
+    ts, tf = [], []
+    for _ in range(repeat):
+        for fn, out in ((servo, ts), (floor, tf)):
+            t0 = time.perf_counter()
+            fn()
+            out.append((time.perf_counter() - t0) / m * 1e6)
+    return min(ts), min(tf), (f"servo median {statistics.median(ts):.2f} µs, worst "
+                              f"{max(ts):.2f}; two aba median {statistics.median(tf):.2f}, "
+                              f"worst {max(tf):.2f}")
+
+
+def bench_prefetch(robot, server):
+    """The thesis program paced to wall-clock time with prefetch, cache cold: the time the
+    robot waited for the generator, in total and at each motion."""
+    c = Controller(robot, server=server, realtime=True, prefetch=True)
+    try:
+        rep = run_thesis(c, settle=0.0)
+    finally:
+        c.close()
+    return (rep["program"]["generator_wait_s"],
+            [m["generator_wait_s"] for m in rep["motions"]],
+            [m["compute_s"] for m in rep["motions"]],
+            [m["duration_s"] for m in rep["motions"]])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
@@ -107,6 +158,17 @@ def main(argv=None) -> int:
             rows.append((f"plant with {sub} substep{'s' if sub > 1 else ''} vs 8",
                          f"{paths[sub][1]:.0f}× real time",
                          f"tool path differs by at most {diff:.4f} mm"))
+        servo_us, floor_us, spread = bench_servo_step(robot, max(args.repeat, 5))
+        rows.append(("servo + plant per step vs two pin.aba (the floor)",
+                     f"{servo_us / floor_us:.2f}× the floor",
+                     f"{servo_us:.2f} µs vs {floor_us:.2f} µs (best of "
+                     f"{max(args.repeat, 5)}); {spread}"))
+        total, waits, computes, durations = bench_prefetch(robot, server)
+        rows.append(("--realtime with prefetch, thesis program, cold cache",
+                     f"robot waited {total:.3f} s",
+                     "per motion waited " + ", ".join(f"{w:.3f}" for w in waits)
+                     + " s; computed in " + ", ".join(f"{x:.3f}" for x in computes)
+                     + " s; moving " + ", ".join(f"{d:.1f}" for d in durations) + " s"))
         mem, disk, key = bench_cache(robot, server, args.repeat)
         rows.append(("cache hit, memory (key + lookup)", f"{(mem + key) * 1e6:.1f} µs",
                      f"key {key * 1e6:.1f} µs (SHA-256 of fingerprint + request), "
