@@ -27,6 +27,20 @@ def best_of(fn, repeat=3) -> float:
     return best
 
 
+def _ik_path(ets, poses, q0):
+    """The Toolbox's fastest documented IK (``ETS.ik_LM``, compiled C++) along a path,
+    each pose warm-started from the previous solution (as ours)."""
+    prev = q0
+    for T in poses:
+        prev = ets.ik_LM(T, q0=prev).q
+
+
+def _ik_each(ets, poses, q0, mask):
+    """``ETS.ik_LM`` for each pose from the same guess (the poses are unrelated)."""
+    for T in poses:
+        ets.ik_LM(T, q0=q0, mask=mask)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=10_000)
@@ -62,11 +76,8 @@ def main() -> None:
     path = q[0] + s * (q[1] - q[0]) * 0.3
     T = puma.fkine(path)
     K = min(N, 300)
-    if peer:
-        from spatialmath import SE3
-        Tse = SE3([SE3(t, check=False) for t in T[:K]])
-    row("Puma 560 ikine DLS (path)", lambda: puma.ikine(T, q0=path[0]),
-        (lambda: peer.ikine_LM(Tse, q0=path[0])) if peer else None, n_theirs=K)
+    row("Puma 560 ikine DLS (path) vs Toolbox ETS.ik_LM (C++)", lambda: puma.ikine(T, q0=path[0]),
+        (lambda: _ik_path(peer.ets(), T[:K], path[0])) if peer else None, n_theirs=K)
 
     irb6 = load("irb6")
     qi = abb_to_dh(rng.uniform(irb6.qlim[0], irb6.qlim[1], (N, 5)))
@@ -79,11 +90,10 @@ def main() -> None:
                                     I=[r[9], r[10], r[11], r[12], r[13], r[14]], Jm=r[15],
                                     G=r[16], B=r[17], Tc=[r[18], r[19]])
                          for r in irb6.dyn], tool=SE3(irb6.tool), name="irb6")
-        Ti_se = SE3([SE3(t, check=False) for t in Ti[:K]])
     row("IRB-6 fkine (batch)", lambda: irb6.fkine(qi), (lambda: peer6.fkine(qi)) if peer6 else None)
-    row("IRB-6 ikine closed form vs Toolbox ikine_LM", lambda: irb6.ikine(Ti),
-        (lambda: peer6.ikine_LM(Ti_se, q0=irb6.home(), mask=[1, 1, 1, 1, 1, 0])) if peer6 else None,
-        n_theirs=K)
+    row("IRB-6 ikine closed form vs Toolbox ETS.ik_LM (C++)", lambda: irb6.ikine(Ti),
+        (lambda: _ik_each(peer6.ets(), Ti[:K], irb6.home(), [1, 1, 1, 1, 1, 0]))
+        if peer6 else None, n_theirs=K)
     row("IRB-6 rne (batch, Jm + friction)",
         lambda: irb6.rne(qi, qi, qi, armature=True, friction=True),
         (lambda: peer6.rne(qi, qi, qi)) if peer6 else None)
