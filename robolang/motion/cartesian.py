@@ -283,7 +283,8 @@ def solve_path(robot, poses, t, q0, *, ik_step=None, tol=1e-4):
         ``kind='reach'`` at the first unreachable sample.
     """
     m = t.size
-    _probe_reach(robot, poses, q0, t)
+    if not getattr(robot, "ik_closed_form", False):  # a failing numerical IK is slow
+        _probe_reach(robot, poses, q0, t)
     try:
         if ik_step is None or m < 4:
             q = _ik(robot, poses, q0)

@@ -136,6 +136,7 @@ class IRB6(Robot):
     """
 
     kind = "irb6"
+    ik_closed_form = True
 
     def __init__(self, *, tcp=0.0, tool_roll=0.0, lengths=(L1, L2, L3), convention="standard",
                  dynamics=None, qlim=None, qd_max=None, qdd_max=None, tau_max=None, name="irb6"):

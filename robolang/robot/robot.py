@@ -63,6 +63,10 @@ class Robot:
     """
 
     kind = "dh"
+    #: Whether :meth:`ikine` is closed form: a batch either solves at once or raises
+    #: UnreachableError naming its first unreachable pose, so planners need no cheap
+    #: probe of reachability before the full solve (docs/motion.md).
+    ik_closed_form = False
 
     def __init__(self, dh, *, name="robot", convention="standard", sigma=None, dynamics=None,
                  qlim=None, qd_max=None, qdd_max=None, tau_max=None, tool=None, base=None,
