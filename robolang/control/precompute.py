@@ -200,9 +200,10 @@ class Precompute:
 
         Waits for a start in progress (:meth:`connect` starts it in the background).
         """
-        start, self._start = self._start, None
+        start = self._start
         if start is not None:
             self._process, self._start_error = start.result()
+            self._start = None          # only now: a Ctrl-C while waiting leaves it to close()
         return self._process
 
     def _link_client(self) -> bool:
