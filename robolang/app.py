@@ -112,13 +112,30 @@ def _load(path: str, args=None):
 
 def _prestart(args, text: str):
     """Begin starting the embedded compute server now, in the background, when the
-    program will ask for it (the word IPRETRAJ in its text) and no ``--server`` is given:
-    its start then overlaps with the imports, the parsing and the controller's set-up
-    (docs/performance.md, start-up). The first motion that is not a cache hit connects."""
+    program will ask for it (the word IPRETRAJ in its text), no ``--server`` is given and
+    the trajectory cache is empty (so every motion needs the server): its start then
+    overlaps with the imports, the parsing and the controller's set-up (docs/performance.md,
+    start-up). The first motion that is not a cache hit connects. With cached entries the
+    server starts at the first miss (never, when every motion is a hit)."""
     if args is None or args.server is not None or "IPRETRAJ" not in text.upper():
         return None
+    if not args.no_cache:
+        from .dirs import trajectory_cache_dir
+        if _holds_files(args.cache_dir or trajectory_cache_dir()):
+            return None     # motions may all be cache hits: start the server at the first miss
     from .server.process import BackgroundStart
     return BackgroundStart(10.0)
+
+
+def _holds_files(directory) -> bool:
+    """Whether ``directory`` holds any file at any depth (stops at the first)."""
+    try:
+        for _, _, files in os.walk(directory):
+            if files:
+                return True
+    except OSError:
+        return True
+    return False
 
 
 def run_command(args) -> int:

@@ -137,14 +137,19 @@ def test_a_program_of_cache_hits_never_connects_to_the_server(tmp_path, robot):
 
     T = (794.20, 4.76, 718.94, 5.97, -78.21)
     with Controller(robot, cache_dir=tmp_path) as c:
-        c.ipretraj()
+        c.ipretraj()                                  # an empty cache: starts at once ...
+        assert c.precompute._start is not None        # ... in the background
         c.jpos(T, 3.0)
         assert c.precompute.client is not None        # computed: connected
     with Controller(robot, cache_dir=tmp_path) as c:
         c.ipretraj()
         c.jpos(T, 3.0)
         assert c.report()["program"]["cache_hits"] == 1
-        assert c.precompute.client is None            # every motion a hit: no link made
+        assert c.precompute.client is None            # every motion a hit: no link made,
+        assert c.precompute._start is None            # and no server process started
+        assert c.precompute._process is None
+        c.jpos((928.58, 0.00, 1122.93, 5.97, -78.21), 3.0)   # a miss starts it now
+        assert c.report()["motions"][-1]["source"] == "server"
 
 
 @pytest.fixture(scope="module")

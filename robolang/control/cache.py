@@ -87,12 +87,9 @@ def cache_key(robot, request, *, fingerprint: str | None = None) -> str:
 
 
 def default_cache_dir() -> Path:
-    """The per-user cache directory for trajectories (``platformdirs``)."""
-    try:
-        from platformdirs import user_cache_dir
-        return Path(user_cache_dir("robolang")) / "trajectories"
-    except ImportError:  # pragma: no cover - platformdirs is a dependency
-        return Path.home() / ".cache" / "robolang" / "trajectories"
+    """The per-user cache directory for trajectories (:mod:`robolang.dirs`)."""
+    from ..dirs import trajectory_cache_dir
+    return trajectory_cache_dir()
 
 
 class TrajectoryCache:

@@ -144,6 +144,7 @@ class Precompute:
         self._start = None          # its start in progress (a _BackgroundStart)
         self._start_error = None    # why the last start failed
         self._prestart = server_start   # a start begun before the program was parsed
+        self._deferred = False          # IPRETRAJ left the start to the first miss
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
         self.fallbacks = 0
         self.compute_s = 0.0
@@ -170,12 +171,16 @@ class Precompute:
             except RobolangError:
                 self._drop()
         if self.address is None:
-            # embedded: the process starts in the background now and is connected to at
-            # the first motion that needs it (docs/performance.md, start-up)
+            # embedded: connected to at the first motion that is not a cache hit; started
+            # now, in the background, when the cache is empty (every motion will need it),
+            # else only at that first miss (docs/control.md, IPRETRAJ)
             self._drop()
             if self._start is None and (self._process is None or not self._process.alive()):
                 self._stop_process()
-                self._start = self._prestart or _background_start(max(self.timeout, 10.0))
+                if self._prestart is not None or self._cache_is_empty():
+                    self._start = self._prestart or _background_start(self._start_timeout())
+                else:
+                    self._deferred = True       # started by the first miss
                 self._prestart = None
             self.state = "up"
             return True
@@ -193,6 +198,12 @@ class Precompute:
             return False
         self.state = "up"
         return True
+
+    def _cache_is_empty(self) -> bool:
+        return len(self.cache) == 0 and self.cache.disk_entries() == 0
+
+    def _start_timeout(self) -> float:
+        return max(self.timeout, 10.0)
 
     @property
     def process(self):
@@ -212,6 +223,9 @@ class Precompute:
         Returns whether the link is up; on failure the link is down with a warning
         (as a failed IPRETRAJ would give).
         """
+        if self._deferred:                  # the first miss since IPRETRAJ: start it now
+            self._deferred = False
+            self._start = _background_start(self._start_timeout())
         proc = self.process
         try:
             if proc is None:
@@ -244,6 +258,7 @@ class Precompute:
                 pass
 
     def _stop_process(self) -> None:
+        self._deferred = False
         start, self._start = self._start, None
         if start is not None:       # never connected to: end it without waiting for it
             start.cancel()

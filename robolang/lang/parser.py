@@ -106,13 +106,9 @@ def _lark() -> Lark:
 
 
 def grammar_cache_dir():
-    """Where the analysed grammar is kept between runs: ``<user cache dir>/grammar``."""
-    from pathlib import Path
-    try:
-        from platformdirs import user_cache_dir
-        return Path(user_cache_dir("robolang")) / "grammar"
-    except ImportError:  # pragma: no cover - platformdirs is a dependency
-        return Path.home() / ".cache" / "robolang" / "grammar"
+    """Where the analysed grammar is kept between runs (:mod:`robolang.dirs`)."""
+    from ..dirs import grammar_cache_dir as directory
+    return directory()
 
 
 def build_lark(grammar: str, cache_dir=None) -> Lark:
