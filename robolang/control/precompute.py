@@ -152,10 +152,14 @@ class Precompute:
     warn : callable(text, detail)
         Receives warnings (link lost, fallback): a deterministic text and the
         underlying error's message (which may name addresses).
+    server_start : robolang.server.process.BackgroundStart, optional
+        An embedded server already starting (``robolang run`` begins one before it
+        parses the program); the first IPRETRAJ uses it, :meth:`close` ends it if unused.
     """
 
     def __init__(self, robot, *, server=None, cache: TrajectoryCache | None = None,
-                 timeout: float = 5.0, compute_timeout: float = 10.0, warn=None):
+                 timeout: float = 5.0, compute_timeout: float = 10.0, warn=None,
+                 server_start=None):
         self.robot = robot
         self.fingerprint = robot.fingerprint()
         self.address = None if server is None else parse_address(server)
@@ -164,7 +168,11 @@ class Precompute:
         self.compute_timeout = float(compute_timeout)
         self._warn = warn or (lambda text, detail=None: None)
         self.client = None
-        self.process = None
+        self._process = None        # the embedded server process, once started
+        self._start = None          # its start in progress (a _BackgroundStart)
+        self._start_error = None    # why the last start failed
+        self._prestart = server_start   # a start begun before the program was parsed
+        self._deferred = False          # IPRETRAJ left the start to the first miss
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
         self.fallbacks = 0
         self.compute_s = 0.0
@@ -190,15 +198,23 @@ class Precompute:
                 return True
             except RobolangError:
                 self._drop()
+        if self.address is None:
+            # embedded: connected to at the first motion that is not a cache hit; started
+            # now, in the background, when the cache is empty (every motion will need it),
+            # else only at that first miss (docs/control.md, IPRETRAJ)
+            self._drop()
+            if self._start is None and (self._process is None or not self._process.alive()):
+                self._stop_process()
+                if self._prestart is not None or self._cache_is_empty():
+                    self._start = self._prestart or _background_start(self._start_timeout())
+                else:
+                    self._deferred = True       # started by the first miss
+                self._prestart = None
+            self.state = "up"
+            return True
         try:
-            from ..server import Client, start_local_server
-            if self.address is None:
-                if self.process is None or not self.process.alive():
-                    self._stop_process()
-                    self.process = start_local_server(timeout=max(self.timeout, 10.0)).process
-                host, port = self.process.host, self.process.port
-            else:
-                host, port = self.address
+            from ..server import Client
+            host, port = self.address
             self.client = Client(host, port, timeout=self.timeout,
                                  compute_timeout=self.compute_timeout,
                                  max_reply_bytes=LINK_REPLY_BYTES)
@@ -210,6 +226,50 @@ class Precompute:
                        "trapezoid profile", str(exc))
             return False
         self.state = "up"
+        return True
+
+    def _cache_is_empty(self) -> bool:
+        return len(self.cache) == 0 and self.cache.disk_entries() == 0
+
+    def _start_timeout(self) -> float:
+        return max(self.timeout, 10.0)
+
+    @property
+    def process(self):
+        """The embedded server's :class:`~robolang.server.ServerProcess` (None if none).
+
+        Waits for a start in progress (:meth:`connect` starts it in the background).
+        """
+        start = self._start
+        if start is not None:
+            self._process, self._start_error = start.result()
+            self._start = None          # only now: a Ctrl-C while waiting leaves it to close()
+        return self._process
+
+    def _link_client(self) -> bool:
+        """Connect to the embedded server and INIT it, at the first motion that needs it.
+
+        Returns whether the link is up; on failure the link is down with a warning
+        (as a failed IPRETRAJ would give).
+        """
+        if self._deferred:                  # the first miss since IPRETRAJ: start it now
+            self._deferred = False
+            self._start = _background_start(self._start_timeout())
+        proc = self.process
+        try:
+            if proc is None:
+                raise self._start_error or ServerUnavailable("no compute server process")
+            from ..server import Client
+            self.client = Client(proc.host, proc.port, timeout=self.timeout,
+                                 compute_timeout=self.compute_timeout)
+            self.client.init(self.robot)
+        except (ServerUnavailable, ProtocolError) as exc:
+            self._drop()
+            self.state = "down"
+            what = "cannot reach the compute server" if proc is None else "compute server lost"
+            self._warn(f"{what}; this and later motions use the controller's trapezoid "
+                       "profile until the next IPRETRAJ", str(exc))
+            return False
         return True
 
     def disconnect(self) -> None:
@@ -227,12 +287,13 @@ class Precompute:
                 pass
 
     def _stop_process(self) -> None:
-        proc, self.process = self.process, None
+        self._deferred = False
+        start, self._start = self._start, None
+        if start is not None:       # never connected to: end it without waiting for it
+            start.cancel()
+        proc, self._process = self._process, None
         if proc is not None:
-            try:
-                proc.stop(timeout=2.0)
-            except Exception:  # pragma: no cover
-                pass
+            proc.retire()
 
     # ------------------------------------------------------------------ trajectories
     def trajectory(self, request, points: np.ndarray) -> Answer:
@@ -264,7 +325,7 @@ class Precompute:
                            "discarded and computed again", str(exc))
             else:
                 return Answer(traj, "cache", "hit", time.perf_counter() - start)
-        if self.state == "up":
+        if self.state == "up" and (self.client is not None or self._link_client()):
             try:
                 traj = self.client.compute(request)
                 _validate(self.robot, traj, request, points)
@@ -321,6 +382,14 @@ class Precompute:
 
     def close(self) -> None:
         self.disconnect()
+        start, self._prestart = self._prestart, None
+        if start is not None:
+            start.cancel()
+
+
+def _background_start(timeout: float):
+    from ..server.process import BackgroundStart
+    return BackgroundStart(timeout)
 
 
 def validate_request(robot, request) -> None:

@@ -63,6 +63,10 @@ class Robot:
     """
 
     kind = "dh"
+    #: Whether :meth:`ikine` is closed form: a batch either solves at once or raises
+    #: UnreachableError naming its first unreachable pose, so planners need no cheap
+    #: probe of reachability before the full solve (docs/motion.md).
+    ik_closed_form = False
 
     def __init__(self, dh, *, name="robot", convention="standard", sigma=None, dynamics=None,
                  qlim=None, qd_max=None, qdd_max=None, tau_max=None, tool=None, base=None,
@@ -316,10 +320,12 @@ class Robot:
             raise InputError(f"q, qd, qdd must have the same shape, got {qb.shape}, "
                              f"{qdb.shape}, {qddb.shape}")
         tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity))
+        if (armature or friction) and not tau.flags.writeable:
+            tau = tau.copy()                # the drive terms are added in place below
         if armature:
-            tau = tau + self.G ** 2 * self.Jm * qddb
+            tau += self.G ** 2 * self.Jm * qddb
         if friction:
-            tau = tau + self.friction(qdb)
+            tau += self.friction(qdb)
         return unbatch(tau, single)
 
     def gravload(self, q, *, gravity=GRAVITY) -> np.ndarray:
