@@ -21,12 +21,16 @@ class UnreachableError(InputError):
     """A pose cannot be reached by the robot (outside its workspace).
 
     ``index`` is the position of the first unreachable pose in a batch (None for a
-    single pose).
+    single pose); ``reason`` is ``"unreachable"``, ``"limit"`` (reachable only beyond
+    the joint limit of ``joint``) or ``"singular"`` (docs/robots.md), or None where the
+    raiser does not tell.
     """
 
-    def __init__(self, message, *, index=None):
+    def __init__(self, message, *, index=None, reason=None, joint=None):
         super().__init__(message)
         self.index = index
+        self.reason = reason
+        self.joint = joint
 
 
 class ModelError(InputError):

@@ -1,16 +1,28 @@
-"""Numerical inverse kinematics for any robot: damped least squares, batched.
+"""Numerical inverse kinematics for any robot: damped Gauss–Newton along a path, batched.
 
 The step is Levenberg–Marquardt with Sugihara's error-dependent damping
 (T. Sugihara, "Solvability-unconcerned inverse kinematics by the
-Levenberg–Marquardt method", IEEE T-RO 27(5), 2011)::
+Levenberg–Marquardt method", IEEE T-RO 27(5), 2011), in its minimum-norm form so that a
+redundant arm (the Panda's 7 joints) moves no more than the pose asks::
 
-    Δq = (JᵀJ + (½‖e‖² + λ₀)·I)⁻¹ · Jᵀ·e,      e = [p* − p ; log(R*·Rᵀ)]
+    Δq = Jᵀ·(J·Jᵀ + λ·I)⁻¹·e,     λ = ½‖e‖² + λ₀,     e = [p* − p ; log(R*·Rᵀ)]
 
-All unconverged poses of a batch iterate together (one batched solve per
-iteration). A batch along a path is warm-started: a few anchor poses are solved
-one after the other from ``q0`` (each from the previous solution), the others
-start from the linear interpolation of the anchors, and any pose that still
-fails is solved again from its converged neighbour.
+(``(JᵀJ + λI)⁻¹Jᵀe`` for arms with fewer than six joints). λ vanishes with the error, so
+near a solution the iteration is Gauss–Newton and converges quadratically.
+
+A batch is a path (docs/robots.md, "Inverse kinematics"). Its first pose is solved from
+``q0`` (with restarts from other guesses before it is called unreachable); then the path
+is *tracked* in chunks: every pose of a chunk starts from the first-order prediction
+``q_prev + J(q_prev)⁺·e(pose, q_prev)`` off the previous chunk's last solution (one
+Jacobian and one factorisation for the whole chunk), and all poses of the chunk iterate
+together, vectorised (:class:`robolang.robot.chain.SerialChain`). A chunk whose poses all
+converge within :data:`CHUNK_ITER` iterations with joint steps under ``max_step`` is
+accepted and the next one is twice as long (up to :data:`CHUNK_MAX`); otherwise the
+converged prefix is kept and the rest is retried in shorter chunks, down to one pose.
+Joint limits are enforced by clamping each iterate to the box. Each solution is thus
+connected to its predecessor (no 2π jumps, no branch flips); a pose that still fails on
+its own is refused with its index and the reason (``"unreachable"``, ``"limit"``,
+``"singular"``).
 """
 
 from __future__ import annotations
@@ -21,117 +33,248 @@ from ..errors import UnreachableError
 from ._arrays import batch_poses, batch_vectors
 from .dh import rotation_log
 
-#: Anchors solved sequentially along a batch before the batched pass.
-N_ANCHORS = 24
-#: Random restarts (besides zeros and mid-limits) before a pose is called unreachable.
+#: Random restarts (besides zeros and mid-limits) before a first pose is called unreachable.
 N_RESTARTS = 3
+#: Damping floor λ₀ (m², rad²-like): keeps the step defined at a singularity.
+LAMBDA0 = 1e-12
+#: Newton iterations a chunk may take before it is split.
+CHUNK_ITER = 8
+#: First and longest chunk (poses).
+CHUNK_FIRST, CHUNK_MAX = 16, 256
+#: Default largest joint step between consecutive poses of a path (rad or m).
+MAX_STEP = 0.5
+#: σ_min(J) below which an unconverged pose counts as singular rather than out of reach.
+SINGULAR_SIGMA = 1e-5
 
 
 def pose_error(T_goal: np.ndarray, T: np.ndarray) -> np.ndarray:
     """Twist-like error ``[p* − p ; log(R*·Rᵀ)]`` in the world frame, ``(N, 6)``."""
-    dp = T_goal[:, :3, 3] - T[:, :3, 3]
-    dR = T_goal[:, :3, :3] @ np.swapaxes(T[:, :3, :3], 1, 2)
-    return np.concatenate([dp, rotation_log(dR)], axis=1)
+    return _error(T_goal[:, :3, :3], T_goal[:, :3, 3], T[:, :3, :3], T[:, :3, 3])
 
 
-def _iterate(robot, Tg: np.ndarray, q: np.ndarray, *, tol: float, max_iter: int,
-             lam0: float = 1e-9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Run LM iterations on a batch; returns ``(q, converged, error_norm)``."""
-    q = q.copy()
-    n = robot.n
-    active = np.arange(q.shape[0])
-    err = np.full(q.shape[0], np.inf)
-    for _ in range(max_iter):
-        if active.size == 0:
-            break
+def _error(Rg, pg, R, p):
+    dR = Rg @ np.swapaxes(R, 1, 2)
+    return np.concatenate([pg - p, rotation_log(dR)], axis=1)
+
+
+def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """Damped least-squares steps for a batch: ``J (K, 6, n)``, ``e (K, 6)``, ``λ (K,)``."""
+    n = J.shape[2]
+    Jt = np.swapaxes(J, 1, 2)
+    if n >= 6:
+        A = J @ Jt
+        A[:, range(6), range(6)] += lam[:, None]
+        return (Jt @ np.linalg.solve(A, e[:, :, None]))[:, :, 0]
+    A = Jt @ J
+    A[:, range(n), range(n)] += lam[:, None]
+    return np.linalg.solve(A, (Jt @ e[:, :, None]))[:, :, 0]
+
+
+def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
+    """Damped Gauss–Newton on a batch from the guesses ``q (K, n)`` (clamped to ``lo, hi``).
+
+    Returns ``(q, converged (K,), position error (K,), orientation error (K,))``.
+    """
+    q = np.clip(q, lo, hi)
+    K = q.shape[0]
+    ep = np.full(K, np.inf)
+    er = np.full(K, np.inf)
+    active = np.arange(K)
+    for it in range(iters + 1):
         qa = q[active]
-        e = pose_error(Tg[active], robot.fkine(qa))
-        en = np.linalg.norm(e, axis=1)
-        err[active] = en
-        done = en < tol
-        active, qa, e, en = active[~done], qa[~done], e[~done], en[~done]
-        if active.size == 0:
+        R, p, J = chain.fk_jac(qa, jacobian=it < iters)
+        e = _error(Rg[active], pg[active], R, p)
+        epa = np.sqrt(np.einsum("ij,ij->i", e[:, :3], e[:, :3]))
+        era = np.sqrt(np.einsum("ij,ij->i", e[:, 3:], e[:, 3:]))
+        ep[active], er[active] = epa, era
+        left = (epa >= tol) | (era >= tol)
+        if it == iters or not left.any():
             break
-        J = robot.jacob0(qa)
-        Jt = np.swapaxes(J, 1, 2)
-        A = Jt @ J + (0.5 * en ** 2 + lam0)[:, None, None] * np.eye(n)
-        dq = np.linalg.solve(A, (Jt @ e[:, :, None]))[:, :, 0]
-        q[active] = qa + dq
-    if active.size:
-        e = pose_error(Tg[active], robot.fkine(q[active]))
-        err[active] = np.linalg.norm(e, axis=1)
-    return q, err < tol, err
+        if not left.all():
+            active, qa, e, J = active[left], qa[left], e[left], J[left]
+            epa, era = epa[left], era[left]
+        lam = 0.5 * (epa ** 2 + era ** 2) + LAMBDA0
+        q[active] = np.clip(qa + _step(J, e, lam), lo, hi)
+    return q, (ep < tol) & (er < tol), ep, er
 
 
-def _wrap_near(robot, q: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """Shift revolute angles by multiples of 2π to lie nearest ``ref``."""
-    rev = robot.sigma == 0
+def _wrap_near(q: np.ndarray, ref: np.ndarray, rev: np.ndarray, lo, hi) -> np.ndarray:
+    """Shift revolute angles by multiples of 2π to lie nearest ``ref`` — unless that leaves
+    the limits and the unshifted value is inside them."""
     d = q - ref
-    d = np.where(rev, (d + np.pi) % (2 * np.pi) - np.pi, d)
-    return ref + d
+    w = ref + np.where(rev, (d + np.pi) % (2 * np.pi) - np.pi, d)
+    inside = (w >= lo) & (w <= hi)
+    return np.where(inside, w, q)
 
 
 def _default_q0(robot) -> np.ndarray:
+    """The robot's home pose where it has one (URDF robots), else the middle of the limits."""
+    if robot.kind not in ("dh", "irb6") and hasattr(robot, "home"):
+        return np.asarray(robot.home(), dtype=float)
     lo, hi = robot.qlim
     mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
-    return mid if robot.kind == "dh" else np.zeros(robot.n)
+    return mid if robot.kind != "irb6" else np.zeros(robot.n)
 
 
-def ikine_dls(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 200) -> np.ndarray:
-    """Inverse kinematics by damped least squares, for any robot.
+def _box(robot) -> tuple[np.ndarray, np.ndarray]:
+    """The joint-value box IK clamps to: :attr:`qlim` where the limits are in joint
+    coordinates (``limit_coords`` is the identity), else no box (IRB-6 ABB limits)."""
+    if robot.kind == "irb6":
+        return np.full(robot.n, -np.inf), np.full(robot.n, np.inf)
+    return robot.qlim[0], robot.qlim[1]
+
+
+def ikine_path(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 100,
+               max_step: float = MAX_STEP) -> np.ndarray:
+    """Numerical IK of one pose or a path of poses (see the module docstring).
 
     Parameters
     ----------
     robot : Robot
+        Any robot with a kinematic chain (``robot.kinematic_chain()``).
     T : array_like, shape (4, 4) or (N, 4, 4)
-        Tool poses in the world frame. A batch is treated as a path: each pose
-        is warm-started from its neighbour, so the solution is continuous.
+        Tool poses in the world frame; a batch is a path, solved in order.
     q0 : array_like, shape (n,), optional
-        Initial guess (for a batch: the configuration before the first pose).
-        Default: the middle of the joint limits.
+        Start guess for the first pose (default: the middle of the limits).
     tol : float
-        Convergence threshold on ``‖e‖`` (m and rad mixed, as in the twist).
+        Convergence threshold, applied separately to the position error (m) and the
+        orientation error (rad): ``‖p* − p‖ < tol`` and ``‖log(R*·Rᵀ)‖ < tol``.
+    max_iter : int
+        Iterations allowed for a pose solved on its own (the first one, or a retried one).
+    max_step : float
+        Largest joint step between consecutive poses of the path (rad or m); a larger one
+        means the path passes a singularity (or would flip branch) and is refused.
 
     Returns
     -------
     q : ndarray, shape (n,) or (N, n)
+        Inside the joint limits, each sample next to its predecessor.
 
     Raises
     ------
     UnreachableError
-        If a pose cannot be reached (the iteration stalls with a residual).
+        With ``index`` (the first pose that fails, None for a single pose), ``reason``
+        (``"unreachable"``, ``"limit"`` or ``"singular"``) and ``joint`` (for a limit).
     """
     Tb, single = batch_poses(T)
     N = Tb.shape[0]
     q0 = _default_q0(robot) if q0 is None else batch_vectors(q0, robot.n, "q0")[0][0]
-    if N == 1:
-        q, ok, err = _iterate(robot, Tb, q0[None], tol=tol, max_iter=max_iter)
-    else:
-        q, ok, err = _solve_path(robot, Tb, q0, tol=tol, max_iter=max_iter)
-    if not np.all(ok):  # before calling a pose unreachable, restart it from other guesses
-        i = int(np.argmax(~ok))
-        for guess in _restarts(robot, q0):
-            qi, oki, _ = _iterate(robot, Tb[i:i + 1], guess[None], tol=tol, max_iter=max_iter)
-            if oki[0]:
-                q[i], ok[i] = qi[0], True
-                break
-        if N > 1 and ok[i] and not np.all(ok):
-            rest, ok_rest, _ = _solve_path(robot, Tb[i + 1:], q[i], tol=tol, max_iter=max_iter)
-            q[i + 1:], ok[i + 1:] = rest, ok_rest
-    if not np.all(ok):
-        i = int(np.argmax(~ok))
-        e = pose_error(Tb[i:i + 1], robot.fkine(q[i])[None])[0]
-        where = "the pose" if single else f"pose {i} of {N}"
-        raise UnreachableError(
-            f"{where} is out of reach of {robot.name}: best position error "
-            f"{np.linalg.norm(e[:3]) * 1000:.3f} mm, orientation error "
-            f"{np.degrees(np.linalg.norm(e[3:])):.3f} deg after {max_iter} iterations",
-            index=None if single else i)
+    chain = robot.kinematic_chain()
+    lo, hi = _box(robot)
     rev = robot.sigma == 0
-    path = np.vstack([q0[None], q])  # unwrap along the path, starting next to q0
-    path[:, rev] = np.unwrap(path[:, rev], axis=0)
-    q = path[1:]
+    Rg, pg = Tb[:, :3, :3], Tb[:, :3, 3]
+    ctx = _Context(robot, chain, Rg, pg, lo, hi, rev, tol, max_iter, max_step, N, single)
+
+    q = np.empty((N, robot.n))
+    q[0] = ctx.first(q0)
+    i, K, prev = 1, CHUNK_FIRST, q[0]
+    while i < N:
+        k = min(K, N - i)
+        sl = slice(i, i + k)
+        R, p, J = chain.fk_jac(prev[None])
+        e = _error(Rg[sl], pg[sl], np.broadcast_to(R, (k, 3, 3)), np.broadcast_to(p, (k, 3)))
+        guess = prev + _predict(J[0], e)
+        qc, ok, _, _ = _newton(chain, Rg[sl], pg[sl], guess, lo, hi, tol=tol, iters=CHUNK_ITER)
+        steps = np.abs(np.diff(np.vstack([prev[None], qc]), axis=0)).max(axis=1)
+        good = ok & (steps <= max_step)
+        j = k if good.all() else int(np.argmin(good))
+        if j:
+            q[i:i + j] = qc[:j]
+            i += j
+            prev = q[i - 1]
+        if j == k:
+            K = min(2 * K, CHUNK_MAX)
+        elif k > 1:
+            K = max(1, min(j, k // 4))
+        else:
+            q[i] = prev = ctx.alone(i, prev)
+            i += 1
     return q[0] if single else q
+
+
+def _predict(J: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """First-order steps ``J⁺·e_k`` for many errors ``e (k, 6)`` about one Jacobian ``(6, n)``."""
+    n = J.shape[1]
+    lam = LAMBDA0 + 1e-9
+    if n >= 6:
+        A = J @ J.T + lam * np.eye(6)
+        return (J.T @ np.linalg.solve(A, e.T)).T
+    A = J.T @ J + lam * np.eye(n)
+    return np.linalg.solve(A, J.T @ e.T).T
+
+
+class _Context:
+    """What solving a pose on its own needs, and the refusal when it fails."""
+
+    def __init__(self, robot, chain, Rg, pg, lo, hi, rev, tol, max_iter, max_step, N, single):
+        self.robot, self.chain, self.Rg, self.pg = robot, chain, Rg, pg
+        self.lo, self.hi, self.rev = lo, hi, rev
+        self.tol, self.max_iter, self.max_step = tol, max_iter, max_step
+        self.N, self.single = N, single
+
+    def _solve(self, i, starts, lo, hi):
+        k = starts.shape[0]
+        Rg = np.broadcast_to(self.Rg[i], (k, 3, 3))
+        pg = np.broadcast_to(self.pg[i], (k, 3))
+        return _newton(self.chain, Rg, pg, starts, lo, hi, tol=self.tol, iters=self.max_iter)
+
+    def first(self, q0: np.ndarray) -> np.ndarray:
+        """Pose 0 from ``q0``, then from restarts; wrapped next to ``q0``."""
+        q, ok, _, _ = self._solve(0, q0[None], self.lo, self.hi)
+        if ok[0]:
+            return _wrap_near(q[0], q0, self.rev, self.lo, self.hi)
+        guesses = _restarts(self.robot, q0)
+        if guesses.size:
+            q, ok, _, _ = self._solve(0, guesses, self.lo, self.hi)
+            if ok.any():
+                return _wrap_near(q[int(np.argmax(ok))], q0, self.rev, self.lo, self.hi)
+        return self.diagnose(0, q0, np.vstack([q0[None], guesses]), check_step=False)
+
+    def alone(self, i: int, prev: np.ndarray) -> np.ndarray:
+        """Pose ``i`` from its predecessor's solution with the full iteration budget."""
+        q, ok, _, _ = self._solve(i, prev[None], self.lo, self.hi)
+        if ok[0] and np.abs(q[0] - prev).max() <= self.max_step:
+            return q[0]
+        return self.diagnose(i, prev, prev[None], check_step=True)
+
+    def diagnose(self, i, ref, starts, *, check_step) -> np.ndarray:
+        """Pose ``i`` failed inside the box: solve it without the box to find why and raise
+        :class:`UnreachableError` — or return that solution if it is inside the limits
+        after all (the box only stopped an intermediate iterate)."""
+        robot = self.robot
+        inf = np.full(robot.n, np.inf)
+        q, ok, ep, er = self._solve(i, starts, -inf, inf)       # without the limits
+        where = "the pose" if self.single else f"pose {i} of {self.N}"
+        index = None if self.single else i
+        if ok.any():
+            k = int(np.argmax(ok))
+            qi = _wrap_near(q[k], ref, self.rev, -inf, inf)
+            out = (qi < self.lo - 1e-12) | (qi > self.hi + 1e-12)
+            if out.any():
+                j = int(np.argmax(out))
+                unit = "m" if robot.sigma[j] else "rad"
+                raise UnreachableError(
+                    f"{where} is out of reach of {robot.name} within its joint limits: joint "
+                    f"{robot.names[j]} would need {qi[j]:.4f} {unit}, limits "
+                    f"[{self.lo[j]:.4f}, {self.hi[j]:.4f}] {unit}",
+                    index=index, reason="limit", joint=robot.names[j])
+            step = np.abs(qi - ref).max()
+            if check_step and step > self.max_step:
+                raise UnreachableError(
+                    f"{where} is out of reach of {robot.name} along the path: it passes a "
+                    f"singularity (joint step {step:.3f} > {self.max_step:g} between poses "
+                    f"{i - 1} and {i})", index=index, reason="singular")
+            return qi
+        k = int(np.argmin(ep + er))
+        J = self.chain.fk_jac(q[k][None])[2][0]
+        sigma = np.linalg.svd(J, compute_uv=False)[-1] if robot.n >= 6 else \
+            np.linalg.svd(J, compute_uv=False)[robot.n - 1]
+        reason = "singular" if sigma < SINGULAR_SIGMA and ep[k] < 1e-3 else "unreachable"
+        detail = " (at a singularity)" if reason == "singular" else ""
+        raise UnreachableError(
+            f"{where} is out of reach of {robot.name}{detail}: best position error "
+            f"{ep[k] * 1000:.3f} mm, orientation error {np.degrees(er[k]):.3f} deg after "
+            f"{self.max_iter} iterations", index=index, reason=reason)
 
 
 def _restarts(robot, q0, k: int = N_RESTARTS) -> np.ndarray:
@@ -142,26 +285,12 @@ def _restarts(robot, q0, k: int = N_RESTARTS) -> np.ndarray:
     hi = np.where(np.isfinite(hi), hi, np.pi)
     rng = np.random.default_rng(20240611)
     guesses = np.vstack([np.zeros(robot.n), 0.5 * (lo + hi), rng.uniform(lo, hi, (k, robot.n))])
-    if robot.kind != "dh":  # limits in other coordinates (IRB-6: ABB); use them as angles
+    if robot.kind == "irb6":  # limits in other coordinates (ABB); use them as angles
         guesses = guesses[:1]
     return guesses[np.any(np.abs(guesses - q0) > 1e-12, axis=1)]
 
 
-def _solve_path(robot, Tb, q0, *, tol, max_iter):
-    N = Tb.shape[0]
-    anchors = np.unique(np.linspace(0, N - 1, min(N, N_ANCHORS)).round().astype(int))
-    qa = np.empty((anchors.size, robot.n))
-    prev = q0
-    for j, i in enumerate(anchors):
-        qi, ok, _ = _iterate(robot, Tb[i:i + 1], prev[None], tol=tol, max_iter=max_iter)
-        qa[j] = prev = _wrap_near(robot, qi[0], prev)
-    idx = np.arange(N)
-    guess = np.column_stack([np.interp(idx, anchors, qa[:, k]) for k in range(robot.n)])
-    q, ok, err = _iterate(robot, Tb, guess, tol=tol, max_iter=max_iter)
-    for i in np.flatnonzero(~ok):  # rare: retry from the neighbour, in path order
-        start = q[i - 1] if i > 0 and ok[i - 1] else q0
-        qi, oki, erri = _iterate(robot, Tb[i:i + 1], start[None], tol=tol, max_iter=max_iter)
-        q[i], ok[i], err[i] = qi[0], oki[0], erri[0]
-        if not oki[0]:
-            break  # the caller reports this first unreachable pose; no need to try the rest
-    return q, ok, err
+def ikine_dls(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 100,
+              max_step: float = MAX_STEP) -> np.ndarray:
+    """Numerical inverse kinematics by damped least squares (:func:`ikine_path`)."""
+    return ikine_path(robot, T, q0, tol=tol, max_iter=max_iter, max_step=max_step)

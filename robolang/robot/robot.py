@@ -268,10 +268,20 @@ class Robot:
         m = np.sqrt(np.clip(np.linalg.det(JJ), 0.0, None))
         return m[0] if single else m
 
-    def ikine(self, T, q0=None, **kwargs) -> np.ndarray:
-        """Numerical inverse kinematics by damped least squares.
+    def kinematic_chain(self):
+        """The robot's :class:`~robolang.robot.chain.SerialChain` (numerical IK's kernel),
+        rebuilt only when :attr:`tool` or :attr:`base` changed."""
+        from .chain import dh_chain
+        key = (self.tool.tobytes(), self.base.tobytes())
+        cached = getattr(self, "_chain_cache", None)
+        if cached is None or cached[0] != key:
+            cached = self._chain_cache = (key, dh_chain(self))
+        return cached[1]
 
-        See :func:`robolang.robot.ikine.ikine_dls`. Returns ``(n,)`` or ``(N, n)``.
+    def ikine(self, T, q0=None, **kwargs) -> np.ndarray:
+        """Numerical inverse kinematics along a path (damped Gauss–Newton, warm-started).
+
+        See :func:`robolang.robot.ikine.ikine_path`. Returns ``(n,)`` or ``(N, n)``.
         """
         from .ikine import ikine_dls
         return ikine_dls(self, T, q0=q0, **kwargs)

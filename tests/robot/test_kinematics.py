@@ -120,9 +120,20 @@ def test_fingerprint_differs_with_the_robot(robots):
 
 
 def test_numerical_ik_near_the_stretched_arm(robots):
-    """A reachable pose 0.001 rad from the Puma's stretched singularity still solves
-    (restarts from other guesses before a pose is called unreachable)."""
+    """A reachable pose 0.001 rad from the Puma's stretched singularity, inside its joint
+    limits, still solves (restarts from other guesses before a pose is called unreachable)."""
     r = robots["puma560"]
-    q = np.array([0.0, -np.pi / 2 + 0.001, np.pi / 2 - 0.001, 0.0, 0.3, 0.0])
+    q = np.array([0.0, np.pi / 2 + 0.001, -np.pi / 2 - 0.001, 0.0, 0.3, 0.0])
+    assert np.all((q >= r.qlim[0]) & (q <= r.qlim[1]))
     T = r.fkine(q)
     assert np.abs(r.fkine(r.ikine(T)) - T).max() < 1e-9
+
+
+def test_numerical_ik_respects_the_joint_limits(robots):
+    """Every solution of this pose has the elbow at +90° or more (Newton from 2000 random
+    starts without limits; the Puma's elbow stops at +45°): refused as a limit."""
+    r = robots["puma560"]
+    T = r.fkine(np.array([0.0, -np.pi / 2 + 0.001, np.pi / 2 - 0.001, 0.0, 0.3, 0.0]))
+    with pytest.raises(UnreachableError, match="within its joint limits") as info:
+        r.ikine(T)
+    assert info.value.reason == "limit" and info.value.joint in r.names
