@@ -1,9 +1,13 @@
-"""Robot models: DH description, kinematics, Pinocchio dynamics, the IRB-6.
+"""Robot models: DH description, kinematics, Pinocchio dynamics, the IRB-6, URDF robots.
 
 >>> from robolang.robot import load
 >>> robot = load("irb6")
 >>> robot.fkine(robot.home()).shape
 (4, 4)
+
+The UR3/UR5/UR10 and the Panda are built from the URDFs of the optional extra
+``example-robot-data`` (``pip install -e '.[robots]'``); any other URDF by its path
+(docs/robots.md).
 """
 
 from __future__ import annotations
@@ -12,15 +16,30 @@ from ..errors import ModelError
 from .robot import DYN_COLUMNS, GRAVITY, Robot
 
 MODELS = ("irb6", "puma560", "stanford")
+#: Built-in robots described by URDF (from the optional extra ``example-robot-data``).
+URDF_MODELS = ("ur3", "ur5", "ur10", "panda")
 
 
 def load(name: str, **kwargs) -> Robot:
-    """A built-in robot by name: ``"irb6"``, ``"puma560"`` or ``"stanford"``.
+    """A robot by name — ``"irb6"``, ``"puma560"``, ``"stanford"``, ``"ur3"``, ``"ur5"``,
+    ``"ur10"``, ``"panda"`` — or by the path of a URDF file (``….urdf``).
 
     Keyword arguments go to the model's constructor (the IRB-6 takes ``tcp``,
-    ``tool_roll``, ``dynamics``, limits …).
+    ``tool_roll``, ``dynamics``, limits …; a URDF robot ``tool_frame``, ``locked``,
+    ``qlim``, ``qd_max``, ``qdd_max``, ``tau_max``, ``tool``, ``base``, ``home``; see
+    :class:`~robolang.robot.urdf_robot.URDFRobot`).
     """
-    key = str(name).lower().replace("-", "").replace("_", "").replace(" ", "")
+    text = str(name)
+    if text.lower().endswith(".urdf") or "/" in text or "\\" in text:
+        from .urdf_robot import URDFRobot
+        return URDFRobot.from_file(text, **kwargs)
+    key = text.lower().replace("-", "").replace("_", "").replace(" ", "")
+    if key in URDF_MODELS:
+        from .descriptions import URDF_MODELS as FILES, urdf_path
+        from .urdf_robot import URDFRobot
+        kwargs.setdefault("tool_frame", FILES[key][1])
+        kwargs.setdefault("name", key)
+        return URDFRobot.from_file(urdf_path(key), model_key=key, **kwargs)
     if key == "irb6":
         from .irb6 import IRB6
         return IRB6(**kwargs)
@@ -30,7 +49,8 @@ def load(name: str, **kwargs) -> Robot:
     if key == "stanford":
         from .models import stanford
         return stanford(**kwargs)
-    raise ModelError(f"unknown robot {name!r}; built-in models are {', '.join(MODELS)}")
+    raise ModelError(f"unknown robot {name!r}; built-in models are "
+                     f"{', '.join(MODELS + URDF_MODELS)}, or give the path of a .urdf file")
 
 
 def from_arrays(meta: dict, arrays: dict) -> Robot:
@@ -43,6 +63,9 @@ def from_arrays(meta: dict, arrays: dict) -> Robot:
         if kind == "irb6":
             from .irb6 import IRB6
             return IRB6.from_arrays(meta, arrays)
+        if kind == "urdf":
+            from .urdf_robot import URDFRobot
+            return URDFRobot.from_arrays(meta, arrays)
         if kind != "dh":
             raise ModelError(f"unknown robot kind {kind!r}")
         names = meta.get("names")
@@ -58,4 +81,7 @@ def from_arrays(meta: dict, arrays: dict) -> Robot:
         raise ModelError(f"malformed robot description: {exc}") from exc
 
 
-__all__ = ["DYN_COLUMNS", "GRAVITY", "MODELS", "Robot", "from_arrays", "load"]
+from .pose import XYZABC, TargetForm, pose_from_xyzabc, xyzabc_from_pose  # noqa: E402
+
+__all__ = ["DYN_COLUMNS", "GRAVITY", "MODELS", "URDF_MODELS", "XYZABC", "Robot", "TargetForm",
+           "from_arrays", "load", "pose_from_xyzabc", "xyzabc_from_pose"]

@@ -40,7 +40,8 @@ class SerialChain:
         self.axes = a
         # Base folded into the first placement, tool into the flange.
         P = P.copy()
-        P[0] = np.asarray(base, dtype=float) @ P[0]
+        self._base = np.array(base, dtype=float)
+        P[0] = self._base @ P[0]
         E = np.asarray(flange, dtype=float) @ np.asarray(tool, dtype=float)
         self._Rp, self._pp = P[:, :3, :3].copy(), P[:, :3, 3].copy()
         self._Re, self._pe = E[:3, :3].copy(), E[:3, 3].copy()
@@ -69,34 +70,82 @@ class SerialChain:
             Rows ``[vx vy vz ωx ωy ωz]`` of the tool point, columns revolute
             ``[w × (p − o); w]``, prismatic ``[w; 0]`` (w the joint axis, o its origin).
         """
+        R, p, frames = self.fk(q)
+        return R, p, (self.jacobian(frames, p) if jacobian else None)
+
+    def fk(self, q: np.ndarray):
+        """Tool rotation ``(N, 3, 3)``, position ``(N, 3)`` and the joint frames that
+        :meth:`jacobian` needs (rotations ``(N, n+1, 3, 3)``, origins ``(N, n, 3)``)."""
         N, n = q.shape
+        Rl = self._local(q)
+        # Rs[:, i] is the rotation of joint i's frame before its own motion, for i < n
+        # (the placement is folded into _local of the joint before), Rs[:, n] the last
+        # joint's after it.
+        Rs = np.empty((N, n + 1, 3, 3))
+        Rs[:, 0] = np.eye(3)
+        Rs[:, 1] = Rl[:, 0]
+        for i in range(1, n):
+            np.matmul(Rs[:, i], Rl[:, i], out=Rs[:, i + 1])
+        v = (Rs[:, :n] @ self._pp[:, :, None])[..., 0]       # placement offsets, world
+        if self.prismatic.any():                             # slides, world: q·R_i·a_i
+            pr = np.flatnonzero(self.prismatic)
+            u = np.zeros_like(v)
+            u[:, pr] = q[:, pr, None] * (Rs[:, pr + 1] @ self.axes[pr][:, :, None])[..., 0]
+            o = np.cumsum(v, axis=1) + np.cumsum(u, axis=1) - u
+            end = o[:, -1] + u[:, -1]
+        else:
+            o = np.cumsum(v, axis=1)                         # joint origins, world
+            end = o[:, -1]
+        Rn = Rs[:, n]
+        return Rn @ self._Re, end + Rn @ self._pe, (Rs, o)
+
+    def jacobian(self, frames, p: np.ndarray) -> np.ndarray:
+        """World Jacobian ``(N, 6, n)`` from :meth:`fk`'s frames and tool positions."""
+        Rs, o = frames
+        N, n = o.shape[:2]
+        w = (Rs[:, :n] @ self._w[:, :, None])[..., 0]        # joint axes, world
+        J = np.empty((N, 6, n))
+        d = p[:, None, :] - o                                # joint origin → tool
+        wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
+        dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
+        J[:, 0], J[:, 1], J[:, 2] = wy * dz - wz * dy, wz * dx - wx * dz, wx * dy - wy * dx
+        J[:, 3], J[:, 4], J[:, 5] = wx, wy, wz
+        if self.prismatic.any():
+            pr = self.prismatic
+            J[:, :3, pr] = np.swapaxes(w[:, pr], 1, 2)
+            J[:, 3:, pr] = 0.0
+        return J
+
+    def _local(self, q: np.ndarray) -> np.ndarray:
+        """Placement rotation times joint rotation of every joint, ``(N, n, 3, 3)``
+        (the placement alone for a prismatic joint)."""
+        s = np.where(self.prismatic, 0.0, np.sin(q))[..., None, None]
+        c = np.where(self.prismatic, 0.0, 1.0 - np.cos(q))[..., None, None]
+        return self._A + s * self._B + c * self._C
+
+    def frames(self, q: np.ndarray) -> np.ndarray:
+        """The base, every joint's moving frame and the tool in the world: ``(N, n+2, 4, 4)``.
+
+        Frame i (1…n) is joint i's frame after its motion (``base·P_1·J_1⋯P_i·J_i``); the
+        base frame is the world placement of the URDF root (or DH base).
+        """
+        N, n = q.shape
+        out = np.zeros((N, n + 2, 4, 4))
+        out[:, :, 3, 3] = 1.0
+        out[:, 0, :3, :3] = self._base[:3, :3]
+        out[:, 0, :3, 3] = self._base[:3, 3]
         R = np.broadcast_to(np.eye(3), (N, 3, 3))
         p = np.zeros((N, 3))
-        if jacobian:
-            w = np.empty((N, n, 3))
-            o = np.empty((N, n, 3))
-        s, c = np.sin(q), 1.0 - np.cos(q)
+        Rl = self._local(q)
         for i in range(n):
             p = p + R @ self._pp[i]
-            if jacobian:
-                w[:, i] = R @ self._w[i]
-                o[:, i] = p
+            R = R @ Rl[:, i]
             if self.prismatic[i]:
-                R = R @ self._A[i]
                 p = p + q[:, i, None] * (R @ self.axes[i])
-            else:
-                Rl = self._A[i] + s[:, i, None, None] * self._B[i] + c[:, i, None, None] * self._C[i]
-                R = R @ Rl
-        p = p + R @ self._pe
-        R = R @ self._Re
-        if not jacobian:
-            return R, p, None
-        J = np.empty((N, 6, n))
-        rev = ~self.prismatic
-        Jv = np.cross(w, p[:, None, :] - o)
-        J[:, :3, :] = np.swapaxes(np.where(rev[None, :, None], Jv, w), 1, 2)
-        J[:, 3:, :] = np.swapaxes(np.where(rev[None, :, None], w, 0.0), 1, 2)
-        return R, p, J
+            out[:, i + 1, :3, :3], out[:, i + 1, :3, 3] = R, p
+        out[:, -1, :3, 3] = p + R @ self._pe
+        out[:, -1, :3, :3] = R @ self._Re
+        return out
 
     def fkine(self, q: np.ndarray) -> np.ndarray:
         """Tool poses ``(N, 4, 4)`` of a batch ``(N, n)``."""

@@ -39,6 +39,10 @@ N_RESTARTS = 3
 LAMBDA0 = 1e-12
 #: Newton iterations a chunk may take before it is split.
 CHUNK_ITER = 8
+#: Coarse-to-fine: every COARSE-th pose of a long path is solved first.
+COARSE = 16
+#: Newton iterations a fine pose may take from its interpolated guess.
+FINE_ITER = 4
 #: First and longest chunk (poses).
 CHUNK_FIRST, CHUNK_MAX = 16, 256
 #: Default largest joint step between consecutive poses of a path (rad or m).
@@ -73,6 +77,7 @@ def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
 def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
     """Damped Gauss–Newton on a batch from the guesses ``q (K, n)`` (clamped to ``lo, hi``).
 
+    Poses leave the batch as they converge; the Jacobian is evaluated only for those left.
     Returns ``(q, converged (K,), position error (K,), orientation error (K,))``.
     """
     q = np.clip(q, lo, hi)
@@ -82,7 +87,7 @@ def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
     active = np.arange(K)
     for it in range(iters + 1):
         qa = q[active]
-        R, p, J = chain.fk_jac(qa, jacobian=it < iters)
+        R, p, frames = chain.fk(qa)
         e = _error(Rg[active], pg[active], R, p)
         epa = np.sqrt(np.einsum("ij,ij->i", e[:, :3], e[:, :3]))
         era = np.sqrt(np.einsum("ij,ij->i", e[:, 3:], e[:, 3:]))
@@ -91,8 +96,10 @@ def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
         if it == iters or not left.any():
             break
         if not left.all():
-            active, qa, e, J = active[left], qa[left], e[left], J[left]
+            active, qa, e, p = active[left], qa[left], e[left], p[left]
             epa, era = epa[left], era[left]
+            frames = (frames[0][left], frames[1][left])
+        J = chain.jacobian(frames, p)
         lam = 0.5 * (epa ** 2 + era ** 2) + LAMBDA0
         q[active] = np.clip(qa + _step(J, e, lam), lo, hi)
     return q, (ep < tol) & (er < tol), ep, er
@@ -167,16 +174,91 @@ def ikine_path(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 100,
 
     q = np.empty((N, robot.n))
     q[0] = ctx.first(q0)
-    i, K, prev = 1, CHUNK_FIRST, q[0]
-    while i < N:
-        k = min(K, N - i)
-        sl = slice(i, i + k)
+    if N > 1:
+        q[1:] = _solve(ctx, np.arange(1, N), q[0], 0)
+    return q[0] if single else q
+
+
+def _solve(ctx, idx: np.ndarray, prev: np.ndarray, t_prev: int) -> np.ndarray:
+    """Solutions ``(len(idx), n)`` of the path poses ``idx`` (ascending), continuing from
+    ``prev``, the solution of pose ``t_prev``.
+
+    Long paths are solved coarse to fine: every :data:`COARSE`-th pose first (recursively),
+    then all the others at once, each from the cubic interpolation (in the pose index) of
+    its coarse neighbours' solutions — close enough for one or two Newton steps. A fine pose
+    that does not converge, or leaves its guess or its neighbour by more than the continuity
+    bound, hands the rest of the path to the sequential tracker.
+    """
+    m = idx.size
+    if m <= COARSE * 4:
+        return _track(ctx, idx, prev, ctx.max_step * _spacing(idx, t_prev))
+    sel = np.unique(np.append(np.arange(COARSE - 1, m, COARSE), m - 1))
+    try:
+        qc = _solve(ctx, idx[sel], prev, t_prev)
+    except UnreachableError:   # find the first failing pose itself, in path order
+        return _track(ctx, idx, prev, ctx.max_step * _spacing(idx, t_prev))
+    fine = np.ones(m, dtype=bool)
+    fine[sel] = False
+    nodes_t = np.concatenate([[t_prev], idx[sel]]).astype(float)
+    nodes_q = np.vstack([prev[None], qc])
+    guess = _cubic(nodes_t, nodes_q, idx[fine].astype(float))
+    f = idx[fine]
+    qf, ok, _, _ = _newton(ctx.chain, ctx.Rg[f], ctx.pg[f], guess, ctx.lo, ctx.hi,
+                           tol=ctx.tol, iters=FINE_ITER)
+    q = np.empty((m, prev.size))
+    q[sel], q[fine] = qc, qf
+    good = np.ones(m, dtype=bool)
+    good[fine] = ok & (np.abs(qf - guess).max(axis=1) <= ctx.max_step)
+    bound = ctx.max_step * _spacing(idx, t_prev)
+    steps = np.abs(np.diff(np.vstack([prev[None], q]), axis=0)).max(axis=1)
+    good &= steps <= bound
+    if not good.all():
+        b = int(np.argmin(good))
+        start = prev if b == 0 else q[b - 1]
+        t0 = t_prev if b == 0 else int(idx[b - 1])
+        q[b:] = _track(ctx, idx[b:], start, ctx.max_step * _spacing(idx[b:], t0))
+    return q
+
+
+def _spacing(idx: np.ndarray, t_prev: int) -> np.ndarray:
+    """Index distance of each pose from its predecessor on this level, ``(len(idx),)``."""
+    return np.diff(np.concatenate([[t_prev], idx]))
+
+
+def _cubic(nodes_t: np.ndarray, nodes_q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Lagrange interpolation through the 4 nodes around each ``t`` (fewer if there are
+    fewer nodes): ``nodes_t (M,)`` ascending, ``nodes_q (M, n)``, ``t (F,)`` → ``(F, n)``."""
+    M = nodes_t.size
+    k = min(4, M)
+    seg = np.searchsorted(nodes_t, t)                     # nodes_t[seg-1] < t <= nodes_t[seg]
+    base = np.clip(seg - k // 2, 0, M - k)
+    ids = base[:, None] + np.arange(k)                    # (F, k)
+    tk = nodes_t[ids]
+    w = np.ones((t.size, k))
+    for j in range(k):
+        for i in range(k):
+            if i != j:
+                w[:, j] *= (t - tk[:, i]) / (tk[:, j] - tk[:, i])
+    return np.einsum("fk,fkn->fn", w, nodes_q[ids])
+
+
+def _track(ctx, idx: np.ndarray, prev: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """Sequential chunked tracking of the poses ``idx`` from ``prev`` (module docstring);
+    ``bound (len(idx),)`` is each pose's largest joint step from its predecessor."""
+    chain, lo, hi = ctx.chain, ctx.lo, ctx.hi
+    m = idx.size
+    q = np.empty((m, prev.size))
+    i, K = 0, CHUNK_FIRST
+    while i < m:
+        k = min(K, m - i)
+        ids = idx[i:i + k]
+        Rg, pg = ctx.Rg[ids], ctx.pg[ids]
         R, p, J = chain.fk_jac(prev[None])
-        e = _error(Rg[sl], pg[sl], np.broadcast_to(R, (k, 3, 3)), np.broadcast_to(p, (k, 3)))
+        e = _error(Rg, pg, np.broadcast_to(R, (k, 3, 3)), np.broadcast_to(p, (k, 3)))
         guess = prev + _predict(J[0], e)
-        qc, ok, _, _ = _newton(chain, Rg[sl], pg[sl], guess, lo, hi, tol=tol, iters=CHUNK_ITER)
+        qc, ok, _, _ = _newton(chain, Rg, pg, guess, lo, hi, tol=ctx.tol, iters=CHUNK_ITER)
         steps = np.abs(np.diff(np.vstack([prev[None], qc]), axis=0)).max(axis=1)
-        good = ok & (steps <= max_step)
+        good = ok & (steps <= bound[i:i + k])
         j = k if good.all() else int(np.argmin(good))
         if j:
             q[i:i + j] = qc[:j]
@@ -187,9 +269,9 @@ def ikine_path(robot, T, q0=None, *, tol: float = 1e-10, max_iter: int = 100,
         elif k > 1:
             K = max(1, min(j, k // 4))
         else:
-            q[i] = prev = ctx.alone(i, prev)
+            q[i] = prev = ctx.alone(int(ids[0]), prev, float(bound[i]))
             i += 1
-    return q[0] if single else q
+    return q
 
 
 def _predict(J: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -230,14 +312,15 @@ class _Context:
                 return _wrap_near(q[int(np.argmax(ok))], q0, self.rev, self.lo, self.hi)
         return self.diagnose(0, q0, np.vstack([q0[None], guesses]), check_step=False)
 
-    def alone(self, i: int, prev: np.ndarray) -> np.ndarray:
-        """Pose ``i`` from its predecessor's solution with the full iteration budget."""
+    def alone(self, i: int, prev: np.ndarray, bound: float) -> np.ndarray:
+        """Pose ``i`` from its predecessor's solution with the full iteration budget;
+        ``bound`` is the largest joint step allowed from ``prev``."""
         q, ok, _, _ = self._solve(i, prev[None], self.lo, self.hi)
-        if ok[0] and np.abs(q[0] - prev).max() <= self.max_step:
+        if ok[0] and np.abs(q[0] - prev).max() <= bound:
             return q[0]
-        return self.diagnose(i, prev, prev[None], check_step=True)
+        return self.diagnose(i, prev, prev[None], check_step=True, bound=bound)
 
-    def diagnose(self, i, ref, starts, *, check_step) -> np.ndarray:
+    def diagnose(self, i, ref, starts, *, check_step, bound=None) -> np.ndarray:
         """Pose ``i`` failed inside the box: solve it without the box to find why and raise
         :class:`UnreachableError` — or return that solution if it is inside the limits
         after all (the box only stopped an intermediate iterate)."""
@@ -259,11 +342,11 @@ class _Context:
                     f"[{self.lo[j]:.4f}, {self.hi[j]:.4f}] {unit}",
                     index=index, reason="limit", joint=robot.names[j])
             step = np.abs(qi - ref).max()
-            if check_step and step > self.max_step:
+            if check_step and step > bound:
                 raise UnreachableError(
                     f"{where} is out of reach of {robot.name} along the path: it passes a "
-                    f"singularity (joint step {step:.3f} > {self.max_step:g} between poses "
-                    f"{i - 1} and {i})", index=index, reason="singular")
+                    f"singularity (joint step {step:.3f} > {bound:g} before pose {i})",
+                    index=index, reason="singular")
             return qi
         k = int(np.argmin(ep + er))
         J = self.chain.fk_jac(q[k][None])[2][0]

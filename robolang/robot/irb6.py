@@ -42,6 +42,7 @@ import numpy as np
 from ..errors import InputError, ModelError, UnreachableError
 from ._arrays import batch_poses, batch_vectors, unbatch
 from .dh import inverse_transform, rotx, rotz, transl
+from .pose import TargetForm
 from .robot import LimitCoordinates, Robot
 
 L1, L2, L3 = 0.700, 0.450, 0.670
@@ -136,6 +137,8 @@ class IRB6(Robot):
     """
 
     kind = "irb6"
+    #: The IRB-6's target: TCP position and the ABB wrist angles (docs/irb6.md).
+    target_form = TargetForm(("x", "y", "z", "t4", "t5"), ("m", "m", "m", "rad", "rad"))
 
     def __init__(self, *, tcp=0.0, tool_roll=0.0, lengths=(L1, L2, L3), convention="standard",
                  dynamics=None, qlim=None, qd_max=None, qdd_max=None, tau_max=None, name="irb6"):

@@ -22,6 +22,7 @@ from ..errors import ModelError
 from ._arrays import batch_poses, batch_vectors, unbatch
 from .dh import chain, dh_modified, dh_standard
 from .dynamics import Dynamics
+from .pose import XYZABC
 
 #: Column names of the 20-column robot matrix (SPEC §2).
 DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
@@ -63,6 +64,8 @@ class Robot:
     """
 
     kind = "dh"
+    #: Names and SI units of a target's components (docs/robots.md, "Pose convention").
+    target_form = XYZABC
 
     def __init__(self, dh, *, name="robot", convention="standard", sigma=None, dynamics=None,
                  qlim=None, qd_max=None, qdd_max=None, tau_max=None, tool=None, base=None,
