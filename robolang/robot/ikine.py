@@ -33,8 +33,9 @@ from ..errors import UnreachableError
 from ._arrays import batch_poses, batch_vectors
 from .dh import rotation_log
 
-#: Random restarts (besides zeros and mid-limits) before a first pose is called unreachable.
-N_RESTARTS = 3
+#: Random restarts (besides zeros and mid-limits) before a first pose is called unreachable
+#: (all iterate together, as one batch).
+N_RESTARTS = 30
 #: Damping floor λ₀ (m², rad²-like): keeps the step defined at a singularity.
 LAMBDA0 = 1e-12
 #: Newton iterations a chunk may take before it is split.
@@ -106,12 +107,15 @@ def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
 
 
 def _wrap_near(q: np.ndarray, ref: np.ndarray, rev: np.ndarray, lo, hi) -> np.ndarray:
-    """Shift revolute angles by multiples of 2π to lie nearest ``ref`` — unless that leaves
-    the limits and the unshifted value is inside them."""
+    """Shift revolute angles by multiples of 2π to lie nearest ``ref``; where that leaves
+    the limits, the next shift (±2π) inside them, else the value unshifted."""
     d = q - ref
     w = ref + np.where(rev, (d + np.pi) % (2 * np.pi) - np.pi, d)
-    inside = (w >= lo) & (w <= hi)
-    return np.where(inside, w, q)
+    out = np.where((q >= lo) & (q <= hi), q, w)
+    for shift in (2 * np.pi, -2 * np.pi, 0.0):
+        c = w + np.where(rev, shift, 0.0)
+        out = np.where((c >= lo) & (c <= hi), c, out)
+    return out
 
 
 def _default_q0(robot) -> np.ndarray:
@@ -306,10 +310,13 @@ class _Context:
         if ok[0]:
             return _wrap_near(q[0], q0, self.rev, self.lo, self.hi)
         guesses = _restarts(self.robot, q0)
-        if guesses.size:
-            q, ok, _, _ = self._solve(0, guesses, self.lo, self.hi)
-            if ok.any():
-                return _wrap_near(q[int(np.argmax(ok))], q0, self.rev, self.lo, self.hi)
+        if guesses.size:   # clamped to the box, and free (accepted if it ends inside)
+            for lo, hi in ((self.lo, self.hi), (-np.inf, np.inf)):
+                q, ok, _, _ = self._solve(0, guesses, lo, hi)
+                q = _wrap_near(q, q0, self.rev, self.lo, self.hi)
+                ok &= np.all((q >= self.lo) & (q <= self.hi), axis=1)
+                if ok.any():
+                    return q[int(np.argmax(ok))]
         return self.diagnose(0, q0, np.vstack([q0[None], guesses]), check_step=False)
 
     def alone(self, i: int, prev: np.ndarray, bound: float) -> np.ndarray:
