@@ -54,6 +54,12 @@ class SerialChain:
         self._B = self._Rp @ K
         self._C = self._Rp @ K @ K
         self._w = np.einsum("nij,nj->ni", self._Rp, a)   # joint axis in the parent frame
+        #: ρ + 1: ρ = Σ|offsets| after the first joint bounds every joint-to-tool distance,
+        #: so ρ + 1 bounds ½·|∂²p/∂qᵢ∂qⱼ| twice over (numerical IK's certificate).
+        self.second_order = float(np.linalg.norm(self._pp[1:], axis=1).sum()
+                                  + np.linalg.norm(self._pe) + 1.0)
+        self._ABC = np.stack([self._A.reshape(-1, 9), self._B.reshape(-1, 9),
+                              self._C.reshape(-1, 9)], axis=1)   # (n, 3, 9)
 
     def fk_jac(self, q: np.ndarray, jacobian: bool = True):
         """Tool rotation, position and (optionally) world Jacobian of a batch.
@@ -75,53 +81,61 @@ class SerialChain:
 
     def fk(self, q: np.ndarray):
         """Tool rotation ``(N, 3, 3)``, position ``(N, 3)`` and the joint frames that
-        :meth:`jacobian` needs (rotations ``(N, n+1, 3, 3)``, origins ``(N, n, 3)``)."""
+        :meth:`jacobian` needs (rotations ``(n+1, N, 3, 3)``, origins ``(n, N, 3)``)."""
         N, n = q.shape
-        Rl = self._local(q)
-        # Rs[:, i] is the rotation of joint i's frame before its own motion, for i < n
-        # (the placement is folded into _local of the joint before), Rs[:, n] the last
-        # joint's after it.
-        Rs = np.empty((N, n + 1, 3, 3))
-        Rs[:, 0] = np.eye(3)
-        Rs[:, 1] = Rl[:, 0]
+        Rl = self._local(q)                                  # (n, N, 3, 3)
+        # Rs[i] is the rotation of joint i's frame before its own motion for i < n (the
+        # placement is folded into the joint before's _local), Rs[n] the last joint's after.
+        Rs = np.empty((n + 1, N, 3, 3))
+        Rs[0] = np.eye(3)
+        Rs[1] = Rl[0]
         for i in range(1, n):
-            np.matmul(Rs[:, i], Rl[:, i], out=Rs[:, i + 1])
-        v = (Rs[:, :n] @ self._pp[:, :, None])[..., 0]       # placement offsets, world
+            np.matmul(Rs[i], Rl[i], out=Rs[i + 1])
+        v = (Rs[:n] @ self._pp[:, None, :, None])[..., 0]    # placement offsets, world
         if self.prismatic.any():                             # slides, world: q·R_i·a_i
             pr = np.flatnonzero(self.prismatic)
             u = np.zeros_like(v)
-            u[:, pr] = q[:, pr, None] * (Rs[:, pr + 1] @ self.axes[pr][:, :, None])[..., 0]
-            o = np.cumsum(v, axis=1) + np.cumsum(u, axis=1) - u
-            end = o[:, -1] + u[:, -1]
+            u[pr] = q.T[pr, :, None] * (Rs[pr + 1] @ self.axes[pr][:, None, :, None])[..., 0]
+            o = np.cumsum(v, axis=0) + np.cumsum(u, axis=0) - u
+            end = o[-1] + u[-1]
         else:
-            o = np.cumsum(v, axis=1)                         # joint origins, world
-            end = o[:, -1]
-        Rn = Rs[:, n]
+            o = np.cumsum(v, axis=0)                         # joint origins, world
+            end = o[-1]
+        Rn = Rs[n]
         return Rn @ self._Re, end + Rn @ self._pe, (Rs, o)
 
     def jacobian(self, frames, p: np.ndarray) -> np.ndarray:
         """World Jacobian ``(N, 6, n)`` from :meth:`fk`'s frames and tool positions."""
         Rs, o = frames
-        N, n = o.shape[:2]
-        w = (Rs[:, :n] @ self._w[:, :, None])[..., 0]        # joint axes, world
-        J = np.empty((N, 6, n))
-        d = p[:, None, :] - o                                # joint origin → tool
+        n, N = o.shape[:2]
+        w = (Rs[:n] @ self._w[:, None, :, None])[..., 0]     # joint axes, world (n, N, 3)
+        d = p[None] - o                                      # joint origin → tool
         wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
         dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
-        J[:, 0], J[:, 1], J[:, 2] = wy * dz - wz * dy, wz * dx - wx * dz, wx * dy - wy * dx
-        J[:, 3], J[:, 4], J[:, 5] = wx, wy, wz
+        Jt = np.empty((6, n, N))
+        Jt[0], Jt[1], Jt[2] = wy * dz - wz * dy, wz * dx - wx * dz, wx * dy - wy * dx
+        Jt[3], Jt[4], Jt[5] = wx, wy, wz
         if self.prismatic.any():
             pr = self.prismatic
-            J[:, :3, pr] = np.swapaxes(w[:, pr], 1, 2)
-            J[:, 3:, pr] = 0.0
-        return J
+            Jt[:3, pr] = np.moveaxis(w[pr], 2, 0)
+            Jt[3:, pr] = 0.0
+        return Jt.transpose(2, 0, 1)
+
+    def select(self, frames, keep: np.ndarray):
+        """The frames of the samples ``keep`` (index or mask over N)."""
+        Rs, o = frames
+        return Rs[:, keep], o[:, keep]
 
     def _local(self, q: np.ndarray) -> np.ndarray:
-        """Placement rotation times joint rotation of every joint, ``(N, n, 3, 3)``
-        (the placement alone for a prismatic joint)."""
-        s = np.where(self.prismatic, 0.0, np.sin(q))[..., None, None]
-        c = np.where(self.prismatic, 0.0, 1.0 - np.cos(q))[..., None, None]
-        return self._A + s * self._B + c * self._C
+        """Placement rotation times joint rotation of every joint, ``(n, N, 3, 3)``
+        (the placement alone for a prismatic joint): ``[1, sin q, 1 − cos q]`` times the
+        stacked ``A, B, C`` of Rodrigues' formula, one matrix product per joint."""
+        N, n = q.shape
+        coef = np.empty((n, N, 3))
+        coef[..., 0] = 1.0
+        coef[..., 1] = np.where(self.prismatic, 0.0, np.sin(q)).T
+        coef[..., 2] = np.where(self.prismatic, 0.0, 1.0 - np.cos(q)).T
+        return (coef @ self._ABC).reshape(n, N, 3, 3)
 
     def frames(self, q: np.ndarray) -> np.ndarray:
         """The base, every joint's moving frame and the tool in the world: ``(N, n+2, 4, 4)``.
@@ -139,7 +153,7 @@ class SerialChain:
         Rl = self._local(q)
         for i in range(n):
             p = p + R @ self._pp[i]
-            R = R @ Rl[:, i]
+            R = R @ Rl[i]
             if self.prismatic[i]:
                 p = p + q[:, i, None] * (R @ self.axes[i])
             out[:, i + 1, :3, :3], out[:, i + 1, :3, 3] = R, p

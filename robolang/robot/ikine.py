@@ -44,6 +44,8 @@ CHUNK_ITER = 8
 COARSE = 16
 #: Newton iterations a fine pose may take from its interpolated guess.
 FINE_ITER = 4
+#: Fine poses iterated together (larger batches fall out of the CPU cache).
+FINE_BLOCK = 512
 #: First and longest chunk (poses).
 CHUNK_FIRST, CHUNK_MAX = 16, 256
 #: Default largest joint step between consecutive poses of a path (rad or m).
@@ -58,8 +60,22 @@ def pose_error(T_goal: np.ndarray, T: np.ndarray) -> np.ndarray:
 
 
 def _error(Rg, pg, R, p):
+    """``[p* − p ; log(R*·Rᵀ)]``, ``(K, 6)``: the rotation vector from ``w = vee(dR − dRᵀ)``
+    (= 2·sin θ·axis) and ``tr dR − 1`` (= 2·cos θ); near θ = π by :func:`rotation_log`."""
     dR = Rg @ np.swapaxes(R, 1, 2)
-    return np.concatenate([pg - p, rotation_log(dR)], axis=1)
+    e = np.empty((dR.shape[0], 6))
+    np.subtract(pg, p, out=e[:, :3])
+    e[:, 3] = dR[:, 2, 1] - dR[:, 1, 2]
+    e[:, 4] = dR[:, 0, 2] - dR[:, 2, 0]
+    e[:, 5] = dR[:, 1, 0] - dR[:, 0, 1]
+    s = np.sqrt(np.einsum("ij,ij->i", e[:, 3:], e[:, 3:]))        # 2·sin θ
+    c = dR[:, 0, 0] + dR[:, 1, 1] + dR[:, 2, 2] - 1.0               # 2·cos θ
+    scale = np.divide(np.arctan2(s, c), s, out=np.full(s.shape, 0.5), where=s > 1e-12)
+    e[:, 3:] *= scale[:, None]
+    far = c < -1.99                                                 # θ within ~6° of π
+    if far.any():
+        e[far, 3:] = rotation_log(dR[far])
+    return e
 
 
 def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -85,24 +101,60 @@ def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
     K = q.shape[0]
     ep = np.full(K, np.inf)
     er = np.full(K, np.inf)
-    active = np.arange(K)
+    active = None                       # all poses (no copies until some converge)
+    qa, Rga, pga = q, Rg, pg
     for it in range(iters + 1):
-        qa = q[active]
         R, p, frames = chain.fk(qa)
-        e = _error(Rg[active], pg[active], R, p)
+        e = _error(Rga, pga, R, p)
         epa = np.sqrt(np.einsum("ij,ij->i", e[:, :3], e[:, :3]))
         era = np.sqrt(np.einsum("ij,ij->i", e[:, 3:], e[:, 3:]))
-        ep[active], er[active] = epa, era
+        if active is None:
+            ep, er = epa, era
+        else:
+            ep[active], er[active] = epa, era
         left = (epa >= tol) | (era >= tol)
         if it == iters or not left.any():
             break
         if not left.all():
-            active, qa, e, p = active[left], qa[left], e[left], p[left]
-            epa, era = epa[left], era[left]
-            frames = (frames[0][left], frames[1][left])
+            sel = np.flatnonzero(left)
+            if active is None:
+                ep, er = epa.copy(), era.copy()
+            active = sel if active is None else active[sel]
+            qa, e, p, Rga, pga = qa[sel], e[sel], p[sel], Rga[sel], pga[sel]
+            epa, era = epa[sel], era[sel]
+            frames = chain.select(frames, sel)
         J = chain.jacobian(frames, p)
-        lam = 0.5 * (epa ** 2 + era ** 2) + LAMBDA0
-        q[active] = np.clip(qa + _step(J, e, lam), lo, hi)
+        e2 = epa ** 2 + era ** 2
+        lam = 0.5 * e2 + LAMBDA0
+        qn = np.clip(qa + _step(J, e, lam), lo, hi)
+        # Certified convergence (Taylor's theorem, docs/robots.md "Inverse kinematics"):
+        # with the step d taken and r = e − J·d the residual of the linear model, the new
+        # errors are at most |r_p| + (ρ+1)·|d|₁² (position) and |r_R| + 2|d|₁² + 2|e|·|d|₁
+        # (orientation) — ρ bounds every joint-to-tool distance, joint axes are unit
+        # vectors. A pose whose bounds are under tol is done without another evaluation.
+        d = qn - qa
+        r = e - (J @ d[:, :, None])[:, :, 0]
+        d1 = np.abs(d).sum(axis=1)
+        bp = np.sqrt(np.einsum("ij,ij->i", r[:, :3], r[:, :3])) + chain.second_order * d1 ** 2
+        br = (np.sqrt(np.einsum("ij,ij->i", r[:, 3:], r[:, 3:])) + 2.0 * d1 ** 2
+              + 2.0 * np.sqrt(e2) * d1)
+        if active is None:
+            q = qn
+            ep, er = bp.copy(), br.copy()
+            act = np.arange(K)
+        else:
+            q[active] = qn
+            ep[active], er[active] = bp, br
+            act = active
+        open_ = (bp >= tol) | (br >= tol)
+        if not open_.any():
+            break
+        if open_.all():
+            qa = qn
+            continue
+        sel = np.flatnonzero(open_)
+        active = act[sel]
+        qa, Rga, pga = qn[sel], Rga[sel], pga[sel]
     return q, (ep < tol) & (er < tol), ep, er
 
 
@@ -207,8 +259,12 @@ def _solve(ctx, idx: np.ndarray, prev: np.ndarray, t_prev: int) -> np.ndarray:
     nodes_q = np.vstack([prev[None], qc])
     guess = _cubic(nodes_t, nodes_q, idx[fine].astype(float))
     f = idx[fine]
-    qf, ok, _, _ = _newton(ctx.chain, ctx.Rg[f], ctx.pg[f], guess, ctx.lo, ctx.hi,
-                           tol=ctx.tol, iters=FINE_ITER)
+    qf = np.empty_like(guess)
+    ok = np.empty(f.size, dtype=bool)
+    for b in range(0, f.size, FINE_BLOCK):   # blocks that stay in the cache
+        s = slice(b, b + FINE_BLOCK)
+        qf[s], ok[s], _, _ = _newton(ctx.chain, ctx.Rg[f[s]], ctx.pg[f[s]], guess[s], ctx.lo,
+                                     ctx.hi, tol=ctx.tol, iters=FINE_ITER)
     q = np.empty((m, prev.size))
     q[sel], q[fine] = qc, qf
     good = np.ones(m, dtype=bool)
