@@ -65,7 +65,10 @@ def batch_poses(T, name: str = "T") -> tuple[np.ndarray, bool]:
         raise InputError(f"{name} contains a non-finite value")
     R = a[:, :3, :3]
     ortho = np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max(axis=(1, 2))
-    det = np.linalg.det(R)
+    # the 3×3 determinant written out (np.linalg.det is a LAPACK call per matrix)
+    det = (R[:, 0, 0] * (R[:, 1, 1] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 1])
+           - R[:, 0, 1] * (R[:, 1, 0] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 0])
+           + R[:, 0, 2] * (R[:, 1, 0] * R[:, 2, 1] - R[:, 1, 1] * R[:, 2, 0]))
     bottom = np.abs(a[:, 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
     bad = (ortho > 1e-6) | (np.abs(det - 1.0) > 1e-6) | (bottom > 1e-12)
     if np.any(bad):

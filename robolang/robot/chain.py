@@ -91,7 +91,8 @@ class SerialChain:
         Rs[1] = Rl[0]
         for i in range(1, n):
             np.matmul(Rs[i], Rl[i], out=Rs[i + 1])
-        v = (Rs[:n] @ self._pp[:, None, :, None])[..., 0]    # placement offsets, world
+        # placement offsets in the world, one matrix–vector product per joint over the batch
+        v = (Rs[:n].reshape(n, N * 3, 3) @ self._pp[:, :, None]).reshape(n, N, 3)
         if self.prismatic.any():                             # slides, world: q·R_i·a_i
             pr = np.flatnonzero(self.prismatic)
             u = np.zeros_like(v)
@@ -108,7 +109,7 @@ class SerialChain:
         """World Jacobian ``(N, 6, n)`` from :meth:`fk`'s frames and tool positions."""
         Rs, o = frames
         n, N = o.shape[:2]
-        w = (Rs[:n] @ self._w[:, None, :, None])[..., 0]     # joint axes, world (n, N, 3)
+        w = (Rs[:n].reshape(n, N * 3, 3) @ self._w[:, :, None]).reshape(n, N, 3)  # axes, world
         d = p[None] - o                                      # joint origin → tool
         wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
         dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
@@ -131,10 +132,14 @@ class SerialChain:
         (the placement alone for a prismatic joint): ``[1, sin q, 1 − cos q]`` times the
         stacked ``A, B, C`` of Rodrigues' formula, one matrix product per joint."""
         N, n = q.shape
+        qt = q.T
         coef = np.empty((n, N, 3))
         coef[..., 0] = 1.0
-        coef[..., 1] = np.where(self.prismatic, 0.0, np.sin(q)).T
-        coef[..., 2] = np.where(self.prismatic, 0.0, 1.0 - np.cos(q)).T
+        np.sin(qt, out=coef[..., 1])
+        np.cos(qt, out=coef[..., 2])
+        np.subtract(1.0, coef[..., 2], out=coef[..., 2])
+        if self.prismatic.any():
+            coef[self.prismatic, :, 1:] = 0.0
         return (coef @ self._ABC).reshape(n, N, 3, 3)
 
     def frames(self, q: np.ndarray) -> np.ndarray:

@@ -38,10 +38,16 @@ from .dh import rotation_log
 N_RESTARTS = 30
 #: Damping floor λ₀ (m², rad²-like): keeps the step defined at a singularity.
 LAMBDA0 = 1e-12
+#: Damping below which a six-joint step is plain Newton (rad²-like; ½‖e‖² at ‖e‖ ≈ 1e-5).
+UNDAMPED = 1e-10
+#: Largest plain Newton step (rad or m) taken as it is; larger ones are damped.
+UNDAMPED_STEP = 1e-2
 #: Newton iterations a chunk may take before it is split.
 CHUNK_ITER = 8
-#: Coarse-to-fine: every COARSE-th pose of a long path is solved first.
-COARSE = 16
+#: Coarse-to-fine: every COARSE-th pose of a long path is solved first, recursively down
+#: to at most TRACK_MAX poses, which are tracked sequentially.
+COARSE = 8
+TRACK_MAX = 16
 #: Newton iterations a fine pose may take from its interpolated guess.
 FINE_ITER = 4
 #: Fine poses iterated together (larger batches fall out of the CPU cache).
@@ -79,8 +85,22 @@ def _error(Rg, pg, R, p):
 
 
 def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
-    """Damped least-squares steps for a batch: ``J (K, 6, n)``, ``e (K, 6)``, ``λ (K,)``."""
+    """Damped least-squares steps for a batch: ``J (K, 6, n)``, ``e (K, 6)``, ``λ (K,)``.
+
+    With six joints and every λ below :data:`UNDAMPED` the step is Newton's ``J⁻¹·e``
+    (one 6×6 solve, no ``J·Jᵀ``); the certificate in :func:`_newton` checks it either way,
+    and a singular ``J`` falls back to the damped form.
+    """
     n = J.shape[2]
+    if n == 6 and lam.max() < UNDAMPED:
+        try:
+            d = np.linalg.solve(J, e[:, :, None])[:, :, 0]
+            big = np.abs(d).max(axis=1) > UNDAMPED_STEP     # near a singularity: damp those
+            if big.any():
+                d[big] = _step(J[big], e[big], lam[big] + UNDAMPED)
+            return d
+        except np.linalg.LinAlgError:
+            pass
     Jt = np.swapaxes(J, 1, 2)
     if n >= 6:
         A = J @ Jt
@@ -246,7 +266,7 @@ def _solve(ctx, idx: np.ndarray, prev: np.ndarray, t_prev: int) -> np.ndarray:
     bound, hands the rest of the path to the sequential tracker.
     """
     m = idx.size
-    if m <= COARSE * 4:
+    if m <= TRACK_MAX:
         return _track(ctx, idx, prev, ctx.max_step * _spacing(idx, t_prev))
     sel = np.unique(np.append(np.arange(COARSE - 1, m, COARSE), m - 1))
     try:
