@@ -3,14 +3,15 @@
 Same robot on all sides — the UR5 and the Panda from the same URDF file of
 ``example-robot-data`` (pink on Pinocchio's model of it, fingers locked like ours; the
 Toolbox on ``Robot.URDF`` of the file with its meshes stripped), and the Puma 560 with the
-Toolbox's own DH parameters — and the same poses: a line and a circle of 1,000 samples each
-from the home pose, with the orientation turning along the path (as in
-tests/robot/test_ik_path.py).
+Toolbox's own DH parameters — and the same poses: a line and a circle from the home pose
+(4,000 samples each: a 4 s motion at 1 kHz), with the orientation turning along the path
+(as in tests/robot/test_ik_path.py).
 
 * **robolang**: one ``robot.ikine(T, q0=home)`` call for the whole path.
 * **Toolbox**: ``ets.ik_LM(T_k, q0=previous solution, slimit=1, joint_limits=True)`` per pose
-  (its C++ Levenberg–Marquardt), ``tol = 1e-18`` on its ``E = ½·eᵀe`` (the smallest with
-  no failed pose on these paths; 1e-20 fails on the Panda).
+  (its C++ Levenberg–Marquardt), ``tol = 1e-18`` on its ``E = ½·eᵀe`` (|e| < 1.4e-9; it
+  often stops far below). Where it loses the path (its accuracy column shows it) the pose
+  count is the same, so its time per pose still compares.
 * **pink**: per pose, from the previous solution, ``solve_ik`` (QP with the configuration
   and velocity limits, ``dt = 1``: a full Gauss–Newton step) and ``integrate_inplace``
   until the pose error is under 1e-10 (at most 20 steps); on fewer poses, it is slow.
@@ -20,7 +21,7 @@ repeats; the machine is shared, so compare the ratios, which are measured in the
 Accuracy is the worst position (m) and orientation (rad) error over the path, computed
 here from ``fkine`` of each side's solution.
 
-    python benchmarks/bench_ik.py [--poses 1000] [--repeats 5] [--pink-poses 100]
+    python benchmarks/bench_ik.py [--poses 4000] [--repeats 5] [--pink-poses 100]
 """
 
 from __future__ import annotations
@@ -142,7 +143,7 @@ def pink_path(model, frame, T, q0):
 # ---------------------------------------------------------------------- main
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--poses", type=int, default=1000)
+    ap.add_argument("--poses", type=int, default=4000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--pink-poses", type=int, default=100)
     ap.add_argument("--toolbox-tol", type=float, default=1e-18)

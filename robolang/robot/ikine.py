@@ -11,18 +11,27 @@ redundant arm (the Panda's 7 joints) moves no more than the pose asks::
 near a solution the iteration is Gauss–Newton and converges quadratically.
 
 A batch is a path (docs/robots.md, "Inverse kinematics"). Its first pose is solved from
-``q0`` (with restarts from other guesses before it is called unreachable); then the path
-is *tracked* in chunks: every pose of a chunk starts from the first-order prediction
-``q_prev + J(q_prev)⁺·e(pose, q_prev)`` off the previous chunk's last solution (one
-Jacobian and one factorisation for the whole chunk), and all poses of the chunk iterate
-together, vectorised (:class:`robolang.robot.chain.SerialChain`). A chunk whose poses all
-converge within :data:`CHUNK_ITER` iterations with joint steps under ``max_step`` is
-accepted and the next one is twice as long (up to :data:`CHUNK_MAX`); otherwise the
-converged prefix is kept and the rest is retried in shorter chunks, down to one pose.
-Joint limits are enforced by clamping each iterate to the box. Each solution is thus
-connected to its predecessor (no 2π jumps, no branch flips); a pose that still fails on
-its own is refused with its index and the reason (``"unreachable"``, ``"limit"``,
+``q0`` (with restarts from other guesses before it is called unreachable). The rest is solved
+coarse to fine: every :data:`COARSE`-th pose first, recursively, down to at most
+:data:`TRACK_MAX` poses that are *tracked* in order; then all the other poses of a level at
+once, each from the quintic interpolation (in the pose index) of its coarse neighbours'
+solutions, which along a sampled path is within one Newton step of the solution.
+
+Tracking works in chunks: every pose of a chunk starts from the first-order prediction
+``q_prev + J(q_prev)⁺·e(pose, q_prev)`` off the previous solution (one Jacobian and one
+factorisation for the chunk) and all poses of the chunk iterate together, vectorised
+(:class:`robolang.robot.chain.SerialChain`). A chunk whose poses all converge within
+:data:`CHUNK_ITER` iterations with joint steps under the bound is accepted and the next one is
+twice as long (up to :data:`CHUNK_MAX`); otherwise the converged prefix is kept and the rest
+retried in shorter chunks, down to one pose. A fine pose that fails (no convergence, or a
+jump) hands the rest of its level to the tracker, so the first failing pose is found in path
+order. Joint limits are enforced by clamping each iterate to the box. Each solution is thus
+connected to its predecessor (no 2π jumps, no branch flips); a pose that still fails on its
+own is refused with its index and the reason (``"unreachable"``, ``"limit"``,
 ``"singular"``).
+
+A step whose Taylor bound on the new error is already under the tolerance ends the pose's
+iteration without another evaluation (:func:`_newton`).
 """
 
 from __future__ import annotations
@@ -48,6 +57,8 @@ CHUNK_ITER = 8
 #: to at most TRACK_MAX poses, which are tracked sequentially.
 COARSE = 8
 TRACK_MAX = 16
+#: Nodes of the Lagrange interpolation that gives a fine pose its guess (6: quintic).
+INTERP_NODES = 6
 #: Newton iterations a fine pose may take from its interpolated guess.
 FINE_ITER = 4
 #: Fine poses iterated together (larger batches fall out of the CPU cache).
@@ -260,8 +271,8 @@ def _solve(ctx, idx: np.ndarray, prev: np.ndarray, t_prev: int) -> np.ndarray:
     ``prev``, the solution of pose ``t_prev``.
 
     Long paths are solved coarse to fine: every :data:`COARSE`-th pose first (recursively),
-    then all the others at once, each from the cubic interpolation (in the pose index) of
-    its coarse neighbours' solutions — close enough for one or two Newton steps. A fine pose
+    then all the others at once, each from the quintic interpolation (in the pose index)
+    of its coarse neighbours' solutions — close enough for one or two Newton steps. A fine pose
     that does not converge, or leaves its guess or its neighbour by more than the continuity
     bound, hands the rest of the path to the sequential tracker.
     """
@@ -277,7 +288,7 @@ def _solve(ctx, idx: np.ndarray, prev: np.ndarray, t_prev: int) -> np.ndarray:
     fine[sel] = False
     nodes_t = np.concatenate([[t_prev], idx[sel]]).astype(float)
     nodes_q = np.vstack([prev[None], qc])
-    guess = _cubic(nodes_t, nodes_q, idx[fine].astype(float))
+    guess = _interpolate(nodes_t, nodes_q, idx[fine].astype(float))
     f = idx[fine]
     qf = np.empty_like(guess)
     ok = np.empty(f.size, dtype=bool)
@@ -305,11 +316,12 @@ def _spacing(idx: np.ndarray, t_prev: int) -> np.ndarray:
     return np.diff(np.concatenate([[t_prev], idx]))
 
 
-def _cubic(nodes_t: np.ndarray, nodes_q: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Lagrange interpolation through the 4 nodes around each ``t`` (fewer if there are
-    fewer nodes): ``nodes_t (M,)`` ascending, ``nodes_q (M, n)``, ``t (F,)`` → ``(F, n)``."""
+def _interpolate(nodes_t: np.ndarray, nodes_q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Lagrange interpolation (quintic) through the :data:`INTERP_NODES` nodes around each
+    ``t`` (fewer if there are fewer nodes): ``nodes_t (M,)`` ascending, ``nodes_q (M, n)``,
+    ``t (F,)`` → ``(F, n)``."""
     M = nodes_t.size
-    k = min(4, M)
+    k = min(INTERP_NODES, M)
     seg = np.searchsorted(nodes_t, t)                     # nodes_t[seg-1] < t <= nodes_t[seg]
     base = np.clip(seg - k // 2, 0, M - k)
     ids = base[:, None] + np.arange(k)                    # (F, k)
