@@ -202,18 +202,17 @@ def _wrap_near(q: np.ndarray, ref: np.ndarray, rev: np.ndarray, lo, hi) -> np.nd
 
 
 def _default_q0(robot) -> np.ndarray:
-    """The robot's home pose where it has one (URDF robots), else the middle of the limits."""
-    if robot.kind not in ("dh", "irb6") and hasattr(robot, "home"):
+    """The robot's home pose where it has one, else the middle of its joint box (or 0)."""
+    if hasattr(robot, "home"):
         return np.asarray(robot.home(), dtype=float)
-    lo, hi = robot.qlim
-    mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
-    return mid if robot.kind != "irb6" else np.zeros(robot.n)
+    lo, hi = _box(robot)
+    return np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
 
 
 def _box(robot) -> tuple[np.ndarray, np.ndarray]:
-    """The joint-value box IK clamps to: :attr:`qlim` where the limits are in joint
-    coordinates (``limit_coords`` is the identity), else no box (IRB-6 ABB limits)."""
-    if robot.kind == "irb6":
+    """The joint-value box IK clamps to: :attr:`qlim` where the limits are on the joint
+    values (``robot.qlim_on_joints``), else none (the IRB-6's limits are on ABB angles)."""
+    if not getattr(robot, "qlim_on_joints", True):
         return np.full(robot.n, -np.inf), np.full(robot.n, np.inf)
     return robot.qlim[0], robot.qlim[1]
 
@@ -458,13 +457,11 @@ class _Context:
 def _restarts(robot, q0, k: int = N_RESTARTS) -> np.ndarray:
     """Other initial guesses for a pose that failed from ``q0``: zeros, the middle of the
     limits and ``k`` seeded random configurations inside them (deterministic)."""
-    lo, hi = robot.qlim
+    lo, hi = _box(robot)
     lo = np.where(np.isfinite(lo), lo, -np.pi)
     hi = np.where(np.isfinite(hi), hi, np.pi)
     rng = np.random.default_rng(20240611)
     guesses = np.vstack([np.zeros(robot.n), 0.5 * (lo + hi), rng.uniform(lo, hi, (k, robot.n))])
-    if robot.kind == "irb6":  # limits in other coordinates (ABB); use them as angles
-        guesses = guesses[:1]
     return guesses[np.any(np.abs(guesses - q0) > 1e-12, axis=1)]
 
 

@@ -137,6 +137,8 @@ class IRB6(Robot):
     """
 
     kind = "irb6"
+    #: The limits are on the ABB angles (see :meth:`limit_coords`), not the DH joint values.
+    qlim_on_joints = False
     #: The IRB-6's target: TCP position and the ABB wrist angles (docs/irb6.md).
     target_form = TargetForm(("x", "y", "z", "t4", "t5"), ("m", "m", "m", "rad", "rad"))
 

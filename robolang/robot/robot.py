@@ -64,6 +64,8 @@ class Robot:
     """
 
     kind = "dh"
+    #: :attr:`qlim` is a box on the joint values themselves (numerical IK clamps to it).
+    qlim_on_joints = True
     #: Names and SI units of a target's components (docs/robots.md, "Pose convention").
     target_form = XYZABC
 

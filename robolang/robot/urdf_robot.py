@@ -121,6 +121,8 @@ class URDFRobot:
 
     kind = "urdf"
     convention = "urdf"
+    #: :attr:`qlim` is a box on the joint values (numerical IK clamps to it).
+    qlim_on_joints = True
 
     def __init__(self, urdf: str, *, name=None, tool_frame=None, locked=None, qlim=None,
                  qd_max=None, qdd_max=None, tau_max=None, tool=None, base=None, home=None,
