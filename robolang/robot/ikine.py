@@ -44,7 +44,7 @@ from .dh import rotation_log
 
 #: Random restarts (besides zeros and mid-limits) before a first pose is called unreachable
 #: (all iterate together, as one batch).
-N_RESTARTS = 30
+N_RESTARTS = 100
 #: Damping floor λ₀ (m², rad²-like): keeps the step defined at a singularity.
 LAMBDA0 = 1e-12
 #: Damping below which a six-joint step is plain Newton (rad²-like; ½‖e‖² at ‖e‖ ≈ 1e-5).
@@ -122,6 +122,24 @@ def _step(J: np.ndarray, e: np.ndarray, lam: np.ndarray) -> np.ndarray:
     return np.linalg.solve(A, (Jt @ e[:, :, None]))[:, :, 0]
 
 
+def _clamped_step(J, e, lam, q, lo, hi) -> np.ndarray:
+    """``q + Δq`` inside the box: a joint the step would push out of its limits stops at the
+    limit, and the others are solved again for what that leaves of the error (its Jacobian
+    column removed) — so a redundant arm reaches around a limit instead of stalling on it."""
+    raw = q + _step(J, e, lam)
+    qn = np.clip(raw, lo, hi)
+    hit = raw != qn
+    rows = np.flatnonzero(hit.any(axis=1))
+    if rows.size:
+        h = hit[rows]
+        fixed = np.where(h, qn[rows] - q[rows], 0.0)              # the limited joints' moves
+        Jr = J[rows] * ~h[:, None, :]
+        er = e[rows] - (J[rows] @ fixed[:, :, None])[:, :, 0]
+        free = _step(Jr, er, lam[rows] + LAMBDA0)
+        qn[rows] = np.clip(q[rows] + fixed + np.where(h, 0.0, free), lo, hi)
+    return qn
+
+
 def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
     """Damped Gauss–Newton on a batch from the guesses ``q (K, n)`` (clamped to ``lo, hi``).
 
@@ -157,7 +175,7 @@ def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
         J = chain.jacobian(frames, p)
         e2 = epa ** 2 + era ** 2
         lam = 0.5 * e2 + LAMBDA0
-        qn = np.clip(qa + _step(J, e, lam), lo, hi)
+        qn = _clamped_step(J, e, lam, qa, lo, hi)
         # Certified convergence (Taylor's theorem, docs/robots.md "Inverse kinematics"):
         # with the step d taken and r = e − J·d the residual of the linear model, the new
         # errors are at most |r_p| + (ρ+1)·|d|₁² (position) and |r_R| + 2|d|₁² + 2|e|·|d|₁

@@ -143,3 +143,16 @@ def test_ik_of_fk_reaches_the_pose(arms, name, u):
     ep, er = errors(robot, qs[None], T[None])
     assert ep[0] < 1e-9 and er[0] < 1e-9
     assert np.all(qs >= robot.qlim[0]) and np.all(qs <= robot.qlim[1])
+
+
+def test_panda_pose_in_a_corner_of_its_limits(arms):
+    """Five joints 5 % from a limit (found by the property above): reachable inside the
+    limits from random restarts, though not from home."""
+    robot = arms["panda"]
+    lo, hi = robot.qlim
+    q = lo + (0.05 + 0.9 * np.array([0.5, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0])) * (hi - lo)
+    T = robot.fkine(q)
+    qs = robot.ikine(T)
+    ep, er = errors(robot, qs[None], T[None])
+    assert ep[0] < 1e-9 and er[0] < 1e-9
+    assert np.all(qs >= lo) and np.all(qs <= hi)
