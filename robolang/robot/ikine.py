@@ -25,7 +25,7 @@ factorisation for the chunk) and all poses of the chunk iterate together, vector
 twice as long (up to :data:`CHUNK_MAX`); otherwise the converged prefix is kept and the rest
 retried in shorter chunks, down to one pose. A fine pose that fails (no convergence, or a
 jump) hands the rest of its level to the tracker, so the first failing pose is found in path
-order. Joint limits are enforced by clamping each iterate to the box. Each solution is thus
+order. Joint limits are enforced on every step (:func:`_clamped_step`). Each solution is thus
 connected to its predecessor (no 2π jumps, no branch flips); a pose that still fails on its
 own is refused with its index and the reason (``"unreachable"``, ``"limit"``,
 ``"singular"``).
