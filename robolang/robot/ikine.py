@@ -456,10 +456,19 @@ class _Context:
             step = np.abs(qi - ref).max()
             if check_step and step > bound:
                 raise UnreachableError(
-                    f"{where} is out of reach of {robot.name} along the path: it passes a "
-                    f"singularity (joint step {step:.3f} > {bound:g} before pose {i})",
-                    index=index, reason="singular")
+                    f"{where} is out of reach of {robot.name} along the path: it needs a "
+                    f"joint step of {step:.3f} > {bound:g} before pose {i} (the path passes a "
+                    f"singularity or jumps)", index=index, reason="singular")
             return qi
+        if check_step:   # reachable elsewhere, but not continuously from the previous pose?
+            g = _restarts(robot, ref)
+            qg, okg, _, _ = self._solve(i, g, self.lo, self.hi)
+            if okg.any():
+                step = np.abs(qg[int(np.argmax(okg))] - ref).max()
+                raise UnreachableError(
+                    f"{where} is out of reach of {robot.name} along the path: the pose is "
+                    f"reachable only on another branch (a joint {step:.3f} away), the path "
+                    f"passes a singularity before pose {i}", index=index, reason="singular")
         k = int(np.argmin(ep + er))
         J = self.chain.fk_jac(q[k][None])[2][0]
         sigma = np.linalg.svd(J, compute_uv=False)[-1] if robot.n >= 6 else \

@@ -156,3 +156,18 @@ def test_panda_pose_in_a_corner_of_its_limits(arms):
     ep, er = errors(robot, qs[None], T[None])
     assert ep[0] < 1e-9 and er[0] < 1e-9
     assert np.all(qs >= lo) and np.all(qs <= hi)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_jump_in_the_path_is_refused_as_singular(arms, name):
+    """Poses 50… are a reachable pose far from the path (joints 1–4 turned by 2, 0.3, −0.4,
+    0.5 rad): continuing there needs a joint step over max_step (0.5 rad)."""
+    robot = arms[name]
+    h = robot.home()
+    q = np.repeat(h[None], 100, axis=0)
+    q[:, 0] += np.linspace(0, 0.05, 100)
+    q[50:, :4] = h[:4] + np.array([2.0, 0.3, -0.4, 0.5])
+    with pytest.raises(UnreachableError) as info:
+        robot.ikine(robot.fkine(q), q0=h)
+    assert (info.value.index, info.value.reason) == (50, "singular")
+    assert "pose 50 of 100" in str(info.value) and "joint step" in str(info.value)
