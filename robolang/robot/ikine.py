@@ -140,12 +140,15 @@ def _clamped_step(J, e, lam, q, lo, hi) -> np.ndarray:
     return qn
 
 
-def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
+def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters, second=None):
     """Damped Gauss–Newton on a batch from the guesses ``q (K, n)`` (clamped to ``lo, hi``).
 
     Poses leave the batch as they converge; the Jacobian is evaluated only for those left.
+    ``second`` is the certificate's bound ρ + 1 (default the chain's, for revolute joints;
+    :func:`_second_order` adds the prismatic joints' travel).
     Returns ``(q, converged (K,), position error (K,), orientation error (K,))``.
     """
+    second = chain.second_order if second is None else second
     q = np.clip(q, lo, hi)
     K = q.shape[0]
     ep = np.full(K, np.inf)
@@ -184,7 +187,7 @@ def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
         d = qn - qa
         r = e - (J @ d[:, :, None])[:, :, 0]
         d1 = np.abs(d).sum(axis=1)
-        bp = np.sqrt(np.einsum("ij,ij->i", r[:, :3], r[:, :3])) + chain.second_order * d1 ** 2
+        bp = np.sqrt(np.einsum("ij,ij->i", r[:, :3], r[:, :3])) + second * d1 ** 2
         br = (np.sqrt(np.einsum("ij,ij->i", r[:, 3:], r[:, 3:])) + 2.0 * d1 ** 2
               + 2.0 * np.sqrt(e2) * d1)
         if active is None:
@@ -205,6 +208,17 @@ def _newton(chain, Rg, pg, q, lo, hi, *, tol, iters):
         active = act[sel]
         qa, Rga, pga = qn[sel], Rga[sel], pga[sel]
     return q, (ep < tol) & (er < tol), ep, er
+
+
+def _second_order(robot, chain) -> float:
+    """ρ + 1 of the certificate: the chain's link offsets plus the largest travel of each
+    prismatic joint (its extension lengthens the joint-to-tool distances); inf (no
+    certificate) when a prismatic joint has no finite limit."""
+    pr = robot.sigma == 1
+    if not pr.any():
+        return chain.second_order
+    travel = np.maximum(np.abs(robot.qlim[0][pr]), np.abs(robot.qlim[1][pr]))
+    return float(chain.second_order + travel.sum())
 
 
 def _wrap_near(q: np.ndarray, ref: np.ndarray, rev: np.ndarray, lo, hi) -> np.ndarray:
@@ -312,7 +326,7 @@ def _solve(ctx, idx: np.ndarray, prev: np.ndarray, t_prev: int) -> np.ndarray:
     for b in range(0, f.size, FINE_BLOCK):   # blocks that stay in the cache
         s = slice(b, b + FINE_BLOCK)
         qf[s], ok[s], _, _ = _newton(ctx.chain, ctx.Rg[f[s]], ctx.pg[f[s]], guess[s], ctx.lo,
-                                     ctx.hi, tol=ctx.tol, iters=FINE_ITER)
+                                     ctx.hi, tol=ctx.tol, iters=FINE_ITER, second=ctx.second)
     q = np.empty((m, prev.size))
     q[sel], q[fine] = qc, qf
     good = np.ones(m, dtype=bool)
@@ -365,7 +379,8 @@ def _track(ctx, idx: np.ndarray, prev: np.ndarray, bound: np.ndarray) -> np.ndar
         R, p, J = chain.fk_jac(prev[None])
         e = _error(Rg, pg, np.broadcast_to(R, (k, 3, 3)), np.broadcast_to(p, (k, 3)))
         guess = prev + _predict(J[0], e)
-        qc, ok, _, _ = _newton(chain, Rg, pg, guess, lo, hi, tol=ctx.tol, iters=CHUNK_ITER)
+        qc, ok, _, _ = _newton(chain, Rg, pg, guess, lo, hi, tol=ctx.tol, iters=CHUNK_ITER,
+                               second=ctx.second)
         steps = np.abs(np.diff(np.vstack([prev[None], qc]), axis=0)).max(axis=1)
         good = ok & (steps <= bound[i:i + k])
         j = k if good.all() else int(np.argmin(good))
@@ -402,12 +417,14 @@ class _Context:
         self.lo, self.hi, self.rev = lo, hi, rev
         self.tol, self.max_iter, self.max_step = tol, max_iter, max_step
         self.N, self.single = N, single
+        self.second = _second_order(robot, chain)
 
     def _solve(self, i, starts, lo, hi):
         k = starts.shape[0]
         Rg = np.broadcast_to(self.Rg[i], (k, 3, 3))
         pg = np.broadcast_to(self.pg[i], (k, 3))
-        return _newton(self.chain, Rg, pg, starts, lo, hi, tol=self.tol, iters=self.max_iter)
+        return _newton(self.chain, Rg, pg, starts, lo, hi, tol=self.tol, iters=self.max_iter,
+                       second=self.second)
 
     def first(self, q0: np.ndarray) -> np.ndarray:
         """Pose 0 from ``q0``, then from restarts; wrapped next to ``q0``."""
