@@ -1,0 +1,199 @@
+"""Every command-and-output example in README.md and docs/*.md, run and compared exactly.
+
+The format is a contract (docs/architecture.md, "Examples in the docs"):
+
+- an example is a fenced block whose info string is ``console``;
+- each line that starts with ``$ `` is a command, run from the repository root:
+  ``robolang ARGS`` or ``python3 -m robolang ARGS`` (run as ``python -m robolang ARGS`` with
+  the interpreter running the tests), standard input empty — or, for the REPL's piped mode,
+  ``printf 'TEXT' | robolang ARGS``, where ``TEXT`` (with ``\\n``, ``\\t``, ``\\\\``, ``\\'``
+  escapes) is standard input;
+- the lines after a command, up to the next ``$ `` line or the end of the block, are its
+  expected standard output and standard error together, in the order written (the command
+  runs unbuffered), compared exactly after trailing white space is stripped from every line
+  and from the end;
+- a block is skipped only with ``<!-- docs-test: skip (reason) -->`` on the line before its
+  opening fence (for what cannot run here: an interactive session, ``serve``, ``--view``).
+
+The commands of one block share a fresh, empty user cache and data directory (so a block
+can show a cache miss and then a hit), and the exit status is not compared. A block with
+``$ `` lines under any other info string is an error, so an example cannot escape the test by
+its fence.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+FENCE = re.compile(r"^(`{3,}|~{3,})\s*(\S*)")
+SKIP = re.compile(r"^<!--\s*docs-test:\s*skip\s*\((.+)\)\s*-->\s*$")
+TIMEOUT_S = 300
+
+
+@dataclass
+class Command:
+    line: int            #: 1-based line of the ``$ `` line in its file
+    text: str            #: the command after ``$ ``
+    expected: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Block:
+    path: Path
+    line: int            #: 1-based line of the opening fence
+    info: str
+    skip: str | None     #: the reason given in the skip comment, or None
+    commands: list[Command]
+
+    @property
+    def id(self) -> str:
+        return f"{self.path.relative_to(ROOT)}:{self.line}"
+
+
+def blocks(path: Path) -> list[Block]:
+    """The fenced blocks of a Markdown file that hold ``$ `` lines."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    found, i = [], 0
+    while i < len(lines):
+        m = FENCE.match(lines[i])
+        if not m:
+            i += 1
+            continue
+        fence, info, start = m.group(1), m.group(2), i
+        body = []
+        i += 1
+        while i < len(lines) and not lines[i].startswith(fence):
+            body.append((i + 1, lines[i]))
+            i += 1
+        i += 1  # the closing fence
+        commands: list[Command] = []
+        for lineno, text in body:
+            if text.startswith("$ "):
+                commands.append(Command(lineno, text[2:].strip()))
+            elif commands:
+                commands[-1].expected.append(text)
+        if not commands:
+            continue
+        skip = SKIP.match(lines[start - 1]) if start else None
+        found.append(Block(path, start + 1, info, skip.group(1) if skip else None, commands))
+    return found
+
+
+ALL = [b for p in DOCS for b in blocks(p)]
+
+
+def _printf(fmt: str) -> str:
+    """The text ``printf FMT`` writes, for the escapes the docs use (no ``%`` conversions)."""
+    if "%" in fmt.replace("%%", ""):
+        raise ValueError(f"printf conversions are not supported in docs examples: {fmt!r}")
+    out, i = [], 0
+    escapes = {"n": "\n", "t": "\t", "\\": "\\", "'": "'", '"': '"'}
+    while i < len(fmt):
+        c = fmt[i]
+        if c == "\\" and i + 1 < len(fmt) and fmt[i + 1] in escapes:
+            out.append(escapes[fmt[i + 1]])
+            i += 2
+        else:
+            out.append(c)
+            i += 1
+    return "".join(out).replace("%%", "%")
+
+
+def argv_and_stdin(command: str) -> tuple[list[str], str]:
+    """The argument vector (with this interpreter) and standard input of a docs command."""
+    stdin = ""
+    if "|" in command:
+        left, _, right = command.partition("|")
+        words = shlex.split(left)
+        if len(words) != 2 or words[0] != "printf":
+            raise ValueError(f"only `printf 'TEXT' | robolang ...` may pipe: {command!r}")
+        stdin, command = _printf(words[1]), right
+    words = shlex.split(command)
+    if words[:1] == ["robolang"]:
+        args = words[1:]
+    elif words[:3] in (["python3", "-m", "robolang"], ["python", "-m", "robolang"]):
+        args = words[3:]
+    else:
+        raise ValueError(f"a docs command runs `robolang ...` or `python3 -m robolang ...`, "
+                         f"got {command!r}")
+    return [sys.executable, "-m", "robolang", *args], stdin
+
+
+def normalise(text: str) -> str:
+    return "\n".join(line.rstrip() for line in text.splitlines()).rstrip()
+
+
+def test_docs_have_examples():
+    """The test finds the examples (a parser that finds none would pass everything)."""
+    assert [b for b in ALL if b.info == "console" and b.skip is None]
+
+
+def test_every_command_block_is_console():
+    wrong = [f"{b.id} (info string {b.info!r})" for b in ALL if b.info != "console"]
+    assert not wrong, ("blocks with `$ ` command lines must be fenced ```console so "
+                       "tests/test_docs.py runs them: " + ", ".join(wrong))
+
+
+@pytest.mark.parametrize("block", [b for b in ALL if b.info == "console"],
+                         ids=lambda b: b.id)
+def test_console_example(block: Block, tmp_path):
+    if block.skip is not None:
+        pytest.skip(block.skip)
+    env = dict(os.environ, PYTHONHASHSEED="0", PYTHONUNBUFFERED="1", NO_COLOR="1",
+               XDG_CACHE_HOME=str(tmp_path / "cache"), XDG_DATA_HOME=str(tmp_path / "data"),
+               XDG_CONFIG_HOME=str(tmp_path / "config"))
+    env.pop("ROBOLANG_DEBUG", None)
+    for cmd in block.commands:
+        argv, stdin = argv_and_stdin(cmd.text)
+        proc = subprocess.run(argv, cwd=ROOT, env=env, input=stdin, text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              timeout=TIMEOUT_S)
+        where = f"{block.path.relative_to(ROOT)}:{cmd.line}: $ {cmd.text}"
+        assert normalise(proc.stdout) == normalise("\n".join(cmd.expected)), where
+
+
+# --- the parser of the contract itself -------------------------------------------------
+
+
+def test_parser_reads_the_contract(tmp_path):
+    md = tmp_path / "x.md"
+    md.write_text("text\n"
+                  "```console\n$ robolang check a.rob\nout 1\n  out 2  \n$ robolang x\n```\n"
+                  "<!-- docs-test: skip (interactive) -->\n"
+                  "```console\n$ robolang repl\n> PRINT 1\n```\n"
+                  "```\n$ robolang y\n```\n"
+                  "```python\nprint(1)\n```\n", encoding="utf-8")
+    got = blocks(md)
+    assert [(b.line, b.info, b.skip) for b in got] == [
+        (2, "console", None), (9, "console", "interactive"), (13, "", None)]
+    first = got[0].commands
+    assert [(c.line, c.text, c.expected) for c in first] == [
+        (3, "robolang check a.rob", ["out 1", "  out 2  "]), (6, "robolang x", [])]
+
+
+def test_commands_map_to_this_interpreter():
+    exe = [sys.executable, "-m", "robolang"]
+    assert argv_and_stdin("robolang run 'a b.rob' --trace") == ([*exe, "run", "a b.rob",
+                                                                 "--trace"], "")
+    assert argv_and_stdin("python3 -m robolang check x.rob") == ([*exe, "check", "x.rob"], "")
+    assert argv_and_stdin(r"printf 'PRINT 1\n10 PRINT \"x\"\n' | robolang") == (
+        exe, 'PRINT 1\n10 PRINT "x"\n')
+    with pytest.raises(ValueError):
+        argv_and_stdin("rm -rf /tmp/x")
+    with pytest.raises(ValueError):
+        argv_and_stdin("cat f | robolang")
+
+
+def test_normalise_strips_trailing_space_only():
+    assert normalise("a  \n  b\t\n\n") == "a\n  b"
+    assert normalise("a\n b") != normalise("a\nb")
