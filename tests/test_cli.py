@@ -40,11 +40,17 @@ def test_syntax_error_is_file_line_column_with_caret_and_hint(tmp_path):
         assert "^" in p.stderr and "Traceback" not in p.stderr
 
 
-def test_usage_errors_exit_2(tmp_path):
-    assert robolang("run").returncode == 2
-    assert robolang("run", str(tmp_path / "missing.rob")).returncode == 2
-    assert robolang("run", "programs/thesis.rob", "--server", "nonsense").returncode == 2
-    assert robolang("frobnicate").returncode == 2
+def test_usage_errors_exit_2_with_a_message(tmp_path):
+    missing = tmp_path / "missing.rob"
+    for args, message in ((["run"], "the following arguments are required: file"),
+                          (["run", str(missing)],
+                           f"robolang: cannot read {missing}: No such file or directory"),
+                          (["run", "programs/thesis.rob", "--server", "nonsense"], "HOST:PORT"),
+                          (["frobnicate"], "invalid choice: 'frobnicate'")):
+        p = robolang(*args)
+        assert p.returncode == 2, args
+        assert message in p.stderr, (args, p.stderr)
+        assert p.stdout == "" and "Traceback" not in p.stderr
 
 
 def test_run_thesis_reaches_its_last_target(tmp_path):
@@ -72,19 +78,43 @@ def test_help_works(cmd):
     assert p.returncode == 0 and "usage:" in p.stdout
 
 
-def test_an_internal_error_is_reported_without_a_traceback(tmp_path):
-    """Even a bug reaches the user as one line that says it is a bug (ROBOLANG_DEBUG shows it)."""
+def test_odd_inputs_get_their_own_message_and_exit_code(tmp_path):
+    """A file as the cache directory, a directory as the program, a program as a recording."""
+    prog = tmp_path / "x.rob"
+    prog.write_text("10 IPRETRAJ\n20 JPOS 800 0 1000 5 -78 2\n")
+    p = robolang("run", str(prog), "--cache-dir", str(prog), "--trace")
+    assert p.returncode == 0, p.stderr          # the run goes on, caching in memory only
+    assert "cannot write the trajectory cache directory" in p.stderr
+    assert "motions 1 (0 on fallback" in p.stdout
+    p = robolang("check", str(tmp_path))
+    assert p.returncode == 2
+    assert p.stderr == f"robolang: cannot read {tmp_path}: Is a directory\n"
+    p = robolang("view", str(prog))
+    assert p.returncode == 1
+    assert p.stderr.startswith(f"robolang: cannot read recording {prog}: not a robolang recording")
+    assert "Traceback" not in p.stdout + p.stderr
+
+
+BUG = ("import sys, robolang.app, robolang.cli\n"
+       "def broken(args):\n    return 1 / 0\n"
+       "robolang.app.check_command = broken\n"
+       "sys.exit(robolang.cli.main(['check', 'programs/thesis.rob']))\n")
+
+
+@pytest.mark.parametrize("debug", ["", "1"])
+def test_an_internal_error_says_it_is_a_bug(debug):
+    """A bug reaches the user as one line that says so, exit 1; ROBOLANG_DEBUG=1 shows it."""
     import os
-    env = dict(os.environ, ROBOLANG_DEBUG="")
-    bad = tmp_path / "x.rob"
-    bad.write_text("10 PRINT 1\n")
-    # a directory where the cache directory's parent should be is a user mistake, handled;
-    # here we only assert the command never prints a traceback for a list of odd inputs
-    for args in (["run", str(bad), "--cache-dir", str(bad)], ["check", str(tmp_path)],
-                 ["view", str(bad)]):
-        p = subprocess.run([sys.executable, "-m", "robolang", *args], cwd=ROOT, env=env,
-                           capture_output=True, text=True, timeout=120)
-        assert "Traceback" not in p.stdout + p.stderr, (args, p.stderr)
+    env = dict(os.environ, ROBOLANG_DEBUG=debug)
+    p = subprocess.run([sys.executable, "-c", BUG], cwd=ROOT, env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 1
+    if debug:
+        assert "Traceback" in p.stderr and "ZeroDivisionError" in p.stderr
+    else:
+        assert p.stderr.startswith("robolang: internal error: ZeroDivisionError: division by zero\n"
+                                   "This is a bug in robolang, not in your program")
+        assert "Traceback" not in p.stderr
 
 
 def test_run_against_a_separately_started_server(tmp_path):

@@ -4,7 +4,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from robolang.control import Controller, Recording
 from robolang.control.experiments import THESIS, run_thesis
@@ -165,8 +165,7 @@ def test_language_units_roundtrip_at_the_boundary(robot, frac):
     from robolang.robot.irb6 import abb_to_dh
     a = np.degrees(np.array(frac) * robot.qlim[1])          # ABB degrees, inside the box
     q = abb_to_dh(np.radians(a))
-    if robot.singularity_margins(q)["shoulder axis"] < 0.1:
-        return
+    assume(robot.singularity_margins(q)["shoulder axis"] >= 0.1)
     p = robot.fkine(q)[:3, 3] * 1000.0
     target = (p[0], p[1], p[2], a[3], a[4])
     c = Controller(robot, check_only=True)

@@ -134,14 +134,18 @@ def test_code_hash_reads_the_motion_sources(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------------------- time limits
-def _peak_mib(fn):
+def _peak_mib_and_error(fn):
+    """``(peak MiB allocated, the exception raised or None)`` of calling ``fn()``."""
+    error = None
     tracemalloc.start()
     try:
         fn()
+    except Exception as exc:  # noqa: BLE001 - the caller asserts on it
+        error = exc
     finally:
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    return peak / 2**20
+    return peak / 2**20, error
 
 
 @pytest.mark.parametrize("ipretraj", [False, True])
@@ -156,9 +160,11 @@ def test_huge_times_are_input_errors_naming_the_limit(robot, server, ipretraj):
                             (lambda: c.jang((0, 0, 0, 0, 0), 1801), 1800),
                             (lambda: c.ccirc(A, B, 1e9), 1800),
                             (lambda: c.tacc(1e9), 1800)):
-            with pytest.raises(InputError, match=f"at most {limit} s") as info:
-                assert _peak_mib(call) < 5                  # nothing big was allocated
-            assert any(s in str(info.value) for s in ("1e+09", "1801", "3600.5"))
+            peak, error = _peak_mib_and_error(call)
+            assert isinstance(error, InputError), error
+            assert f"at most {limit} s" in str(error)
+            assert any(s in str(error) for s in ("1e+09", "1801", "3600.5"))
+            assert peak < 5                                 # nothing big was allocated
         c.jvia(A, 1000.0)
         with pytest.raises(InputError, match="at most 1800 s.*got 2000 s"):
             c.jpos(B, 1000.0)

@@ -197,6 +197,5 @@ def test_spaced_expressions_parse_like_python(pair):
         ref = None
     if isinstance(ref, complex) or (isinstance(ref, float) and not math.isfinite(ref)):
         ref = None
-    if mine is None or ref is None:
-        return
+    assume(mine is not None and ref is not None)    # an error either way: not this test's
     assert math.isclose(mine, ref, rel_tol=1e-9, abs_tol=1e-9)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from robolang.control.controller import Controller
 from robolang.errors import ProgramError, RobolangError
 from robolang.lang import Interpreter, parse, parse_line, tokenize
 from robolang.lang.errors import ProgramRuntimeError, ProgramSyntaxError
@@ -192,10 +193,10 @@ CONTROLLER_CASES = [
 ]
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def controller():
-    control = pytest.importorskip("robolang.control.controller")
-    c = control.Controller(check_only=True, output=lambda s: None)
+    """A fresh controller per case, so no case depends on what an earlier one left."""
+    c = Controller(check_only=True, output=lambda s: None)
     yield c
     c.close()
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from robolang.lang import Interpreter, parse
+from robolang.robot import irb6, load
 from tests.lang.recording import RecordingMachine
 from tests.lang.test_parser import THESIS
 
@@ -56,10 +57,7 @@ def targets(m):
 @pytest.mark.parametrize("path", [p for p in PROGRAMS if p.name not in FAILING],
                          ids=lambda p: p.name)
 def test_targets_inside_irb6_workspace(path):
-    robot_mod = pytest.importorskip("robolang.robot")
-    from robolang.robot import irb6
-
-    robot = robot_mod.load("irb6")
+    robot = load("irb6")
     _, m, _, _ = run(path)
     cart, joints = targets(m)
     lo, hi = irb6.QLIM_ABB_DEG

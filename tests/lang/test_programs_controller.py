@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from robolang.control.controller import Controller
 from robolang.lang import Interpreter, parse
 
 DIR = Path(__file__).parents[2] / "programs"
@@ -14,8 +15,7 @@ PROGRAMS = sorted(DIR.glob("*.rob"))
 
 
 def check(path):
-    control = pytest.importorskip("robolang.control.controller")
-    c = control.Controller(check_only=True, output=lambda s: None)
+    c = Controller(check_only=True, output=lambda s: None)
     try:
         interp = Interpreter(parse(path.read_text(), path.name), c, output=lambda s: None,
                              collect_errors=True, max_steps=100_000)

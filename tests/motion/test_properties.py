@@ -1,7 +1,7 @@
 """Property tests of the Cartesian planners (IRB-6 closed-form IK: fast enough for hypothesis)."""
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from robolang.motion import cartesian_via
 from robolang.motion.cartesian import arc_geometry, arc_poses
@@ -41,8 +41,7 @@ def test_arcs_lie_on_their_circle(a, b, c, time):
     p = [np.array(x) for x in (a, b, c)]
     area = np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]))
     side = max(np.linalg.norm(p[1] - p[0]), np.linalg.norm(p[2] - p[0]), 1e-9)
-    if area < 1e-2 * side * side:
-        return                                  # (nearly) collinear: refused elsewhere
+    assume(area >= 1e-2 * side * side)          # (nearly) collinear: refused elsewhere
     poses = []
     for x in p:
         T = np.eye(4)

@@ -361,7 +361,7 @@ def test_toolbar_shows_link_state_and_time(sess):
 
 
 def test_view_starts_the_viewer_on_the_live_robot(sess):
-    viewer_mod = pytest.importorskip("robolang.viewer")
+    import robolang.viewer as viewer_mod
     made = []
 
     def factory():

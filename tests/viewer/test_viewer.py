@@ -29,6 +29,44 @@ def viewer():
     v.close()
 
 
+def dh_frames(robot, q):
+    """Base, link and tool frames ``(n+2, 4, 4)`` by multiplying the DH matrices one by one.
+
+    An independent reference for the scene: written from the DH definition (standard
+    ``Rz(θ)·Tz(d)·Tx(a)·Rx(α)``, modified ``Rx(α)·Tx(a)·Rz(θ)·Tz(d)``), not from the robot's
+    or the viewer's code.
+    """
+    def rz(t):
+        c, s = np.cos(t), np.sin(t)
+        return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
+
+    def rx(t):
+        c, s = np.cos(t), np.sin(t)
+        return np.array([[1.0, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
+
+    def tr(x, z):
+        T = np.eye(4)
+        T[0, 3], T[2, 3] = x, z
+        return T
+
+    frames = [np.asarray(robot.base, dtype=float)]
+    for (alpha, a, theta, d), sigma, qi in zip(robot.dh, robot.sigma, q):
+        th, dd = (qi + theta, d) if sigma == 0 else (theta, qi + d)
+        A = (rz(th) @ tr(0, dd) @ tr(a, 0) @ rx(alpha) if robot.convention == "standard"
+             else rx(alpha) @ tr(a, 0) @ rz(th) @ tr(0, dd))
+        frames.append(frames[-1] @ A)
+    frames.append(frames[-1] @ robot.tool)
+    return np.array(frames)
+
+
+def test_dh_frames_reference_by_hand():
+    """The reference itself, at a pose worked out by hand: the IRB-6 at home (all ABB
+    angles 0) has its flange centre at (765, 0, 1150) mm, pointing along +x (docs/irb6.md)."""
+    F = dh_frames(_IRB6, _IRB6.home())
+    np.testing.assert_allclose(F[-1][:3, 3], [0.765, 0.0, 1.150], atol=1e-9)
+    np.testing.assert_allclose(F[-1][:3, 2], [1.0, 0.0, 0.0], atol=1e-9)
+
+
 def _pose(node):
     R = geo.quat_to_matrix(np.asarray(node.wxyz))
     T = np.eye(4)
@@ -52,7 +90,7 @@ def test_scene_nodes_exist_and_link_poses_equal_fkine(viewer, name):
     for t in (0.0, 0.1234, 0.5, 0.77777, 1.0, 5.0):
         i = viewer.show_time(t)
         assert i == min(int(np.floor(t * 1000 + 1e-9)), len(rec.t) - 1)
-        F, G = robot.fkine_all(rec.q[i]), robot.fkine_all(rec.q_ref[i])
+        F, G = dh_frames(robot, rec.q[i]), dh_frames(robot, rec.q_ref[i])
         for k in range(robot.n + 2):
             np.testing.assert_allclose(_pose(viewer.actual.frames[k]), F[k], atol=1e-6)
             np.testing.assert_allclose(_pose(viewer.reference.frames[k]), G[k], atol=1e-6)
@@ -74,7 +112,7 @@ def test_link_poses_equal_fkine_at_any_time(viewer, t):
         viewer.load(rec)
     i = viewer.show_time(t)
     assert rec.t[i] <= max(t, 0.0) + 1e-12 and (i == len(rec.t) - 1 or rec.t[i + 1] > t)
-    F = robot.fkine_all(rec.q[i])
+    F = dh_frames(robot, rec.q[i])
     for k in range(robot.n + 2):
         np.testing.assert_allclose(_pose(viewer.actual.frames[k]), F[k], atol=1e-6)
 
