@@ -9,7 +9,7 @@ fi
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then
   if command -v sudo >/dev/null 2>&1; then SUDO="sudo"; else
-    echo "install-chromium: not root and no sudo; the browser test will skip" >&2
+    echo "install-chromium: not root and no sudo; cannot install chromium" >&2
     exit 1
   fi
 fi

@@ -21,6 +21,14 @@ ROOT = Path(__file__).resolve().parent.parent
 PROGRAMS = sorted((ROOT / "programs").glob("*.rob"))
 GOLDEN = ROOT / "tests" / "golden"
 REGEN = os.environ.get("ROBOLANG_REGEN_GOLDEN") == "1"
+IN_CI = os.environ.get("CI", "").strip().lower() in ("true", "1", "yes")
+
+
+def test_ci_never_regenerates_golden_files():
+    """In CI (``CI=true``) the golden files are compared, never rewritten."""
+    assert not (IN_CI and os.environ.get("ROBOLANG_REGEN_GOLDEN")), (
+        "ROBOLANG_REGEN_GOLDEN is set in CI: unset it; golden files are regenerated only "
+        "by hand, and the diff reviewed line by line")
 
 
 def run_trace(program: Path, tmp_path: Path) -> str:
@@ -38,7 +46,7 @@ def run_trace(program: Path, tmp_path: Path) -> str:
 def test_program_trace_matches_golden(program, tmp_path):
     got = run_trace(program, tmp_path)
     golden = GOLDEN / f"{program.stem}.out"
-    if REGEN:
+    if REGEN and not IN_CI:
         golden.write_text(got, encoding="utf-8")
         pytest.skip(f"regenerated {golden.relative_to(ROOT)}")
     assert golden.exists(), (f"no golden output for {program.name}; run "

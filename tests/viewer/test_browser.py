@@ -7,6 +7,7 @@ robot into the screenshot and require ABB-orange pixels there.
 """
 
 import io
+import os
 import threading
 import time
 
@@ -20,8 +21,18 @@ from robolang.viewer import geometry as geo
 from .browser import CameraSpy, chromium, orange_mask, orange_near, project
 from .synth import synth_recording
 
-pytestmark = pytest.mark.skipif(chromium() is None,
+#: In CI (``CI=true``, as .ci/run sets it) a missing Chromium fails these tests: they must run.
+IN_CI = os.environ.get("CI", "").strip().lower() in ("true", "1", "yes")
+
+pytestmark = pytest.mark.skipif(chromium() is None and not IN_CI,
                                 reason="needs Debian's chromium (.ci/install-chromium.sh)")
+
+
+@pytest.fixture(autouse=True)
+def _chromium_present():
+    if chromium() is None:
+        pytest.fail("CI=true but Chromium is missing: install it with .ci/install-chromium.sh "
+                    "(the browser tests must not skip in CI)")
 
 PROGRAM = """10 IPRETRAJ
 20 JVIA 928.58 0.00 1122.93 5.97 -78.21 2.0
