@@ -6,19 +6,29 @@ knows nothing of the command line.
 Output streams: what the program PRINTs, the ``--trace`` event log and the run
 report go to standard output; notices, warnings and errors to standard error.
 With ``--trace`` the report leaves out its wall-clock figures, so the whole of
-standard output is deterministic (the golden tests compare it exactly).
+standard output is deterministic (the golden tests compare it exactly). With
+``--json`` standard output is one JSON document instead (docs/cli.md).
+
+Ctrl-C during ``robolang run`` is a break request: the controller stops the motion
+between two setpoints, the robot holds, and the run ends with ``BREAK IN n``, the
+report of what ran and exit status 130 (a second Ctrl-C interrupts at once).
 """
 
 from __future__ import annotations
 
 import argparse
+import io
+import json
+import math
 import os
+import signal
 import sys
 from pathlib import Path
 
 from .errors import RobolangError
 
-EXIT_OK, EXIT_PROGRAM, EXIT_USAGE = 0, 1, 2
+#: Exit statuses: success, a program (user) error, a usage error, a break (Ctrl-C; 128 + SIGINT).
+EXIT_OK, EXIT_PROGRAM, EXIT_USAGE, EXIT_BREAK = 0, 1, 2, 130
 PLANTS = ("payload", "masses", "payload+masses", "exact")
 #: Statements `robolang check` follows before it gives up on a program (an endless loop).
 CHECK_MAX_STEPS = 200_000
@@ -45,6 +55,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                        help="trajectory cache directory (default: the user cache directory)")
     cache.add_argument("--no-cache", action="store_true",
                        help="keep computed trajectories in memory only")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON document on standard output instead of text "
+                        "(docs/cli.md)")
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -92,8 +105,12 @@ def _cache_dir(args):
     return default_cache_dir()
 
 
-def _load(path: str):
-    """``(text, name, program)`` of a program file, or the exit code after a message."""
+def _load(path: str, *, json_mode: bool = False):
+    """``(text, name, program)`` of a program file, or the exit code after a message.
+
+    With ``json_mode`` a syntax error is also printed as the JSON document of
+    :func:`_syntax_json` on standard output (the message still goes to standard error).
+    """
     text = _read(path)
     if text is None:
         return EXIT_USAGE
@@ -102,58 +119,169 @@ def _load(path: str):
         return text, os.path.basename(path), parse(text, path)
     except RobolangError as exc:
         print(exc, file=sys.stderr)
+        if json_mode:
+            _print_json(_syntax_json(path, exc))
         return EXIT_PROGRAM
+
+
+def _print_json(doc: dict) -> None:
+    print(json.dumps(doc, indent=2, ensure_ascii=False, allow_nan=False))
+
+
+def _syntax_json(path: str, exc: RobolangError) -> dict:
+    """The JSON document of a program that does not parse (docs/cli.md)."""
+    errors = getattr(exc, "errors", None) or [exc]
+    problems = [{"kind": "syntax", "line": getattr(e, "line", None),
+                 "column": getattr(e, "column", None),
+                 "message": getattr(e, "message", str(e)), "hint": getattr(e, "hint", None)}
+                for e in errors]
+    return {"file": path, "ended": {"status": "syntax error", "line": None, "code": None,
+                                    "text": "syntax error", "message": str(exc)},
+            "exit": EXIT_PROGRAM, "problems": problems}
+
+
+class BreakRequest:
+    """Ctrl-C as a break request, for the controller's and the interpreter's ``should_stop``.
+
+    Inside ``with``, the first SIGINT only sets the request (the controller stops the motion
+    between two setpoints and the robot holds); a second one raises KeyboardInterrupt.
+    Outside the main thread (no signal handler possible) Ctrl-C stays KeyboardInterrupt.
+    """
+
+    def __init__(self):
+        self.requested = False
+        self._previous = None
+
+    def __call__(self) -> bool:
+        return self.requested
+
+    def _on_sigint(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __enter__(self):
+        try:
+            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+        except ValueError:
+            self._previous = None
+        return self
+
+    def __exit__(self, *exc_info):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
+def ended(status: str, line=None, code=None, message=None) -> dict:
+    """How a run ended, for the report's ``ended:`` line and ``--json`` (docs/cli.md).
+
+    ``status`` is ``"end"`` (END or the last line), ``"stop"`` (STOP), ``"break"``
+    (Ctrl-C) or ``"error"`` (``code`` is the runtime error's code, e.g. ``"LIMIT"``).
+    """
+    at = f" IN {line}" if line is not None else ""
+    text = {"end": "END", "stop": f"STOP{at}", "break": f"BREAK{at}"}.get(
+        status, f"?{code or 'ERROR'}{at}")
+    return {"status": status, "line": line, "code": code, "text": text, "message": message}
+
+
+def _break_message(controller, program, line) -> str:
+    """``BREAK IN 30: JPOS … stopped 2.250 s into its 5.000 s; …`` and the program line."""
+    motions = controller.report()["motions"]
+    last = motions[-1] if motions else None
+    text = "BREAK" + (f" IN {line}" if line is not None else "")
+    if last is not None and last.get("interrupted") and last["line"] == line:
+        dt = controller.dt
+        text += (f": {last['op']} {' '.join(f'{v:.2f}' for v in last['target'])} stopped "
+                 f"{last['samples'] * dt:.3f} s into its {last['duration_s']:.3f} s; "
+                 f"the robot holds its position")
+    src = program.get(line) if line is not None else None
+    if src is not None and src.source:
+        text += "\n    " + src.source.strip()
+    return text
 
 
 def run_command(args) -> int:
     """``robolang run FILE``: run a program, print its output and the run report."""
-    loaded = _load(args.file)
+    json_mode = getattr(args, "json", False)
+    loaded = _load(args.file, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
     text, name, program = loaded
 
     from .control import Controller
     from .lang import Interpreter
+    from .lang.errors import ProgramRuntimeError
 
-    out = sys.stdout
+    out = io.StringIO() if json_mode else sys.stdout
+    trace_lines: list[str] = []
+    if not args.trace:
+        trace_line = None
+    elif json_mode:
+        trace_line = trace_lines.append
+    else:
+        trace_line = (lambda s: print(s, file=out, flush=True))
     observers = []
     viewer = None
     if args.view:
         from .viewer import Viewer
         viewer = Viewer(port=args.port)
         observers.append(viewer)
-    trace_line = (lambda s: print(s, file=out, flush=True)) if args.trace else None
+    stop = BreakRequest()
     controller = Controller(server=args.server, cache_dir=_cache_dir(args),
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
-                            name=name, program=text)
+                            should_stop=stop, name=name, program=text)
 
     def on_trace(event):
         if event.lineno is not None:
             controller.line = event.lineno
-        if args.trace:
-            print(str(event), file=out, flush=True)
+        if trace_line is not None:
+            trace_line(str(event))
 
     status = EXIT_OK
+    how = ended("end")
     try:
-        interp = Interpreter(program, controller, output=out.write, trace=on_trace)
-        interp.run()
+        interp = Interpreter(program, controller, output=out.write, trace=on_trace,
+                             should_stop=stop)
+        with stop:
+            result = interp.run()
+        if result.status in ("stop", "break"):
+            how = ended(result.status, result.lineno)
+        if result.status == "break":
+            status = EXIT_BREAK
+            print(_break_message(controller, program, result.lineno), file=sys.stderr)
+    except ProgramRuntimeError as exc:
+        out.flush()
+        print(exc, file=sys.stderr)
+        how = ended("error", exc.lineno, exc.code, str(exc))
+        status = EXIT_PROGRAM
     except RobolangError as exc:
         out.flush()
         print(exc, file=sys.stderr)
-        if args.trace:
-            print(f"error: {exc}", file=out)
+        how = ended("error", None, None, str(exc))
         status = EXIT_PROGRAM
-    except KeyboardInterrupt:
-        print("\nBREAK", file=sys.stderr)
-        status = EXIT_PROGRAM
+    except KeyboardInterrupt:        # a second Ctrl-C: stop at once
+        line = controller.line if controller.line >= 0 else None
+        how = ended("break", line)
+        print("\n" + how["text"], file=sys.stderr)
+        status = EXIT_BREAK
     finally:
         controller.close()
     report = controller.report()
-    print(format_report(report, name=name, timing=not args.trace), file=out)
-    x, y, z, t4, t5 = (round(v, 1) + 0.0 for v in controller.here())
-    print(f"robot at x {x:.1f} y {y:.1f} z {z:.1f} mm, t4 {t4:.1f} t5 {t5:.1f} deg", file=out)
+    here = [round(v, 1) + 0.0 for v in controller.here()]
+    if json_mode:
+        doc = {"file": args.file, "ended": how, "exit": status, "output": out.getvalue(),
+               "report": _finite(report), "events": controller.recording().events,
+               "robot_at": dict(zip(("x", "y", "z", "t4", "t5"), here))}
+        if args.trace:
+            doc["trace"] = trace_lines
+    else:
+        print(format_report(report, name=name, timing=not args.trace, ended=how["text"]),
+              file=out)
+        x, y, z, t4, t5 = here
+        print(f"robot at x {x:.1f} y {y:.1f} z {z:.1f} mm, t4 {t4:.1f} t5 {t5:.1f} deg", file=out)
     if args.save:
         try:
             controller.recording().save(args.save)
@@ -161,14 +289,59 @@ def run_command(args) -> int:
         except (OSError, RobolangError) as exc:
             print(f"robolang: cannot save the run to {args.save}: {exc}", file=sys.stderr)
             status = status or EXIT_PROGRAM
+    if json_mode:
+        doc["exit"] = status
+        _print_json(doc)
     if viewer is not None:
         viewer.finish(hold=args.hold)
     return status
 
 
+def _finite(value):
+    """``value`` with every non-finite float replaced by None (JSON has no inf or NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
+
+
+#: Units of a refusal's value and limit in the language, by kind (revolute joints).
+_KIND_UNITS = {"position": "deg", "limit": "deg", "velocity": "deg/s",
+               "acceleration": "deg/s²", "torque": "N·m", "tacc": "s"}
+
+
+def problem_json(problem, robot) -> dict:
+    """A check problem as JSON: ``line``, ``code``, ``kind``, ``joint``, ``amount``, ``limit``
+    and ``unit`` in language units (degrees for a revolute joint's angle and its rates, mm
+    for a prismatic one's), ``min_time_s``, ``repeats``, ``message`` (docs/cli.md)."""
+    cause = getattr(problem, "cause", None)
+    code = getattr(problem, "code", None)
+    kind = getattr(cause, "kind", None) or (
+        "reach" if code == "OUT OF REACH" else code.lower().replace(" ", "_") if code else None)
+    joint = getattr(cause, "joint", None)
+    amount, limit = getattr(cause, "value", None), getattr(cause, "limit", None)
+    unit = _KIND_UNITS.get(kind) if amount is not None else None
+    if unit is not None and unit.startswith("deg") and joint in robot.names:
+        if robot.sigma[robot.names.index(joint)] == 0:
+            amount, limit = math.degrees(amount), math.degrees(limit)
+        else:
+            amount, limit, unit = amount * 1000.0, limit * 1000.0, "mm" + unit[3:]
+    return {"line": getattr(problem, "lineno", None), "code": code, "kind": kind, "joint": joint,
+            "amount": None if amount is None else round(float(amount), 6),
+            "limit": None if limit is None else round(float(limit), 6), "unit": unit,
+            "time_s": getattr(cause, "time", None),
+            "min_time_s": getattr(cause, "min_time", None),
+            "repeats": getattr(problem, "repeats", 0),
+            "message": getattr(problem, "headline", str(problem))}
+
+
 def check_command(args) -> int:
     """``robolang check FILE``: parse and check every reachable motion before any runs."""
-    loaded = _load(args.file)
+    json_mode = getattr(args, "json", False)
+    loaded = _load(args.file, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
     text, name, program = loaded
@@ -201,27 +374,34 @@ def check_command(args) -> int:
     finally:
         controller.close()
     report = controller.report()["program"]
-    for p in problems:
-        print(p.summary() if hasattr(p, "summary") else p)
     n = report.get("motions", 0)
     stopped = result is not None and result.status == "break"
+    lines = [p.summary() if hasattr(p, "summary") else str(p) for p in problems]
+    why = None
     if stopped:
         if len(problems) >= CHECK_MAX_PROBLEMS:
             why = f"{len(problems)} problems"
         else:
             why = f"{tried[0]:,} motions (an endless loop?)"
-        print(f"{name}: the check stopped at line {result.lineno} after {why}; "
-              f"the rest of the program was not checked")
+        lines.append(f"{name}: the check stopped at line {result.lineno} after {why}; "
+                     f"the rest of the program was not checked")
     if stopped and not problems:
-        print(f"{name}: no problem in the part checked, but the check is incomplete; "
-              f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
-        return EXIT_PROGRAM
-    if problems:
-        print(f"{name}: {len(problems)} problem{'s' if len(problems) != 1 else ''}; "
-              f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
-        return EXIT_PROGRAM
-    print(f"{name}: OK, {n} motion{'s' if n != 1 else ''} checked, nothing moved")
-    return EXIT_OK
+        lines.append(f"{name}: no problem in the part checked, but the check is incomplete; "
+                     f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
+    elif problems:
+        lines.append(f"{name}: {len(problems)} problem{'s' if len(problems) != 1 else ''}; "
+                     f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
+    else:
+        lines.append(f"{name}: OK, {n} motion{'s' if n != 1 else ''} checked, nothing moved")
+    status = EXIT_PROGRAM if problems or stopped else EXIT_OK
+    if json_mode:
+        _print_json({"file": args.file, "ok": status == EXIT_OK, "complete": not stopped,
+                     "motions_checked": n, "exit": status,
+                     "stopped": ({"line": result.lineno, "after": why} if stopped else None),
+                     "problems": [problem_json(p, controller.robot) for p in problems]})
+    else:
+        print("\n".join(lines))
+    return status
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
@@ -249,8 +429,12 @@ def _joint_list(values, nd=3) -> str:
     return " ".join(f"{round(float(v), nd) + 0.0:.{nd}f}" for v in values)
 
 
-def format_report(report: dict, *, name: str = "", timing: bool = True) -> str:
+def format_report(report: dict, *, name: str = "", timing: bool = True,
+                  ended: str | None = None) -> str:
     """The run report as text.
+
+    ``ended`` (e.g. ``"END"``, ``"STOP IN 70"``, ``"?LIMIT IN 30"``, ``"BREAK IN 30"``) is
+    shown as the line ``ended: …`` after the title (docs/cli.md).
 
     ``timing=False`` (the ``--trace`` mode) leaves out wall-clock figures and rounds the
     simulation figures coarser — errors to 0.01 mm / 0.01°, torques to 1 N·m — than the
@@ -259,6 +443,8 @@ def format_report(report: dict, *, name: str = "", timing: bool = True) -> str:
     p = report["program"]
     e_nd, t_nd = (3, 1) if timing else (2, 0)
     lines = [f"--- run report{': ' + name if name else ''} ---"]
+    if ended is not None:
+        lines.append(f"ended: {ended}")
     lines.append(f"motions {p['motions']} ({p['fallbacks']} on fallback, "
                  f"{p['trapezoid_motions']} on the controller's trapezoid), "
                  f"{p['samples']} samples, simulated {p['simulated_time_s']:.3f} s")

@@ -134,3 +134,103 @@ def test_run_against_a_separately_started_server(tmp_path):
     finally:
         server.terminate()
         assert server.wait(timeout=10) == 0
+
+
+def test_ctrl_c_in_a_realtime_run_is_a_break_at_the_motion_and_its_line(tmp_path):
+    """SIGINT while line 30's motion streams: BREAK IN 30 naming the motion, the report of
+    what ran (that motion, interrupted), ended: BREAK IN 30, exit 130."""
+    import signal
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "robolang", "run", "programs/thesis.rob",
+                             "--realtime", "--trace", "--cache-dir", str(tmp_path / "c")],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        seen = []
+        for line in proc.stdout:           # the motion of line 30 starts streaming after this
+            seen.append(line)
+            if line.startswith("JPOS 794.20 4.76 718.94 5.97 -78.21: 2 segments, 5.000 s"):
+                break
+        else:
+            raise AssertionError("".join(seen) + proc.stderr.read())
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    out = "".join(seen) + out
+    assert proc.returncode == 130, err
+    assert err.startswith("BREAK IN 30: JPOS 794.20 4.76 718.94 5.97 -78.21 stopped "), err
+    assert "into its 5.000 s; the robot holds its position\n" \
+           "    30 JPOS 794.20 4.76 718.94 5.97 -78.21 3.0\n" in err
+    assert "JPOS stopped; holding at" in out
+    assert "ended: BREAK IN 30\nmotions 1 (0 on fallback" in out
+    assert "Traceback" not in err
+
+
+def test_a_runtime_error_is_printed_once_and_ends_the_report(tmp_path):
+    p = robolang("run", "programs/fails_check.rob", "--trace", "--no-cache")
+    assert p.returncode == 1
+    both = p.stdout + p.stderr
+    assert both.count("?OUT OF REACH IN 20") == 2     # the message once, and the ended: line
+    assert p.stderr.startswith("?OUT OF REACH IN 20: the pose is out of reach")
+    assert "--- run report: fails_check.rob ---\nended: ?OUT OF REACH IN 20\n" in p.stdout
+
+
+def test_run_json_is_one_document_with_report_and_events(tmp_path):
+    import json
+    p = robolang("run", "programs/thesis.rob", "--json", "--cache-dir", str(tmp_path / "c"))
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert doc["ended"] == {"status": "stop", "line": 70, "code": None, "text": "STOP IN 70",
+                            "message": None}
+    assert doc["exit"] == 0 and doc["output"] == ""
+    assert [m["line"] for m in doc["report"]["motions"]] == [30, 50]
+    assert doc["report"]["program"]["simulated_time_s"] == pytest.approx(10.0)
+    assert {"server", "motion"} <= {e["kind"] for e in doc["events"]}
+    assert doc["robot_at"] == {"x": 594.1, "y": 555.0, "z": 1160.3, "t4": 5.2, "t5": -77.7}
+    assert "trace" not in doc
+
+
+def test_run_json_of_a_failing_program_says_how_it_ended(tmp_path):
+    import json
+    prog = tmp_path / "p.rob"
+    prog.write_text('10 PRINT "a"\n20 JANG 0 60 0 0 0 3\n')
+    p = robolang("run", str(prog), "--json", "--trace", "--no-cache")
+    assert p.returncode == 1
+    doc = json.loads(p.stdout)
+    assert doc["ended"]["status"] == "error" and doc["ended"]["code"] == "LIMIT"
+    assert doc["ended"]["line"] == 20 and doc["ended"]["text"] == "?LIMIT IN 20"
+    assert doc["ended"]["message"].startswith("?LIMIT IN 20: ")
+    assert doc["output"] == "a\n" and doc["exit"] == 1
+    assert doc["trace"][0] == '10 stmt PRINT "a"'
+
+
+def test_check_json_lists_problems_with_line_kind_joint_amount():
+    import json
+    p = robolang("check", "programs/fails_check.rob", "--no-cache", "--json")
+    assert p.returncode == 1
+    doc = json.loads(p.stdout)
+    assert doc["ok"] is False and doc["complete"] is True and doc["motions_checked"] == 0
+    got = [(q["line"], q["code"], q["kind"], q["joint"]) for q in doc["problems"]]
+    assert got == [(20, "OUT OF REACH", "reach", None), (30, "TIME TOO SHORT", "tacc", None),
+                   (35, "TOO FAST", "acceleration", "wrist bend"),
+                   (40, "LIMIT", "position", "shoulder"), (60, "VIA MISMATCH", "via_mismatch", None)]
+    tacc, fast, limit = doc["problems"][1], doc["problems"][2], doc["problems"][3]
+    # line 30: TACC 0.2 s against a lone 0.05 s segment, which needs 4·TACC (docs/motion.md)
+    assert (tacc["amount"], tacc["limit"], tacc["unit"], tacc["min_time_s"]) == (
+        0.2, 0.05 / 4, "s", 0.8)
+    # line 40: JANG to a shoulder angle of 60°; the shoulder's limit is 40° (docs/irb6.md)
+    assert (limit["amount"], limit["limit"], limit["unit"]) == (pytest.approx(60.0),
+                                                                pytest.approx(40.0), "deg")
+    assert fast["unit"] == "deg/s²" and abs(fast["amount"]) > fast["limit"] == pytest.approx(600.0)
+
+
+def test_check_json_of_a_syntax_error(tmp_path):
+    import json
+    bad = tmp_path / "bad.rob"
+    bad.write_text("10 IPRETRAJ\n20 JPOS 800 0 1000 5\n")
+    p = robolang("check", str(bad), "--json")
+    assert p.returncode == 1
+    doc = json.loads(p.stdout)
+    assert doc["ended"]["status"] == "syntax error"
+    assert [(q["kind"], q["line"], q["column"]) for q in doc["problems"]] == [("syntax", 2, 4)]
+    assert doc["problems"][0]["message"] == "JPOS takes x y z t4 t5 t (6 values), got 4"

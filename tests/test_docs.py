@@ -197,3 +197,27 @@ def test_commands_map_to_this_interpreter():
 def test_normalise_strips_trailing_space_only():
     assert normalise("a  \n  b\t\n\n") == "a\n  b"
     assert normalise("a\n b") != normalise("a\nb")
+
+
+# --- the sub-commands are all documented ------------------------------------------------
+
+#: The sub-commands, as docs/cli.md's table names them.
+CLI_DOC = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+DOCUMENTED = re.findall(r"^\| `robolang (\w+)", CLI_DOC, re.M)
+
+
+def test_cli_md_documents_every_sub_command_robolang_has():
+    help_text = subprocess.run([sys.executable, "-m", "robolang", "--help"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=60).stdout
+    listed = set(re.findall(r"^ {4}(\w+) {2,}", help_text, re.M))
+    assert listed, help_text
+    assert listed <= set(DOCUMENTED), f"not in docs/cli.md: {sorted(listed - set(DOCUMENTED))}"
+
+
+@pytest.mark.parametrize("name", DOCUMENTED)
+def test_every_documented_sub_command_exists_and_is_in_the_readme(name):
+    p = subprocess.run([sys.executable, "-m", "robolang", name, "--help"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0 and "usage:" in p.stdout, p.stderr
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert f"robolang {name}" in readme or (name == "repl" and "`repl`" in readme)
