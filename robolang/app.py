@@ -29,7 +29,6 @@ from .errors import RobolangError
 
 #: Exit statuses: success, a program (user) error, a usage error, a break (Ctrl-C; 128 + SIGINT).
 EXIT_OK, EXIT_PROGRAM, EXIT_USAGE, EXIT_BREAK = 0, 1, 2, 130
-PLANTS = ("payload", "masses", "payload+masses", "exact")
 #: Statements `robolang check` follows before it gives up on a program (an endless loop).
 CHECK_MAX_STEPS = 200_000
 #: Motions `robolang check` computes before it gives up (each costs a trajectory).
@@ -68,6 +67,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--realtime", action="store_true", help="pace the robot to wall-clock time")
     p.add_argument("--no-torque-ff", action="store_true",
                    help="servo with velocity feedforward only (no precomputed torque)")
+    from .control.plant import PLANTS
     p.add_argument("--plant", choices=PLANTS, default="masses",
                    help="the simulated robot against the controller's model: link masses "
                         "+10 %% (default), a 3 kg payload, both, or exactly the model")

@@ -221,3 +221,95 @@ def test_every_documented_sub_command_exists_and_is_in_the_readme(name):
     assert p.returncode == 0 and "usage:" in p.stdout, p.stderr
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     assert f"robolang {name}" in readme or (name == "repl" and "`repl`" in readme)
+
+
+# --- HELP: complete, from docs/language.md ------------------------------------------------
+
+LANGUAGE = (ROOT / "docs" / "language.md").read_text(encoding="utf-8")
+
+
+def _help_words():
+    from robolang.lang.parser import FUNCTIONS, STATEMENT_WORDS
+    return sorted(set(STATEMENT_WORDS) | set(FUNCTIONS) | {"TACC", "LIMITS"})
+
+
+@pytest.mark.parametrize("word", _help_words())
+def test_help_on_every_statement_and_function_is_complete_and_from_the_docs(word):
+    """HELP word is docs/language.md's own text (not the fallback signature), and no
+    paragraph of it stops at a colon without the example or table it announces."""
+    from robolang.repl.help import Help, _plain
+    text = Help(LANGUAGE).topic(word)
+    assert "no help on" not in text and "built-in function" not in text
+    assert "is not installed" not in text
+    plain = _plain(LANGUAGE)
+    paras = text.split("\n\n")
+    for i, para in enumerate(paras):
+        if para.rstrip().endswith(":"):
+            assert i + 1 < len(paras) and paras[i + 1].startswith("    "), (word, para)
+        for line in para.splitlines():
+            if line.strip() and not line.startswith("    "):
+                assert line.strip() in plain, (word, line)
+
+
+def test_every_meaning_in_the_language_tables_is_a_sentence():
+    """The "meaning" cells HELP shows (docs/language.md's statement tables) end with a period."""
+    from robolang.repl.help import _cells
+    bad, column = [], None
+    for line in LANGUAGE.splitlines():
+        if not line.startswith("|"):
+            column = None
+            continue
+        cells = _cells(line)
+        if column is None:
+            column = cells.index("meaning") if "meaning" in cells else -1
+        elif column >= 0 and not set(line) <= set("|-: "):
+            if not cells[column].rstrip().endswith("."):
+                bad.append(line)
+    assert not bad, "\n".join(bad)
+
+
+def test_every_repl_command_of_help_is_in_repl_md():
+    from robolang.repl.help import COMMANDS
+    repl_md = (ROOT / "docs" / "repl.md").read_text(encoding="utf-8")
+    missing = [c for c in COMMANDS if not re.search(r"^\| `" + c + r"\b", repl_md, re.M)
+               and f"`{c}`" not in repl_md]
+    assert not missing
+
+
+def test_language_md_joint_limits_are_the_robots():
+    """docs/language.md's LIMITS table states the numbers the IRB-6 model checks."""
+    import numpy as np
+    from robolang.robot import irb6
+    i = LANGUAGE.index("### Joint limits (LIMITS)")
+    rows = [r for r in LANGUAGE[i:].splitlines() if re.match(r"^\| \d ", r)][:5]
+    assert len(rows) == 5
+    table = []
+    for r in rows:
+        cells = [c.strip() for c in r.strip("|").split("|")]
+        lo, hi = (float(v.replace("−", "-")) for v in cells[1].split("…"))
+        table.append([lo, hi, *map(float, cells[2:5])])
+    table = np.array(table)
+    np.testing.assert_array_equal(table[:, 0], irb6.QLIM_ABB_DEG[0])
+    np.testing.assert_array_equal(table[:, 1], irb6.QLIM_ABB_DEG[1])
+    np.testing.assert_array_equal(table[:, 2], irb6.QD_MAX_DEG)
+    np.testing.assert_array_equal(table[:, 3], irb6.QDD_MAX_DEG)
+    np.testing.assert_array_equal(table[:, 4], irb6.TAU_MAX)
+
+
+def test_repl_md_default_plant_is_the_repls():
+    """repl.md's --plant default is what `robolang repl` and `Repl()` use, as `robolang run`."""
+    import argparse
+    import inspect
+
+    from robolang import app
+    from robolang.repl import add_repl_arguments
+    from robolang.repl.session import Repl
+    repl_md = (ROOT / "docs" / "repl.md").read_text(encoding="utf-8")
+    documented = re.search(r"^\| `--plant` \|.*\(default `([\w+]+)`", repl_md, re.M).group(1)
+    defaults = []
+    for add in (add_repl_arguments, app.add_run_arguments):
+        p = argparse.ArgumentParser()
+        add(p)
+        defaults.append(p.get_default("plant"))
+    defaults.append(inspect.signature(Repl).parameters["plant"].default)
+    assert defaults == [documented] * 3

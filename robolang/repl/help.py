@@ -159,18 +159,20 @@ class Help:
             return "\n\n".join(_plain(s.text()) for s in hits if s.level == deepest)
         rows, notes = [], []
         for s in self._statement_sections():
-            for para in _paragraphs(s.body):
+            paras = _paragraphs(s.body)
+            for i, para in enumerate(paras):
                 if para.startswith("|"):
                     rows.extend(_row(r) for r in para.splitlines() if _row_names(r, key))
                 elif para.startswith("```"):
                     continue
                 elif _mentions(para, key):
-                    notes.append(_plain(para))
+                    notes.append(_with_example(paras, i))
         for s in self.sections:
-            for para in _paragraphs(s.body):
+            paras = _paragraphs(s.body)
+            for i, para in enumerate(paras):
                 m = re.match(r"\*\*(.+?)\*\*", para)
                 if m and key in _words(m.group(1)):
-                    notes.append(_plain(para))
+                    notes.append(_with_example(paras, i))
         return "\n\n".join(rows + notes)
 
     def _statement_sections(self) -> list:
@@ -200,6 +202,23 @@ def _paragraphs(body: str) -> list:
     if cur:
         out.append("\n".join(cur))
     return [p.strip() for p in out if p.strip()]
+
+
+def _with_example(paras: list, i: int) -> str:
+    """Paragraph ``i`` as plain text; one that ends with ``:`` brings the table or example
+    that follows it, so a HELP text never stops in the middle of a sentence."""
+    text = _plain(paras[i])
+    if not text.endswith(":") or i + 1 >= len(paras):
+        return text
+    nxt = paras[i + 1]
+    if nxt.startswith("```"):
+        body = [ln for ln in nxt.splitlines()[1:] if not ln.startswith("```")]
+        return text + "\n\n" + "\n".join("    " + ln for ln in body)
+    if nxt.startswith("|"):
+        rows = [r for r in nxt.splitlines() if not set(r.replace("|", "").strip()) <= set("-: ")]
+        return text + "\n\n" + "\n".join(
+            "    " + " | ".join(_plain(c) for c in _cells(r)) for r in rows)
+    return text
 
 
 def _cells(row: str) -> list:

@@ -58,7 +58,7 @@ class Repl:
 
     def __init__(self, machine=None, *, write: Optional[Callable] = None,
                  server: Optional[str] = None, realtime: bool = False,
-                 cache: bool = True, plant: str = "payload",
+                 cache: bool = True, plant: str = "masses",
                  viewer_factory: Optional[Callable] = None):
         self._write = write if write is not None else _stdout_write
         self._break = False  # a plain flag: set from a signal handler, so no lock
