@@ -1,8 +1,8 @@
-"""Runtime benchmark (issue 4; not a test): simulation speed, cache-hit latency, server trips.
+"""Runtime benchmark (docs/control.md; not a test): simulation speed, cache-hit latency, server trips.
 
     python benchmarks/bench_runtime.py [--repeat N]
 
-Measures, on the thesis program (SPEC §1) at a 1 kHz servo rate:
+Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 
 * simulation speed: simulated seconds per wall-clock second of the servo + plant loop
   (and of the whole program, server round trips and recording included);

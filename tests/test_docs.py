@@ -313,3 +313,23 @@ def test_repl_md_default_plant_is_the_repls():
         defaults.append(p.get_default("plant"))
     defaults.append(inspect.signature(Repl).parameters["plant"].default)
     assert defaults == [documented] * 3
+
+
+# --- code and docs speak of what the code does, not of how it was made -------------------
+
+#: Words of the development process (built from parts so this file does not match itself).
+PROCESS = re.compile(r"(?i:\bissu" + r"e( [0-9]|'s)|\brevie" + r"w(er|s? fix))|\bSP" + r"EC\b")
+
+
+def test_no_comment_or_doc_speaks_of_the_development_process():
+    files = [p for d in ("robolang", "tests", "benchmarks", "tools", "docs")
+             for p in (ROOT / d).rglob("*") if p.suffix in (".py", ".md", ".lark")]
+    files.append(ROOT / "README.md")
+    hits = []
+    for path in files:
+        if path.is_symlink():
+            continue
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if PROCESS.search(line):
+                hits.append(f"{path.relative_to(ROOT)}:{i}: {line.strip()[:100]}")
+    assert not hits, "cite docs/ for rules instead:\n" + "\n".join(hits)

@@ -1,4 +1,4 @@
-"""The controller side of the runtime (issue 4, SPEC §6): precompute with the trajectory
+"""The controller side of the runtime (docs/control.md): precompute with the trajectory
 cache and the compute-server link, fallback profiles, setpoint streaming, joint servos,
 the simulated IRB-6, the recorder and the run report. See docs/control.md.
 

@@ -1,6 +1,6 @@
 """The precompute cache: checked trajectories, content-addressed, in memory and on disk.
 
-The key of a motion is everything that determines its trajectory (issue 4): the code that
+The key of a motion is everything that determines its trajectory (docs/control.md, "Precompute and the cache"): the code that
 computes it, the robot's description and the canonical request
 (:func:`robolang.motion.request_to_arrays` — start state, points/poses, times, tacc, dt, IK
 settings)::

@@ -4,7 +4,7 @@ It is the one place where language units become SI/DH (docs/architecture.md): ta
 ``(x, y, z, t4, t5)`` in mm and ABB degrees go through ``robot.target_to_pose`` and the
 closed-form IK; ``jang`` angles through ``irb6.abb_to_dh``. Below it everything is SI.
 
-Data flow per motion (SPEC §6): a request → :class:`~robolang.control.precompute.Precompute`
+Data flow per motion (docs/control.md): a request → :class:`~robolang.control.precompute.Precompute`
 (cache → server → fallback, checked) → the setpoint streamer (1 kHz, simulated time, or
 paced to wall-clock with ``realtime``) → :class:`~robolang.control.servo.ServoLoop` on the
 :class:`~robolang.control.plant.Plant` → the recorder and the run report.

@@ -1,6 +1,6 @@
 """Re-runnable experiments behind docs/control.md: feedforward comparison and gain sweep.
 
-``python -m robolang.control.experiments`` runs the thesis program (SPEC §1) through a real
+``python -m robolang.control.experiments`` runs the thesis program (programs/thesis.rob) through a real
 embedded compute-server process, once with velocity feedforward only and once with torque
 feedforward, on each plant, and prints the Markdown table of docs/control.md.
 ``--sweep`` prints the tracking error against the servo bandwidth (how the gains were
@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-#: The thesis program (SPEC §1) as Controller calls: (method, target, time).
+#: The thesis program (programs/thesis.rob) as Controller calls: (method, target, time).
 THESIS = (
     ("ipretraj",),
     ("jvia", (928.58, 0.00, 1122.93, 5.97, -78.21), 2.0),
@@ -31,7 +31,7 @@ THESIS_END = np.array([594.14, 554.94, 1160.23])
 def thesis_robot():
     """The IRB-6 model the experiments run the thesis program on: ``load("irb6")``.
 
-    Its check admits the program unchanged (SPEC, "Must hold"); tests/control asserts it.
+    Its check admits the program unchanged (docs/irb6.md, "Joint limits"); tests/control asserts it.
     """
     from ..robot import load
     return load("irb6")

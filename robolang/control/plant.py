@@ -1,6 +1,6 @@
 """The simulated robot: rigid-body dynamics on Pinocchio with drives, friction and gravity.
 
-The plant is a *different* robot from the controller's model on purpose (issue 4): the
+The plant is a *different* robot from the controller's model on purpose (docs/control.md): the
 servo's torque feedforward comes from the model, the plant is what the motors actually
 move. :func:`plant_robot` builds it from the model:
 
@@ -11,7 +11,7 @@ move. :func:`plant_robot` builds it from the model:
   that the model does not know about;
 * ``"payload+masses"`` — both.
 
-Forward dynamics (SPEC §5) ``q̈ = M_a(q)⁻¹·(τ − C(q,q̇)·q̇ − g(q) − F(q̇))`` with the armature
+Forward dynamics (docs/control.md, "The plant") ``q̈ = M_a(q)⁻¹·(τ − C(q,q̇)·q̇ − g(q) − F(q̇))`` with the armature
 ``M_a = M + diag(G²·Jm)`` by Pinocchio's ABA; friction
 ``F(q̇) = G²·B·q̇ + |G|·Tc±·tanh(q̇/ε)`` — the Coulomb step regularised over
 ``ε = 0.01 rad/s`` (:data:`COULOMB_EPS`) so that an explicit integrator does not chatter

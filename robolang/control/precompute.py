@@ -1,4 +1,4 @@
-"""PreComputeTraj (SPEC §6): the controller's side of the compute-server link.
+"""PreComputeTraj (docs/control.md): the controller's side of the compute-server link.
 
 :class:`Precompute` owns the link (an embedded server process or a configured address),
 the trajectory cache and the controller's own fallback. For every motion

@@ -1,6 +1,6 @@
 """Regul: five independent joint servos and the fixed-rate loop that runs them on the plant.
 
-Each joint j gets (SPEC §6, issue 4)::
+Each joint j gets (docs/control.md, "The servos and their gains")::
 
     u_j = Kp_j·e_j + Kd_j·ė_j + Kff_j·v_j + τff_j,     e = q_ref − q,  ė = q̇_ref − q̇,  v = q̇_ref
 

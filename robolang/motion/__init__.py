@@ -1,4 +1,4 @@
-"""The trajectory engine (issue 3, SPEC §3 and §6): joint, Cartesian and circular via
+"""The trajectory engine (docs/motion.md): joint, Cartesian and circular via
 motions with torques, the controller's fallback profiles, checks, and motion requests.
 
 See docs/motion.md for the methods.

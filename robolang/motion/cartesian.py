@@ -1,7 +1,7 @@
 """Cartesian motions: straight lines via Paul's drive transform, circular arcs, and the
 inverse kinematics along a path (every sample, or sparse with a measured error).
 
-Blend at a via point (SPEC §3)
+Blend at a via point (docs/motion.md, "Cartesian via motion")
 ------------------------------
 Relative to the via pose ``B = P_c`` the incoming line ``P_{c−1}·D_c(r)`` has the drive
 parameters ``(τ/d_c)·(R_Bᵀ R_{c−1} [x y z]_c, θ_c, φ_c)`` with the fixed axis angle
@@ -12,7 +12,7 @@ time, so the five parameters ``x y z θ φ`` go through Paul's quartic exactly a
 transitions. ψ moves from ψ_A to ψ_C during the transition with the smooth step
 ``10h³ − 15h⁴ + 6h⁵`` (zero first and second derivative at both ends) rather than linearly:
 a linear ψ makes the angular velocity jump at the transition edges by about ``θ̇·Δψ/2``
-whenever the motion turns the approach vector, and the SPEC asks for continuous velocity and
+whenever the motion turns the approach vector, and docs/motion.md asks for continuous velocity and
 acceleration. (ψ_A, θ) and (ψ_A + π, −θ) describe the same rotation; the pair closer to ψ_C
 is used.
 """
@@ -341,7 +341,7 @@ def _finish(robot, t, poses, q0, ik_step, tol):
 
 def cartesian_via(robot, poses, times, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
                   ik_step=None) -> Trajectory:
-    """Straight lines in space between tool poses, blended at the vias (SPEC §3).
+    """Straight lines in space between tool poses, blended at the vias (docs/motion.md).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Checks before anything moves (issue 3): reach, joint position, velocity, acceleration,
+"""Checks before anything moves (docs/motion.md, "Checks"): reach, joint position, velocity, acceleration,
 torque and — for Cartesian motions — singularity margins.
 
 A refusal is a :class:`robolang.errors.MotionRefused` naming the *earliest* violation

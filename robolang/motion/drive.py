@@ -1,4 +1,4 @@
-"""Paul's drive transform (R. P. Paul, *Robot Manipulators*, 1981, ch. 5; SPEC §3).
+"""Paul's drive transform (R. P. Paul, *Robot Manipulators*, 1981, ch. 5; docs/motion.md).
 
 A move from pose ``TA`` to pose ``TB`` is one translation and two rotations,
 

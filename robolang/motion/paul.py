@@ -1,4 +1,4 @@
-"""Paul's joint-space via motion with 4th-order transitions (SPEC §3, issue 3).
+"""Paul's joint-space via motion with 4th-order transitions (docs/motion.md).
 
 Timing rule
 -----------
@@ -14,7 +14,7 @@ polynomial is
     qd  = v_in + Δv·(3h² − 2h³)
     qdd = 3·Δv·h·(1 − h)/tacc
 
-which is the SPEC's ``((ΔC·tacc/T1 + ΔB)(2 − h)h² − 2ΔB)h + B + ΔB`` with ``ΔB = −v_in·tacc``
+which is the thesis' ``((ΔC·tacc/T1 + ΔB)(2 − h)h² − 2ΔB)h + B + ΔB`` with ``ΔB = −v_in·tacc``
 and ``ΔC/T1 = v_out``. At ``t = s_i`` it passes ``3/16·tacc·Δv`` from ``P_i``; it meets the lines
 with equal position, velocity and zero acceleration at ``h = 0`` and ``h = 1``.
 """
@@ -114,7 +114,7 @@ def nearest_corner(t, s):
 
 
 def joint_via(points, times, *, tacc=0.2, dt=0.001) -> Trajectory:
-    """Paul's joint-space via motion (SPEC §3), timed as in issue 3.
+    """Paul's joint-space via motion, timed by docs/motion.md's rule.
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""The controller's own target-side profiles (SPEC §6, Trajec) — the fallback when the
+"""The controller's own target-side profiles (docs/motion.md, "Fallback profiles") — the fallback when the
 compute server is lost.
 
 Both are straight lines in joint space, ``q(t) = q0 + Δ·σ(t)`` with one normalised path

@@ -155,7 +155,7 @@ def with_dynamics(robot, traj: Trajectory) -> Trajectory:
     """The trajectory with feedforward torques and tool poses filled in.
 
     ``tau = robot.rne(q, qd, qdd, armature=True, friction=True)`` (batched Newton–Euler,
-    SPEC §5) and ``T = robot.fkine(q)``.
+    docs/control.md) and ``T = robot.fkine(q)``.
 
     Returns
     -------

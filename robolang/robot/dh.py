@@ -1,6 +1,6 @@
 """Denavit–Hartenberg link transforms, vectorised over samples.
 
-Standard DH (SPEC §2):  ``A_i = Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)``
+Standard DH (docs/motion.md, docs/irb6.md):  ``A_i = Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)``
 Modified DH (Craig):    ``A_i = Rx(α_{i-1})·Tx(a_{i-1})·Rz(θ_i)·Tz(d_i)``
 """
 
@@ -43,7 +43,7 @@ def transl(x=0.0, y=0.0, z=0.0) -> np.ndarray:
 def dh_standard(theta, d, a, alpha) -> np.ndarray:
     """Standard DH link transform ``Rz(θ)·Tz(d)·Tx(a)·Rx(α)``, shape ``(..., 4, 4)``.
 
-    The closed form of SPEC §2::
+    The closed form::
 
         | cθ  -sθ·cα   sθ·sα   a·cθ |
         | sθ   cθ·cα  -cθ·sα   a·sθ |

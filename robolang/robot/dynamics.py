@@ -3,7 +3,7 @@
 Pinocchio does the work (RNEA, CRBA, ABA, and their batched ``…InParallel``
 variants over a :class:`pinocchio.ModelPool`); this module only builds the
 Pinocchio model from the DH description and adds the drive terms that the
-Robotics Toolbox convention puts on top (SPEC §2, §5):
+Robotics Toolbox convention puts on top (docs/architecture.md, docs/control.md "The plant"):
 
 * armature (motor inertia referred to the joint): ``G²·Jm·q̈``
 * viscous friction ``G²·B·q̇`` and Coulomb friction ``|G|·Tc±·sgn(q̇)``

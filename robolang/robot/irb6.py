@@ -1,7 +1,7 @@
 """The ABB IRB-6: geometry, ABB ↔ DH angles, limits, closed-form inverse kinematics.
 
 Five revolute joints (waist, shoulder/lower arm, elbow/upper arm, wrist bend,
-wrist roll). Standard DH table (SPEC §4)::
+wrist roll). Standard DH table (docs/irb6.md)::
 
     i   α_i    a_i   d_i   θ_i
     1   90°    0     l1    q1

@@ -1,6 +1,6 @@
 """Joint ↔ motor maps of the ABB IRB-6 (gears on axes 1, 4, 5; ball screws on 2, 3).
 
-The structure is the Lund thesis' (SPEC §4, thesis §5.3 "Motorvinklar"):
+The structure is the Lund thesis' (§5.3 "Motorvinklar"; docs/irb6.md, "Drives"):
 
 * axes 1 and 4 through gears, ``q1 = n1·s1``, ``q4 = n4·s4``;
 * axes 2 and 3 through ball screws: the screw of length ``x = n·s/360 + x0``

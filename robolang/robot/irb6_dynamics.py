@@ -47,7 +47,7 @@ import numpy as np
 
 from ._arrays import batch_vectors
 
-#: Standard DH table of the IRB-6 (SPEC §4): α a θ d, SI units.
+#: Standard DH table of the IRB-6 (docs/irb6.md): α a θ d, SI units.
 IRB6_DH = np.array([
     [np.pi / 2, 0.0, 0.0, 0.700],
     [0.0, 0.450, 0.0, 0.0],
@@ -80,7 +80,7 @@ def study_to_dh(q_study, q4_abb, q5) -> np.ndarray:
     """DH joint angles for the study's angles plus the wrist's ABB angles.
 
     ``q2_dh = 90° − q2s``, ``q3_dh = q2s + q3s − 90°``, ``q4_dh = q4_abb − 90° − q3s``
-    (from ``q2s = q2_abb``, ``q3s = −q3_abb`` and the ABB↔DH maps, SPEC §4).
+    (from ``q2s = q2_abb``, ``q3s = −q3_abb`` and the ABB↔DH maps, docs/irb6.md).
 
     Parameters
     ----------
@@ -187,7 +187,7 @@ IRB6_DYN = np.array([
 def irb6_dynamics() -> np.ndarray:
     """The IRB-6's dynamic parameters, shape (5, 15).
 
-    Columns ``m rx ry rz Ixx Iyy Izz Ixy Iyz Ixz Jm G B Tc+ Tc-`` of SPEC §2's
+    Columns ``m rx ry rz Ixx Iyy Izz Ixy Iyz Ixz Jm G B Tc+ Tc-`` of the
     20-column matrix (SI; centre of mass and inertia about it in the DH link
     frames; Jm, B, Tc± on the motor side, G motor/joint). A fresh copy.
     """

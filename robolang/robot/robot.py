@@ -1,6 +1,6 @@
 """A serial robot arm described by a Denavit–Hartenberg table.
 
-The description follows SPEC §2: one row per link of the 20-column matrix
+The description follows docs/architecture.md ("robolang.robot"): one row per link of the 20-column matrix
 ``α a θ d σ m rx ry rz Ixx Iyy Izz Ixy Iyz Ixz Jm G B Tc+ Tc-`` (Robotics
 Toolbox "dyn" convention), plus limits, a base and a tool transform.
 
@@ -23,7 +23,7 @@ from ._arrays import batch_poses, batch_vectors, unbatch
 from .dh import chain, dh_modified, dh_standard
 from .dynamics import Dynamics
 
-#: Column names of the 20-column robot matrix (SPEC §2).
+#: Column names of the 20-column robot matrix (docs/architecture.md, "robolang.robot").
 DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
                "Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz", "Jm", "G", "B", "Tc+", "Tc-")
 
@@ -138,7 +138,7 @@ class Robot:
 
     @property
     def dyn(self) -> np.ndarray:
-        """The 20-column robot matrix of SPEC §2, shape (n, 20)."""
+        """The 20-column robot matrix (:data:`DYN_COLUMNS`), shape (n, 20)."""
         return np.column_stack([self.dh, self.sigma.astype(float), self._dyn15])
 
     @property
@@ -167,7 +167,7 @@ class Robot:
 
     @classmethod
     def from_dyn(cls, dyn, **kwargs) -> "Robot":
-        """Build a robot from the 20-column matrix ``(n, 20)`` of SPEC §2."""
+        """Build a robot from the 20-column matrix ``(n, 20)`` (:data:`DYN_COLUMNS`)."""
         dyn = np.asarray(dyn, dtype=float)
         if dyn.ndim != 2 or dyn.shape[1] != 20:
             raise ModelError(f"robot matrix must have shape (n, 20), got {dyn.shape}")

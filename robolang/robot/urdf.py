@@ -17,7 +17,7 @@ from .dynamics import link_fixed_transforms
 
 
 def rpy_from_matrix(R: np.ndarray) -> np.ndarray:
-    """URDF roll–pitch–yaw of a rotation, ``R = Rz(yaw)·Ry(pitch)·Rx(roll)`` (SPEC §2)."""
+    """URDF roll–pitch–yaw of a rotation, ``R = Rz(yaw)·Ry(pitch)·Rx(roll)`` (the URDF specification)."""
     pitch = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
     if np.hypot(R[0, 0], R[1, 0]) < 1e-12:  # gimbal lock: put it all in roll
         return np.array([np.arctan2(-R[1, 2], R[1, 1]), pitch, 0.0])

@@ -9,7 +9,7 @@ the Stanford arm. The links follow the DH table exactly:
 * standard DH, link i (frame i): the ``d_i`` segment along ``z_{i-1}`` and the
   ``a_i`` segment along ``x_i``. Expressed in frame i they are the constant
   points ``Rx(−α_i)·(−a_i, 0, −d_i) → Rx(−α_i)·(−a_i, 0, 0) → 0``, because
-  ``F_i = F_{i-1}·Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)`` (SPEC §2).
+  ``F_i = F_{i-1}·Rz(θ_i)·Tz(d_i)·Tx(a_i)·Rx(α_i)`` (standard DH).
 * modified DH, link k (frame k) carries the segments to joint k+1:
   ``0 → (a, 0, 0) → (a, −d·sin α, d·cos α)`` with ``α a d`` of row k+1, because
   ``F_{k+1} = F_k·Rx(α)·Tx(a)·Rz(θ)·Tz(d)``.

@@ -1,4 +1,4 @@
-"""Review fixes: cache hits are validated and checked, the key covers the code, times are
+"""Hardening: cache hits are validated and checked, the key covers the code, times are
 bounded before anything is allocated, an unusable cache directory only warns, the server's
 error replies refuse one motion without dropping the link, the fallback validates like the
 server."""

@@ -1,4 +1,4 @@
-"""The thesis program end to end through real server processes (issue 4 "Must show")."""
+"""The thesis program end to end through real server processes (docs/control.md)."""
 
 import numpy as np
 

@@ -75,7 +75,7 @@ def test_with_dynamics_is_rne_and_fkine(puma):
 
 
 def test_thesis_example_program_computes_and_checks(irb6):
-    """SPEC §1: JVIA, JPOS, CVIA, CPOS from home, inside the IRB-6's limits."""
+    """programs/thesis.rob: JVIA, JPOS, CVIA, CPOS from home, inside the IRB-6's limits."""
     home = irb6.home()
     q = [irb6.ikine(irb6_target(irb6, *tg), q0=home) for tg in EXAMPLE[:2]]
     jpos = compute(irb6, JointRequest(np.array([home, q[0], q[1]]), [2.0, 3.0]))

@@ -1,4 +1,4 @@
-"""An independent recursive Newton–Euler in plain numpy, from SPEC §5.
+"""An independent recursive Newton–Euler in plain numpy, from the textbook equations.
 
 Standard DH only, one sample at a time (clarity over speed): outward
 recursion of angular velocity/acceleration and linear acceleration, then

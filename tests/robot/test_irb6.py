@@ -12,7 +12,7 @@ from robolang.robot.irb6 import IRB6, abb_to_dh, dh_to_abb, pose_to_target, targ
 from robolang.robot.dh import rotx, rotz
 from tests.robot.helpers import random_q
 
-THESIS_TARGETS = [  # x y z (mm), t4 t5 (ABB degrees) of SPEC §1
+THESIS_TARGETS = [  # x y z (mm), t4 t5 (ABB degrees) of programs/thesis.rob
     (928.58, 0.00, 1122.93, 5.97, -78.21),
     (794.20, 4.76, 718.94, 5.97, -78.21),
     (879.46, -165.49, 1381.27, 5.11, -77.89),
