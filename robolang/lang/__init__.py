@@ -10,8 +10,8 @@ from .errors import (RUNTIME_CODES, ProgramRuntimeError, ProgramSyntaxError,
                      ProgramSyntaxErrors)
 from .interpreter import (Interpreter, RunResult, TraceEvent, describe_machine_error,
                           format_number, static_problems)
-from .parser import parse, parse_line, tokenize
-from .program import Program
+from .parser import parse_line, tokenize
+from .program import Program, parse
 
 __all__ = ["parse", "parse_line", "tokenize", "Program", "Line", "Interpreter", "RunResult",
            "TraceEvent", "format_line", "format_stmt", "format_expr", "format_number",

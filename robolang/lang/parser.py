@@ -535,8 +535,10 @@ def _safe_tokens(text: str) -> list:
 # files
 
 
-def parse(text: str, filename: str = "<input>"):
-    """Parse a whole program file into a :class:`~robolang.lang.program.Program`.
+def parse_lines(text: str, filename: str = "<input>") -> list:
+    """Parse a whole program file into its numbered :class:`~robolang.lang.ast.Line` s.
+
+    :func:`robolang.lang.parse` makes the :class:`~robolang.lang.program.Program` of them.
 
     Numbered lines may come in any order (they are sorted); a file in which no line
     has a number is numbered 10, 20, 30, ... (blank lines skipped). In a numbered file a
@@ -544,8 +546,6 @@ def parse(text: str, filename: str = "<input>"):
     the program). Every syntax error of the file is reported, in a
     :class:`ProgramSyntaxErrors` (one error: a :class:`ProgramSyntaxError`).
     """
-    from .program import Program
-
     physical = text.split("\n")
     parsed = []
     errors = []
@@ -594,7 +594,7 @@ def parse(text: str, filename: str = "<input>"):
     if errors:
         errors.sort(key=lambda e: (e.line or 0, e.column or 0))
         raise errors[0] if len(errors) == 1 else ProgramSyntaxErrors(errors)
-    return Program(lines, filename=filename)
+    return lines
 
 
 # ---------------------------------------------------------------------------------------

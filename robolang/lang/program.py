@@ -6,8 +6,23 @@ import bisect
 import dataclasses
 from typing import Iterator, Optional
 
+from ..errors import InputError
 from . import ast
 from .errors import ProgramSyntaxError
+from .parser import MAX_LINE_NUMBER, parse_line, parse_lines
+
+
+def parse(text: str, filename: str = "<input>") -> "Program":
+    """Parse a whole program file into a :class:`Program` (docs/language.md, "Lines").
+
+    Numbered lines may come in any order (they are sorted); a file in which no line
+    has a number is numbered 10, 20, 30, ... (blank lines skipped). In a numbered file a
+    line without a number may hold only a comment (it is a file comment, not part of
+    the program). Every syntax error of the file is reported, in a
+    :class:`~robolang.lang.errors.ProgramSyntaxErrors` (one error: a
+    :class:`~robolang.lang.errors.ProgramSyntaxError`).
+    """
+    return Program(parse_lines(text, filename), filename=filename)
 
 
 class Program:
@@ -66,7 +81,7 @@ class Program:
         """Store or replace a numbered line; a number alone (no statements, no comment)
         deletes that line."""
         if line.number is None:
-            raise ValueError("only numbered lines are stored in a program")
+            raise InputError("only numbered lines are stored in a program")
         if not line.stmts and line.comment is None:
             self.delete(line.number)
             return
@@ -89,8 +104,6 @@ class Program:
 
     def enter(self, text: str) -> ast.Line:
         """Parse a typed numbered line and store it (or delete it: ``"30"``)."""
-        from .parser import parse_line
-
         line = parse_line(text, file=self.filename)
         if line.number is None:
             raise ProgramSyntaxError("a program line needs a line number", file=self.filename,
@@ -134,11 +147,9 @@ class Program:
         Returns the map old number → new number.
         """
         if start < 0 or step <= 0:
-            raise ValueError("RENUM needs a start >= 0 and a step > 0")
-        from .parser import MAX_LINE_NUMBER
-
+            raise InputError("RENUM needs a start >= 0 and a step > 0")
         if self._numbers and start + step * (len(self._numbers) - 1) > MAX_LINE_NUMBER:
-            raise ValueError(f"RENUM {start}, {step} would pass line {MAX_LINE_NUMBER}")
+            raise InputError(f"RENUM {start}, {step} would pass line {MAX_LINE_NUMBER}")
         mapping = {old: start + k * step for k, old in enumerate(self._numbers)}
         new_lines = [dataclasses.replace(ln, number=mapping[ln.number],
                                          stmts=_retarget(ln.stmts, mapping))

@@ -217,3 +217,14 @@ def test_tokenize_for_highlighting():
     for s in spans:
         assert text[s.start:s.end] == s.text
     assert tokenize('PRINT "unclosed')[-1].kind == "error"
+
+
+def test_the_parser_does_not_import_the_program_module():
+    """One direction only: program.py builds on parser.py, never the other way round
+    (not even inside a function), so the two modules have no import cycle."""
+    import ast as pyast
+    from pathlib import Path
+    import robolang.lang.parser as parser_mod
+    tree = pyast.parse(Path(parser_mod.__file__).read_text(encoding="utf-8"))
+    imported = {node.module for node in pyast.walk(tree) if isinstance(node, pyast.ImportFrom)}
+    assert "program" not in imported and "robolang.lang.program" not in imported
