@@ -347,10 +347,6 @@ class Controller:
         if self._output is not None:
             self._output(f"note: {text}")
 
-    def record_event(self, kind: str, text: str) -> None:
-        """Record an event of the program (e.g. ``"print"`` for PRINT output) at this time and line."""
-        self._event(str(kind), str(text))
-
     def discard_vias(self) -> int:
         """Forget pending via points (the interpreter calls it after a VIA MISMATCH)."""
         k = len(self._pending)

@@ -153,7 +153,6 @@ class Interpreter:
         self._fors: list = []
         self._pending: list = []  # [(kind 'J'/'C', lineno)]
         self._column = 0
-        self.executed: set = set()  # instruction indices that ran
         self.problems: list = []
         self.steps = 0
         self.status: Optional[str] = None
@@ -167,7 +166,6 @@ class Interpreter:
         if self._pending:
             self._drop_pending()
         self._gosubs, self._fors = [], []
-        self.executed = set()
         static = static_problems(self.program) if self.collect_errors else []
         if start is None:
             pc = 0
@@ -232,14 +230,6 @@ class Interpreter:
     @property
     def can_continue(self) -> bool:
         return self._resumable and self._version == self.program.version
-
-    def unreached_motions(self) -> list:
-        """Line numbers of motion statements that never ran (after a run)."""
-        out = []
-        for i, ins in enumerate(self._code[:self._program_len]):
-            if ins.op in _MOTION_OPS and i not in self.executed and ins.line.number not in out:
-                out.append(ins.line.number)
-        return out
 
     def _last_line(self) -> ast.Line:
         n = self.lineno
@@ -321,7 +311,6 @@ class Interpreter:
             self.steps += 1
             if self._pc < self._program_len:
                 self._ran_program = True
-                self.executed.add(self._pc)
             if self.trace is not None and ins.op != "IFNOT":
                 self.trace(TraceEvent("stmt", ins.line.number, ast.format_stmt(ins.stmt)
                                       if ins.stmt is not None else ""))
@@ -814,7 +803,6 @@ def _walk(stmts):
         if isinstance(s, ast.If):
             yield from _walk(s.body)
 
-_MOTION_OPS = frozenset({"JPOS", "JVIA", "CPOS", "CVIA", "CCIRC", "JANG", "HOME"})
 
 _COMPARE = {"=": lambda a, b: a == b, "<>": lambda a, b: a != b, "<": lambda a, b: a < b,
             ">": lambda a, b: a > b, "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b}

@@ -243,16 +243,7 @@ class IRB6(Robot):
         Tb = np.asarray(T, dtype=float)
         return Tb[..., :3, 3].copy(), a[..., 3], a[..., 4]
 
-    def target_to_joints(self, p, t4, t5, q0=None) -> np.ndarray:
-        """DH joint angles reaching a target (closed form), ``(5,)`` or ``(N, 5)``."""
-        return self.ikine(self.target_to_pose(p, t4, t5), q0)
-
     # ---------------------------------------------------------------- kinematics
-    def wrist_centre(self, q) -> np.ndarray:
-        """Wrist centre (origin of frames 3–5) in the base frame, ``(3,)`` or ``(N, 3)``."""
-        frames = self.fkine_all(q)
-        return frames[..., 4, :3, 3]
-
     def singularity_margins(self, q) -> dict[str, np.ndarray]:
         """Distances from the IRB-6's singular configurations, each ``()`` or ``(N,)``.
 

@@ -103,7 +103,7 @@ def test_recording_roundtrip_and_observers(robot, server, tmp_path):
     c.ipretraj()
     c.grip(True)
     c.jpos(A, 3.0)
-    c.record_event("print", "HELLO")
+    c.notice("HELLO")
     c.close()
     assert obs.calls[0] == "start" and obs.calls[-1] == "finish"
     assert {"samples", "motion", "target", "grip"} <= set(obs.calls)
@@ -116,7 +116,7 @@ def test_recording_roundtrip_and_observers(robot, server, tmp_path):
     for name in ("t", "q_ref", "q", "tau", "tau_ff", "grip", "line"):
         assert np.array_equal(getattr(back, name), getattr(rec, name))
     assert back.report == rec.report and back.markers == rec.markers
-    assert {"kind": "print", "text": "HELLO", "line": 20} in [
+    assert {"kind": "notice", "text": "HELLO", "line": 20} in [
         {k: e[k] for k in ("kind", "text", "line")} for e in back.events]
     assert back.robot().fingerprint() == robot.fingerprint()
     (tmp_path / "bad.npz").write_bytes(b"junk")

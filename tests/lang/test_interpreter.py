@@ -294,7 +294,7 @@ def test_collect_mode_goes_on_after_motion_errors():
     assert codes == [("UNDEFINED LINE", 60), ("OUT OF REACH", 20), ("TOO FAST", 30),
                      ("VIA MISMATCH", 50)]
     assert res.status == "error" and res.lineno == 60
-    assert interp.unreached_motions() == [70]
+    assert all(c[0] != "jpos" or c[1][2] != 1000 for c in m.calls)   # line 70 never ran
 
 
 def test_collect_mode_step_bound():

@@ -1,6 +1,7 @@
 """The programs in programs/: they parse, run on the recording machine, and every target
 they reach lies inside the IRB-6's workspace and joint limits (closed-form IK)."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -21,11 +22,16 @@ def test_enough_programs_and_thesis_unchanged():
     assert (DIR / "thesis.rob").read_text() == THESIS
 
 
+MOTION_LINE = re.compile(r"^(\d+) +(JPOS|JVIA|CPOS|CVIA|CCIRC|JANG|HOME)\b", re.M)
+
+
 def run(path):
     m = RecordingMachine(reach=1300.0)
     out = []
     interp = Interpreter(parse(path.read_text(), path.name), m, output=out.append,
-                         collect_errors=True, max_steps=100_000)
+                         collect_errors=True, max_steps=100_000,
+                         trace=lambda e: e.kind == "machine" and m.lines.add(e.lineno))
+    m.lines = set()
     return interp.run(), m, "".join(out), interp
 
 
@@ -38,7 +44,8 @@ def test_program_runs(path):
     else:
         assert result.problems == [], [str(p) for p in result.problems]
         assert result.status in ("end", "stop")
-        assert interp.unreached_motions() == []
+        motion_lines = {int(n) for n, _ in MOTION_LINE.findall(path.read_text())}
+        assert motion_lines <= m.lines, sorted(motion_lines - m.lines)   # every motion ran
 
 
 def targets(m):
