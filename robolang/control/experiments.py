@@ -24,7 +24,7 @@ THESIS = (
     ("qpretraj",),
 )
 #: The last target of the thesis program, mm.
-THESIS_END = np.array([594.14, 554.94, 1160.23])
+THESIS_END = np.array(THESIS[4][1][:3])
 
 
 

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
+from ..robot.constants import GRAVITY
 from ..robot.dynamics import build_model
 
 #: Payload of the ``"payload"`` plant, kg, at the tool centre point.
@@ -130,7 +131,7 @@ class Plant:
     gravity : (3,) array_like
     """
 
-    def __init__(self, robot, *, dt: float = 0.001, substeps: int = 2, gravity=(0.0, 0.0, -9.81)):
+    def __init__(self, robot, *, dt: float = 0.001, substeps: int = 2, gravity=GRAVITY):
         substeps = int(substeps)
         if substeps < 1:
             raise InputError(f"substeps must be >= 1, got {substeps}")

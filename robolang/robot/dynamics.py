@@ -16,6 +16,7 @@ import os
 import numpy as np
 import pinocchio as pin
 
+from .constants import GRAVITY
 from .dh import rotx, rotz, transl
 
 # Batches at least this long are split over two threads.
@@ -57,7 +58,7 @@ def link_fixed_transforms(dh: np.ndarray, convention: str) -> tuple[np.ndarray, 
     return placements, body
 
 
-def build_model(robot, *, armature: bool, gravity=(0.0, 0.0, -9.81)) -> pin.Model:
+def build_model(robot, *, armature: bool, gravity=GRAVITY) -> pin.Model:
     """Build the Pinocchio model of ``robot`` (one RZ/PZ joint per DH row).
 
     Parameters
@@ -124,7 +125,7 @@ class Dynamics:
 
     def crba(self, q, *, armature: bool) -> np.ndarray:
         """Joint-space inertia matrices ``(N, n, n)`` (symmetrised)."""
-        model, data, _, _ = self._get(armature, (0.0, 0.0, -9.81))
+        model, data, _, _ = self._get(armature, GRAVITY)
         out = np.empty((q.shape[0], model.nv, model.nv))
         for k in range(q.shape[0]):  # Pinocchio has no batched CRBA binding
             M = pin.crba(model, data, q[k])

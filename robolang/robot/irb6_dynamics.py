@@ -46,6 +46,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._arrays import batch_vectors
+from .constants import GRAVITY
 
 #: Standard DH table of the IRB-6 (docs/irb6.md): α a θ d, SI units.
 IRB6_DH = np.array([
@@ -56,7 +57,8 @@ IRB6_DH = np.array([
     [0.0, 0.0, 0.0, 0.0],
 ])
 
-G_ACC = 9.81
+#: Magnitude of gravity, m/s² (:data:`robolang.robot.constants.GRAVITY`).
+G_ACC = -GRAVITY[2]
 
 # ---------------------------------------------------------------------------- study
 #: Coefficients of the Gosiewski et al. (1984) model as quoted by Kosicki (2018).

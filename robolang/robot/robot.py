@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ._arrays import batch_poses, batch_vectors, unbatch
+from .constants import GRAVITY
 from .dh import chain, dh_modified, dh_standard
 from .dynamics import Dynamics
 
@@ -27,7 +28,6 @@ from .dynamics import Dynamics
 DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
                "Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz", "Jm", "G", "B", "Tc+", "Tc-")
 
-GRAVITY = (0.0, 0.0, -9.81)
 #: Joint speeds below this (rad/s or m/s) count as standstill for Coulomb friction.
 STANDSTILL = 1e-9
 

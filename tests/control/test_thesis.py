@@ -53,3 +53,13 @@ def test_runs_are_deterministic(robot, server):
     # no timings and no addresses in the trace
     text = "\n".join(tr1)
     assert server.split(":")[1] not in text and "127.0.0.1" not in text
+
+
+def test_the_experiments_run_the_program_in_programs_thesis_rob():
+    """robolang.control.experiments.THESIS is programs/thesis.rob's motions, call by call."""
+    from robolang.control.experiments import THESIS
+    from tests.thesis import CALLS
+    motions = [c for c in THESIS if len(c) == 3]
+    assert [(op.upper(), target, t) for op, target, t in motions] == list(CALLS)
+    assert [c[0] for c in THESIS] == ["ipretraj", "jvia", "jpos", "cvia", "cpos", "qpretraj"]
+    np.testing.assert_array_equal(THESIS_END, CALLS[-1][1][:3])

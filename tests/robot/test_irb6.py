@@ -11,13 +11,7 @@ from robolang.robot import load
 from robolang.robot.irb6 import IRB6, abb_to_dh, dh_to_abb, pose_to_target, target_to_pose
 from robolang.robot.dh import rotx, rotz
 from tests.robot.helpers import random_q
-
-THESIS_TARGETS = [  # x y z (mm), t4 t5 (ABB degrees) of programs/thesis.rob
-    (928.58, 0.00, 1122.93, 5.97, -78.21),
-    (794.20, 4.76, 718.94, 5.97, -78.21),
-    (879.46, -165.49, 1381.27, 5.11, -77.89),
-    (594.14, 554.94, 1160.23, 5.20, -77.73),
-]
+from tests.thesis import TARGETS as THESIS_TARGETS  # x y z (mm), t4 t5 (ABB degrees)
 
 abb = arrays(np.float64, (5,), elements=st.floats(-10, 10, allow_nan=False))
 
