@@ -210,6 +210,7 @@ def run_command(args) -> int:
     text, name, program = loaded
 
     from .control import Controller
+    from .control.recording import finite
     from .lang import Interpreter
     from .lang.errors import ProgramRuntimeError
 
@@ -273,7 +274,7 @@ def run_command(args) -> int:
     here = [round(v, 1) + 0.0 for v in controller.here()]
     if json_mode:
         doc = {"file": args.file, "ended": how, "exit": status, "output": out.getvalue(),
-               "report": _finite(report), "events": controller.recording().events,
+               "report": finite(report), "events": controller.recording().events,
                "robot_at": dict(zip(("x", "y", "z", "t4", "t5"), here))}
         if args.trace:
             doc["trace"] = trace_lines
@@ -297,17 +298,6 @@ def run_command(args) -> int:
     return status
 
 
-def _finite(value):
-    """``value`` with every non-finite float replaced by None (JSON has no inf or NaN)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value
-
-
 #: Units of a refusal's value and limit in the language, by kind (revolute joints).
 _KIND_UNITS = {"position": "deg", "limit": "deg", "velocity": "deg/s",
                "acceleration": "deg/s²", "torque": "N·m", "tacc": "s"}
@@ -319,10 +309,10 @@ def problem_json(problem, robot) -> dict:
     for a prismatic one's), ``min_time_s``, ``repeats``, ``message`` (docs/cli.md)."""
     cause = getattr(problem, "cause", None)
     code = getattr(problem, "code", None)
-    kind = getattr(cause, "kind", None) or (
+    kind = getattr(problem, "kind", None) or (
         "reach" if code == "OUT OF REACH" else code.lower().replace(" ", "_") if code else None)
-    joint = getattr(cause, "joint", None)
-    amount, limit = getattr(cause, "value", None), getattr(cause, "limit", None)
+    joint = getattr(problem, "joint", None)
+    amount, limit = getattr(problem, "amount", None), getattr(problem, "limit", None)
     unit = _KIND_UNITS.get(kind) if amount is not None else None
     if unit is not None and unit.startswith("deg") and joint in robot.names:
         if robot.sigma[robot.names.index(joint)] == 0:

@@ -8,6 +8,8 @@ callers can catch them the usual way.
 
 from __future__ import annotations
 
+from enum import StrEnum
+
 
 class RobolangError(Exception):
     """Base class of every error robolang raises on purpose."""
@@ -33,25 +35,73 @@ class ModelError(InputError):
     """A robot description is inconsistent or cannot be built."""
 
 
+class RefusalKind(StrEnum):
+    """What a :class:`MotionRefused` refuses; ``code`` is the language's runtime error code
+    (docs/language.md, "Runtime errors"). A ``StrEnum``: it compares equal to its value."""
+
+    POSITION = "position"
+    LIMIT = "limit"
+    VELOCITY = "velocity"
+    ACCELERATION = "acceleration"
+    TORQUE = "torque"
+    REACH = "reach"
+    WORKSPACE = "workspace"
+    SINGULARITY = "singularity"
+    TACC = "tacc"
+    SERVER = "server"
+    OTHER = "other"
+
+    @property
+    def code(self) -> str:
+        return _REFUSAL_CODES.get(self, "MOTION REFUSED")
+
+    @classmethod
+    def of(cls, kind) -> "RefusalKind":
+        """``kind`` as a member; a name robolang does not know (e.g. from a newer server) is
+        :attr:`OTHER`."""
+        try:
+            return cls(str(kind).lower())
+        except ValueError:
+            return cls.OTHER
+
+
+_REFUSAL_CODES = {RefusalKind.POSITION: "LIMIT", RefusalKind.LIMIT: "LIMIT",
+                  RefusalKind.VELOCITY: "TOO FAST", RefusalKind.ACCELERATION: "TOO FAST",
+                  RefusalKind.TORQUE: "TOO FAST", RefusalKind.REACH: "OUT OF REACH",
+                  RefusalKind.WORKSPACE: "OUT OF REACH", RefusalKind.SINGULARITY: "SINGULAR",
+                  RefusalKind.TACC: "TIME TOO SHORT"}
+
+
 class MotionRefused(RobolangError):
     """A trajectory was computed but fails a check (limits, workspace, singularity).
 
     Attributes carry the first violation so that callers can format it:
-    ``kind`` ('position', 'velocity', 'acceleration', 'torque', 'reach',
-    'singularity', 'tacc', ...), ``time`` (s from motion start) , ``joint``
-    (name or None), ``value``, ``limit`` and ``min_time`` (the shortest
-    segment time that would pass, or None).
+    ``kind`` (a :class:`RefusalKind`), ``time`` (s from motion start), ``joint``
+    (name or None), ``value`` (also ``amount``: the offending value), ``limit`` and
+    ``min_time`` (the shortest segment time that would pass, or None; for ``tacc`` the
+    least time the segment needs with this tacc). Values are in the Python API's units
+    (SI, radians of ``robot.limit_coords``).
+
+    ``detailed`` says whether the message already states the figures and the shortest
+    time (true of every refusal robolang raises); for a bare reason (False) a caller
+    builds them from the fields (:func:`robolang.lang.describe_machine_error`).
     """
 
     def __init__(self, message, *, kind="limit", time=None, joint=None,
-                 value=None, limit=None, min_time=None):
+                 value=None, limit=None, min_time=None, detailed=True):
         super().__init__(message)
-        self.kind = kind
+        self.kind = RefusalKind.of(kind)
         self.time = time
         self.joint = joint
         self.value = value
         self.limit = limit
         self.min_time = min_time
+        self.detailed = bool(detailed)
+
+    @property
+    def amount(self):
+        """The offending value (the same as ``value``)."""
+        return self.value
 
     @property
     def message(self) -> str:

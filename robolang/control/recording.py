@@ -11,6 +11,7 @@ document (name, program, robot meta, events, markers, report), written atomicall
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +19,18 @@ import numpy as np
 
 from ..atomic import atomic_write
 from ..errors import RobolangError
+
+
+def finite(value):
+    """``value`` (JSON-able: dicts, lists, numbers, strings) with every infinite or NaN
+    float replaced by None, which JSON can hold."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite(v) for v in value]
+    return value
 
 RECORDING_FORMAT = "robolang-recording-v1"
 _SAMPLES = ("t", "q_ref", "q", "tau", "tau_ff", "grip", "line")
@@ -63,7 +76,7 @@ class Recording:
         arrays["line"] = arrays["line"].astype(np.int64)
         for k, v in self.robot_arrays.items():
             arrays[f"robot.{k}"] = np.ascontiguousarray(v, dtype=np.float64)
-        arrays["meta.json"] = np.frombuffer(json.dumps(meta, allow_nan=False).encode(),
+        arrays["meta.json"] = np.frombuffer(json.dumps(finite(meta), allow_nan=False).encode(),
                                             dtype=np.uint8)
         atomic_write(path, lambda fh: np.savez(fh, **arrays))
 
@@ -84,28 +97,36 @@ class Recording:
             # never numpy's own words here: they suggest unpickling the file
             raise RobolangError(f"cannot read recording {path}: not a robolang recording "
                                 f"(make one with `robolang run FILE.rob --save RUN_FILE`)") from None
+        try:
+            rec = cls._from_parts(meta, a, robot_arrays)
+            robot = rec.robot()
+        except RobolangError as exc:
+            raise RobolangError(f"cannot read recording {path}: {exc}") from None
+        except (TypeError, ValueError, KeyError, AttributeError):
+            raise RobolangError(f"cannot read recording {path}: not a robolang recording "
+                                f"(its metadata is malformed)") from None
+        if robot.n != rec.q.shape[1]:
+            raise RobolangError(f"cannot read recording {path}: the robot has {robot.n} "
+                                f"joints, the samples {rec.q.shape[1]}")
+        return rec
+
+    @classmethod
+    def _from_parts(cls, meta: dict, a: dict, robot_arrays: dict) -> "Recording":
+        """The recording of validated sample arrays ``a`` and metadata ``meta``."""
         M = a["t"].shape[0] if a["t"].ndim == 1 else -1
         n = a["q"].shape[1] if a["q"].ndim == 2 else -1
         ok = M >= 0 and n > 0 and all(a[k].shape == (M, n) for k in ("q_ref", "q", "tau", "tau_ff")) \
             and a["grip"].shape == (M,) and a["line"].shape == (M,) \
             and all(np.all(np.isfinite(a[k])) for k in ("t", "q_ref", "q", "tau", "tau_ff"))
         if not ok:
-            raise RobolangError(f"cannot read recording {path}: inconsistent sample arrays")
-        rec = cls(name=str(meta.get("name", "")), program=str(meta.get("program", "")),
+            raise RobolangError("inconsistent sample arrays")
+        return cls(name=str(meta.get("name", "")), program=str(meta.get("program", "")),
                   robot_meta=dict(meta.get("robot_meta", {})), robot_arrays=robot_arrays,
                   t=a["t"].astype(np.float64), q_ref=a["q_ref"].astype(np.float64),
                   q=a["q"].astype(np.float64), tau=a["tau"].astype(np.float64),
                   tau_ff=a["tau_ff"].astype(np.float64), grip=a["grip"].astype(np.float64),
                   line=a["line"].astype(np.int64), events=list(meta.get("events", [])),
                   markers=list(meta.get("markers", [])), report=dict(meta.get("report", {})))
-        try:
-            robot = rec.robot()
-        except RobolangError as exc:
-            raise RobolangError(f"cannot read recording {path}: {exc}") from None
-        if robot.n != n:
-            raise RobolangError(f"cannot read recording {path}: the robot has {robot.n} "
-                                f"joints, the samples {n}")
-        return rec
 
 
 class Recorder:

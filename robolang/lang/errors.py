@@ -151,6 +151,25 @@ class ProgramRuntimeError(ProgramError):
     def __str__(self) -> str:
         return self.text
 
+    # the refusal's structured fields, when the machine refused a motion (else None)
+    @property
+    def kind(self):
+        """The :class:`~robolang.errors.RefusalKind` of a refused motion, else None."""
+        return getattr(self.cause, "kind", None)
+
+    @property
+    def joint(self):
+        return getattr(self.cause, "joint", None)
+
+    @property
+    def amount(self):
+        """The offending value of a refused motion (Python API units), else None."""
+        return getattr(self.cause, "value", None)
+
+    @property
+    def limit(self):
+        return getattr(self.cause, "limit", None)
+
     def summary(self) -> str:
         """The message with the number of repeats: ``?OUT OF REACH IN 40: ... (and
         65,984 more times)`` and the line (``str(error)`` when there were none)."""

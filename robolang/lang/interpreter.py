@@ -22,8 +22,8 @@ import sys
 from dataclasses import dataclass, field
 from typing import Callable, Optional
 
-from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, RobolangError,
-                      ServerUnavailable, UnreachableError)
+from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, RefusalKind,
+                      RobolangError, ServerUnavailable, UnreachableError)
 from . import ast
 from .errors import ProgramRuntimeError
 from .program import Program
@@ -924,36 +924,34 @@ def _trace_value(a) -> str:
 
 
 def describe_machine_error(exc: RobolangError) -> tuple:
-    """(code, detail) of a machine error: the BASIC-style code and a message that keeps
-    the joint, the value, the limit and the shortest passing time when the error has them."""
+    """(code, detail) of a machine error: the BASIC-style code and the message.
+
+    A refusal's code comes from its kind (:class:`robolang.errors.RefusalKind`). A
+    refusal robolang raises states its figures itself (``detailed``); for a bare reason
+    the joint, the value, the limit, the time and the shortest time are added from the
+    error's fields. A ``tacc`` refusal's ``min_time`` is the least time the blends need,
+    not a time known to pass the joints' limits: it says "at least", never "the shortest
+    time that passes" (docs/language.md, "TACC").
+    """
     msg = str(exc.args[0]) if exc.args else exc.__class__.__name__
     if isinstance(exc, MotionRefused):
-        kind = (exc.kind or "").lower()
-        code = {"reach": "OUT OF REACH", "workspace": "OUT OF REACH", "position": "LIMIT",
-                "limit": "LIMIT", "velocity": "TOO FAST", "acceleration": "TOO FAST",
-                "torque": "TOO FAST", "singularity": "SINGULAR",
-                "tacc": "TIME TOO SHORT"}.get(kind, "MOTION REFUSED")
-        if not any(ch.isdigit() for ch in msg):  # a bare message: add the figures
+        kind = RefusalKind.of(exc.kind)
+        if not exc.detailed:
             extra = []
             if exc.joint is not None:
                 extra.append(f"joint {exc.joint}")
-            if exc.value is not None and exc.limit is not None:
+            if exc.value is not None and exc.limit is not None and kind is not RefusalKind.TACC:
                 extra.append(f"{_num(exc.value)} against the limit {_num(exc.limit)}")
             if exc.time is not None:
                 extra.append(f"at t = {_num(exc.time)} s")
             if extra:
                 msg += " (" + ", ".join(extra) + ")"
-        if kind == "tacc":
-            # min_time is the blends' minimum, not a time known to pass the robot's
-            # speed limits: say "at least", never "the shortest time that passes" (unless
-            # the machine itself says so: then its message already has the figure)
-            low = msg.lower()
-            if exc.min_time is not None and "at least" not in low and "shortest" not in low:
+            if exc.min_time is not None and kind is RefusalKind.TACC:
                 tacc = f"TACC {_num(exc.value)} s" if exc.value is not None else "this TACC"
                 msg += f"; the segment needs at least {exc.min_time:.2f} s for {tacc}"
-        elif exc.min_time is not None and "shortest" not in msg.lower():
-            msg += f"; the shortest time that passes is {exc.min_time:.2f} s"
-        return code, msg
+            elif exc.min_time is not None:
+                msg += f"; the shortest time that passes is {exc.min_time:.2f} s"
+        return kind.code, msg
     if isinstance(exc, UnreachableError):
         return "OUT OF REACH", msg
     if isinstance(exc, InputError):

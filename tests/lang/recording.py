@@ -48,7 +48,7 @@ class RecordingMachine:
         if d / t > self.max_speed:
             raise MotionRefused("speed too high", kind="velocity", joint="q1",
                                 value=d / t, limit=self.max_speed,
-                                min_time=d / self.max_speed)
+                                min_time=d / self.max_speed, detailed=False)
         self.calls.append((name, target, t))
         self.pos = target
 

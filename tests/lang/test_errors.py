@@ -158,7 +158,8 @@ def test_machine_limit_refusal_keeps_joint_value_limit():
 
 def test_bare_refusal_gets_the_figures_and_tacc_is_time_too_short():
     m = RecordingMachine(fail_on={"jpos": MotionRefused(
-        "joint limit", kind="position", joint="elbow", value=47.2, limit=40.0, time=1.25)})
+        "joint limit", kind="position", joint="elbow", value=47.2, limit=40.0, time=1.25,
+        detailed=False)})
     with pytest.raises(ProgramRuntimeError) as e:
         run("10 JPOS 700 0 1000 0 0 2\n", m)
     assert e.value.headline == ("?LIMIT IN 10: joint limit (joint elbow, 47.2 against the "
@@ -167,7 +168,7 @@ def test_bare_refusal_gets_the_figures_and_tacc_is_time_too_short():
     # robot's limits: "at least ... for TACC t", never "the shortest time that passes"
     m = RecordingMachine(fail_on={"jpos": MotionRefused(
         "tacc 0.200 s is too long for segment 1 of 0.050 s", kind="tacc", limit=0.0125,
-        value=0.2, min_time=0.8)})
+        value=0.2, min_time=0.8, detailed=False)})
     with pytest.raises(ProgramRuntimeError) as e:
         run("10 JPOS 700 0 1000 0 0 0.05\n", m)
     assert e.value.headline == ("?TIME TOO SHORT IN 10: tacc 0.200 s is too long for segment 1 "
@@ -181,7 +182,7 @@ def test_bare_refusal_gets_the_figures_and_tacc_is_time_too_short():
                                 "(it needs at least 0.800 s)")
     # a speed refusal's min_time is a passing time (the motion engine re-planned it)
     m = RecordingMachine(fail_on={"jpos": MotionRefused(
-        "too fast", kind="velocity", min_time=1.14)})
+        "too fast", kind="velocity", min_time=1.14, detailed=False)})
     with pytest.raises(ProgramRuntimeError) as e:
         run("10 JPOS 700 0 1000 0 0 0.5\n", m)
     assert e.value.headline.endswith("; the shortest time that passes is 1.14 s")
@@ -199,3 +200,27 @@ def test_unreachable_from_machine_and_column():
     with pytest.raises(ProgramRuntimeError) as e:
         run("10 X = 1\n20 CPOS 700 0 1000 0 0 2\n", m)
     assert e.value.code == "OUT OF REACH" and e.value.line == 2 and e.value.column == 4
+
+
+def test_refusal_kind_is_an_enum_with_the_language_code():
+    from robolang.errors import RefusalKind
+    e = MotionRefused("x", kind="velocity")
+    assert e.kind is RefusalKind.VELOCITY and e.kind == "velocity"
+    assert e.kind.code == "TOO FAST" and RefusalKind.TACC.code == "TIME TOO SHORT"
+    assert MotionRefused("x", kind="from-a-newer-server").kind is RefusalKind.OTHER
+    assert RefusalKind.OTHER.code == "MOTION REFUSED"
+    import json
+    assert json.dumps({"kind": e.kind}) == '{"kind": "velocity"}'
+
+
+def test_a_detailed_refusal_is_taken_as_it_is_never_sniffed():
+    """The message is not searched for digits or words: a refusal robolang raises states
+    its own figures (detailed), so nothing is added even when it has no digit."""
+    m = RecordingMachine(fail_on={"jpos": MotionRefused(
+        "too fast for the wrist", kind="velocity", joint="wrist", value=3.0, limit=2.0,
+        min_time=1.5)})
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 JPOS 700 0 1000 0 0 0.5\n", m)
+    assert e.value.headline == "?TOO FAST IN 10: too fast for the wrist"
+    assert (e.value.kind, e.value.joint, e.value.amount, e.value.limit) == (
+        "velocity", "wrist", 3.0, 2.0)
