@@ -270,11 +270,12 @@ def run_command(args) -> int:
         status = EXIT_BREAK
     finally:
         controller.close()
-    report = controller.report()
+    recording = controller.recording()
+    report = recording.report
     here = [round(v, 1) + 0.0 for v in controller.here()]
     if json_mode:
         doc = {"file": args.file, "ended": how, "exit": status, "output": out.getvalue(),
-               "report": finite(report), "events": controller.recording().events,
+               "report": finite(report), "events": recording.events,
                "robot_at": dict(zip(("x", "y", "z", "t4", "t5"), here))}
         if args.trace:
             doc["trace"] = trace_lines
@@ -285,7 +286,7 @@ def run_command(args) -> int:
         print(f"robot at x {x:.1f} y {y:.1f} z {z:.1f} mm, t4 {t4:.1f} t5 {t5:.1f} deg", file=out)
     if args.save:
         try:
-            controller.recording().save(args.save)
+            recording.save(args.save)
             print(f"run saved to {args.save}", file=sys.stderr)
         except (OSError, RobolangError) as exc:
             print(f"robolang: cannot save the run to {args.save}: {exc}", file=sys.stderr)

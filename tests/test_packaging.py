@@ -32,3 +32,12 @@ def test_py_typed_is_shipped():
     assert (ROOT / "robolang" / "py.typed").is_file()
     patterns = PROJECT["tool"]["setuptools"]["package-data"]["*"]
     assert any(fnmatch.fnmatch("py.typed", p) for p in patterns)
+
+
+def test_ci_runs_the_readme_test_command_exactly():
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    command = readme.split("**Pass the tests:**", 1)[1].split("```sh\n", 1)[1].split("\n", 1)[0]
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    last = ci.split("# --- README test command (keep identical) ---\n", 1)[1].strip()
+    assert last == command
+    assert "CI=true" in ci and "ROBOLANG_REGEN_GOLDEN" in ci
