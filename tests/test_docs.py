@@ -333,3 +333,15 @@ def test_no_comment_or_doc_speaks_of_the_development_process():
             if PROCESS.search(line):
                 hits.append(f"{path.relative_to(ROOT)}:{i}: {line.strip()[:100]}")
     assert not hits, "cite docs/ for rules instead:\n" + "\n".join(hits)
+
+
+def test_readme_python_example_runs():
+    """README.md's Python API example runs as written."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    code = re.findall(r"^```python\n(.*?)^```", readme, re.M | re.S)
+    assert code
+    for block in code:
+        namespace: dict = {}
+        exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - our own example
+        if "tau" in namespace:
+            assert namespace["tau"].shape == (5,)
