@@ -4,7 +4,7 @@ It is the one place where language units become SI/DH (docs/architecture.md): ta
 ``(x, y, z, t4, t5)`` in mm and ABB degrees go through ``robot.target_to_pose`` and the
 closed-form IK; ``jang`` angles through ``irb6.abb_to_dh``. Below it everything is SI.
 
-Data flow per motion (SPEC §6): a request → :class:`~robolang.control.precompute.Precompute`
+Data flow per motion (docs/control.md): a request → :class:`~robolang.control.precompute.Precompute`
 (cache → server → fallback, checked) → the setpoint streamer (1 kHz, simulated time, or
 paced to wall-clock with ``realtime``) → :class:`~robolang.control.servo.ServoLoop` on the
 :class:`~robolang.control.plant.Plant` → the recorder and the run report.
@@ -418,10 +418,6 @@ class Controller:
         self._event("notice", text)
         if self._output is not None:
             self._output(f"note: {text}")
-
-    def record_event(self, kind: str, text: str) -> None:
-        """Record an event of the program (e.g. ``"print"`` for PRINT output) at this time and line."""
-        self._event(str(kind), str(text))
 
     def discard_vias(self) -> int:
         """Forget pending via points (the interpreter calls it after a VIA MISMATCH)."""

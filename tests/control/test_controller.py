@@ -4,7 +4,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from robolang.control import Controller, Recording
 from robolang.control.experiments import THESIS, run_thesis
@@ -103,7 +103,7 @@ def test_recording_roundtrip_and_observers(robot, server, tmp_path):
     c.ipretraj()
     c.grip(True)
     c.jpos(A, 3.0)
-    c.record_event("print", "HELLO")
+    c.notice("HELLO")
     c.close()
     assert obs.calls[0] == "start" and obs.calls[-1] == "finish"
     assert {"samples", "motion", "target", "grip"} <= set(obs.calls)
@@ -116,7 +116,7 @@ def test_recording_roundtrip_and_observers(robot, server, tmp_path):
     for name in ("t", "q_ref", "q", "tau", "tau_ff", "grip", "line"):
         assert np.array_equal(getattr(back, name), getattr(rec, name))
     assert back.report == rec.report and back.markers == rec.markers
-    assert {"kind": "print", "text": "HELLO", "line": 20} in [
+    assert {"kind": "notice", "text": "HELLO", "line": 20} in [
         {k: e[k] for k in ("kind", "text", "line")} for e in back.events]
     assert back.robot().fingerprint() == robot.fingerprint()
     (tmp_path / "bad.npz").write_bytes(b"junk")
@@ -165,8 +165,7 @@ def test_language_units_roundtrip_at_the_boundary(robot, frac):
     from robolang.robot.irb6 import abb_to_dh
     a = np.degrees(np.array(frac) * robot.qlim[1])          # ABB degrees, inside the box
     q = abb_to_dh(np.radians(a))
-    if robot.singularity_margins(q)["shoulder axis"] < 0.1:
-        return
+    assume(robot.singularity_margins(q)["shoulder axis"] >= 0.1)
     p = robot.fkine(q)[:3, 3] * 1000.0
     target = (p[0], p[1], p[2], a[3], a[4])
     c = Controller(robot, check_only=True)

@@ -1,4 +1,4 @@
-"""Review fixes: cache hits are validated and checked, the key covers the code, times are
+"""Hardening: cache hits are validated and checked, the key covers the code, times are
 bounded before anything is allocated, an unusable cache directory only warns, the server's
 error replies refuse one motion without dropping the link, the fallback validates like the
 server."""
@@ -134,14 +134,18 @@ def test_code_hash_reads_the_motion_sources(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------------------- time limits
-def _peak_mib(fn):
+def _peak_mib_and_error(fn):
+    """``(peak MiB allocated, the exception raised or None)`` of calling ``fn()``."""
+    error = None
     tracemalloc.start()
     try:
         fn()
+    except Exception as exc:  # noqa: BLE001 - the caller asserts on it
+        error = exc
     finally:
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    return peak / 2**20
+    return peak / 2**20, error
 
 
 @pytest.mark.parametrize("ipretraj", [False, True])
@@ -158,9 +162,11 @@ def test_huge_times_are_input_errors_naming_the_limit(robot, server, ipretraj):
                             (lambda: c.jang((0, 0, 0, 0, 0), 227), "226.717"),
                             (lambda: c.ccirc(A, B, 1e9), "226.717"),
                             (lambda: c.tacc(1e9), "226.717")):
-            with pytest.raises(InputError, match=f"at most {limit} s") as info:
-                assert _peak_mib(call) < 5                  # nothing big was allocated
-            assert any(s in str(info.value) for s in ("1e+09", "got 227 s", "3600.5"))
+            peak, error = _peak_mib_and_error(call)
+            assert isinstance(error, InputError), error
+            assert f"at most {limit} s" in str(error)
+            assert any(s in str(error) for s in ("1e+09", "got 227 s", "3600.5"))
+            assert peak < 5                                 # nothing big was allocated
         c.jvia(A, 150.0)
         with pytest.raises(InputError, match="at most 226.717 s.*got 300 s"):
             c.jpos(B, 150.0)

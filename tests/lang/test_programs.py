@@ -1,12 +1,14 @@
 """The programs in programs/: they parse, run on the recording machine, and every target
 they reach lies inside the IRB-6's workspace and joint limits (closed-form IK)."""
 
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from robolang.lang import Interpreter, parse
+from robolang.robot import irb6, load
 from tests.lang.recording import RecordingMachine
 from tests.lang.test_parser import THESIS
 
@@ -20,11 +22,16 @@ def test_enough_programs_and_thesis_unchanged():
     assert (DIR / "thesis.rob").read_text() == THESIS
 
 
+MOTION_LINE = re.compile(r"^(\d+) +(JPOS|JVIA|CPOS|CVIA|CCIRC|JANG|HOME)\b", re.M)
+
+
 def run(path):
     m = RecordingMachine(reach=1300.0)
     out = []
     interp = Interpreter(parse(path.read_text(), path.name), m, output=out.append,
-                         collect_errors=True, max_steps=100_000)
+                         collect_errors=True, max_steps=100_000,
+                         trace=lambda e: e.kind == "machine" and m.lines.add(e.lineno))
+    m.lines = set()
     return interp.run(), m, "".join(out), interp
 
 
@@ -37,7 +44,8 @@ def test_program_runs(path):
     else:
         assert result.problems == [], [str(p) for p in result.problems]
         assert result.status in ("end", "stop")
-        assert interp.unreached_motions() == []
+        motion_lines = {int(n) for n, _ in MOTION_LINE.findall(path.read_text())}
+        assert motion_lines <= m.lines, sorted(motion_lines - m.lines)   # every motion ran
 
 
 def targets(m):
@@ -56,10 +64,7 @@ def targets(m):
 @pytest.mark.parametrize("path", [p for p in PROGRAMS if p.name not in FAILING],
                          ids=lambda p: p.name)
 def test_targets_inside_irb6_workspace(path):
-    robot_mod = pytest.importorskip("robolang.robot")
-    from robolang.robot import irb6
-
-    robot = robot_mod.load("irb6")
+    robot = load("irb6")
     _, m, _, _ = run(path)
     cart, joints = targets(m)
     lo, hi = irb6.QLIM_ABB_DEG
