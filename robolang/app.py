@@ -25,7 +25,7 @@ import signal
 import sys
 from pathlib import Path
 
-from .errors import RobolangError
+from .errors import Interrupted, RobolangError
 
 #: Exit statuses: success, a program (user) error, a usage error, a break (Ctrl-C; 128 + SIGINT).
 EXIT_OK, EXIT_PROGRAM, EXIT_USAGE, EXIT_BREAK = 0, 1, 2, 130
@@ -216,6 +216,18 @@ def ended(status: str, line=None, code=None, message=None) -> dict:
     return {"status": status, "line": line, "code": code, "text": text, "message": message}
 
 
+def _on_break(controller, program, line):
+    """After a break request: stop a motion still moving (prefetch), print the BREAK message
+    and return ``(ended, exit status)``. The break is at the line of the motion it
+    interrupted, if one was moving (with prefetch the interpreter may be further on)."""
+    controller.halt()
+    motions = controller.report()["motions"]
+    if motions and motions[-1].get("interrupted"):
+        line = motions[-1]["line"]
+    print(_break_message(controller, program, line), file=sys.stderr)
+    return ended("break", line), EXIT_BREAK
+
+
 def _break_message(controller, program, line) -> str:
     """``BREAK IN 30: JPOS … stopped 2.250 s into its 5.000 s; …`` and the program line."""
     motions = controller.report()["motions"]
@@ -280,25 +292,21 @@ def run_command(args) -> int:
                              should_stop=stop)
         with stop:
             result = interp.run()
-        if result.status in ("stop", "break"):
-            how = ended(result.status, result.lineno)
+        if result.status == "stop":
+            how = ended("stop", result.lineno)
         if result.status == "break":
-            status = EXIT_BREAK
-            print(_break_message(controller, program, result.lineno), file=sys.stderr)
+            how, status = _on_break(controller, program, result.lineno)
     except ProgramRuntimeError as exc:
         out.flush()
         print(exc, file=sys.stderr)
         how = ended("error", exc.lineno, exc.code, str(exc))
         status = EXIT_PROGRAM
+    except Interrupted:              # a break that ended a motion moving in the background
+        how, status = _on_break(controller, program, None)
     except RobolangError as exc:
         out.flush()
         print(exc, file=sys.stderr)
-        if args.trace:
-            print(f"error: {exc}", file=out)
-        status = EXIT_PROGRAM
-    except KeyboardInterrupt:
-        controller.halt()               # a motion moving in the background stops too
-        print("\nBREAK", file=sys.stderr)
+        how = ended("error", None, None, str(exc))
         status = EXIT_PROGRAM
     except KeyboardInterrupt:        # a second Ctrl-C: stop at once
         controller.halt()            # a motion moving in the background stops too

@@ -215,9 +215,10 @@ def test_check_json_lists_problems_with_line_kind_joint_amount():
                    (35, "TOO FAST", "acceleration", "wrist bend"),
                    (40, "LIMIT", "position", "shoulder"), (60, "VIA MISMATCH", "via_mismatch", None)]
     tacc, fast, limit = doc["problems"][1], doc["problems"][2], doc["problems"][3]
-    # line 30: TACC 0.2 s against a lone 0.05 s segment, which needs 4·TACC (docs/motion.md)
+    # line 30: a lone 0.05 s segment with TACC 0.2 s, which needs 4·TACC = 0.8 s
+    # (docs/motion.md): the amount is the segment's time, the limit the least time that fits
     assert (tacc["amount"], tacc["limit"], tacc["unit"], tacc["min_time_s"]) == (
-        0.2, 0.05 / 4, "s", 0.8)
+        0.05, 4 * 0.2, "s", 0.8)
     # line 40: JANG to a shoulder angle of 60°; the shoulder's limit is 40° (docs/irb6.md)
     assert (limit["amount"], limit["limit"], limit["unit"]) == (pytest.approx(60.0),
                                                                 pytest.approx(40.0), "deg")

@@ -37,7 +37,7 @@ def test_check_refuses_the_impossible_at_its_line(tmp_path):
     rc, out = robolang_check(tmp_path, "10 IPRETRAJ\n20 TACC 1E-9\n"
                              "30 JPOS 900 0 1000 5 -78 1E-6\n40 STOP\n")
     assert rc == 1 and "IN 20:" in out and "IN 30:" in out
-    # the case: the tacc rule alone (0.8 s) is not the answer; 0.848 s is (the waist
+    # after a JPOS to 900 0 1000: the tacc rule alone (0.8 s) is not the answer; 0.848 s is (the waist
     # turns atan2(550, 600) = 42.51° at 95 deg/s on a line of T - 0.4 s)
     rc, out = robolang_check(tmp_path, "10 IPRETRAJ\n20 JPOS 900 0 1000 5 -78 2\n"
                              "30 JPOS 600 550 1150 5 -78 0.05\n40 STOP\n")
