@@ -38,6 +38,10 @@ import numpy as np
 from robolang.robot import load
 from robolang.robot.descriptions import URDF_MODELS, urdf_path
 
+from robolang.memory import retain_freed_memory
+
+retain_freed_memory()   # as the robolang command does (docs/performance.md, page faults)
+
 
 def rotz(a):
     c, s = np.cos(a), np.sin(a)

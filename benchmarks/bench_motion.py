@@ -33,6 +33,10 @@ from robolang.motion import cartesian_via, joint_via, with_dynamics
 from robolang.robot import load
 from robolang.robot.irb6 import abb_to_dh
 
+from robolang.memory import retain_freed_memory
+
+retain_freed_memory()   # as the robolang command does (docs/performance.md, page faults)
+
 
 def toolbox_robot(robot):
     import roboticstoolbox as rtb

@@ -17,6 +17,10 @@ import numpy as np
 from robolang.robot import load
 from robolang.robot.irb6 import abb_to_dh
 
+from robolang.memory import retain_freed_memory
+
+retain_freed_memory()   # as the robolang command does (docs/performance.md, page faults)
+
 
 def best_of(fn, repeat=3) -> float:
     best = np.inf

@@ -31,6 +31,10 @@ from robolang.control import Controller, TrajectoryCache, cache_key  # noqa: E40
 from robolang.control.experiments import run_thesis, thesis_robot  # noqa: E402
 from robolang.server import start_local_server  # noqa: E402
 
+from robolang.memory import retain_freed_memory
+
+retain_freed_memory()   # as the robolang command does (docs/performance.md, page faults)
+
 
 def bench_thesis(robot, server, repeat, substeps=2):
     """Best of ``repeat`` runs, each measure on its own: (sim, servo wall, run wall, rec, cpu)."""

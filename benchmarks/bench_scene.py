@@ -37,6 +37,10 @@ from robolang.scene import Box, Scene, Sphere, World, robot_collision_model
 from robolang.scene.check import first_collision
 from robolang.scene.plan import PAD, PlanRefused, plan, timed_path
 
+from robolang.memory import retain_freed_memory
+
+retain_freed_memory()   # as the robolang command does (docs/performance.md, page faults)
+
 
 def stats(xs) -> str:
     xs = np.asarray(xs, dtype=float)

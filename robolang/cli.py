@@ -123,6 +123,8 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv:
         argv = [DEFAULT_COMMAND]
+    from .memory import retain_freed_memory
+    retain_freed_memory()       # batched calls reuse freed blocks (docs/performance.md)
     try:
         return _main(argv)
     except BrokenPipeError:

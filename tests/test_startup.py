@@ -161,8 +161,11 @@ def robot():
 # ------------------------------------------------------------------- page faults
 def test_repeated_with_dynamics_calls_fault_no_pages_afresh():
     """After one call, 10,000-sample with_dynamics calls reuse freed memory: next to no
-    minor page faults (about 1,350 per call before robolang.robot.memory)."""
+    minor page faults with the allocator setting the robolang command makes at start
+    (about 1,350 per call without it; docs/performance.md, page faults)."""
     code = ("import resource, numpy as np\n"
+            "from robolang.memory import retain_freed_memory\n"
+            "retain_freed_memory()\n"
             "from robolang.robot import load\n"
             "from robolang.motion import joint_via, with_dynamics\n"
             "r = load('irb6')\n"

@@ -13,10 +13,7 @@ The UR3/UR5/UR10 and the Panda are built from the URDFs of the optional extra
 from __future__ import annotations
 
 from ..errors import ModelError
-from .memory import retain_freed_memory
 from .robot import DYN_COLUMNS, GRAVITY, Robot
-
-retain_freed_memory()   # batched calls reuse freed blocks instead of faulting new pages
 
 MODELS = ("irb6", "puma560", "stanford")
 #: Built-in robots described by URDF (from the optional extra ``example-robot-data``).

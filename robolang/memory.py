@@ -11,6 +11,10 @@ on the project's machine). :func:`retain_freed_memory` fixes the mmap threshold 
 below the first come from the heap and up to the second of freed heap stays mapped for
 the next call (docs/performance.md, page faults). It changes nothing but where the C
 allocator takes memory from; where glibc is not the C library it does nothing.
+
+It is a setting of the whole process, so the library never makes it on import: robolang's
+own processes (the ``robolang`` command, the compute server) call it at start, and a
+program that uses the Python API may call it too.
 """
 
 from __future__ import annotations
