@@ -67,8 +67,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--realtime", action="store_true", help="pace the robot to wall-clock time")
     p.add_argument("--no-torque-ff", action="store_true",
                    help="servo with velocity feedforward only (no precomputed torque)")
-    from .control.plant import PLANTS
-    p.add_argument("--plant", choices=PLANTS, default="masses",
+    from .plants import DEFAULT_PLANT, PLANTS
+    p.add_argument("--plant", choices=PLANTS, default=DEFAULT_PLANT,
                    help="the simulated robot against the controller's model: link masses "
                         "+10 %% (default), a 3 kg payload, both, or exactly the model")
     p.add_argument("--save", metavar="RUN_FILE",

@@ -39,7 +39,7 @@ MASS_SCALE = 1.10
 #: Regularisation speed of the Coulomb friction, rad/s (m/s for prismatic joints).
 COULOMB_EPS = 0.01
 
-PLANTS = ("exact", "payload", "masses", "payload+masses")
+from ..plants import PLANTS  # noqa: E402  (re-exported: robolang.control.PLANTS)
 
 
 def plant_robot(model, plant="masses", *, payload: float = DEFAULT_PAYLOAD):

@@ -25,7 +25,7 @@ def add_repl_arguments(parser) -> None:
     parser.add_argument("--no-cache", action="store_true",
                         help="keep computed trajectories in memory only (default: the "
                              "persistent cache that robolang run uses)")
-    parser.add_argument("--plant", choices=_plants(), default="masses",
+    parser.add_argument("--plant", choices=_plants(), default=_default_plant(),
                         help="the simulated robot vs the controller's model (default: "
                              "masses, as robolang run)")
     parser.add_argument("--history", metavar="FILE", default=None,
@@ -36,11 +36,13 @@ def add_repl_arguments(parser) -> None:
 
 
 def _plants() -> tuple:
-    try:
-        from ..control import PLANTS
-    except ImportError:
-        return ("payload",)
+    from ..plants import PLANTS
     return tuple(PLANTS)
+
+
+def _default_plant() -> str:
+    from ..plants import DEFAULT_PLANT
+    return DEFAULT_PLANT
 
 
 def _address(text: str) -> str:
