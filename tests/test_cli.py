@@ -36,7 +36,7 @@ def test_syntax_error_is_file_line_column_with_caret_and_hint(tmp_path):
         p = robolang(cmd, str(bad), "--no-cache")
         assert p.returncode == 1
         assert f"{bad}:2:" in p.stderr
-        assert "JPOS takes x y z t4 t5 t (6 values), got 4" in p.stderr
+        assert "JPOS takes x y z t4 t5 [t] (5 or 6 values), got 4" in p.stderr
         assert "^" in p.stderr and "Traceback" not in p.stderr
 
 

@@ -77,7 +77,34 @@ class Paren:
     col: int = field(default=0, compare=False)
 
 
-Expr = Union[Num, Str, Var, UnOp, BinOp, Call, Paren]
+@dataclass(frozen=True)
+class Index:
+    """An array element ``A(i)`` (one subscript, 0..N after ``DIM A(N)``)."""
+
+    name: str
+    index: "Expr"
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Field:
+    """A component of a position: ``P1.X`` ... ``P1.T5``, ``J1.Q1`` ... ``J1.Q5``;
+    ``base`` is a :class:`Var` or an :class:`Index`."""
+
+    base: "Expr"
+    name: str
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class HereValue:
+    """``HERE`` (the Cartesian position) or ``JHERE`` (the joint angles) as a value."""
+
+    joints: bool = False
+    col: int = field(default=0, compare=False)
+
+
+Expr = Union[Num, Str, Var, UnOp, BinOp, Call, Paren, Index, Field, HereValue]
 
 # ---------------------------------------------------------------------------------------
 # statements
@@ -85,12 +112,15 @@ Expr = Union[Num, Str, Var, UnOp, BinOp, Call, Paren]
 
 @dataclass(frozen=True)
 class Let:
-    """``[LET] name = expr``."""
+    """``[LET] name = expr``; ``index`` for ``A(i) = expr``, ``part`` for a component
+    (``P1.Y = 150``, ``P(2).Z = 0``)."""
 
     name: str
     expr: Expr
     let: bool = field(default=False, compare=False)
     col: int = field(default=0, compare=False)
+    index: Optional[Expr] = None
+    part: Optional[str] = None
 
 
 @dataclass(frozen=True)
@@ -115,12 +145,22 @@ class Gosub:
 
 @dataclass(frozen=True)
 class If:
-    """``IF cond THEN n`` / ``IF cond GOTO n`` (``target``) or ``IF cond THEN stmts``."""
+    """``IF cond THEN n`` / ``IF cond GOTO n`` (``target``) or ``IF cond THEN stmts``,
+    each with an optional ``ELSE stmts`` (``orelse``; ``ELSE n`` is ``(Goto(n),)``).
+
+    With neither a target nor a body it is the head of a block IF (``IF cond THEN`` at the
+    end of its line; ``ELSE`` and ``ENDIF`` follow on later lines).
+    """
 
     cond: Expr
     target: Optional[int] = None
     body: tuple = ()
     col: int = field(default=0, compare=False)
+    orelse: tuple = ()
+
+    @property
+    def block(self) -> bool:
+        return self.target is None and not self.body
 
 
 @dataclass(frozen=True)
@@ -147,8 +187,43 @@ class Rem:
 
 
 @dataclass(frozen=True)
+class While:
+    """``WHILE cond`` (the loop runs to the matching ``WEND``)."""
+
+    cond: Expr
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Dim:
+    """``DIM A(10) {, B(5)}``: ``items`` are ``(name, size expression)`` pairs."""
+
+    items: tuple
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class OnError:
+    """``ON ERROR GOTO n``; ``ON ERROR GOTO 0`` (``target == 0``) turns trapping off."""
+
+    target: int
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Resume:
+    """``RESUME`` (``how == ""``: the failed statement again), ``RESUME NEXT`` (the one
+    after it) or ``RESUME n`` (``target``)."""
+
+    how: str = ""
+    target: Optional[int] = None
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
 class Simple:
-    """A statement without arguments: RETURN END STOP IPRETRAJ QPRETRAJ."""
+    """A statement without arguments: RETURN END STOP IPRETRAJ QPRETRAJ, and the block
+    words ELSE ENDIF WEND."""
 
     op: str
     col: int = field(default=0, compare=False)
@@ -156,7 +231,8 @@ class Simple:
 
 @dataclass(frozen=True)
 class Motion:
-    """A statement with numeric arguments: JPOS JVIA CPOS CVIA CCIRC JANG HOME TACC WAIT."""
+    """A statement with arguments: JPOS JVIA CPOS CVIA CCIRC JANG HOME TACC WAIT SPEED
+    (the target arguments may be positions: ``JPOS P1 2``)."""
 
     op: str
     args: tuple
@@ -175,7 +251,8 @@ class Here:
     col: int = field(default=0, compare=False)
 
 
-Stmt = Union[Let, Print, Goto, Gosub, If, For, Next, Rem, Simple, Motion, Grip, Here]
+Stmt = Union[Let, Print, Goto, Gosub, If, For, Next, Rem, Simple, Motion, Grip, Here, While,
+             Dim, OnError, Resume]
 
 
 @dataclass(frozen=True)
@@ -218,6 +295,12 @@ def format_expr(e: Expr) -> str:
         return "(" + format_expr(e.expr) + ")"
     if isinstance(e, Call):
         return e.name + "(" + ", ".join(format_expr(a) for a in e.args) + ")"
+    if isinstance(e, Index):
+        return f"{e.name}({format_expr(e.index)})"
+    if isinstance(e, Field):
+        return f"{format_expr(e.base)}.{e.name}"
+    if isinstance(e, HereValue):
+        return "JHERE" if e.joints else "HERE"
     if isinstance(e, UnOp):
         inner = format_expr(e.operand)
         if e.op == "NOT":
@@ -260,7 +343,10 @@ def _prec(e) -> Optional[int]:
 def format_stmt(s: Stmt) -> str:
     """Canonical text of one statement."""
     if isinstance(s, Let):
-        return ("LET " if s.let else "") + f"{s.name} = {format_expr(s.expr)}"
+        target = s.name if s.index is None else f"{s.name}({format_expr(s.index)})"
+        if s.part is not None:
+            target += "." + s.part
+        return ("LET " if s.let else "") + f"{target} = {format_expr(s.expr)}"
     if isinstance(s, Print):
         out = "PRINT"
         for item in s.items:
@@ -271,10 +357,24 @@ def format_stmt(s: Stmt) -> str:
     if isinstance(s, Gosub):
         return f"GOSUB {s.target}"
     if isinstance(s, If):
-        head = f"IF {format_expr(s.cond)} THEN "
+        head = f"IF {format_expr(s.cond)} THEN"
         if s.target is not None:
-            return head + str(s.target)
-        return head + " : ".join(format_stmt(b) for b in s.body)
+            head += f" {s.target}"
+        elif s.body:
+            head += " " + " : ".join(format_stmt(b) for b in s.body)
+        if s.orelse:
+            head += " ELSE " + " : ".join(format_stmt(b) for b in s.orelse)
+        return head
+    if isinstance(s, While):
+        return f"WHILE {format_expr(s.cond)}"
+    if isinstance(s, Dim):
+        return "DIM " + ", ".join(f"{n}({format_expr(e)})" for n, e in s.items)
+    if isinstance(s, OnError):
+        return f"ON ERROR GOTO {s.target}"
+    if isinstance(s, Resume):
+        if s.target is not None:
+            return f"RESUME {s.target}"
+        return "RESUME NEXT" if s.how == "NEXT" else "RESUME"
     if isinstance(s, For):
         text = f"FOR {s.name} = {format_expr(s.start)} TO {format_expr(s.end)}"
         if s.step is not None:

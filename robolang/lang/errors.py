@@ -50,7 +50,27 @@ RUNTIME_CODES = {
     "MACHINE ERROR": "any other error reported by the controller",
     "TOO MANY STEPS": "the step bound was reached (an endless loop?)",
     "CAN'T CONTINUE": "CONT with nothing to continue (never stopped, ended, or edited)",
+    "SUBSCRIPT OUT OF RANGE": "an array subscript outside 0..N of DIM A(N), or not whole",
+    "REDIM'D ARRAY": "DIM of an array that was dimensioned before",
+    "RESUME WITHOUT ERROR": "RESUME outside an ON ERROR handler",
+    "TIMEOUT": "WAITDI's time ran out before the input had its value",
 }
+
+#: ERR, the number of each runtime error code an ON ERROR handler sees (docs/language.md);
+#: the language's own follow classic BASIC's numbers, the robot's start at 100
+ERROR_NUMBERS = {
+    "NEXT WITHOUT FOR": 1, "RETURN WITHOUT GOSUB": 3, "ILLEGAL QUANTITY": 5,
+    "OVERFLOW": 6, "UNDEFINED LINE": 8, "SUBSCRIPT OUT OF RANGE": 9, "REDIM'D ARRAY": 10,
+    "DIVISION BY ZERO": 11, "TYPE MISMATCH": 13, "CAN'T CONTINUE": 17,
+    "RESUME WITHOUT ERROR": 20, "FOR WITHOUT NEXT": 26, "UNDEFINED VARIABLE": 27,
+    "GOSUB TOO DEEP": 28, "TOO MANY STEPS": 29,
+    "VIA MISMATCH": 100, "PENDING VIA": 101, "OUT OF REACH": 102, "LIMIT": 103,
+    "TOO FAST": 104, "TIME TOO SHORT": 105, "SINGULAR": 106, "MOTION REFUSED": 107,
+    "SERVER UNAVAILABLE": 108, "SERVER ERROR": 109, "MACHINE ERROR": 110, "TIMEOUT": 111,
+}
+
+#: codes an ON ERROR handler never sees: they end the run
+UNTRAPPABLE = frozenset({"TOO MANY STEPS", "CAN'T CONTINUE"})
 
 
 #: longest source text a message shows (a longer line is cut around the column)

@@ -25,8 +25,12 @@ from typing import Callable, Optional
 from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, RobolangError,
                       ServerUnavailable, UnreachableError)
 from . import ast
-from .errors import ProgramRuntimeError
+from .blocks import check_blocks
+from .errors import ERROR_NUMBERS, UNTRAPPABLE, ProgramRuntimeError
+from .machine import MOTION_OPS, MOTIONS, VIA_OPS
+from .parser import FUNCTION_ARITY
 from .program import Program
+from .values import Position, kind_of
 
 #: most nested GOSUBs before ?GOSUB TOO DEEP
 MAX_GOSUB = 1000
@@ -36,6 +40,8 @@ MAX_STRING = 65535
 HERE_DECIMALS = 2
 #: width of a PRINT zone (the ``,`` separator moves to the next zone)
 PRINT_ZONE = 14
+#: largest N of DIM A(N) (an array has N + 1 elements, 0..N)
+MAX_ARRAY = 100_000
 
 
 @dataclass(frozen=True)
@@ -87,7 +93,7 @@ class _Instr:
     op: str
     stmt: object
     line: ast.Line
-    skip: int = 0  # IFNOT: where to go when the condition is false
+    skip: int = 0  # IFNOT/IFBLK/WHILE: where to go when false; ELSE/JMP/WEND: the jump
 
 
 @dataclass
@@ -141,6 +147,12 @@ class Interpreter:
         self.max_steps = max_steps
         self.max_gosub = max_gosub
         self.variables: dict = {}
+        self.arrays: dict = {}  # name -> list of values (DIM)
+        self.trapped: list = []  # errors ON ERROR trapped (check mode lists them)
+        self._handler: Optional[int] = None  # ON ERROR GOTO: the handler's line
+        self._trap: Optional[tuple] = None  # (error, resume pc) while a handler runs
+        self._err = (0, 0)  # ERR, ERL
+        self._blocks: list = []
         self.generator = False  # IPRETRAJ active
         self._code: list = []
         self._program_len = 0
@@ -164,6 +176,9 @@ class Interpreter:
         """Run from the first line (or line ``start``) with fresh variables."""
         self._compile()
         self.variables = {}
+        self.arrays = {}
+        self.trapped = []
+        self._handler, self._trap, self._err = None, None, (0, 0)
         if self._pending:
             self._drop_pending()
         self._gosubs, self._fors = [], []
@@ -213,6 +228,7 @@ class Interpreter:
 
         if isinstance(line, str):
             line = parse_line(line)
+        check_blocks([line], self.program.filename)
         self._compile()
         resumable = self.can_continue
         saved = (self._pc, self._resumable, list(self._fors), list(self._gosubs),
@@ -237,7 +253,7 @@ class Interpreter:
         """Line numbers of motion statements that never ran (after a run)."""
         out = []
         for i, ins in enumerate(self._code[:self._program_len]):
-            if ins.op in _MOTION_OPS and i not in self.executed and ins.line.number not in out:
+            if ins.op in MOTION_OPS and i not in self.executed and ins.line.number not in out:
                 out.append(ins.line.number)
         return out
 
@@ -250,7 +266,8 @@ class Interpreter:
     def _compile(self) -> None:
         if self._version == self.program.version and self._code:
             return
-        self._code, self._starts = [], {}
+        check_blocks(self.program.lines, self.program.filename)
+        self._code, self._starts, self._blocks = [], {}, []
         for line in self.program.lines:
             self._starts[line.number] = len(self._code)
             self._emit_line(line, lineno=line.number)
@@ -272,14 +289,48 @@ class Interpreter:
             self._code.append(_Instr("HALT", None, line))
 
     def _emit_stmts(self, stmts, line, patches) -> None:
+        code = self._code
         for s in stmts:
-            if isinstance(s, ast.If) and s.target is None:
+            if isinstance(s, ast.If) and s.block:
+                ins = _Instr("IFBLK", s, line)
+                self._blocks.append([ins, None])
+                code.append(ins)
+            elif isinstance(s, ast.If) and s.target is None:
                 ins = _Instr("IFNOT", s, line)
-                patches.append(ins)
-                self._code.append(ins)
+                code.append(ins)
                 self._emit_stmts(s.body, line, patches)
+                if s.orelse:
+                    jump = _Instr("JMP", None, line)
+                    patches.append(jump)
+                    code.append(jump)
+                    ins.skip = len(code)
+                    self._emit_stmts(s.orelse, line, patches)
+                else:
+                    patches.append(ins)
+            elif isinstance(s, ast.If) and s.orelse:
+                code.append(_Instr("IFGOTO", s, line))  # true jumps; false runs the ELSE
+                self._emit_stmts(s.orelse, line, patches)
+            elif isinstance(s, ast.While):
+                ins = _Instr("WHILE", s, line)
+                self._blocks.append([ins, len(code)])
+                code.append(ins)
+            elif isinstance(s, ast.Simple) and s.op in ("ELSE", "ENDIF", "WEND"):
+                # check_blocks has paired the words, so the stack matches
+                ins = _Instr(s.op, s, line)
+                top = self._blocks[-1]
+                code.append(ins)
+                if s.op == "ELSE":
+                    top[0].skip = len(code)       # the IF, when false: after the ELSE
+                    top[1] = ins
+                elif s.op == "ENDIF":
+                    self._blocks.pop()
+                    (top[1] or top[0]).skip = len(code) - 1   # to the ENDIF
+                else:
+                    self._blocks.pop()
+                    ins.skip = top[1]             # back to the WHILE
+                    top[0].skip = len(code)       # the WHILE, when false: after the WEND
             else:
-                self._code.append(_Instr(_opname(s), s, line))
+                code.append(_Instr(_opname(s), s, line))
 
     # -- the loop --------------------------------------------------------------------------
     def _execute(self, pc: int, problems=()) -> RunResult:
@@ -322,7 +373,7 @@ class Interpreter:
             if self._pc < self._program_len:
                 self._ran_program = True
                 self.executed.add(self._pc)
-            if self.trace is not None and ins.op != "IFNOT":
+            if self.trace is not None and ins.op not in _SELF_TRACED:
                 self.trace(TraceEvent("stmt", ins.line.number, ast.format_stmt(ins.stmt)
                                       if ins.stmt is not None else ""))
             here = self._pc
@@ -336,6 +387,8 @@ class Interpreter:
                     self._pc = here
                 break
             except ProgramRuntimeError as err:
+                if self._trapped(err, here):
+                    continue
                 if not self.collect_errors:
                     self.status = "error"
                     self._pc = here
@@ -353,7 +406,10 @@ class Interpreter:
         return {
             "NOP": _nop, "REM": _nop, "LET": self._let, "PRINT": self._print,
             "GOTO": self._goto, "GOSUB": self._gosub, "RETURN": self._return,
-            "IFGOTO": self._ifgoto, "IFNOT": self._ifnot, "FOR": self._for,
+            "IFGOTO": self._ifgoto, "IFNOT": self._ifnot, "IFBLK": self._ifnot,
+            "ELSE": self._jmp, "JMP": self._jmp, "ENDIF": _nop, "WHILE": self._while,
+            "WEND": self._jmp, "DIM": self._dim, "ONERROR": self._on_error,
+            "RESUME": self._resume, "SPEED": self._motion, "FOR": self._for,
             "NEXT": self._next, "END": self._end, "STOP": self._stop,
             "IPRETRAJ": self._ipretraj, "QPRETRAJ": self._qpretraj,
             "JPOS": self._motion, "JVIA": self._motion, "CPOS": self._motion,
@@ -381,11 +437,16 @@ class Interpreter:
     def _call(self, ins: _Instr, name: str, *args):
         if self.trace is not None:
             self.trace(TraceEvent("machine", ins.line.number,
-                                  name.upper() + "".join(" " + _trace_value(a) for a in args)))
+                                  name.upper() + "".join(" " + _trace_value(a) for a in args
+                                                         if a is not None)))
         if hasattr(self.machine, "line"):
             self.machine.line = ins.line.number if ins.line.number is not None else -1
+        method = getattr(self.machine, name, None)
+        if method is None:
+            raise self._error(ins, "MACHINE ERROR", f"this machine has no {name.upper()}",
+                              recoverable=True)
         try:
-            return getattr(self.machine, name)(*args)
+            return method(*args)
         except ProgramRuntimeError:
             raise
         except Interrupted:
@@ -396,14 +457,113 @@ class Interpreter:
     # -- statements -------------------------------------------------------------------------
     def _let(self, ins):
         s = ins.stmt
-        self._assign(ins, s.name, self._eval(s.expr, ins))
+        value = self._eval(s.expr, ins)
+        if s.index is None and s.part is None:
+            self._assign(ins, s.name, value)
+            return
+        if s.index is not None:
+            arr, k = self._element(ins, s.name, s.index)
+            where = f"{s.name}({k})"
+        else:
+            arr, k, where = None, None, s.name
+        if s.part is not None:
+            if isinstance(value, (str, Position)):
+                raise self._error(ins, "TYPE MISMATCH", f"{where}.{s.part} is a number, got "
+                                  f"{kind_of(value)}")
+            old = arr[k] if arr is not None else self._var(ins, s.name, s.col)
+            value = self._replace_part(ins, old, where, s.part, value)
+        if arr is None:
+            self.variables[s.name] = value
+            return
+        if s.name.endswith("$") != isinstance(value, str):
+            want = "strings" if s.name.endswith("$") else "numbers or positions"
+            raise self._error(ins, "TYPE MISMATCH", f"{s.name}() holds {want}, got "
+                              f"{kind_of(value)}")
+        arr[k] = value
+
+    def _replace_part(self, ins, old, where, part, value):
+        if not isinstance(old, Position):
+            raise self._error(ins, "TYPE MISMATCH", f"{where}.{part}: {where} holds "
+                              f"{kind_of(old)}, not a position")
+        try:
+            return old.replace(part, value)
+        except KeyError:
+            raise self._error(ins, "TYPE MISMATCH", _no_part(where, part, old)) from None
 
     def _assign(self, ins, name, value):
         if name.endswith("$") != isinstance(value, str):
             want = "a string" if name.endswith("$") else "a number"
             raise self._error(ins, "TYPE MISMATCH", f"{name} holds {want}, got "
-                              f"{'a string' if isinstance(value, str) else 'a number'}")
+                              f"{kind_of(value)}")
         self.variables[name] = value
+
+    # -- arrays ------------------------------------------------------------------------------
+    def _dim(self, ins):
+        for name, size in ins.stmt.items:
+            n = self._number(ins, size, f"DIM {name}()")
+            if name in self.arrays:
+                raise self._error(ins, "REDIM'D ARRAY", f"{name}() was dimensioned before "
+                                  f"({len(self.arrays[name]) - 1})")
+            if n != int(n) or not 0 <= n <= MAX_ARRAY:
+                raise self._error(ins, "ILLEGAL QUANTITY",
+                                  f"DIM {name}({format_number(n)}): the size must be a whole "
+                                  f"number 0 to {MAX_ARRAY:,}")
+            self.arrays[name] = ["" if name.endswith("$") else 0.0] * (int(n) + 1)
+
+    def _element(self, ins, name, index) -> tuple:
+        """``(array, k)`` of ``name(index)``; the subscript must be a whole number 0..N."""
+        arr = self.arrays.get(name)
+        if arr is None:
+            raise self._error(ins, "UNDEFINED VARIABLE", f"{name}() is used before DIM "
+                              f"{name}(n)", col=getattr(index, "col", None))
+        k = self._number(ins, index, f"the subscript of {name}()")
+        if k != int(k) or not 0 <= k < len(arr):
+            raise self._error(ins, "SUBSCRIPT OUT OF RANGE",
+                              f"{name}({format_number(k)}): {name}() has subscripts 0 to "
+                              f"{len(arr) - 1}", col=getattr(index, "col", None))
+        return arr, int(k)
+
+    # -- errors (ON ERROR) ------------------------------------------------------------------
+    def _on_error(self, ins):
+        target = ins.stmt.target
+        if target == 0:
+            self._handler = None
+            if self._trap is not None:  # in a handler: the error it was handling stops the run
+                err, _ = self._trap
+                self._trap = None
+                raise err
+            return
+        if target not in self._starts:
+            raise self._error(ins, "UNDEFINED LINE", f"ON ERROR GOTO {target}: there is no "
+                              f"line {target}")
+        self._handler = target
+
+    def _trapped(self, err, here) -> bool:
+        """Send ``err`` to the ON ERROR handler if one is set and none is running."""
+        if (self._handler is None or self._trap is not None or err.code in UNTRAPPABLE
+                or self._handler not in self._starts):
+            return False
+        self._err = (ERROR_NUMBERS.get(err.code, 0), err.lineno or 0)
+        self._trap = (err, here)
+        self.trapped.append(err)
+        if self.trace is not None:
+            self.trace(TraceEvent("trap", err.lineno, f"?{err.code} (ERR {self._err[0]}): "
+                                  f"ON ERROR GOTO {self._handler}"))
+        self._pc = self._starts[self._handler]
+        return True
+
+    def _resume(self, ins):
+        if self._trap is None:
+            raise self._error(ins, "RESUME WITHOUT ERROR", "no error is being handled")
+        s = ins.stmt
+        _, at = self._trap
+        if s.target is not None:
+            self._jump(ins, s.target, "RESUME")
+        elif s.how == "NEXT":
+            self._pc = at + 1
+        else:
+            self._pc = at
+        self._trap = None
 
     def _print(self, ins):
         parts = []
@@ -418,6 +578,9 @@ class Interpreter:
             else:
                 newline = True
                 v = self._eval(item, ins)
+                if isinstance(v, Position):
+                    parts.append(" ".join(format_number(x) for x in v.values))
+                    continue
                 if not isinstance(v, str) and not math.isfinite(v):
                     raise self._error(ins, "OVERFLOW", f"PRINT of {format_number(v)}",
                                       col=getattr(item, "col", None))
@@ -466,11 +629,24 @@ class Interpreter:
         if not c:
             self._pc = ins.skip
 
+    def _jmp(self, ins):
+        self._pc = ins.skip
+
+    def _while(self, ins):
+        c = self._truth(ins, ins.stmt.cond)
+        if self.trace is not None:
+            self.trace(TraceEvent("stmt", ins.line.number,
+                                  f"WHILE {ast.format_expr(ins.stmt.cond)} "
+                                  f"({'true' if c else 'false'})"))
+        if not c:
+            self._pc = ins.skip
+
     def _truth(self, ins, e) -> bool:
         v = self._eval(e, ins)
-        if isinstance(v, str):
-            raise self._error(ins, "TYPE MISMATCH", "IF needs a number or a comparison, "
-                              "got a string")
+        if isinstance(v, (str, Position)):
+            word = "WHILE" if ins.op == "WHILE" else "IF"
+            raise self._error(ins, "TYPE MISMATCH", f"{word} needs a number or a comparison, "
+                              f"got {kind_of(v)}")
         return v != 0
 
     def _for(self, ins):
@@ -569,38 +745,88 @@ class Interpreter:
     def _motion(self, ins):
         s = ins.stmt
         op = s.op
-        vals = [self._number(ins, a, f"{op} argument {k + 1}") for k, a in enumerate(s.args)]
-        if op == "WAIT":
-            self._check_pending(ins, "WAIT")
-            if vals[0] < 0:
-                raise self._error(ins, "ILLEGAL QUANTITY",
-                                  f"WAIT needs a time >= 0 s, got {format_number(vals[0])}")
-            self._call(ins, "wait", vals[0])
+        if op in ("WAIT", "TACC", "SPEED"):
+            v = self._number(ins, s.args[0], f"{op} argument 1")
+            if op == "WAIT":
+                self._check_pending(ins, "WAIT")
+                if v < 0:
+                    raise self._error(ins, "ILLEGAL QUANTITY",
+                                      f"WAIT needs a time >= 0 s, got {format_number(v)}")
+                self._call(ins, "wait", v)
+            elif op == "TACC":
+                if v <= 0:
+                    raise self._error(ins, "ILLEGAL QUANTITY",
+                                      f"TACC needs a time > 0 s, got {format_number(v)}")
+                self._call(ins, "tacc", v)
+            else:
+                if not 1 <= v <= 100:
+                    raise self._error(ins, "ILLEGAL QUANTITY",
+                                      f"SPEED takes a percentage 1 to 100, got "
+                                      f"{format_number(v)}")
+                self._call(ins, "speed", v)
             return
-        if vals and vals[-1] <= 0:
-            what = "a segment time" if op not in ("TACC", "HOME") else "a time"
+        form = MOTIONS[op]
+        targets, t = self._operands(ins, form)
+        if t is not None and t <= 0:
+            what = "a segment time" if op != "HOME" else "a time"
             raise self._error(ins, "ILLEGAL QUANTITY",
-                              f"{op} needs {what} > 0 s, got {format_number(vals[-1])}")
-        if op == "TACC":
-            self._call(ins, "tacc", vals[0])
-            return
+                              f"{op} needs {what} > 0 s, got {format_number(t)}")
         self._via_rule(ins, op)
         if op == "HOME":
-            args = (vals[0],) if vals else ()
-        elif op == "CCIRC":
-            args = (tuple(vals[0:5]), tuple(vals[5:10]), vals[10])
+            args = (t,) if t is not None else ()
         else:
-            args = (tuple(vals[0:5]), vals[5])
+            args = tuple(targets) + (t,)
         try:
-            self._call(ins, op.lower(), *args)
+            self._call(ins, form.method, *args)
         except ProgramRuntimeError:
-            if op not in ("JVIA", "CVIA"):
+            if op not in VIA_OPS:
                 self._pending = []  # the motion took (and lost) its via points
             raise
-        if op in ("JVIA", "CVIA"):
+        if op in VIA_OPS:
             self._pending.append((op[0], ins.line.number))
         else:
             self._pending = []
+
+    def _operands(self, ins, form) -> tuple:
+        """``([target, ...], t)`` of a motion: each target five numbers or one position
+        of the statement's kind, then the optional time (None without it)."""
+        s = ins.stmt
+        vals = []
+        for k, a in enumerate(s.args):
+            v = self._eval(a, ins)
+            if isinstance(v, str):
+                raise self._error(ins, "TYPE MISMATCH", f"{s.op} argument {k + 1} must be a "
+                                  f"number or a position, got a string", col=getattr(a, "col", None))
+            vals.append(v)
+        want = "a joint position" if form.kind == "J" else "a position"
+        targets, i = [], 0
+        for _ in range(form.targets):
+            v = vals[i] if i < len(vals) else None
+            if isinstance(v, Position):
+                if v.joints != (form.kind == "J"):
+                    raise self._error(ins, "TYPE MISMATCH", f"{s.op} argument {i + 1} is "
+                                      f"{v.kind}; {s.op} takes {want}",
+                                      col=getattr(s.args[i], "col", None))
+                targets.append(tuple(v.values))
+                i += 1
+                continue
+            chunk = vals[i:i + 5]
+            if len(chunk) < 5 or any(isinstance(c, Position) for c in chunk):
+                raise self._arg_error(ins, form, vals)
+            targets.append(tuple(chunk))
+            i += 5
+        rest = vals[i:]
+        if len(rest) > 1 or any(isinstance(v, Position) for v in rest):
+            raise self._arg_error(ins, form, vals)
+        return targets, (rest[0] if rest else None)
+
+    def _arg_error(self, ins, form, vals) -> ProgramRuntimeError:
+        n_pos = sum(isinstance(v, Position) for v in vals)
+        got = f"{len(vals) - n_pos} number{'s' if len(vals) - n_pos != 1 else ''}"
+        if n_pos:
+            got += f" and {n_pos} position{'s' if n_pos > 1 else ''}"
+        return self._error(ins, "TYPE MISMATCH", f"{form.op} takes {form.names}, a position "
+                           f"standing for each target's five values; got {got}")
 
     #: the motions that consume pending via points of each kind
     _CONSUMERS = {"J": ("JVIA", "JPOS", "JANG", "HOME"), "C": ("CVIA", "CPOS")}
@@ -647,31 +873,50 @@ class Interpreter:
     # -- expressions -----------------------------------------------------------------------
     def _number(self, ins, e, what) -> float:
         v = self._eval(e, ins)
-        if isinstance(v, str):
-            raise self._error(ins, "TYPE MISMATCH", f"{what} must be a number, got a string",
-                              col=getattr(e, "col", None))
+        if isinstance(v, (str, Position)):
+            raise self._error(ins, "TYPE MISMATCH", f"{what} must be a number, got "
+                              f"{kind_of(v)}", col=getattr(e, "col", None))
         return v
+
+    def _var(self, ins, name, col):
+        try:
+            return self.variables[name]
+        except KeyError:
+            if name == "ERR":
+                return float(self._err[0])
+            if name == "ERL":
+                return float(self._err[1])
+            raise self._error(ins, "UNDEFINED VARIABLE",
+                              f"{name} is used before it is given a value", col=col) from None
+
+    def _position(self, ins, joints: bool):
+        """HERE / JHERE as a value: the machine's reading to 0.01 mm / 0.01 degree."""
+        pos = self._call(ins, "jhere" if joints else "here")
+        try:
+            vals = tuple(round(float(v), HERE_DECIMALS) + 0.0 for v in pos)
+        except (TypeError, ValueError):
+            vals = ()
+        if len(vals) != 5 or not all(math.isfinite(v) for v in vals):
+            raise self._error(ins, "MACHINE ERROR", f"{'jhere' if joints else 'here'}() "
+                              f"returned {pos!r}")
+        return Position(vals, joints)
 
     def _eval(self, e, ins):
         t = type(e)
         if t is ast.Num:
             return e.value
         if t is ast.Var:
-            try:
-                return self.variables[e.name]
-            except KeyError:
-                raise self._error(ins, "UNDEFINED VARIABLE",
-                                  f"{e.name} is used before it is given a value",
-                                  col=e.col) from None
+            v = self.variables.get(e.name)
+            return v if v is not None else self._var(ins, e.name, e.col)
         if t is ast.BinOp:
             return self._binop(e, ins)
         if t is ast.Paren:
             return self._eval(e.expr, ins)
         if t is ast.UnOp:
             v = self._eval(e.operand, ins)
-            if isinstance(v, str):
-                raise self._error(ins, "TYPE MISMATCH", f"{e.op} needs a number, got a string",
-                                  col=e.col)
+            if isinstance(v, (str, Position)):
+                raise self._error(ins, "TYPE MISMATCH", f"{e.op} needs a number, got "
+                                  f"{kind_of(v)}", col=e.col)
             if e.op == "-":
                 return -v
             if e.op == "+":
@@ -681,6 +926,22 @@ class Interpreter:
             return e.value
         if t is ast.Call:
             return self._callfn(e, ins)
+        if t is ast.Index:
+            arr, k = self._element(ins, e.name, e.index)
+            return arr[k]
+        if t is ast.Field:
+            base = self._eval(e.base, ins)
+            where = ast.format_expr(e.base)
+            if not isinstance(base, Position):
+                raise self._error(ins, "TYPE MISMATCH", f"{where}.{e.name}: {where} holds "
+                                  f"{kind_of(base)}, not a position", col=e.col)
+            try:
+                return base.get(e.name)
+            except KeyError:
+                raise self._error(ins, "TYPE MISMATCH", _no_part(where, e.name, base),
+                                  col=e.col) from None
+        if t is ast.HereValue:
+            return self._position(ins, e.joints)
         raise TypeError(f"not an expression: {e!r}")
 
     def _binop(self, e, ins):
@@ -688,10 +949,17 @@ class Interpreter:
         a = self._eval(e.left, ins)
         if op == "AND" or op == "OR":
             b = self._eval(e.right, ins)
-            if isinstance(a, str) or isinstance(b, str):
+            if isinstance(a, (str, Position)) or isinstance(b, (str, Position)):
                 raise self._error(ins, "TYPE MISMATCH", f"{op} needs numbers", col=e.col)
             return float(bool(a) and bool(b)) if op == "AND" else float(bool(a) or bool(b))
         b = self._eval(e.right, ins)
+        if isinstance(a, Position) or isinstance(b, Position):
+            if op in ("=", "<>") and isinstance(a, Position) and isinstance(b, Position):
+                return 1.0 if (a == b) == (op == "=") else 0.0
+            raise self._error(ins, "TYPE MISMATCH",
+                              f"'{op}' between {kind_of(a)} and {kind_of(b)}"
+                              + ("; OFFSET(P, dx, dy, dz) moves a position" if op in "+-"
+                                 else ""), col=e.col)
         sa, sb = isinstance(a, str), isinstance(b, str)
         if sa or sb:
             if not (sa and sb):
@@ -731,30 +999,64 @@ class Interpreter:
         return _finite(self, ins, r, e)
 
     def _callfn(self, e, ins):
+        name = e.name
+        if name in ("OFFSET", "RELTOOL"):
+            return self._relative(e, ins)
         args = []
         for a in e.args:
             v = self._eval(a, ins)
-            if isinstance(v, str):
-                raise self._error(ins, "TYPE MISMATCH", f"{e.name} needs a number, got a string",
-                                  col=e.col)
+            if isinstance(v, (str, Position)):
+                raise self._error(ins, "TYPE MISMATCH", f"{name} needs numbers, got "
+                                  f"{kind_of(v)}", col=e.col)
             if not math.isfinite(v):  # only a machine can hand over such a value
-                raise self._error(ins, "OVERFLOW", f"{e.name} of {format_number(v)}",
+                raise self._error(ins, "OVERFLOW", f"{name} of {format_number(v)}",
                                   col=e.col)
             args.append(v)
-        want = 2 if e.name == "ATN2" else 1
+        want = FUNCTION_ARITY.get(name, 1)
         if len(args) != want:
             raise self._error(ins, "ILLEGAL QUANTITY",
-                              f"{e.name} takes {want} value{'s' if want > 1 else ''}, got "
+                              f"{name} takes {want} value{'s' if want > 1 else ''}, got "
                               f"{len(args)}", col=e.col)
+        if name == "POS":
+            return Position(tuple(float(v) for v in args))
+        if name == "DIN":
+            return self._din(ins, args[0], e)
         try:
-            r = _FUNCTIONS[e.name](*args)
+            r = _FUNCTIONS[name](*args)
         except _Domain as d:
-            raise self._error(ins, "ILLEGAL QUANTITY", f"{e.name}({', '.join(map(format_number, args))}): {d}",
+            raise self._error(ins, "ILLEGAL QUANTITY", f"{name}({', '.join(map(format_number, args))}): {d}",
                               col=e.col) from None
         except OverflowError:
-            raise self._error(ins, "OVERFLOW", f"{e.name}({', '.join(map(format_number, args))})",
+            raise self._error(ins, "OVERFLOW", f"{name}({', '.join(map(format_number, args))})",
                               col=e.col) from None
         return _finite(self, ins, r, e)
+
+    def _relative(self, e, ins):
+        """OFFSET(P, dx, dy, dz) (base frame) and RELTOOL(P, dx, dy, dz) (tool frame)."""
+        if len(e.args) != 4:
+            raise self._error(ins, "ILLEGAL QUANTITY", f"{e.name} takes 4 values, got "
+                              f"{len(e.args)}", col=e.col)
+        p = self._eval(e.args[0], ins)
+        if not isinstance(p, Position) or p.joints:
+            raise self._error(ins, "TYPE MISMATCH", f"{e.name} needs a position first, got "
+                              f"{kind_of(p)}", col=e.col)
+        d = [self._number(ins, a, f"{e.name} argument {k + 2}") for k, a in
+             enumerate(e.args[1:])]
+        if e.name == "OFFSET":
+            vals = [p.values[0] + d[0], p.values[1] + d[1], p.values[2] + d[2]]
+        else:
+            moved = self._call(ins, "reltool", tuple(p.values), tuple(d))
+            vals = [float(v) for v in moved][:3]
+        for v in vals:
+            _finite(self, ins, v, e)
+        return Position((vals[0], vals[1], vals[2]) + tuple(p.values[3:]))
+
+    def _din(self, ins, n, e):
+        if n != int(n) or not 1 <= n <= 16:
+            raise self._error(ins, "ILLEGAL QUANTITY", f"DIN({format_number(n)}): inputs are "
+                              f"numbered 1 to 16", col=e.col)
+        v = self._call(ins, "din", int(n))
+        return 1.0 if v else 0.0
 
 
 # ---------------------------------------------------------------------------------------
@@ -812,9 +1114,16 @@ def _walk(stmts):
     for s in stmts:
         yield s
         if isinstance(s, ast.If):
-            yield from _walk(s.body)
+            yield from _walk(s.body + s.orelse)
 
-_MOTION_OPS = frozenset({"JPOS", "JVIA", "CPOS", "CVIA", "CCIRC", "JANG", "HOME"})
+
+#: instructions that trace themselves (with their condition's outcome) or not at all
+_SELF_TRACED = frozenset({"IFNOT", "IFBLK", "WHILE", "JMP"})
+
+
+def _no_part(where, part, pos) -> str:
+    return (f"{where}.{part}: {where} is {pos.kind}, whose components are "
+            f"{' '.join(pos.fields)}")
 
 _COMPARE = {"=": lambda a, b: a == b, "<>": lambda a, b: a != b, "<": lambda a, b: a < b,
             ">": lambda a, b: a > b, "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b}
@@ -835,6 +1144,12 @@ def _opname(s) -> str:
         return "GOSUB"
     if isinstance(s, ast.If):
         return "IFGOTO"
+    if isinstance(s, ast.Dim):
+        return "DIM"
+    if isinstance(s, ast.OnError):
+        return "ONERROR"
+    if isinstance(s, ast.Resume):
+        return "RESUME"
     if isinstance(s, ast.For):
         return "FOR"
     if isinstance(s, ast.Next):
@@ -927,6 +1242,8 @@ def format_number(v: float) -> str:
 def _trace_value(a) -> str:
     if isinstance(a, tuple):
         return "(" + " ".join(_trace_value(x) for x in a) + ")"
+    if isinstance(a, int) and not isinstance(a, bool):
+        return str(a)
     if isinstance(a, bool):
         return "CLOSE" if a else "OPEN"
     if isinstance(a, float):

@@ -25,29 +25,32 @@ from lark.exceptions import (UnexpectedCharacters, UnexpectedInput, UnexpectedTo
 
 from . import ast
 from .errors import ProgramSyntaxError, ProgramSyntaxErrors
+from .blocks import check_blocks
+from .machine import MOTIONS, SETTINGS
 
 #: statements whose arguments may be separated by white space (the argument-sign rule)
-ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT"})
+ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT", "SPEED"})
 
-#: argument signatures: op -> (names shown in messages, allowed counts)
-SIGNATURES = {
-    "JPOS": ("x y z t4 t5 t", (6,)),
-    "JVIA": ("x y z t4 t5 t", (6,)),
-    "CPOS": ("x y z t4 t5 t", (6,)),
-    "CVIA": ("x y z t4 t5 t", (6,)),
-    "CCIRC": ("xv yv zv t4v t5v x y z t4 t5 t", (11,)),
-    "JANG": ("q1 q2 q3 q4 q5 t", (6,)),
-    "HOME": ("[t]", (0, 1)),
-    "TACC": ("t", (1,)),
-    "WAIT": ("t", (1,)),
-}
+#: argument signatures: op -> (names shown in messages, allowed counts when every
+#: argument is a number); from the one table of motion statements
+SIGNATURES = {**{op: (f.names, f.counts if f.targets else (0, 1)) for op, f in MOTIONS.items()},
+              **SETTINGS}
 
 KEYWORDS = ("IF THEN GOTO GOSUB RETURN FOR TO STEP NEXT END STOP LET PRINT REM IPRETRAJ "
             "QPRETRAJ HOME TACC WAIT GRIP OPEN CLOSE HERE AND OR NOT JPOS JVIA CPOS CVIA "
-            "CCIRC JANG").split()
-FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG".split()
+            "CCIRC JANG ELSE ENDIF WHILE WEND DIM ON ERROR RESUME SPEED JHERE").split()
+FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG POS OFFSET RELTOOL DIN".split()
 STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN", "CLOSE",
-                                                    "AND", "OR", "NOT")]
+                                                    "AND", "OR", "NOT", "ERROR", "JHERE")]
+#: functions that give a position (the others give numbers)
+POSITION_FUNCTIONS = frozenset({"POS", "OFFSET", "RELTOOL"})
+#: number of arguments of each function
+FUNCTION_ARITY = {**{f: 1 for f in FUNCTIONS}, "ATN2": 2, "POS": 5, "OFFSET": 4,
+                  "RELTOOL": 4}
+#: variables the interpreter sets (ON ERROR): they are read, never assigned
+READ_ONLY = frozenset({"ERR", "ERL"})
+#: the block statements: opener -> its closers (docs/language.md, *Blocks*)
+BLOCK_WORDS = frozenset({"ELSE", "ENDIF", "WEND"})
 
 MAX_LINE_NUMBER = 65535
 #: longest line the parser reads (characters); longer lines are refused before parsing
@@ -83,6 +86,9 @@ class ArgSigns:
                 mode = False
             elif t == "LPAR":
                 depth += 1
+                if (prev is not None and prev.type == "NAME"
+                        and prev.end_pos == tok.start_pos):
+                    tok = Token.new_borrow_pos("SUBLPAR", tok.value, tok)
             elif t == "RPAR":
                 depth -= 1
             elif (t in ("MINUS", "PLUS") and mode and depth == 0 and prev is not None
@@ -122,6 +128,22 @@ class _Build(Transformer):
     def var(self, tok):
         return ast.Var(tok.value.upper(), col=tok.column)
 
+    def index(self, name, lpar, e, rpar):
+        return ast.Index(name.value.upper(), e, col=name.column)
+
+    def field(self, *items):
+        name, tail = items[0], items[-1]
+        base = (ast.Var(name.value.upper(), col=name.column) if len(items) == 2 else
+                ast.Index(name.value.upper(), items[2], col=name.column))
+        before = items[-2]
+        if before.end_pos != tail.start_pos:
+            raise _TokenError(tail, f"write the component right after the name, "
+                                    f"with no space: {ast.format_expr(base)}{tail.value.upper()}")
+        return ast.Field(base, tail.value[1:].upper(), col=name.column)
+
+    def here_value(self, kw):
+        return ast.HereValue(kw.type == "JHERE", col=kw.column)
+
     def paren(self, lpar, e, rpar):
         return ast.Paren(e, col=lpar.column)
 
@@ -137,9 +159,16 @@ class _Build(Transformer):
         return ast.BinOp(op.value.upper(), left, right, col=_col(left))
 
     # statements -------------------------------------------------------------------
-    def let_stmt(self, let, name, eq, e):
-        return ast.Let(name.value.upper(), e, let=let is not None,
-                       col=(let or name).column)
+    def let_stmt(self, let, target, eq, e):
+        col = let.column if let is not None else _col(target) if not isinstance(
+            target, Token) else target.column
+        if isinstance(target, Token):
+            return ast.Let(target.value.upper(), e, let=let is not None, col=col)
+        if isinstance(target, ast.Index):
+            return ast.Let(target.name, e, let=let is not None, col=col, index=target.index)
+        base = target.base
+        return ast.Let(base.name, e, let=let is not None, col=col, part=target.name,
+                       index=base.index if isinstance(base, ast.Index) else None)
 
     def print_stmt(self, kw, items):
         return ast.Print(items, col=kw.column)
@@ -183,11 +212,51 @@ class _Build(Transformer):
         return ast.Next(tuple(n.value.upper() for n in names
                               if n is not None and n.type == "NAME"), col=kw.column)
 
-    def if_goto(self, kw, cond, then, n):
-        return ast.If(cond, target=_line_ref(n), col=kw.column)
+    def if_goto(self, kw, cond, then, n, else_kw, orelse):
+        return ast.If(cond, target=_line_ref(n), col=kw.column, orelse=orelse or ())
 
-    def if_then(self, kw, cond, then, body):
-        return ast.If(cond, body=body, col=kw.column)
+    def if_then(self, kw, cond, then, body, else_kw, orelse):
+        return ast.If(cond, body=body, col=kw.column, orelse=orelse or ())
+
+    def if_block(self, kw, cond, then):
+        return ast.If(cond, col=kw.column)
+
+    def branch(self, stmts):
+        return stmts
+
+    def else_goto(self, n):
+        return (ast.Goto(_line_ref(n), col=n.column),)
+
+    def else_stmt(self, kw):
+        return ast.Simple("ELSE", col=kw.column)
+
+    def endif_stmt(self, kw):
+        return ast.Simple("ENDIF", col=kw.column)
+
+    def wend_stmt(self, kw):
+        return ast.Simple("WEND", col=kw.column)
+
+    def while_stmt(self, kw, cond):
+        return ast.While(cond, col=kw.column)
+
+    def dim_item(self, name, lpar, e, rpar):
+        return (name.value.upper(), e)
+
+    def dim_stmt(self, kw, *items):
+        return ast.Dim(tuple(i for i in items if not isinstance(i, Token)), col=kw.column)
+
+    def on_error_stmt(self, kw, err, goto, n):
+        return ast.OnError(_line_ref(n), col=kw.column)
+
+    def resume_stmt(self, kw, arg):
+        if arg is None:
+            return ast.Resume(col=kw.column)
+        if arg.type == "NEXT":
+            return ast.Resume("NEXT", col=kw.column)
+        return ast.Resume(target=_line_ref(arg), col=kw.column)
+
+    def speed_stmt(self, kw, args):
+        return ast.Motion("SPEED", args, col=kw.column)
 
     def stmts(self, *items):
         return tuple(s for s in items if s is not None and not isinstance(s, Token))
@@ -275,21 +344,8 @@ def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
     _check_depth(line, text, file, file_line)
     for s in _walk_stmts(line.stmts):
         if isinstance(s, ast.Motion):
-            names, counts = SIGNATURES[s.op]
-            n = len(s.args)
-            if n in counts:
-                _check_value_args(s, text, file, file_line)
-                continue
-            want = " or ".join(str(c) for c in counts)
-            plural = "value" if counts == (1,) else "values"
-            if counts == (0, 1):
-                msg = f"HOME takes an optional time t (0 or 1 values), got {n}"
-            else:
-                msg = f"{s.op} takes {names} ({want} {plural}), got {n}"
-            col = s.col if n < max(counts) else _col(s.args[max(counts)])
-            raise ProgramSyntaxError(msg, file=file, line=file_line, column=col,
-                                     source=text, hint=_count_hint(s, n, max(counts), text))
-        if isinstance(s, ast.Here):
+            _check_count(s, text, file, file_line)
+        elif isinstance(s, ast.Here):
             if not 1 <= len(s.names) <= 5:
                 raise ProgramSyntaxError(
                     f"HERE takes 1 to 5 variables (x y z t4 t5), got {len(s.names)}",
@@ -300,6 +356,109 @@ def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
                     raise ProgramSyntaxError(
                         f"HERE reads numbers, {nm} is a string variable", file=file,
                         line=file_line, column=s.col, source=text)
+        elif isinstance(s, ast.Let) and s.name in READ_ONLY:
+            raise ProgramSyntaxError(
+                f"{s.name} is set by the interpreter when an error is trapped; it cannot be "
+                f"assigned", file=file, line=file_line, column=s.col, source=text,
+                hint="ERR is the error's number, ERL its line (docs/language.md)")
+        elif isinstance(s, ast.If):
+            for b in s.body + s.orelse:
+                if _is_block_word(b):
+                    raise ProgramSyntaxError(
+                        f"{_block_name(b)} cannot be part of a one-line IF", file=file,
+                        line=file_line, column=b.col, source=text,
+                        hint="a block IF is 'IF cond THEN' alone at the end of its line, "
+                             "then lines, ELSE, lines, ENDIF")
+        elif isinstance(s, ast.Dim):
+            for name, _ in s.items:
+                if name in READ_ONLY:
+                    raise ProgramSyntaxError(f"{name} is a variable of the interpreter, not "
+                                             f"an array", file=file, line=file_line,
+                                             column=s.col, source=text)
+        for e in _exprs_of(s):
+            _check_calls(e, text, file, file_line)
+
+
+def _is_block_word(s) -> bool:
+    return (isinstance(s, ast.Simple) and s.op in BLOCK_WORDS) or isinstance(s, ast.While) \
+        or (isinstance(s, ast.If) and s.block)
+
+
+def _block_name(s) -> str:
+    if isinstance(s, ast.While):
+        return "WHILE"
+    if isinstance(s, ast.If):
+        return "a block IF ... THEN"
+    return s.op
+
+
+def _may_be_position(e) -> bool:
+    """Whether an argument can hold a position (then argument counts wait for the run)."""
+    while isinstance(e, ast.Paren):
+        e = e.expr
+    if isinstance(e, ast.Var):
+        return not e.name.endswith("$")
+    if isinstance(e, (ast.Index, ast.HereValue)):
+        return True
+    return isinstance(e, ast.Call) and e.name in POSITION_FUNCTIONS
+
+
+def _check_count(s: ast.Motion, text, file, file_line) -> None:
+    names, counts = SIGNATURES[s.op]
+    n = len(s.args)
+    form = MOTIONS.get(s.op)
+    if form is not None and form.targets and any(_may_be_position(a) for a in s.args):
+        # each target is one position or five numbers: only the bounds are known now
+        if form.targets <= n <= max(counts):
+            _check_value_args(s, text, file, file_line)
+            return
+    elif n in counts:
+        _check_value_args(s, text, file, file_line)
+        return
+    want = " or ".join(str(c) for c in counts)
+    plural = "value" if counts == (1,) else "values"
+    if counts == (0, 1):
+        msg = f"HOME takes an optional time t (0 or 1 values), got {n}"
+    else:
+        msg = f"{s.op} takes {names} ({want} {plural}), got {n}"
+    col = s.col if n < max(counts) else _col(s.args[max(counts)])
+    hint = _count_hint(s, n, max(counts), text)
+    if hint is None and form is not None and form.targets:
+        hint = (f"a position may stand for a target's five values: {s.op} "
+                f"{' '.join(['P1'] * form.targets)} 2")
+    raise ProgramSyntaxError(msg, file=file, line=file_line, column=col,
+                             source=text, hint=hint)
+
+
+def _exprs_of(s) -> Iterator:
+    """The expressions of one statement (not of the statements inside an IF)."""
+    if isinstance(s, ast.If):
+        return iter((s.cond,))
+    if isinstance(s, ast.Dim):
+        return iter(e for _, e in s.items)
+    if isinstance(s, ast.Let):
+        return iter((s.expr,) + ((s.index,) if s.index is not None else ()))
+    return iter(c for c in _children(s) if not isinstance(c, tuple))
+
+
+def _check_calls(e, text, file, file_line) -> None:
+    """Every function call has its number of arguments (explicit stack, no recursion)."""
+    stack = [e]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, ast.Call):
+            want = FUNCTION_ARITY.get(n.name, 1)
+            if len(n.args) != want:
+                raise ProgramSyntaxError(
+                    f"{n.name} takes {want} value{'s' if want > 1 else ''}, got {len(n.args)}",
+                    file=file, line=file_line, column=n.col, source=text,
+                    hint=_FUNCTION_HINTS.get(n.name))
+        stack.extend(_children(n))
+
+
+_FUNCTION_HINTS = {"POS": "POS(x, y, z, t4, t5): mm and degrees",
+                   "OFFSET": "OFFSET(P, dx, dy, dz): P moved in the base frame, mm",
+                   "RELTOOL": "RELTOOL(P, dx, dy, dz): P moved in the tool frame, mm"}
 
 
 def _children(node) -> tuple:
@@ -313,11 +472,19 @@ def _children(node) -> tuple:
     if isinstance(node, ast.Call):
         return node.args
     if isinstance(node, ast.Let):
-        return (node.expr,)
+        return (node.expr,) + ((node.index,) if node.index is not None else ())
+    if isinstance(node, ast.Index):
+        return (node.index,)
+    if isinstance(node, ast.Field):
+        return (node.base,)
+    if isinstance(node, ast.While):
+        return (node.cond,)
+    if isinstance(node, ast.Dim):
+        return tuple(e for _, e in node.items)
     if isinstance(node, ast.Print):
         return tuple(i for i in node.items if not isinstance(i, str))
     if isinstance(node, ast.If):
-        return (node.cond,) + tuple(node.body)
+        return (node.cond,) + tuple(node.body) + tuple(node.orelse)
     if isinstance(node, ast.For):
         return tuple(e for e in (node.start, node.end, node.step) if e is not None)
     if isinstance(node, ast.Motion):
@@ -380,7 +547,7 @@ def _walk_stmts(stmts) -> Iterator:
     for s in stmts:
         yield s
         if isinstance(s, ast.If):
-            yield from _walk_stmts(s.body)
+            yield from _walk_stmts(s.body + s.orelse)
 
 
 # ---------------------------------------------------------------------------------------
@@ -594,7 +761,9 @@ def parse(text: str, filename: str = "<input>"):
     if errors:
         errors.sort(key=lambda e: (e.line or 0, e.column or 0))
         raise errors[0] if len(errors) == 1 else ProgramSyntaxErrors(errors)
-    return Program(lines, filename=filename)
+    program = Program(lines, filename=filename)
+    check_blocks(program.lines, filename)
+    return program
 
 
 # ---------------------------------------------------------------------------------------

@@ -9,16 +9,17 @@ from tests.lang.recording import RecordingMachine
 
 SYNTAX = [
     ("30 JPOS 1 2 3 4",
-     """p.rob:1:4: syntax error: JPOS takes x y z t4 t5 t (6 values), got 4
+     """p.rob:1:4: syntax error: JPOS takes x y z t4 t5 [t] (5 or 6 values), got 4
     30 JPOS 1 2 3 4
-       ^"""),
-    ("30 JPOS 800 - 5 1 2 3 4",
-     """p.rob:1:4: syntax error: JPOS takes x y z t4 t5 t (6 values), got 5
-    30 JPOS 800 - 5 1 2 3 4
+       ^
+hint: a position may stand for a target's five values: JPOS P1 2"""),
+    ("30 JPOS 800 - 5 1 2 3",
+     """p.rob:1:4: syntax error: JPOS takes x y z t4 t5 [t] (5 or 6 values), got 4
+    30 JPOS 800 - 5 1 2 3
        ^
 hint: '800 - 5' is one value (a difference); write -5 with no space after the sign to start a new value"""),
     ("30 CPOS 1 -2 3 4 5 6 7",
-     """p.rob:1:22: syntax error: CPOS takes x y z t4 t5 t (6 values), got 7
+     """p.rob:1:22: syntax error: CPOS takes x y z t4 t5 [t] (5 or 6 values), got 7
     30 CPOS 1 -2 3 4 5 6 7
                          ^
 hint: a '-' with a space before it and none after it starts a new value; write 800 - 5 or 800-5 to subtract"""),
@@ -72,9 +73,10 @@ hint: comments start with ' or REM"""),
                 ^
 hint: separate PRINT items with ';' or ','"""),
     ("140 CCIRC 1 2 3 4 5 6",
-     """p.rob:1:5: syntax error: CCIRC takes xv yv zv t4v t5v x y z t4 t5 t (11 values), got 6
+     """p.rob:1:5: syntax error: CCIRC takes xv yv zv t4v t5v x y z t4 t5 [t] (10 or 11 values), got 6
     140 CCIRC 1 2 3 4 5 6
-        ^"""),
+        ^
+hint: a position may stand for a target's five values: CCIRC P1 P1 2"""),
     ("10.5 END",
      """p.rob:1:1: syntax error: a line number must be a whole number, got 10.5
     10.5 END

@@ -135,7 +135,7 @@ def test_load_of_a_bad_file_keeps_the_program(sess, tmp_path):
     bad = tmp_path / "bad.rob"
     bad.write_text("10 PRINT 1\n20 JPOS 1 2 3 4\n")
     sess.type(lines(*PROGRAM, f'LOAD "{bad}"', f'LOAD "{tmp_path / "missing.rob"}"'))
-    assert "bad.rob:2:4: syntax error: JPOS takes x y z t4 t5 t (6 values), got 4" in sess.out
+    assert "bad.rob:2:4: syntax error: JPOS takes x y z t4 t5 [t] (5 or 6 values), got 4" in sess.out
     assert "?no file" in sess.out
     assert sess.repl.program.text() == LISTED
 
@@ -154,8 +154,8 @@ def test_error_at_a_line_then_fix_then_successful_run(sess):
 
 
 def test_syntax_error_is_shown_and_nothing_is_stored(sess):
-    sess.type(lines("10 JPOS 800 0 1000 5 -78", "20 PRNT 1", "LIST"))
-    assert "JPOS takes x y z t4 t5 t (6 values), got 5" in sess.out
+    sess.type(lines("10 JPOS 800 0 1000 5", "20 PRNT 1", "LIST"))
+    assert "JPOS takes x y z t4 t5 [t] (5 or 6 values), got 4" in sess.out
     assert "unknown statement 'PRNT'" in sess.out and "did you mean PRINT?" in sess.out
     assert len(sess.repl.program) == 0 and sess.repl.errors == 2
 

@@ -66,18 +66,18 @@ def test_completion_of_statements_commands_variables_and_lines():
     repl = _repl()
     for t in ("10 JPOS 800 0 1000 5 -78 2", "20 COUNT = 1", "30 GOSUB 10"):
         repl.handle(t)
-    repl.handle("SPEED = 3")
+    repl.handle("FEED = 3")
     assert complete(repl, "jp") == [("JPOS", -2)]
     assert ("RENUM", -2) in complete(repl, "re") and ("RETURN", -2) in complete(repl, "re")
     assert ("RENUM", -2) not in complete(repl, "40 re")      # no commands in program lines
     assert ("COUNT", -2) in complete(repl, "PRINT co") and ("COS", -2) in complete(repl, "PRINT co")
-    assert complete(repl, "PRINT SP") == [("SPEED", -2)]      # a variable set in immediate mode
+    assert complete(repl, "PRINT FE") == [("FEED", -2)]       # a variable set in immediate mode
     assert complete(repl, "40 GOTO ", requested=True) == [("10", 0), ("20", 0), ("30", 0)]
     assert complete(repl, "40 GOSUB 2") == [("20", -1)]
     assert complete(repl, "LIST 3") == [("30", -1)]
     assert complete(repl, "40 IF COUNT > 1 TH") == [("THEN", -2)]
     assert complete(repl, "40 IF COUNT > 1 THEN pr") == [("PRINT", -2)]
-    assert complete(repl, "40 FOR I = 1 ", requested=True)[0][0] in ("COUNT", "I", "SPEED")
+    assert complete(repl, "40 FOR I = 1 ", requested=True)[0][0] in ("COUNT", "I", "FEED")
     assert complete(repl, 'PRINT "co') == []                  # not inside a string
     assert complete(repl, "10 REM co") == [] and complete(repl, "PRINT 1 ' co") == []
     assert complete(repl, "") == []                           # nothing unless asked

@@ -1,0 +1,110 @@
+"""The statements that drive the machine, defined once, and the machine interface.
+
+:data:`MOTIONS` is the one table of the motion statements (the grammar aside): the
+parser checks argument counts from it, the interpreter turns evaluated arguments into
+machine calls with it, and the REPL and ``robolang check`` count motions with it
+(docs/language.md, *Motions*).
+
+:class:`Machine` is the interface the interpreter drives (a ``typing.Protocol``): the
+controller (``robolang.control.Controller``), the REPL's stand-in
+(``robolang.repl.machine.NoMachine``) and the tests' recording machine implement it.
+Targets are ``(x, y, z, t4, t5)`` tuples in mm and ABB degrees, joint positions
+``(q1, ..., q5)`` in ABB degrees, times in seconds; ``t=None`` asks for the shortest
+feasible time scaled by 100/SPEED (docs/language.md, *SPEED*).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Protocol, Sequence, runtime_checkable
+
+
+@dataclass(frozen=True)
+class MotionForm:
+    """How a motion statement's arguments become a machine call.
+
+    ``targets`` operands of kind ``kind`` (``"P"`` a Cartesian target x y z t4 t5, ``"J"``
+    joint angles q1 ... q5; each five numbers or one position value), then the time
+    ``t`` (optional: without it the machine picks the shortest feasible time).
+    ``names`` is the argument list shown in messages.
+    """
+
+    op: str
+    targets: int
+    kind: str
+    names: str
+
+    @property
+    def counts(self) -> tuple:
+        """Allowed numbers of arguments when every argument is a number."""
+        return (5 * self.targets, 5 * self.targets + 1)
+
+    @property
+    def method(self) -> str:
+        return self.op.lower()
+
+
+#: every motion statement: op -> form (one table for the parser, interpreter and tools)
+MOTIONS = {f.op: f for f in (
+    MotionForm("JPOS", 1, "P", "x y z t4 t5 [t]"),
+    MotionForm("JVIA", 1, "P", "x y z t4 t5 [t]"),
+    MotionForm("CPOS", 1, "P", "x y z t4 t5 [t]"),
+    MotionForm("CVIA", 1, "P", "x y z t4 t5 [t]"),
+    MotionForm("CCIRC", 2, "P", "xv yv zv t4v t5v x y z t4 t5 [t]"),
+    MotionForm("JANG", 1, "J", "q1 q2 q3 q4 q5 [t]"),
+    MotionForm("HOME", 0, "", "[t]"),
+)}
+
+#: the statements with numeric arguments that are not motions: op -> (names, counts)
+SETTINGS = {"TACC": ("t", (1,)), "WAIT": ("t", (1,)), "SPEED": ("percent", (1,))}
+
+#: the machine statements that move the robot (a motion of the run report)
+MOTION_OPS = frozenset(MOTIONS)
+
+#: the via statements (their points wait for the next motion of their kind)
+VIA_OPS = frozenset({"JVIA", "CVIA"})
+
+
+@runtime_checkable
+class Machine(Protocol):
+    """What the interpreter drives (docs/language.md, *For tools*).
+
+    The interpreter calls only these methods; ``line`` (the program line of the next
+    call), ``notice(text)`` and ``discard_vias()`` are used when present.
+    """
+
+    def ipretraj(self) -> None: ...
+
+    def qpretraj(self) -> None: ...
+
+    def jvia(self, target: Sequence[float], t: Optional[float]) -> None: ...
+
+    def jpos(self, target: Sequence[float], t: Optional[float]) -> None: ...
+
+    def cvia(self, target: Sequence[float], t: Optional[float]) -> None: ...
+
+    def cpos(self, target: Sequence[float], t: Optional[float]) -> None: ...
+
+    def ccirc(self, via: Sequence[float], end: Sequence[float],
+              t: Optional[float]) -> None: ...
+
+    def jang(self, q_abb: Sequence[float], t: Optional[float]) -> None: ...
+
+    def home(self, t: Optional[float] = None) -> None: ...
+
+    def tacc(self, t: float) -> None: ...
+
+    def speed(self, percent: float) -> None: ...
+
+    def grip(self, closed: bool) -> None: ...
+
+    def wait(self, t: float) -> None: ...
+
+    def here(self) -> Sequence[float]: ...
+
+    def jhere(self) -> Sequence[float]: ...
+
+
+#: the method names of :class:`Machine`
+MACHINE_CALLS = ("ipretraj", "qpretraj", "jvia", "jpos", "cvia", "cpos", "ccirc", "jang",
+                 "home", "tacc", "speed", "grip", "wait", "here", "jhere")
