@@ -26,7 +26,6 @@ CHECK_MAX_STEPS = 200_000
 CHECK_MAX_MOTIONS = 2_000
 #: Distinct problems `robolang check` lists before it stops looking for more.
 CHECK_MAX_PROBLEMS = 50
-_CHECK_MOTIONS = frozenset({"JPOS", "JVIA", "CPOS", "CVIA", "CCIRC", "JANG", "HOME"})
 
 
 def _server_arg(text: str) -> str:
@@ -182,8 +181,10 @@ def check_command(args) -> int:
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None
 
+    from .lang.machine import MOTION_OPS
+
     def count_motions(event):
-        if event.kind == "machine" and event.text.split(" ", 1)[0] in _CHECK_MOTIONS:
+        if event.kind == "machine" and event.text.split(" ", 1)[0] in MOTION_OPS:
             tried[0] += 1
 
     def enough() -> bool:
@@ -203,6 +204,9 @@ def check_command(args) -> int:
     report = controller.report()["program"]
     for p in problems:
         print(p.summary() if hasattr(p, "summary") else p)
+    for p in (interp.trapped if interp is not None else ()):
+        # an error the program handles itself (ON ERROR): shown, not a problem
+        print(f"trapped by ON ERROR: {p.headline}")
     n = report.get("motions", 0)
     stopped = result is not None and result.status == "break"
     if stopped:

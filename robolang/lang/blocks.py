@@ -62,7 +62,8 @@ def check_blocks(lines: Iterable[ast.Line], file: str = "<input>") -> None:
             here = _where(line)
             if not stack:
                 what = "IF ... THEN block" if word in ("ELSE", "ENDIF") else "WHILE"
-                _refuse(f"{word} in {here} has no open {what} to close", line, s, file)
+                _refuse(f"{word} in {here} has no open {what}" +
+                        (" to close" if word != "ELSE" else ""), line, s, file)
             top = stack[-1]
             kind, at = top[0], _where(top[1])
             if word == "ELSE":

@@ -547,7 +547,7 @@ class Interpreter:
         self._trap = (err, here)
         self.trapped.append(err)
         if self.trace is not None:
-            self.trace(TraceEvent("trap", err.lineno, f"?{err.code} (ERR {self._err[0]}): "
+            self.trace(TraceEvent("trap", err.lineno, f"{err.headline}; ERR {self._err[0]}, "
                                   f"ON ERROR GOTO {self._handler}"))
         self._pc = self._starts[self._handler]
         return True
@@ -1099,14 +1099,20 @@ def static_problems(program: Program) -> list:
     numbers = set(program.numbers)
     for line in program.lines:
         for s in _walk(line.stmts):
-            if isinstance(s, (ast.Goto, ast.Gosub)) or (isinstance(s, ast.If)
-                                                       and s.target is not None):
-                if s.target not in numbers:
-                    what = {ast.Goto: "GOTO", ast.Gosub: "GOSUB", ast.If: "THEN"}[type(s)]
-                    out.append(ProgramRuntimeError(
-                        "UNDEFINED LINE", f"{what} {s.target}: there is no line {s.target}",
-                        lineno=line.number, file=program.filename, line=line.file_line or None,
-                        column=s.col, source=ast.format_line(line)))
+            target = None
+            if isinstance(s, (ast.Goto, ast.Gosub, ast.If)):
+                target = s.target
+            elif isinstance(s, ast.OnError):
+                target = s.target or None
+            elif isinstance(s, ast.Resume):
+                target = s.target
+            if target is not None and target not in numbers:
+                what = {ast.Goto: "GOTO", ast.Gosub: "GOSUB", ast.If: "THEN",
+                        ast.OnError: "ON ERROR GOTO", ast.Resume: "RESUME"}[type(s)]
+                out.append(ProgramRuntimeError(
+                    "UNDEFINED LINE", f"{what} {target}: there is no line {target}",
+                    lineno=line.number, file=program.filename, line=line.file_line or None,
+                    column=s.col, source=ast.format_line(line)))
     return out
 
 

@@ -118,7 +118,8 @@ class Program:
 
     # -- renumbering ---------------------------------------------------------------------
     def references(self) -> list:
-        """``(line_number, target)`` for every GOTO/GOSUB/THEN target in the program."""
+        """``(line_number, target)`` for every GOTO/GOSUB/THEN/ON ERROR GOTO/RESUME target
+        in the program."""
         out = []
         for ln in self.lines:
             for s in _walk(ln.stmts):
@@ -128,8 +129,8 @@ class Program:
         return out
 
     def renum(self, start: int = 10, step: int = 10) -> dict:
-        """Renumber every line ``start, start+step, ...`` and rewrite GOTO, GOSUB and
-        THEN targets. A target that names no line is left as it is.
+        """Renumber every line ``start, start+step, ...`` and rewrite GOTO, GOSUB, THEN,
+        ELSE, ON ERROR GOTO and RESUME targets. A target that names no line is left as it is.
 
         Returns the map old number → new number.
         """
@@ -153,13 +154,16 @@ def _walk(stmts):
     for s in stmts:
         yield s
         if isinstance(s, ast.If):
-            yield from _walk(s.body)
+            yield from _walk(s.body + s.orelse)
 
 
 def _target(s) -> Optional[int]:
-    if isinstance(s, (ast.Goto, ast.Gosub)):
+    """The line a statement names: GOTO, GOSUB, THEN, ON ERROR GOTO (not 0), RESUME n."""
+    if isinstance(s, (ast.Goto, ast.Gosub, ast.If)):
         return s.target
-    if isinstance(s, ast.If):
+    if isinstance(s, ast.OnError):
+        return s.target or None
+    if isinstance(s, ast.Resume):
         return s.target
     return None
 
@@ -167,12 +171,14 @@ def _target(s) -> Optional[int]:
 def _retarget(stmts: tuple, mapping: dict) -> tuple:
     out = []
     for s in stmts:
-        if isinstance(s, (ast.Goto, ast.Gosub)):
+        if isinstance(s, (ast.Goto, ast.Gosub)) or (isinstance(s, ast.OnError) and s.target):
+            s = dataclasses.replace(s, target=mapping.get(s.target, s.target))
+        elif isinstance(s, ast.Resume) and s.target is not None:
             s = dataclasses.replace(s, target=mapping.get(s.target, s.target))
         elif isinstance(s, ast.If):
             if s.target is not None:
                 s = dataclasses.replace(s, target=mapping.get(s.target, s.target))
-            else:
-                s = dataclasses.replace(s, body=_retarget(s.body, mapping))
+            s = dataclasses.replace(s, body=_retarget(s.body, mapping),
+                                    orelse=_retarget(s.orelse, mapping))
         out.append(s)
     return tuple(out)

@@ -388,11 +388,12 @@ def _stdout_write(text: str, style: str = "") -> None:
 
 def _jumps(stmts) -> bool:
     for s in stmts:
-        if isinstance(s, (A.Goto, A.Gosub)) or (isinstance(s, A.If) and s.target is not None):
+        if isinstance(s, (A.Goto, A.Gosub, A.Resume)) or (isinstance(s, A.If)
+                                                          and s.target is not None):
             return True
         if isinstance(s, A.Simple) and s.op == "RETURN":
             return True
-        if isinstance(s, A.If) and _jumps(s.body):
+        if isinstance(s, A.If) and _jumps(s.body + s.orelse):
             return True
     return False
 
