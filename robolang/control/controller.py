@@ -281,6 +281,27 @@ class Controller:
         p = T[:3, 3] * 1000.0
         return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
 
+    def jhere(self) -> tuple:
+        """The robot's actual ABB joint angles ``(q1, ..., q5)`` in degrees (JHERE)."""
+        from ..robot.irb6 import dh_to_abb
+        a = np.degrees(dh_to_abb(self._x[: self.robot.n]))
+        return tuple(float(v) for v in a)
+
+    def reltool(self, target, d) -> tuple:
+        """``target`` moved by ``d = (dx, dy, dz)`` mm in its own tool frame (RELTOOL,
+        APPRO, DEPART; z along the tool axis, towards the work), t4 t5 kept.
+
+        The tool frame is the orientation of ``robot.target_to_pose`` at the target. An
+        offset along z stays in the vertical plane through the base axis, so the new
+        target has exactly the same tool orientation; a sideways offset moves the
+        target out of that plane, and the IRB-6 (five axes) then turns its tool with it.
+        """
+        tg = self._target(target)
+        dv = self._numbers(d, 3, "a tool-frame offset (dx dy dz)")
+        T = self._pose(tg)
+        p = T[:3, 3] * 1000.0 + T[:3, :3] @ dv
+        return (float(p[0]), float(p[1]), float(p[2]), tg[3], tg[4])
+
     def status(self) -> dict:
         """Pose (ABB and DH degrees), tool position (mm), gripper, link, cache, simulated time."""
         from ..robot.irb6 import dh_to_abb

@@ -27,7 +27,7 @@ from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, Rob
 from . import ast
 from .blocks import check_blocks
 from .errors import ERROR_NUMBERS, UNTRAPPABLE, ProgramRuntimeError
-from .machine import MOTION_OPS, MOTIONS, VIA_OPS
+from .machine import MOTION_OPS, MOTIONS, MOVES_AS, VIA_OPS
 from .parser import FUNCTION_ARITY
 from .program import Program
 from .values import Position, kind_of
@@ -40,6 +40,8 @@ MAX_STRING = 65535
 HERE_DECIMALS = 2
 #: width of a PRINT zone (the ``,`` separator moves to the next zone)
 PRINT_ZONE = 14
+#: RELTOOL, APPRO and DEPART round their targets to this many decimals (mm, degrees)
+RELTOOL_DECIMALS = 6
 #: largest N of DIM A(N) (an array has N + 1 elements, 0..N)
 MAX_ARRAY = 100_000
 
@@ -409,7 +411,8 @@ class Interpreter:
             "IFGOTO": self._ifgoto, "IFNOT": self._ifnot, "IFBLK": self._ifnot,
             "ELSE": self._jmp, "JMP": self._jmp, "ENDIF": _nop, "WHILE": self._while,
             "WEND": self._jmp, "DIM": self._dim, "ONERROR": self._on_error,
-            "RESUME": self._resume, "SPEED": self._motion, "FOR": self._for,
+            "RESUME": self._resume, "SPEED": self._motion, "APPRO": self._motion,
+            "DEPART": self._motion, "FOR": self._for,
             "NEXT": self._next, "END": self._end, "STOP": self._stop,
             "IPRETRAJ": self._ipretraj, "QPRETRAJ": self._qpretraj,
             "JPOS": self._motion, "JVIA": self._motion, "CPOS": self._motion,
@@ -766,18 +769,27 @@ class Interpreter:
                 self._call(ins, "speed", v)
             return
         form = MOTIONS[op]
-        targets, t = self._operands(ins, form)
+        targets, extra, t = self._operands(ins, form)
         if t is not None and t <= 0:
             what = "a segment time" if op != "HOME" else "a time"
             raise self._error(ins, "ILLEGAL QUANTITY",
                               f"{op} needs {what} > 0 s, got {format_number(t)}")
-        self._via_rule(ins, op)
+        move = MOVES_AS.get(op, op)
+        self._via_rule(ins, move, op)
+        method = move.lower()
         if op == "HOME":
             args = (t,) if t is not None else ()
+        elif op == "APPRO":
+            # to distance d from the target, back along its tool axis (a joint move)
+            args = (self._reltool(ins, targets[0], (0.0, 0.0, -extra[0])), t)
+        elif op == "DEPART":
+            # straight back out along the tool axis from where the robot is
+            start = self._position(ins, False).values
+            args = (self._reltool(ins, start, (0.0, 0.0, -extra[0])), t)
         else:
             args = tuple(targets) + (t,)
         try:
-            self._call(ins, form.method, *args)
+            self._call(ins, method, *args)
         except ProgramRuntimeError:
             if op not in VIA_OPS:
                 self._pending = []  # the motion took (and lost) its via points
@@ -786,6 +798,18 @@ class Interpreter:
             self._pending.append((op[0], ins.line.number))
         else:
             self._pending = []
+
+    def _reltool(self, ins, target, d) -> tuple:
+        """``target`` moved by ``d`` (mm, its tool frame), by the machine's kinematics."""
+        moved = self._call(ins, "reltool", tuple(target), tuple(float(v) for v in d))
+        try:
+            # to 1e-6 mm: the rotation's rounding noise (1e-14) would show in PRINT
+            vals = tuple(round(float(v), RELTOOL_DECIMALS) + 0.0 for v in moved)
+        except (TypeError, ValueError):
+            vals = ()
+        if len(vals) != 5 or not all(math.isfinite(v) for v in vals):
+            raise self._error(ins, "MACHINE ERROR", f"reltool() returned {moved!r}")
+        return vals
 
     def _operands(self, ins, form) -> tuple:
         """``([target, ...], t)`` of a motion: each target five numbers or one position
@@ -816,9 +840,11 @@ class Interpreter:
             targets.append(tuple(chunk))
             i += 5
         rest = vals[i:]
-        if len(rest) > 1 or any(isinstance(v, Position) for v in rest):
+        if (not form.extra <= len(rest) <= form.extra + 1
+                or any(isinstance(v, Position) for v in rest)):
             raise self._arg_error(ins, form, vals)
-        return targets, (rest[0] if rest else None)
+        return targets, rest[:form.extra], (rest[form.extra] if len(rest) > form.extra
+                                            else None)
 
     def _arg_error(self, ins, form, vals) -> ProgramRuntimeError:
         n_pos = sum(isinstance(v, Position) for v in vals)
@@ -831,12 +857,13 @@ class Interpreter:
     #: the motions that consume pending via points of each kind
     _CONSUMERS = {"J": ("JVIA", "JPOS", "JANG", "HOME"), "C": ("CVIA", "CPOS")}
 
-    def _via_rule(self, ins, op):
+    def _via_rule(self, ins, op, shown=None):
         if not self._pending:
             return
         kind, first = self._pending[0]
         if op in self._CONSUMERS[kind]:
             return
+        op = shown or op
         self._drop_pending()
         if op in ("JVIA", "JPOS", "CVIA", "CPOS"):
             detail = (f"{kind}VIA point(s) from line {first} need a {kind}POS, got {op}; "
@@ -1043,13 +1070,11 @@ class Interpreter:
         d = [self._number(ins, a, f"{e.name} argument {k + 2}") for k, a in
              enumerate(e.args[1:])]
         if e.name == "OFFSET":
-            vals = [p.values[0] + d[0], p.values[1] + d[1], p.values[2] + d[2]]
-        else:
-            moved = self._call(ins, "reltool", tuple(p.values), tuple(d))
-            vals = [float(v) for v in moved][:3]
-        for v in vals:
-            _finite(self, ins, v, e)
-        return Position((vals[0], vals[1], vals[2]) + tuple(p.values[3:]))
+            vals = (p.values[0] + d[0], p.values[1] + d[1], p.values[2] + d[2])
+            for v in vals:
+                _finite(self, ins, v, e)
+            return Position(vals + tuple(p.values[3:]))
+        return Position(self._reltool(ins, p.values, d))
 
     def _din(self, ins, n, e):
         if n != int(n) or not 1 <= n <= 16:

@@ -24,20 +24,23 @@ class MotionForm:
     """How a motion statement's arguments become a machine call.
 
     ``targets`` operands of kind ``kind`` (``"P"`` a Cartesian target x y z t4 t5, ``"J"``
-    joint angles q1 ... q5; each five numbers or one position value), then the time
-    ``t`` (optional: without it the machine picks the shortest feasible time).
-    ``names`` is the argument list shown in messages.
+    joint angles q1 ... q5; each five numbers or one position value), then ``extra``
+    numbers (APPRO's and DEPART's distance), then the time ``t`` (optional: without it the
+    machine picks the shortest feasible time). ``names`` is the argument list shown in
+    messages.
     """
 
     op: str
     targets: int
     kind: str
     names: str
+    extra: int = 0
 
     @property
     def counts(self) -> tuple:
         """Allowed numbers of arguments when every argument is a number."""
-        return (5 * self.targets, 5 * self.targets + 1)
+        n = 5 * self.targets + self.extra
+        return (n, n + 1)
 
     @property
     def method(self) -> str:
@@ -53,7 +56,13 @@ MOTIONS = {f.op: f for f in (
     MotionForm("CCIRC", 2, "P", "xv yv zv t4v t5v x y z t4 t5 [t]"),
     MotionForm("JANG", 1, "J", "q1 q2 q3 q4 q5 [t]"),
     MotionForm("HOME", 0, "", "[t]"),
+    # VAL II's approach and departure along the tool axis (a JPOS and a CPOS)
+    MotionForm("APPRO", 1, "P", "x y z t4 t5 d [t]", extra=1),
+    MotionForm("DEPART", 0, "", "d [t]", extra=1),
 )}
+
+#: the machine call a composite motion ends with (its kind for the via-point rule)
+MOVES_AS = {"APPRO": "JPOS", "DEPART": "CPOS"}
 
 #: the statements with numeric arguments that are not motions: op -> (names, counts)
 SETTINGS = {"TACC": ("t", (1,)), "WAIT": ("t", (1,)), "SPEED": ("percent", (1,))}
@@ -104,7 +113,9 @@ class Machine(Protocol):
 
     def jhere(self) -> Sequence[float]: ...
 
+    def reltool(self, target: Sequence[float], d: Sequence[float]) -> Sequence[float]: ...
+
 
 #: the method names of :class:`Machine`
 MACHINE_CALLS = ("ipretraj", "qpretraj", "jvia", "jpos", "cvia", "cpos", "ccirc", "jang",
-                 "home", "tacc", "speed", "grip", "wait", "here", "jhere")
+                 "home", "tacc", "speed", "grip", "wait", "here", "jhere", "reltool")

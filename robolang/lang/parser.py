@@ -29,16 +29,15 @@ from .blocks import check_blocks
 from .machine import MOTIONS, SETTINGS
 
 #: statements whose arguments may be separated by white space (the argument-sign rule)
-ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT", "SPEED"})
+ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT", "SPEED", "APPRO", "DEPART"})
 
 #: argument signatures: op -> (names shown in messages, allowed counts when every
 #: argument is a number); from the one table of motion statements
-SIGNATURES = {**{op: (f.names, f.counts if f.targets else (0, 1)) for op, f in MOTIONS.items()},
-              **SETTINGS}
+SIGNATURES = {**{op: (f.names, f.counts) for op, f in MOTIONS.items()}, **SETTINGS}
 
 KEYWORDS = ("IF THEN GOTO GOSUB RETURN FOR TO STEP NEXT END STOP LET PRINT REM IPRETRAJ "
             "QPRETRAJ HOME TACC WAIT GRIP OPEN CLOSE HERE AND OR NOT JPOS JVIA CPOS CVIA "
-            "CCIRC JANG ELSE ENDIF WHILE WEND DIM ON ERROR RESUME SPEED JHERE").split()
+            "CCIRC JANG ELSE ENDIF WHILE WEND DIM ON ERROR RESUME SPEED APPRO DEPART JHERE").split()
 FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG POS OFFSET RELTOOL DIN".split()
 STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN", "CLOSE",
                                                     "AND", "OR", "NOT", "ERROR", "JHERE")]
@@ -258,6 +257,12 @@ class _Build(Transformer):
     def speed_stmt(self, kw, args):
         return ast.Motion("SPEED", args, col=kw.column)
 
+    def appro_stmt(self, kw, args):
+        return ast.Motion("APPRO", args, col=kw.column)
+
+    def depart_stmt(self, kw, args):
+        return ast.Motion("DEPART", args, col=kw.column)
+
     def stmts(self, *items):
         return tuple(s for s in items if s is not None and not isinstance(s, Token))
 
@@ -409,7 +414,7 @@ def _check_count(s: ast.Motion, text, file, file_line) -> None:
     form = MOTIONS.get(s.op)
     if form is not None and form.targets and any(_may_be_position(a) for a in s.args):
         # each target is one position or five numbers: only the bounds are known now
-        if form.targets <= n <= max(counts):
+        if form.targets + form.extra <= n <= max(counts):
             _check_value_args(s, text, file, file_line)
             return
     elif n in counts:

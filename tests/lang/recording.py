@@ -102,5 +102,21 @@ class RecordingMachine:
         self.calls.append(("here",))
         return self.pos
 
+    def jhere(self):
+        """ABB joint angles: those of the last JANG (all 0 before any)."""
+        q = next((c[1] for c in reversed(self.calls) if c[0] == "jang"), (0.0,) * 5)
+        self.calls.append(("jhere",))
+        return q
+
+    def reltool(self, target, d):
+        """``target`` moved by ``d`` (mm) in its tool frame, by the IRB-6's target pose."""
+        import numpy as np
+        from robolang.robot.irb6 import target_to_pose
+        T = target_to_pose(np.array(target[:3]) / 1000.0, math.radians(target[3]),
+                           math.radians(target[4]))
+        p = T[:3, 3] * 1000.0 + T[:3, :3] @ np.asarray(d, dtype=float)
+        self.calls.append(("reltool", tuple(map(float, target)), tuple(map(float, d))))
+        return (float(p[0]), float(p[1]), float(p[2]), float(target[3]), float(target[4]))
+
     def notice(self, text):
         self.notices.append(text)
