@@ -13,6 +13,27 @@ from tests.lang.test_parser import THESIS
 DIR = Path(__file__).parents[2] / "programs"
 PROGRAMS = sorted(DIR.glob("*.rob"))
 FAILING = {"fails_check.rob"}
+#: programs that send unreachable targets on purpose and recover with ON ERROR: they run
+#: on a machine that refuses what the IRB-6 refuses (closed-form IK and joint limits)
+RECOVERS = {"error_recovery.rob"}
+
+
+class IRB6Machine(RecordingMachine):
+    """The recording machine, refusing targets outside the IRB-6's reach or limits."""
+
+    def _target(self, target):
+        from robolang.errors import MotionRefused
+        from robolang.robot import irb6, load
+
+        target = super()._target(target)
+        robot = load("irb6")
+        T = robot.target_to_pose(np.array(target[:3]) / 1000.0, np.radians(target[3]),
+                                 np.radians(target[4]))
+        a = np.degrees(irb6.dh_to_abb(robot.ikine(T)))   # raises UnreachableError
+        lo, hi = irb6.QLIM_ABB_DEG
+        if np.any(a < lo) or np.any(a > hi):
+            raise MotionRefused("joint limit", kind="position")
+        return target
 
 
 def test_enough_programs_and_thesis_unchanged():
@@ -21,7 +42,7 @@ def test_enough_programs_and_thesis_unchanged():
 
 
 def run(path):
-    m = RecordingMachine(reach=1300.0)
+    m = IRB6Machine(reach=5000.0) if path.name in RECOVERS else RecordingMachine(reach=1300.0)
     out = []
     interp = Interpreter(parse(path.read_text(), path.name), m, output=out.append,
                          collect_errors=True, max_steps=100_000)
