@@ -1,5 +1,7 @@
 """Property tests: random and mutated programs only ever raise robolang errors; canonical
-formatting reparses to the same tree; evaluation agrees with Python on the same tree."""
+formatting reparses to the same tree; evaluation agrees with Python on the same tree.
+The token soup covers every statement form, the blocks, positions, arrays, ON ERROR and
+SPEED included."""
 
 import math
 import os
@@ -11,6 +13,7 @@ from hypothesis import strategies as st
 from robolang.errors import RobolangError
 from robolang.lang import Interpreter, format_line, parse, parse_line, tokenize
 from tests.lang.recording import RecordingMachine
+from tests.lang.timeless import TimelessMachine
 from tests.lang.test_parser import THESIS
 
 PROGRAMS = [THESIS] + [p.read_text() for p in
@@ -28,7 +31,14 @@ WORDS = ["10", "20", "30", " ", " ", "  ", "\n", "JPOS", "JVIA", "CPOS", "CVIA",
          "-", "*", "/", "^", "(", ")", ",", ";", ":", "'", '"', "1", "0", "2.5", "-78.21",
          "SIN", "SQR", "ATN2", "AND", "NOT", "?", "1E400", "#", "\t", "1E308", "1E-400",
          "INT(", "EXP(", "(" * 120, ")" * 120, "-" * 120, "+1" * 120, "NOT " * 60,
-         "IF 1 THEN " * 30]
+         "IF 1 THEN " * 30,
+         # the structured, position, array, error and speed forms (docs/language.md)
+         "ELSE", "ENDIF", "WHILE", "WEND", "DIM", "ON", "ERROR", "RESUME", "SPEED",
+         "APPRO", "DEPART", "POS(", "OFFSET(", "RELTOOL(", "DIN(", "JHERE", "P1", "P",
+         ".X", ".T5", ".Q1", "A(", "P(1)", "ERR", "ERL", "IF X THEN", "WHILE I < 3",
+         "ON ERROR GOTO 10", "RESUME NEXT", "DIM A(3)", "P1 = POS(800, 0, 1000, 5, -78)",
+         "JPOS P1", "A(2) = P1", "P1.Y = 5", "IF 1 THEN X = 1 ELSE X = 2",
+         "WHILE 1 : " * 20, "ELSE IF 1 THEN " * 20]
 
 #: the limits, spelled out (tests/lang/test_limits.py has their exact messages)
 EDGES = ["10 PRINT 1E400", "10 PRINT -1E400", "10 PRINT INT(1E400)", "10 PRINT 1E300*1E300",
@@ -46,7 +56,7 @@ def run_safely(text):
     out = []
     for collect in (False, True):
         # trace: every statement is formatted, as `robolang run` does
-        interp = Interpreter(prog, RecordingMachine(), output=out.append, max_steps=300,
+        interp = Interpreter(prog, TimelessMachine(), output=out.append, max_steps=300,
                              collect_errors=collect, max_gosub=50,
                              trace=(lambda e: str(e)) if collect else None)
         try:

@@ -8,28 +8,7 @@ import pytest
 from robolang.lang import Interpreter, parse
 from robolang.lang.errors import ProgramRuntimeError, ProgramSyntaxError
 from tests.lang.recording import RecordingMachine
-
-
-class TimelessMachine(RecordingMachine):
-    """The recording machine, also taking SPEED and motions without a time (recorded
-    with ``None``)."""
-
-    def speed(self, percent):
-        self.calls.append(("speed", percent))
-
-    def jpos(self, target, t):
-        if t is None:
-            self.calls.append(("jpos", tuple(map(float, target)), None))
-            self.pos = tuple(map(float, target))
-        else:
-            super().jpos(target, t)
-
-    def cpos(self, target, t):
-        if t is None:
-            self.calls.append(("cpos", tuple(map(float, target)), None))
-            self.pos = tuple(map(float, target))
-        else:
-            super().cpos(target, t)
+from tests.lang.timeless import TimelessMachine
 
 
 def run(src, machine=None, **kw):
