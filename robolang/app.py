@@ -44,6 +44,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                        help="trajectory cache directory (default: the user cache directory)")
     cache.add_argument("--no-cache", action="store_true",
                        help="keep computed trajectories in memory only")
+    p.add_argument("--inputs", metavar="FILE",
+                   help="digital inputs: lines 'TIME N V' (simulated seconds, input 1-16, "
+                        "0 or 1; # comments)")
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -104,12 +107,30 @@ def _load(path: str):
         return EXIT_PROGRAM
 
 
+def _inputs(args):
+    """The ``--inputs`` schedule, ``()`` without one, or the exit code after a message."""
+    if not getattr(args, "inputs", None):
+        return ()
+    text = _read(args.inputs)
+    if text is None:
+        return EXIT_USAGE
+    from .control.inputs import parse_inputs
+    try:
+        return parse_inputs(text, args.inputs)
+    except RobolangError as exc:
+        print(f"robolang: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
 def run_command(args) -> int:
     """``robolang run FILE``: run a program, print its output and the run report."""
     loaded = _load(args.file)
     if isinstance(loaded, int):
         return loaded
     text, name, program = loaded
+    inputs = _inputs(args)
+    if isinstance(inputs, int):
+        return inputs
 
     from .control import Controller
     from .lang import Interpreter
@@ -126,7 +147,7 @@ def run_command(args) -> int:
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
-                            name=name, program=text)
+                            name=name, program=text, inputs=inputs)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -171,12 +192,15 @@ def check_command(args) -> int:
     if isinstance(loaded, int):
         return loaded
     text, name, program = loaded
+    inputs = _inputs(args)
+    if isinstance(inputs, int):
+        return inputs
 
     from .control import Controller
     from .lang import Interpreter
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
-                            output=lambda s: None, name=name, program=text)
+                            output=lambda s: None, name=name, program=text, inputs=inputs)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None

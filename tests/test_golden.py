@@ -26,9 +26,11 @@ REGEN = os.environ.get("ROBOLANG_REGEN_GOLDEN") == "1"
 def run_trace(program: Path, tmp_path: Path) -> str:
     """Run a program with --trace in a fresh cache; return the normalised transcript."""
     env = dict(os.environ, PYTHONHASHSEED="0")
+    inputs = program.with_suffix(".inputs")  # a program's digital inputs, if it has any
+    extra = ["--inputs", str(inputs.relative_to(ROOT))] if inputs.exists() else []
     proc = subprocess.run(
         [sys.executable, "-m", "robolang", "run", str(program.relative_to(ROOT)), "--trace",
-         "--cache-dir", str(tmp_path / "cache")],
+         "--cache-dir", str(tmp_path / "cache")] + extra,
         cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     return (proc.stdout + "--- stderr ---\n" + proc.stderr
             + f"--- exit {proc.returncode} ---\n")

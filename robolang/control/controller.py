@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import InputError, Interrupted, ModelError, MotionRefused, RobolangError
 from ..motion import CartesianRequest, CircularRequest, JointRequest, trapezoid
 from .cache import TrajectoryCache
+from .inputs import CHANNELS
 from .plant import DEFAULT_PAYLOAD, Plant, plant_robot
 from .precompute import MAX_MOTION_SAMPLES, Precompute, max_motion_time, max_wait_time
 from .recording import Recorder, Recording
@@ -82,13 +83,17 @@ class Controller:
         Seconds for the server link (connect/INIT, one trajectory).
     name, program : str
         Program name and text for the recording.
+    inputs : sequence of (time_s, channel, value), optional
+        The digital inputs' schedule (:func:`~robolang.control.inputs.parse_inputs`):
+        at ``time_s`` of simulated time input ``channel`` (1–16) takes ``value`` (0/1).
     """
 
     def __init__(self, robot=None, *, server=None, cache_dir=None, torque_ff=True,
                  realtime=False, plant="masses", payload=DEFAULT_PAYLOAD, check_only=False,
                  observers=(), trace=None, output=None, should_stop=None, dt=0.001,
                  gains: Gains | None = None, substeps: int = 2, timeout: float = 5.0,
-                 compute_timeout: float = 10.0, name: str = "", program: str = ""):
+                 compute_timeout: float = 10.0, name: str = "", program: str = "",
+                 inputs=()):
         if robot is None:
             from ..robot import load
             robot = load("irb6")
@@ -134,6 +139,12 @@ class Controller:
         self._servo_wall = 0.0
         self._servo_cpu = 0.0
         self._closed = False
+        # digital I/O (docs/language.md, *I/O*): index 0 unused; the schedule in time order
+        self._din = [0] * (CHANNELS + 1)
+        self._dout = [0] * (CHANNELS + 1)
+        self._inputs = sorted(((float(t), int(n), int(v)) for t, n, v in inputs),
+                              key=lambda e: e[0])
+        self._next_input = 0
 
     # ================================================================== language API
     def ipretraj(self) -> None:
@@ -302,6 +313,96 @@ class Controller:
         p = T[:3, 3] * 1000.0 + T[:3, :3] @ dv
         return (float(p[0]), float(p[1]), float(p[2]), tg[3], tg[4])
 
+    # ----------------------------------------------------------------- digital I/O
+    def dout(self, n: int, v: int) -> None:
+        """Set digital output ``n`` (1–16) to ``v`` (0/1): recorded and traced (DOUT)."""
+        n, v = self._channel(n, "DOUT"), self._bit(v, "DOUT")
+        self._dout[n] = v
+        self._event("output", f"DOUT {n} = {v}")
+        self._tr(f"DOUT {n} = {v}")
+
+    def din(self, n: int) -> int:
+        """Digital input ``n`` (1–16) now: 0 or 1 (DIN)."""
+        n = self._channel(n, "DIN")
+        self._apply_inputs()
+        return self._din[n]
+
+    def setdi(self, n: int, v: int) -> None:
+        """Set digital input ``n`` to ``v`` now, as a sensor would (the REPL's SETDI)."""
+        n, v = self._channel(n, "SETDI"), self._bit(v, "SETDI")
+        self._apply_inputs()
+        self._din[n] = v
+        self._event("input", f"input {n} = {v}")
+        self._tr(f"input {n} = {v} at t = {self._step * self.dt:.3f} s")
+
+    def waitdi(self, n: int, v: int, timeout=None) -> bool:
+        """Hold the robot until input ``n`` is ``v`` (True) or ``timeout`` s passed
+        (False); without a timeout False at once when the schedule never sets it (WAITDI).
+
+        Simulated time advances by whole servo periods, to the first one at or after the
+        input's change, so the robot holds (the servos run) while it waits.
+        """
+        n, v = self._channel(n, "WAITDI"), self._bit(v, "WAITDI")
+        if timeout is not None:
+            timeout = float(timeout)
+            if not math.isfinite(timeout) or timeout < 0:
+                raise InputError(f"WAITDI needs a timeout >= 0 s, got {timeout}")
+            if timeout > self.max_wait:
+                raise InputError(f"WAITDI may wait at most {self.max_wait:g} s, got "
+                                 f"{timeout:g} s")
+        self._apply_inputs()
+        if self._din[n] == v:
+            self._tr(f"WAITDI {n} {v}: input {n} is {v}")
+            return True
+        now = self._step * self.dt
+        change = next((t for t, c, val in self._inputs[self._next_input:]
+                       if c == n and val == v), None)
+        if change is None and timeout is None:
+            self._tr(f"WAITDI {n} {v}: input {n} never becomes {v}")
+            return False
+        if change is not None and change - now > self.max_wait and timeout is None:
+            timeout = self.max_wait
+        late = change is None or (timeout is not None and change - now > timeout)
+        wait = timeout if late else change - now
+        self._hold_for(wait)
+        self._apply_inputs()
+        t_now = self._step * self.dt
+        if late:
+            self._event("notice", f"WAITDI {n} {v} timed out after {wait:.3f} s")
+            self._tr(f"WAITDI {n} {v}: timed out after {wait:.3f} s")
+            return False
+        self._tr(f"WAITDI {n} {v}: input {n} became {v} at t = {t_now:.3f} s")
+        return True
+
+    def _hold_for(self, seconds: float) -> None:
+        m = int(math.ceil(seconds / self.dt - 1e-9))
+        if m <= 0:
+            return
+        if self.check_only:
+            self._step += m
+        else:
+            self._hold(m, poll=True)
+
+    def _apply_inputs(self) -> None:
+        """Apply the schedule's changes up to now (recorded at their own times)."""
+        now = self._step * self.dt + 1e-12
+        while self._next_input < len(self._inputs) and self._inputs[self._next_input][0] <= now:
+            t, n, v = self._inputs[self._next_input]
+            self._next_input += 1
+            if self._din[n] != v:
+                self._din[n] = v
+                self.recorder.event(t, "input", f"input {n} = {v}", self.line)
+
+    def _channel(self, n, what) -> int:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= CHANNELS:
+            raise InputError(f"{what}: the channels are 1 to {CHANNELS}, got {n!r}")
+        return int(n)
+
+    def _bit(self, v, what) -> int:
+        if v not in (0, 1):
+            raise InputError(f"{what}: a digital signal is 0 or 1, got {v!r}")
+        return int(v)
+
     def status(self) -> dict:
         """Pose (ABB and DH degrees), tool position (mm), gripper, link, cache, simulated time."""
         from ..robot.irb6 import dh_to_abb
@@ -318,7 +419,9 @@ class Controller:
                 "tacc_s": self._tacc,
                 "time_s": round(self._step * self.dt, 6),
                 "torque_ff": self.torque_ff, "plant": self.plant_name,
-                "check_only": self.check_only}
+                "check_only": self.check_only,
+                "inputs": "".join(str(b) for b in self._din[1:]),
+                "outputs": "".join(str(b) for b in self._dout[1:])}
 
     def report(self) -> dict:
         """The run report: every motion and the program totals (JSON-able)."""

@@ -27,7 +27,7 @@ from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, Rob
 from . import ast
 from .blocks import check_blocks
 from .errors import ERROR_NUMBERS, UNTRAPPABLE, ProgramRuntimeError
-from .machine import MOTION_OPS, MOTIONS, MOVES_AS, VIA_OPS
+from .machine import IO_CHANNELS, MOTION_OPS, MOTIONS, MOVES_AS, VIA_OPS
 from .parser import FUNCTION_ARITY
 from .program import Program
 from .values import Position, kind_of
@@ -412,7 +412,8 @@ class Interpreter:
             "ELSE": self._jmp, "JMP": self._jmp, "ENDIF": _nop, "WHILE": self._while,
             "WEND": self._jmp, "DIM": self._dim, "ONERROR": self._on_error,
             "RESUME": self._resume, "SPEED": self._motion, "APPRO": self._motion,
-            "DEPART": self._motion, "FOR": self._for,
+            "DEPART": self._motion, "DOUT": self._motion, "WAITDI": self._motion,
+            "FOR": self._for,
             "NEXT": self._next, "END": self._end, "STOP": self._stop,
             "IPRETRAJ": self._ipretraj, "QPRETRAJ": self._qpretraj,
             "JPOS": self._motion, "JVIA": self._motion, "CPOS": self._motion,
@@ -748,6 +749,9 @@ class Interpreter:
     def _motion(self, ins):
         s = ins.stmt
         op = s.op
+        if op in ("DOUT", "WAITDI"):
+            self._io(ins)
+            return
         if op in ("WAIT", "TACC", "SPEED"):
             v = self._number(ins, s.args[0], f"{op} argument 1")
             if op == "WAIT":
@@ -798,6 +802,33 @@ class Interpreter:
             self._pending.append((op[0], ins.line.number))
         else:
             self._pending = []
+
+    def _io(self, ins):
+        """DOUT n, v and WAITDI n, v [, timeout] (simulated digital I/O)."""
+        s = ins.stmt
+        vals = [self._number(ins, a, f"{s.op} argument {k + 1}") for k, a in enumerate(s.args)]
+        n, v = vals[0], vals[1]
+        if n != int(n) or not 1 <= n <= IO_CHANNELS:
+            raise self._error(ins, "ILLEGAL QUANTITY", f"{s.op}: channel {format_number(n)}; "
+                              f"the channels are 1 to {IO_CHANNELS}")
+        if v not in (0, 1):
+            raise self._error(ins, "ILLEGAL QUANTITY", f"{s.op}: value {format_number(v)}; "
+                              f"a digital signal is 0 or 1")
+        self._check_pending(ins, s.op)
+        if s.op == "DOUT":
+            self._call(ins, "dout", int(n), int(v))
+            return
+        timeout = vals[2] if len(vals) > 2 else None
+        if timeout is not None and timeout < 0:
+            raise self._error(ins, "ILLEGAL QUANTITY", f"WAITDI needs a timeout >= 0 s, got "
+                              f"{format_number(timeout)}")
+        if not self._call(ins, "waitdi", int(n), int(v), timeout):
+            if timeout is None:
+                detail = (f"input {int(n)} never becomes {int(v)}: no later change of it is "
+                          f"coming")
+            else:
+                detail = f"input {int(n)} did not become {int(v)} within {format_number(timeout)} s"
+            raise self._error(ins, "TIMEOUT", detail, recoverable=True)
 
     def _reltool(self, ins, target, d) -> tuple:
         """``target`` moved by ``d`` (mm, its tool frame), by the machine's kinematics."""
@@ -1077,9 +1108,9 @@ class Interpreter:
         return Position(self._reltool(ins, p.values, d))
 
     def _din(self, ins, n, e):
-        if n != int(n) or not 1 <= n <= 16:
-            raise self._error(ins, "ILLEGAL QUANTITY", f"DIN({format_number(n)}): inputs are "
-                              f"numbered 1 to 16", col=e.col)
+        if n != int(n) or not 1 <= n <= IO_CHANNELS:
+            raise self._error(ins, "ILLEGAL QUANTITY", f"DIN({format_number(n)}): the "
+                              f"channels are 1 to {IO_CHANNELS}", col=e.col)
         v = self._call(ins, "din", int(n))
         return 1.0 if v else 0.0
 

@@ -65,7 +65,11 @@ MOTIONS = {f.op: f for f in (
 MOVES_AS = {"APPRO": "JPOS", "DEPART": "CPOS"}
 
 #: the statements with numeric arguments that are not motions: op -> (names, counts)
-SETTINGS = {"TACC": ("t", (1,)), "WAIT": ("t", (1,)), "SPEED": ("percent", (1,))}
+SETTINGS = {"TACC": ("t", (1,)), "WAIT": ("t", (1,)), "SPEED": ("percent", (1,)),
+            "DOUT": ("n v", (2,)), "WAITDI": ("n v [timeout]", (2, 3))}
+
+#: digital inputs and outputs are numbered 1 to this (docs/language.md, *I/O*)
+IO_CHANNELS = 16
 
 #: the machine statements that move the robot (a motion of the run report)
 MOTION_OPS = frozenset(MOTIONS)
@@ -78,7 +82,9 @@ VIA_OPS = frozenset({"JVIA", "CVIA"})
 class Machine(Protocol):
     """What the interpreter drives (docs/language.md, *For tools*).
 
-    The interpreter calls only these methods; ``line`` (the program line of the next
+    ``waitdi`` holds the robot until input ``n`` has the value ``v`` and returns True, or
+    returns False when ``timeout`` seconds passed first (or, without a timeout, when the
+    input will never change). The interpreter calls only these methods; ``line`` (the program line of the next
     call), ``notice(text)`` and ``discard_vias()`` are used when present.
     """
 
@@ -115,7 +121,13 @@ class Machine(Protocol):
 
     def reltool(self, target: Sequence[float], d: Sequence[float]) -> Sequence[float]: ...
 
+    def dout(self, n: int, v: int) -> None: ...
+
+    def din(self, n: int) -> int: ...
+
+    def waitdi(self, n: int, v: int, timeout: Optional[float]) -> bool: ...
+
 
 #: the method names of :class:`Machine`
 MACHINE_CALLS = ("ipretraj", "qpretraj", "jvia", "jpos", "cvia", "cpos", "ccirc", "jang",
-                 "home", "tacc", "speed", "grip", "wait", "here", "jhere", "reltool")
+                 "home", "tacc", "speed", "grip", "wait", "here", "jhere", "reltool", "dout", "din", "waitdi")

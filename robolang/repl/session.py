@@ -4,7 +4,7 @@
 
 * ``30 JPOS ...`` stores or replaces line 30; ``30`` alone deletes it;
 * a command (LIST RUN CONT NEW LOAD SAVE RENUM DELETE TRON TROFF STATUS HELP VIEW
-  BYE EXIT) acts on the program or the session;
+  SETDI BYE EXIT) acts on the program or the session;
 * anything else runs at once (immediate mode) on the same interpreter, so variables
   persist and ``JPOS 800 0 1000 5 -78 2`` moves the robot now.
 
@@ -338,6 +338,18 @@ class Repl:
         self.viewer = viewer
         self.message(f"viewer: {viewer.url}  (open it in a browser; motions show live)",
                      "info")
+
+    def cmd_setdi(self, arg: str) -> None:
+        parts = [p for p in re.split(r"[\s,]+", arg) if p]
+        if len(parts) != 2 or not all(p.isdigit() for p in parts):
+            raise InputError(f"SETDI takes an input and a value, e.g. SETDI 1 1; got {arg!r}")
+        n, v = int(parts[0]), int(parts[1])
+        if not 1 <= n <= 16 or v not in (0, 1):
+            raise InputError(f"SETDI n v: n is 1 to 16 and v 0 or 1, got {n} {v}")
+        setdi = getattr(self.machine, "setdi", None)
+        if setdi is None:
+            raise InputError("SETDI: this machine has no digital inputs")
+        setdi(n, v)
 
     def cmd_bye(self, arg: str) -> None:
         self.done = True

@@ -118,5 +118,18 @@ class RecordingMachine:
         self.calls.append(("reltool", tuple(map(float, target)), tuple(map(float, d))))
         return (float(p[0]), float(p[1]), float(p[2]), float(target[3]), float(target[4]))
 
+    def dout(self, n, v):
+        self.calls.append(("dout", n, v))
+
+    def din(self, n):
+        """Input ``n``: ``self.inputs[n]`` (a dict a test may set), else 0."""
+        self.calls.append(("din", n))
+        return getattr(self, "inputs", {}).get(n, 0)
+
+    def waitdi(self, n, v, timeout=None):
+        """True when input ``n`` is ``v`` already; else the wait times out (False)."""
+        self.calls.append(("waitdi", n, v, timeout))
+        return getattr(self, "inputs", {}).get(n, 0) == v
+
     def notice(self, text):
         self.notices.append(text)

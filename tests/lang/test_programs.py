@@ -43,6 +43,8 @@ def test_enough_programs_and_thesis_unchanged():
 
 def run(path):
     m = IRB6Machine(reach=5000.0) if path.name in RECOVERS else RecordingMachine(reach=1300.0)
+    if path.with_suffix(".inputs").exists():
+        m.inputs = {n: 1 for n in range(1, 17)}  # every WAITDI ... 1 is met at once
     out = []
     interp = Interpreter(parse(path.read_text(), path.name), m, output=out.append,
                          collect_errors=True, max_steps=100_000)

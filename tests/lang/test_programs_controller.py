@@ -15,7 +15,10 @@ PROGRAMS = sorted(DIR.glob("*.rob"))
 
 def check(path):
     control = pytest.importorskip("robolang.control.controller")
-    c = control.Controller(check_only=True, output=lambda s: None)
+    from robolang.control.inputs import parse_inputs
+    inputs = path.with_suffix(".inputs")
+    c = control.Controller(check_only=True, output=lambda s: None,
+                           inputs=parse_inputs(inputs.read_text()) if inputs.exists() else ())
     try:
         interp = Interpreter(parse(path.read_text(), path.name), c, output=lambda s: None,
                              collect_errors=True, max_steps=100_000)
