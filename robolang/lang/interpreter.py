@@ -1,10 +1,10 @@
 """The robolang interpreter: runs a :class:`~robolang.lang.program.Program` on a machine.
 
 The machine (``robolang.control.Controller`` or a test double) is driven only through
-``ipretraj() qpretraj() jvia(target, t) jpos(target, t) cvia(target, t) cpos(target, t)
-ccirc(via, end, t) jang(q_abb, t) home(t=None) tacc(t) grip(closed) wait(t) here()`` and,
-if it has one, ``notice(text)``; targets are ``(x, y, z, t4, t5)`` tuples of floats in mm
-and ABB degrees, times in seconds.
+the interface :class:`robolang.lang.machine.Machine` and, if it has one,
+``notice(text)``; targets are ``(x, y, z, t4, t5)`` tuples of floats in mm and ABB
+degrees, times in seconds (``None``: the shortest feasible time, docs/language.md).
+A machine without a method a statement needs gives ``?MACHINE ERROR``.
 
 The language rules that every machine must see the same way are enforced here (via
 points only before the matching JPOS/CPOS, positive times, finite values); the
@@ -13,6 +13,11 @@ belong to the machine. See docs/language.md.
 
 The program is compiled to a flat list of instructions; the program counter is an index
 into it, so a run can stop (STOP, a break request, the step bound) and continue (CONT).
+Blocks (IF ... ELSE ... ENDIF, WHILE ... WEND) compile to conditional jumps paired once at
+compile time (robolang.lang.blocks checks they balance), so no block state is kept at run
+time and a GOTO may leave a block. Values are floats, strings and
+:class:`~robolang.lang.values.Position`; arrays live in ``arrays``; ON ERROR sends a
+runtime error to its handler (``trapped`` lists them).
 """
 
 from __future__ import annotations

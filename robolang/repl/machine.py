@@ -11,16 +11,14 @@ from __future__ import annotations
 from typing import Callable, Optional
 
 from ..errors import RobolangError
-
-#: the calls the interpreter makes on a machine (robolang.lang.interpreter)
-MACHINE_CALLS = ("ipretraj", "qpretraj", "jvia", "jpos", "cvia", "cpos", "ccirc", "jang",
-                 "home", "tacc", "grip", "wait", "here")
+from ..lang.machine import MACHINE_CALLS  # the interface the interpreter drives, once
 
 
 class NoMachine:
-    """Stands in when the controller cannot be built: every machine call raises the
-    reason as a :class:`RobolangError` (the interpreter reports it at its line), so the
-    language without motions (PRINT, LET, FOR, ...) still works in the REPL."""
+    """Stands in when the controller cannot be built: every call of the machine interface
+    (:class:`robolang.lang.machine.Machine`) raises the reason as a :class:`RobolangError`
+    (the interpreter reports it at its line), so the language without motions (PRINT,
+    LET, FOR, ...) still works in the REPL."""
 
     def __init__(self, reason: str):
         self.reason = reason
@@ -32,7 +30,7 @@ class NoMachine:
         return {"controller": f"not available ({self.reason})"}
 
 
-for _name in MACHINE_CALLS:
+for _name in MACHINE_CALLS + ("setdi",):
     setattr(NoMachine, _name, NoMachine._unavailable)
 del _name
 
