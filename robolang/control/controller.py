@@ -145,6 +145,7 @@ class Controller:
         self._inputs = sorted(((float(t), int(n), int(v)) for t, n, v in inputs),
                               key=lambda e: e[0])
         self._next_input = 0
+        self._base = (np.zeros(3), 0.0)  # the work frame (BASE): origin mm, turn rad
 
     # ================================================================== language API
     def ipretraj(self) -> None:
@@ -249,7 +250,7 @@ class Controller:
         q_end = self._ik(te, q_via)
         poses = np.stack([self.robot.fkine(self._q_end), self._pose(tv), self._pose(te)])
         req = CircularRequest(poses, t, self._q_end, tacc=self._tacc, dt=self.dt)
-        self.recorder.marker("via", np.asarray(tv[:3]) / 1000.0, self.line)
+        self.recorder.marker("via", poses[1][:3, 3], self.line)
         self._run_motion("CCIRC", req, np.stack([self._q_end, q_via, q_end]), [], te)
 
     def tacc(self, t) -> None:
@@ -284,13 +285,36 @@ class Controller:
         self._hold(m, poll=True)
 
     def here(self) -> tuple:
-        """The robot's actual position ``(x, y, z, t4, t5)`` in mm and ABB degrees."""
-        from ..robot.irb6 import dh_to_abb
-        q = self._x[: self.robot.n]
-        T = self.robot.fkine(q)
-        a = np.degrees(dh_to_abb(q))
-        p = T[:3, 3] * 1000.0
-        return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
+        """The robot's actual position ``(x, y, z, t4, t5)`` in mm (in the work frame,
+        BASE) and ABB degrees."""
+        return self._target_of(self._x[: self.robot.n])
+
+    def base(self, x, y, z, a) -> None:
+        """Set the work frame (BASE): targets are given, and HERE answers, in a frame at
+        ``(x, y, z)`` mm of the base frame, turned by ``a`` degrees about the base z axis.
+        ``base(0, 0, 0, 0)`` restores the base frame. t4 and t5 do not change with it (the
+        elevation and roll do not depend on a turn about the vertical)."""
+        v = self._numbers((x, y, z, a), 4, "BASE x y z a")
+        if np.any(np.abs(v[:3]) > 1e6) or abs(v[3]) > 3600.0:
+            raise InputError(f"BASE takes an origin within 1e6 mm and a turn within "
+                             f"3600 degrees, got {v.tolist()}")
+        self._base = (v[:3].copy(), math.radians(float(v[3])))
+        self._event("frame", f"BASE {_fmt_target(v)}")
+        self._tr(f"BASE {_fmt_target(v)}")
+
+    def _to_base(self, p) -> np.ndarray:
+        """A work-frame point (mm, shape (3,)) in the base frame."""
+        o, a = self._base
+        c, s = math.cos(a), math.sin(a)
+        x, y, z = (float(v) for v in p)
+        return np.array([o[0] + c * x - s * y, o[1] + s * x + c * y, o[2] + z])
+
+    def _to_work(self, p) -> np.ndarray:
+        """A base-frame point (mm, shape (3,)) in the work frame."""
+        o, a = self._base
+        c, s = math.cos(a), math.sin(a)
+        d = np.asarray(p, dtype=float) - o
+        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
 
     def jhere(self) -> tuple:
         """The robot's actual ABB joint angles ``(q1, ..., q5)`` in degrees (JHERE)."""
@@ -310,7 +334,7 @@ class Controller:
         tg = self._target(target)
         dv = self._numbers(d, 3, "a tool-frame offset (dx dy dz)")
         T = self._pose(tg)
-        p = T[:3, 3] * 1000.0 + T[:3, :3] @ dv
+        p = self._to_work(T[:3, 3] * 1000.0 + T[:3, :3] @ dv)
         return (float(p[0]), float(p[1]), float(p[2]), tg[3], tg[4])
 
     # ----------------------------------------------------------------- digital I/O
@@ -520,7 +544,8 @@ class Controller:
                              f"({MAX_MOTION_SAMPLES:,} servo samples), got {total:g} s")
 
     def _pose(self, tg) -> np.ndarray:
-        return self.robot.target_to_pose(np.array(tg[:3]) / 1000.0, math.radians(tg[3]),
+        """The base-frame pose (SI) of a language target given in the work frame (BASE)."""
+        return self.robot.target_to_pose(self._to_base(tg[:3]) / 1000.0, math.radians(tg[3]),
                                          math.radians(tg[4]))
 
     def _ik(self, tg, q_prev) -> np.ndarray:
@@ -535,7 +560,7 @@ class Controller:
         q = self._ik(tg, q_prev)
         self._pending.append({"kind": kind, "target": tg, "t": t, "q": q,
                               "pose": self._pose(tg), "line": self.line})
-        self.recorder.marker("via", np.asarray(tg[:3]) / 1000.0, self.line)
+        self.recorder.marker("via", self._pending[-1]["pose"][:3, 3], self.line)
         self._tr(f"{kind}VIA {_fmt_target(tg)} {t:.3f}: via point {len(self._pending)} pending")
 
     def _no_vias_of(self, kind, op) -> None:
@@ -624,8 +649,9 @@ class Controller:
                  f"max tool error {round(info['max_tool_error_mm'], 1) + 0.0:.1f} mm")
 
     def _target_of(self, q) -> tuple:
+        """The language target (work frame, mm and ABB degrees) of joint angles ``q``."""
         from ..robot.irb6 import dh_to_abb
-        p = self.robot.fkine(q)[:3, 3] * 1000.0
+        p = self._to_work(self.robot.fkine(q)[:3, 3] * 1000.0)
         a = np.degrees(dh_to_abb(q))
         return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
 

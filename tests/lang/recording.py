@@ -118,6 +118,9 @@ class RecordingMachine:
         self.calls.append(("reltool", tuple(map(float, target)), tuple(map(float, d))))
         return (float(p[0]), float(p[1]), float(p[2]), float(target[3]), float(target[4]))
 
+    def base(self, x, y, z, a):
+        self.calls.append(("base", x, y, z, a))
+
     def dout(self, n, v):
         self.calls.append(("dout", n, v))
 

@@ -1,0 +1,56 @@
+"""BASE: a work frame in which targets are given and HERE answers (docs/language.md,
+*Frames*). Expected values are worked out by hand: a frame at (100, 50, 0) mm turned 90°
+about z maps the work point (0, -700, z) to the base point (800, 50, z)."""
+
+import pytest
+
+from robolang.errors import InputError
+from robolang.lang import Interpreter, parse
+from tests.lang.recording import RecordingMachine
+
+
+@pytest.fixture
+def controller():
+    control = pytest.importorskip("robolang.control")
+    c = control.Controller(check_only=True, output=lambda s: None)
+    yield c
+    c.close()
+
+
+def test_targets_are_given_in_the_work_frame(controller):
+    c = controller
+    c.base(100, 50, 0, 90)
+    c.jpos((0, -700, 1000, 5, -78), 3)
+    assert c.status()["tool_mm"] == pytest.approx([800.0, 50.0, 1000.0], abs=1e-3)
+    assert c.here() == pytest.approx((0.0, -700.0, 1000.0, 5.0, -78.0), abs=1e-6)
+    assert c.report()["motions"][-1]["target"] == [0.0, -700.0, 1000.0, 5.0, -78.0]
+    c.base(0, 0, 0, 0)                                   # restored
+    assert c.here() == pytest.approx((800.0, 50.0, 1000.0, 5.0, -78.0), abs=1e-6)
+
+
+def test_here_at_home_in_a_turned_frame(controller):
+    # home is (765, 0, 1150) in the base frame; relative to (100, 50, 0): (665, -50);
+    # turned by -90 degrees: (-50, -665)
+    controller.base(100, 50, 0, 90)
+    assert controller.here() == pytest.approx((-50.0, -665.0, 1150.0, 0.0, 0.0), abs=1e-6)
+
+
+def test_reltool_answers_in_the_work_frame(controller):
+    # (0, -700) is (800, 50) in the base frame; 100 mm back along the horizontal tool
+    # axis, radially: (800, 50) * (1 - 100 / |(800, 50)|), then back to the work frame
+    controller.base(100, 50, 0, 90)
+    r = (800 ** 2 + 50 ** 2) ** 0.5
+    bx, by = 800 * (1 - 100 / r), 50 * (1 - 100 / r)
+    want = (by - 50, -(bx - 100), 1000.0, 0.0, 0.0)
+    assert controller.reltool((0, -700, 1000, 0, 0), (0, 0, -100)) == pytest.approx(want)
+
+
+def test_bad_base(controller):
+    with pytest.raises(InputError):
+        controller.base(0, 0, 0, float("nan"))
+
+
+def test_base_statement_reaches_the_machine():
+    m = RecordingMachine()
+    Interpreter(parse("10 BASE 100, 50, 0, 90\n20 BASE 0 0 0 0\n"), m).run()
+    assert m.calls == [("base", 100.0, 50.0, 0.0, 90.0), ("base", 0.0, 0.0, 0.0, 0.0)]
