@@ -160,6 +160,7 @@ class Interpreter:
         self._trap: Optional[tuple] = None  # (error, resume pc) while a handler runs
         self._err = (0, 0)  # ERR, ERL
         self._blocks: list = []
+        self._step_budget: Optional[int] = None  # STEP: statements this run may execute
         self.generator = False  # IPRETRAJ active
         self._code: list = []
         self._program_len = 0
@@ -212,6 +213,29 @@ class Interpreter:
         if result.status == "error":  # collect mode
             self._pending = []
         return result
+
+    def step(self) -> RunResult:
+        """Run one statement: of the stopped program (as CONT would), else the first of
+        the program with fresh variables (as RUN would). Ends with status ``"step"``;
+        STEP again, or CONT, goes on (:meth:`next_line` is where)."""
+        self._step_budget = 1
+        try:
+            if self.can_continue:
+                return self.cont()
+            self._compile()
+            self.variables, self.arrays, self.trapped = {}, {}, []
+            self._handler, self._trap, self._err = None, None, (0, 0)
+            self._gosubs, self._fors = [], []
+            self.executed = set()
+            return self._program_run(0)
+        finally:
+            self._step_budget = None
+
+    def next_line(self) -> Optional[ast.Line]:
+        """The line of the statement a CONT or STEP would run next (None: none)."""
+        if not self.can_continue or self._pc is None or self._pc >= self._program_len - 1:
+            return None
+        return self._code[self._pc].line
 
     def cont(self) -> RunResult:
         """Continue after STOP or a break (variables, loops and GOSUBs kept)."""
@@ -365,6 +389,10 @@ class Interpreter:
             self.lineno = ins.line.number
             if self.should_stop is not None and self.should_stop():
                 status = "break"
+                self._resumable = True
+                break
+            if self._step_budget is not None and self.steps >= self._step_budget:
+                status = "step"
                 self._resumable = True
                 break
             if self.max_steps is not None and self.steps >= self.max_steps:

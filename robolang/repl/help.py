@@ -38,6 +38,9 @@ COMMANDS = {
     "HELP": ("HELP [word]", "this list, or the language reference on a statement or "
              "function (HELP JPOS, HELP FOR)"),
     "VIEW": ("VIEW", "start the browser 3D viewer on the live robot and print its URL"),
+    "EDIT": ("EDIT n", "put line n in the input line to change it (Enter stores it again)"),
+    "STEP": ("STEP", "run one statement (of the stopped program, or the first of the "
+             "program), then stop; STEP again or CONT goes on"),
     "SETDI": ("SETDI n v", "set the simulated digital input n (1-16) to v (0 or 1), as a "
               "sensor would; DIN(n) and WAITDI see it"),
     "BYE": ("BYE", "leave the REPL (also EXIT, or Ctrl-D on an empty line)"),

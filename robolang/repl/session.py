@@ -82,6 +82,8 @@ class Repl:
         self._status: dict = {}
         self._traced: Optional[int] = None
         self.running = False
+        #: the text EDIT n puts in the next input line (the terminal front end reads it)
+        self.edit_buffer = ""
         self.refresh_status()
 
     def _interpreter(self) -> Interpreter:
@@ -192,6 +194,12 @@ class Repl:
 
     def _immediate(self, text: str) -> None:
         line = parse_line(text)
+        stmts = line.stmts
+        if len(stmts) == 1 and isinstance(stmts[0], A.Here) and len(stmts[0].names) == 1:
+            # teaching: HERE P1 typed at the prompt stores the whole pose (a program's
+            # HERE X still reads x alone, docs/repl.md)
+            name = stmts[0].names[0]
+            line = parse_line(f"{name} = HERE")
         if self.interp.can_continue and not _jumps(line.stmts):
             side = self._side
             side.variables = self.interp.variables
@@ -204,7 +212,7 @@ class Repl:
             self._run(lambda: self.interp.execute(line), immediate=True)
 
     # ------------------------------------------------------------------ running
-    def _run(self, go: Callable, immediate: bool = False) -> None:
+    def _run(self, go: Callable, immediate: bool = False):
         self._break = False
         self._traced = None
         self.running = True
@@ -222,8 +230,13 @@ class Repl:
         if result.status == "break":
             where = f" IN {result.lineno}" if result.lineno is not None else ""
             self.message(f"BREAK{where}", "break")
+        elif result.status == "step":
+            nxt = self.interp.next_line()
+            self.message(f"STEP: next {A.format_line(nxt)}" if nxt is not None
+                         else "STEP: the program ends", "break")
         elif result.status == "stop" and not immediate:
             self.message(f"STOP IN {result.lineno}", "break")
+        return result
 
     def _discard_vias(self) -> None:
         discard = getattr(self.machine, "discard_vias", None)
@@ -338,6 +351,21 @@ class Repl:
         self.viewer = viewer
         self.message(f"viewer: {viewer.url}  (open it in a browser; motions show live)",
                      "info")
+
+    def cmd_edit(self, arg: str) -> None:
+        n = _number(arg, "EDIT") if arg else None
+        line = self.program.get(n) if n is not None else None
+        if line is None:
+            raise InputError(f"EDIT needs the number of a program line, got {arg!r}")
+        self.edit_buffer = A.format_line(line)
+
+    def cmd_step(self, arg: str) -> None:
+        _no_args(arg, "STEP")
+        if not self.interp.can_continue:
+            self._discard_vias()
+        result = self._run(self.interp.step)
+        if result is not None and result.status == "end":
+            self.message(f"STEP: the program ended in {result.lineno}", "break")
 
     def cmd_setdi(self, arg: str) -> None:
         parts = [p for p in re.split(r"[\s,]+", arg) if p]

@@ -309,7 +309,9 @@ def interactive(repl: Repl, session: PromptSession) -> int:
     abandons the line. Returns 0."""
     while not repl.done:
         try:
-            text = session.prompt()
+            # EDIT n leaves the line in repl.edit_buffer: the next prompt starts with it
+            buffer, repl.edit_buffer = repl.edit_buffer, ""
+            text = session.prompt(default=buffer)
         except KeyboardInterrupt:
             continue
         except EOFError:

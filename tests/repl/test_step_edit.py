@@ -1,0 +1,52 @@
+"""The REPL's STEP, EDIT n and HERE P1 (docs/repl.md), on the recording machine."""
+
+from robolang.lang.values import Position
+from robolang.repl.session import Repl
+from tests.lang.recording import RecordingMachine
+
+
+def session(*lines):
+    out = []
+    repl = Repl(RecordingMachine(), write=lambda t, s="": out.append(t))
+    for t in lines:
+        repl.handle(t)
+    return repl, "".join(out)
+
+
+PROGRAM = ("10 X = 1", "20 PRINT X", "30 JPOS 800 0 1000 5 -78 2")
+
+
+def test_step_runs_one_statement_at_a_time():
+    repl, out = session(*PROGRAM, "STEP", "STEP", "STEP")
+    assert out == ("STEP: next 20 PRINT X\n1\nSTEP: next 30 JPOS 800 0 1000 5 -78 2\n"
+                   "STEP: the program ended in 30\n")
+    assert repl.machine.calls == [("jpos", (800.0, 0.0, 1000.0, 5.0, -78.0), 2.0)]
+
+
+def test_step_then_cont_finishes_the_program():
+    repl, out = session(*PROGRAM, "STEP", "CONT")
+    assert out == "STEP: next 20 PRINT X\n1\n"
+    assert len(repl.machine.calls) == 1 and not repl.interp.can_continue
+
+
+def test_step_inside_a_while_loop_and_a_block_if():
+    repl, out = session("10 I = 0", "20 WHILE I < 2", "30 I = I + 1", "40 WEND",
+                        *["STEP"] * 4)
+    assert out.split("\n")[:4] == ["STEP: next 20 WHILE I < 2", "STEP: next 30 I = I + 1",
+                                   "STEP: next 40 WEND", "STEP: next 20 WHILE I < 2"]
+
+
+def test_edit_puts_the_line_in_the_input_buffer():
+    repl, out = session(*PROGRAM, "EDIT 30")
+    assert repl.edit_buffer == "30 JPOS 800 0 1000 5 -78 2" and out == ""
+    repl, out = session(*PROGRAM, "EDIT 40")
+    assert "?EDIT needs the number of a program line, got '40'" in out
+
+
+def test_here_p1_teaches_the_pose_at_the_prompt():
+    repl, out = session("JPOS 800 100 1000 5 -78 2", "HERE P1", "PRINT P1.Y")
+    assert repl.interp.variables["P1"] == Position((800.0, 100.0, 1000.0, 5.0, -78.0))
+    assert out == "100\n"
+    repl.handle("10 HERE X")
+    repl.handle("RUN")
+    assert repl.interp.variables["X"] == 800.0   # a program's HERE X still reads x alone
