@@ -50,3 +50,12 @@ def test_here_p1_teaches_the_pose_at_the_prompt():
     repl.handle("10 HERE X")
     repl.handle("RUN")
     assert repl.interp.variables["X"] == 800.0   # a program's HERE X still reads x alone
+
+
+def test_help_on_every_new_word():
+    from robolang.repl.help import Help
+    h = Help()
+    for word in ("ELSE ENDIF WHILE WEND DIM ON RESUME ERR ERL SPEED APPRO DEPART DOUT DIN "
+                 "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI").split():
+        first = h.topic(word).split("\n")[0]
+        assert word in first.replace(",", " ").split(), (word, first)
