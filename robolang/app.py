@@ -231,6 +231,12 @@ def check_command(args) -> int:
     for p in (interp.trapped if interp is not None else ()):
         # an error the program handles itself (ON ERROR): shown, not a problem
         print(f"trapped by ON ERROR: {p.headline}")
+    unreached = interp.unreached_motions() if interp is not None and result is not None else []
+    if unreached and result.status != "break":
+        # a branch the run did not take (an IF, or inputs: --inputs): not checked
+        lines = ", ".join(str(n) for n in unreached)
+        print(f"{name}: not reached, so not checked: the motion{'s' if len(unreached) > 1 else ''}"
+              f" of line{'s' if len(unreached) > 1 else ''} {lines}")
     n = report.get("motions", 0)
     stopped = result is not None and result.status == "break"
     if stopped:

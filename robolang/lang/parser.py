@@ -574,10 +574,10 @@ _WORDS = {
     "EQ": "'='", "COMP": "a comparison", "PLUS": "'+'", "MINUS": "'-'", "ARGPLUS": "'+'",
     "ARGMINUS": "'-'", "MULOP": "'*' or '/'", "CARET": "'^'", "COMMENT": "a comment",
     "$END": "the end of the line", "MOTION": "a motion statement", "REM": "REM",
-    "QMARK": "'?'",
+    "QMARK": "'?'", "SUBLPAR": "'('", "FIELD": "a component (.X ... .T5, .Q1 ... .Q5)",
 }
 _EXPR_START = {"NUMBER", "NAME", "STRING", "FUNC", "LPAR", "MINUS", "PLUS", "ARGMINUS",
-               "ARGPLUS", "NOT"}
+               "ARGPLUS", "NOT", "HERE", "JHERE"}
 _OPERATORS = {"PLUS", "MINUS", "MULOP", "CARET", "COMP", "EQ", "AND", "OR"}
 
 
@@ -671,9 +671,12 @@ def _hint(before: list, tok: Token, expected: set) -> Optional[str]:
     kinds = [t.type for t in before]
     if "NAME" in expected and (tok.type in KEYWORDS or tok.type in ("FUNC", "MOTION", "REM")):
         return f"{tok.value.upper()} is a keyword; it cannot name a variable"
+    if tok.type == "LPAR" and before and before[-1].type == "NAME":
+        name = before[-1].value.upper()
+        return f"an array element is written with no space before '(': {name}(...)"
     last_stmt = next((t for t in reversed(before) if t.type in
                       ("GOTO", "GOSUB", "IF", "FOR", "NEXT", "GRIP", "HERE", "PRINT",
-                       "MOTION", "LET", "THEN")), None)
+                       "MOTION", "LET", "THEN", "DIM", "ON", "RESUME", "WHILE")), None)
     if last_stmt is None:
         if tok.type == "NUMBER" and kinds == ["NUMBER"]:
             return "a line starts with one line number"
@@ -692,6 +695,14 @@ def _hint(before: list, tok: Token, expected: set) -> Optional[str]:
             return "write FOR I = 1 TO 10"
     if kw == "GRIP":
         return "write GRIP OPEN or GRIP CLOSE"
+    if kw == "DIM":
+        return "write DIM A(10): the elements A(0) to A(10)"
+    if kw == "ON":
+        return "write ON ERROR GOTO line (ON ERROR GOTO 0 turns trapping off)"
+    if kw == "RESUME":
+        return "write RESUME, RESUME NEXT or RESUME line"
+    if kw == "WHILE" and tok.type == "$END":
+        return "write WHILE condition, and WEND at the end of the loop"
     if kw == "HERE":
         return "HERE X Y Z A B reads the position into variables"
     if kw == "NEXT":
@@ -802,7 +813,7 @@ _KIND = {"NUMBER": "number", "STRING": "string", "COMMENT": "comment", "REM": "c
          "ARGMINUS": "operator", "MULOP": "operator", "CARET": "operator",
          "COMP": "operator", "EQ": "operator", "LPAR": "punctuation",
          "RPAR": "punctuation", "COMMA": "punctuation", "SEMI": "punctuation",
-         "COLON": "punctuation"}
+         "COLON": "punctuation", "SUBLPAR": "punctuation", "FIELD": "name"}
 
 
 def tokenize(text: str) -> list:

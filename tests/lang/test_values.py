@@ -127,3 +127,22 @@ def test_position_count_errors_are_syntax_errors_when_all_numbers():
     with pytest.raises(ProgramSyntaxError) as e:
         parse_line("10 X = POS(1, 2)")
     assert "POS takes 5 values, got 2" in str(e.value)
+
+
+@pytest.mark.parametrize("text, message, hint", [
+    ("10 X = A (2)", "expected an operator or the end of the statement, got '('",
+     "an array element is written with no space before '(': A(...)"),
+    ("10 DIM A", "expected '(', got the end of the line",
+     "write DIM A(10): the elements A(0) to A(10)"),
+    ("10 WHILE", "expected an expression, got the end of the line",
+     "write WHILE condition, and WEND at the end of the loop"),
+    ("10 ON ERROR 100", "expected GOTO, got '100'",
+     "write ON ERROR GOTO line (ON ERROR GOTO 0 turns trapping off)"),
+    ("10 RESUME X", "expected NEXT, a number or the end of the statement, got 'X'",
+     "write RESUME, RESUME NEXT or RESUME line"),
+    ("10 P1 .X = 4", "write the component right after the name, with no space: P1.X", None),
+])
+def test_syntax_messages_of_the_new_forms(text, message, hint):
+    with pytest.raises(ProgramSyntaxError) as e:
+        parse_line(text)
+    assert e.value.message == message and e.value.hint == hint
