@@ -203,6 +203,7 @@ class Repl:
         if self.interp.can_continue and not _jumps(line.stmts):
             side = self._side
             side.variables = self.interp.variables
+            side.arrays = self.interp.arrays
             side.generator = self.interp.generator
             try:
                 self._run(lambda: side.execute(line), immediate=True)

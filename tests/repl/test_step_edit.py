@@ -59,3 +59,9 @@ def test_help_on_every_new_word():
                  "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI").split():
         first = h.topic(word).split("\n")[0]
         assert word in first.replace(",", " ").split(), (word, first)
+
+
+def test_arrays_of_a_stopped_program_are_seen_at_the_prompt():
+    repl, out = session("10 DIM A(2) : A(1) = 7", "20 STOP", "30 PRINT A(1) + 1", "RUN",
+                        "PRINT A(1)", "A(1) = 9", "CONT")
+    assert out == "STOP IN 20\n7\n10\n"
