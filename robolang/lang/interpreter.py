@@ -1186,7 +1186,8 @@ class _Problems(list):
 
 
 def static_problems(program: Program) -> list:
-    """Errors visible without running: GOTO/GOSUB/THEN to lines that do not exist.
+    """Errors visible without running: GOTO, GOSUB, THEN, ELSE, ON ERROR GOTO and RESUME
+    to lines that do not exist.
 
     Returns a list of :class:`ProgramRuntimeError` (code ``UNDEFINED LINE``), in line
     order; the same message the run would give when it got there.
