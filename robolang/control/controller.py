@@ -33,6 +33,8 @@ from .servo import Gains, ServoLoop, tune_gains
 REALTIME_CHUNK = 50
 #: Samples the robot is held at its position after a stop request.
 STOP_HOLD = 100
+#: Jog speed at SPEED 100: this fraction of the axis' speed limit (docs/repl.md, JOG).
+JOG_SPEED = 0.25
 
 
 def _fmt_target(tg, nd: int = 2) -> str:
@@ -336,6 +338,59 @@ class Controller:
         T = self._pose(tg)
         p = self._to_work(T[:3, 3] * 1000.0 + T[:3, :3] @ dv)
         return (float(p[0]), float(p[1]), float(p[2]), tg[3], tg[4])
+
+    def jog(self, axis: int, delta_deg: float, percent: float = 100.0) -> None:
+        """Move ABB axis ``axis`` (1–5) by ``delta_deg`` degrees alone, with the thesis'
+        rectangular velocity profile of manual jogging (docs/repl.md, JOG): constant
+        speed ``JOG_SPEED · qd_max · percent / 100`` from the start, no compute server,
+        no cache. A jog that would leave the joint's limits is refused before it moves.
+        """
+        from ..motion.profiles import rectangular
+        from ..motion.trajectory import with_dynamics
+        from ..robot.irb6 import abb_to_dh, dh_to_abb
+        if isinstance(axis, bool) or not isinstance(axis, (int, np.integer)) \
+                or not 1 <= axis <= self.robot.n:
+            raise InputError(f"JOG: the axes are 1 to {self.robot.n}, got {axis!r}")
+        d = self._numbers((delta_deg, percent), 2, "JOG degrees and speed")
+        if abs(d[0]) > 360.0 or not 1.0 <= d[1] <= 100.0:
+            raise InputError(f"JOG moves at most 360 degrees at a speed of 1 to 100 %, got "
+                             f"{d[0]:g} degrees at {d[1]:g} %")
+        if self._pending:
+            self._refuse_pending("JOG")
+        j = int(axis) - 1
+        a0 = dh_to_abb(self._q_end)
+        a1 = a0.copy()
+        a1[j] += math.radians(d[0])
+        lo, hi = self.robot.qlim[:, j]
+        if not lo <= a1[j] <= hi:
+            raise MotionRefused(
+                f"JOG: joint '{self.robot.names[j]}' would reach {math.degrees(a1[j]):.2f} "
+                f"deg, outside its limits {math.degrees(lo):.2f} … {math.degrees(hi):.2f} deg",
+                kind="position", time=0.0, joint=self.robot.names[j], value=float(a1[j]),
+                limit=float(lo if a1[j] < lo else hi))
+        speed = JOG_SPEED * float(self.robot.qd_max[j]) * d[1] / 100.0
+        duration = abs(a1[j] - a0[j]) / speed
+        q1 = abb_to_dh(a1)
+        # the time is the jog speed's; the profile's own speed bound is not the limit here
+        traj = rectangular(self._q_end, q1, qd_max=np.full(self.robot.n, 1e9), dt=self.dt,
+                           time=duration)
+        traj = with_dynamics(self.robot, traj)
+        self._tr(f"JOG axis {axis} {d[0]:+.3f} deg at {d[1]:g} %: {traj.duration:.3f} s, "
+                 f"rectangular profile")
+        self._event("motion", f"JOG axis {axis} {d[0]:+.3f} deg in {traj.duration:.3f} s")
+        if self.check_only or len(traj) < 2:
+            self._x[: self.robot.n] = q1
+            self._x[self.robot.n:] = 0.0
+            self._q_end = q1.copy()
+            self._step += max(len(traj) - 1, 0)
+            return
+        m = len(traj) - 1
+        tau_ff = traj.tau[:m] if self.torque_ff else np.zeros_like(traj.q[:m])
+        run = self._stream(traj.q[:m], traj.qd[:m], tau_ff, poll=True)
+        if run.stopped is not None:
+            self._interrupt("JOG")
+        self._q_end = q1.copy()
+        self.recorder.marker("target", self.robot.fkine(q1)[:3, 3], self.line)
 
     # ----------------------------------------------------------------- digital I/O
     def dout(self, n: int, v: int) -> None:

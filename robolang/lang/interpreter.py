@@ -161,6 +161,7 @@ class Interpreter:
         self._err = (0, 0)  # ERR, ERL
         self._blocks: list = []
         self._step_budget: Optional[int] = None  # STEP: statements this run may execute
+        self.speed = 100.0  # the last SPEED the machine took (the REPL's JOG uses it)
         self.generator = False  # IPRETRAJ active
         self._code: list = []
         self._program_len = 0
@@ -811,6 +812,7 @@ class Interpreter:
                                       f"SPEED takes a percentage 1 to 100, got "
                                       f"{format_number(v)}")
                 self._call(ins, "speed", v)
+                self.speed = v
             return
         form = MOTIONS[op]
         targets, extra, t = self._operands(ins, form)

@@ -41,6 +41,8 @@ COMMANDS = {
     "EDIT": ("EDIT n", "put line n in the input line to change it (Enter stores it again)"),
     "STEP": ("STEP", "run one statement (of the stopped program, or the first of the "
              "program), then stop; STEP again or CONT goes on"),
+    "JOG": ("JOG axis, degrees", "move one ABB axis (1-5) alone by the degrees, with the "
+            "rectangular jog profile at a quarter of its speed limit times SPEED"),
     "SETDI": ("SETDI n v", "set the simulated digital input n (1-16) to v (0 or 1), as a "
               "sensor would; DIN(n) and WAITDI see it"),
     "BYE": ("BYE", "leave the REPL (also EXIT, or Ctrl-D on an empty line)"),

@@ -22,7 +22,7 @@ import threading
 from contextlib import contextmanager
 from typing import Callable, Optional
 
-from ..errors import InputError, ProgramError, RobolangError
+from ..errors import InputError, Interrupted, ProgramError, RobolangError
 from ..lang import Interpreter, Program, ProgramRuntimeError, parse, parse_line
 from ..lang import ast as A
 from .files import program_path, read_program, write_atomic
@@ -367,6 +367,30 @@ class Repl:
         result = self._run(self.interp.step)
         if result is not None and result.status == "end":
             self.message(f"STEP: the program ended in {result.lineno}", "break")
+
+    def cmd_jog(self, arg: str) -> None:
+        parts = [p for p in re.split(r"[\s,]+", arg) if p]
+        try:
+            axis, degrees = int(parts[0]), float(parts[1])
+        except (IndexError, ValueError):
+            raise InputError(f"JOG takes an axis and degrees, e.g. JOG 2, -5; got {arg!r}") \
+                from None
+        if len(parts) != 2:
+            raise InputError(f"JOG takes an axis and degrees, e.g. JOG 2, -5; got {arg!r}")
+        jog = getattr(self.machine, "jog", None)
+        if jog is None:
+            raise InputError("JOG: this machine cannot jog")
+        if not self.interp.can_continue:
+            self._discard_vias()
+        self._run(lambda: self._jog(jog, axis, degrees), immediate=True)
+
+    def _jog(self, jog, axis, degrees):
+        from ..lang import RunResult
+        try:
+            jog(axis, degrees, self.interp.speed)
+        except Interrupted:
+            return RunResult("break", None, 1)
+        return RunResult("end", None, 1)
 
     def cmd_setdi(self, arg: str) -> None:
         parts = [p for p in re.split(r"[\s,]+", arg) if p]

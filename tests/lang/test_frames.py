@@ -54,3 +54,21 @@ def test_base_statement_reaches_the_machine():
     m = RecordingMachine()
     Interpreter(parse("10 BASE 100, 50, 0, 90\n20 BASE 0 0 0 0\n"), m).run()
     assert m.calls == [("base", 100.0, 50.0, 0.0, 90.0), ("base", 0.0, 0.0, 0.0, 0.0)]
+
+
+def test_jog_moves_one_axis_at_the_jog_speed():
+    control = pytest.importorskip("robolang.control")
+    from robolang.errors import MotionRefused
+    c = control.Controller(output=lambda s: None)
+    try:
+        c.jog(1, 10)        # 10 deg at 0.25 * 95 deg/s: 0.421 s (whole servo periods)
+        assert c.status()["time_s"] == pytest.approx(10 / (0.25 * 95), abs=1e-3)
+        assert c.jhere()[0] == pytest.approx(10.0, abs=0.01)
+        assert c.jhere()[1:3] == pytest.approx((0.0, 0.0), abs=0.01)   # the others stay
+        c.jog(2, -5, 50)    # 5 deg at 0.25 * 100 * 50 %: 0.4 s
+        assert c.status()["time_s"] == pytest.approx(10 / 23.75 + 0.4, abs=2e-3)
+        with pytest.raises(MotionRefused) as e:
+            c.jog(2, -40)   # -5 - 40 is past the shoulder's -40 deg
+        assert "would reach -45.00 deg, outside its limits -40.00" in str(e.value)
+    finally:
+        c.close()

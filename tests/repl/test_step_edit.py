@@ -56,7 +56,7 @@ def test_help_on_every_new_word():
     from robolang.repl.help import Help
     h = Help()
     for word in ("ELSE ENDIF WHILE WEND DIM ON RESUME ERR ERL SPEED APPRO DEPART DOUT DIN "
-                 "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI").split():
+                 "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI JOG").split():
         first = h.topic(word).split("\n")[0]
         assert word in first.replace(",", " ").split(), (word, first)
 
@@ -65,3 +65,20 @@ def test_arrays_of_a_stopped_program_are_seen_at_the_prompt():
     repl, out = session("10 DIM A(2) : A(1) = 7", "20 STOP", "30 PRINT A(1) + 1", "RUN",
                         "PRINT A(1)", "A(1) = 9", "CONT")
     assert out == "STOP IN 20\n7\n10\n"
+
+
+def test_jog_command():
+    import pytest
+    control = pytest.importorskip("robolang.control")
+    out = []
+    c = control.Controller(check_only=True, output=lambda s: None)
+    repl = Repl(c, write=lambda t, s="": out.append(t))
+    try:
+        for t in ("JOG 3, 5", "JOG 3", "JOG 9 1"):
+            repl.handle(t)
+        assert c.jhere()[2] == pytest.approx(5.0)
+        text = "".join(out)
+        assert "?JOG takes an axis and degrees, e.g. JOG 2, -5; got '3'" in text
+        assert "?JOG: the axes are 1 to 5, got 9" in text
+    finally:
+        c.close()
