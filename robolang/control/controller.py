@@ -148,6 +148,7 @@ class Controller:
                               key=lambda e: e[0])
         self._next_input = 0
         self._base = (np.zeros(3), 0.0)  # the work frame (BASE): origin mm, turn rad
+        self._flange = robot             # the model without a TOOL (TOOL 0 0 0)
 
     # ================================================================== language API
     def ipretraj(self) -> None:
@@ -303,6 +304,46 @@ class Controller:
         self._base = (v[:3].copy(), math.radians(float(v[3])))
         self._event("frame", f"BASE {_fmt_target(v)}")
         self._tr(f"BASE {_fmt_target(v)}")
+
+    def tool(self, dx, dy, dz) -> None:
+        """Set the tool centre point (TOOL): ``(dx, dy, dz)`` mm in the flange frame, z along
+        the tool axis. From then on targets, HERE, the check, the report's tool error and
+        the viewer's markers are the TCP: the controller's model (and the compute server's,
+        by a new INIT when the link is up) becomes the IRB-6 with that tool.
+
+        The IRB-6 has five axes: a tool centre point off the tool axis cannot keep the
+        tool in the arm's vertical plane, so only ``dx = dy = 0`` is taken.
+        ``tool(0, 0, 0)`` restores the flange.
+        """
+        from ..robot.dh import rotz, transl
+        from ..robot.irb6 import FLANGE
+        v = self._numbers((dx, dy, dz), 3, "TOOL dx dy dz")
+        if v[0] != 0 or v[1] != 0:
+            raise InputError(f"TOOL: the IRB-6 has five axes, so its tool centre point must "
+                             f"lie on the tool axis: TOOL 0 0 dz (got dx {v[0]:g}, dy {v[1]:g})")
+        if not -FLANGE * 1000.0 < v[2] <= 1000.0:
+            raise InputError(f"TOOL: dz must be more than {-FLANGE * 1000:g} mm and at most "
+                             f"1000 mm, got {v[2]:g}")
+        if self._pending:
+            self._refuse_pending("TOOL")
+        meta, arrays = self._flange.to_arrays()
+        meta = dict(meta, tcp=float(self._flange.tcp + v[2] / 1000.0))
+        arrays = dict(arrays)
+        arrays["tool"] = transl(z=FLANGE + meta["tcp"]) @ rotz(self._flange.tool_roll)
+        robot = type(self._flange).from_arrays(meta, arrays)
+        self.robot = robot
+        self.recorder.robot = robot
+        self.precompute.robot = robot
+        self.precompute.fingerprint = robot.fingerprint()
+        if self.precompute.state == "up" and self.precompute.client is not None:
+            try:
+                self.precompute.client.init(robot)
+            except RobolangError as exc:
+                self.precompute.disconnect()
+                self._warn("TOOL: the compute server did not take the new tool; motions use "
+                           "the controller's trapezoid profile until IPRETRAJ", str(exc))
+        self._event("frame", f"TOOL 0.00 0.00 {v[2]:.2f}")
+        self._tr(f"TOOL 0.00 0.00 {(round(float(v[2]), 2) + 0.0):.2f}")
 
     def _to_base(self, p) -> np.ndarray:
         """A work-frame point (mm, shape (3,)) in the base frame."""

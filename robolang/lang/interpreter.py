@@ -447,7 +447,7 @@ class Interpreter:
             "WEND": self._jmp, "DIM": self._dim, "ONERROR": self._on_error,
             "RESUME": self._resume, "SPEED": self._motion, "APPRO": self._motion,
             "DEPART": self._motion, "DOUT": self._motion, "WAITDI": self._motion,
-            "BASE": self._motion,
+            "BASE": self._motion, "TOOL": self._motion,
             "FOR": self._for,
             "NEXT": self._next, "END": self._end, "STOP": self._stop,
             "IPRETRAJ": self._ipretraj, "QPRETRAJ": self._qpretraj,
@@ -787,11 +787,11 @@ class Interpreter:
         if op in ("DOUT", "WAITDI"):
             self._io(ins)
             return
-        if op == "BASE":
-            vals = [self._number(ins, a, f"BASE argument {k + 1}") for k, a in
+        if op in ("BASE", "TOOL"):
+            vals = [self._number(ins, a, f"{op} argument {k + 1}") for k, a in
                     enumerate(s.args)]
-            self._check_pending(ins, "BASE")  # via points keep the frame they were given in
-            self._call(ins, "base", *vals)
+            self._check_pending(ins, op)  # via points keep the frame they were given in
+            self._call(ins, op.lower(), *vals)
             return
         if op in ("WAIT", "TACC", "SPEED"):
             v = self._number(ins, s.args[0], f"{op} argument 1")

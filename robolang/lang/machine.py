@@ -67,7 +67,7 @@ MOVES_AS = {"APPRO": "JPOS", "DEPART": "CPOS"}
 #: the statements with numeric arguments that are not motions: op -> (names, counts)
 SETTINGS = {"TACC": ("t", (1,)), "WAIT": ("t", (1,)), "SPEED": ("percent", (1,)),
             "DOUT": ("n v", (2,)), "WAITDI": ("n v [timeout]", (2, 3)),
-            "BASE": ("x y z a", (4,))}
+            "BASE": ("x y z a", (4,)), "TOOL": ("dx dy dz", (3,))}
 
 #: digital inputs and outputs are numbered 1 to this (docs/language.md, *I/O*)
 IO_CHANNELS = 16
@@ -124,6 +124,8 @@ class Machine(Protocol):
 
     def base(self, x: float, y: float, z: float, a: float) -> None: ...
 
+    def tool(self, dx: float, dy: float, dz: float) -> None: ...
+
     def dout(self, n: int, v: int) -> None: ...
 
     def din(self, n: int) -> int: ...
@@ -133,4 +135,5 @@ class Machine(Protocol):
 
 #: the method names of :class:`Machine`
 MACHINE_CALLS = ("ipretraj", "qpretraj", "jvia", "jpos", "cvia", "cpos", "ccirc", "jang",
-                 "home", "tacc", "speed", "grip", "wait", "here", "jhere", "reltool", "base", "dout", "din", "waitdi")
+                 "home", "tacc", "speed", "grip", "wait", "here", "jhere", "reltool", "base",
+                 "tool", "dout", "din", "waitdi")

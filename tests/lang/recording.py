@@ -121,6 +121,9 @@ class RecordingMachine:
     def base(self, x, y, z, a):
         self.calls.append(("base", x, y, z, a))
 
+    def tool(self, dx, dy, dz):
+        self.calls.append(("tool", dx, dy, dz))
+
     def dout(self, n, v):
         self.calls.append(("dout", n, v))
 

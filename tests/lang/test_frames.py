@@ -72,3 +72,24 @@ def test_jog_moves_one_axis_at_the_jog_speed():
         assert "would reach -45.00 deg, outside its limits -40.00" in str(e.value)
     finally:
         c.close()
+
+
+def test_tool_makes_targets_and_here_the_tool_centre(controller):
+    # t4 = -85 at y = 0: the tool axis is (cos -85°, 0, sin -85°); the TCP 150 mm along
+    # it from the flange (800, 0, 900) is (813.073, 0, 750.571)
+    import math
+    c = controller
+    c.jpos((800, 0, 900, -85, 0), 2)
+    c.tool(0, 0, 150)
+    tcp = (800 + 150 * math.cos(math.radians(-85)), 0.0, 900 + 150 * math.sin(math.radians(-85)))
+    assert c.here()[:3] == pytest.approx(tcp, abs=1e-6)
+    c.cpos((tcp[0], 0.0, tcp[2] - 100, -85, 0), 1.5)     # the TCP 100 mm straight down
+    assert c.here()[:3] == pytest.approx((tcp[0], 0.0, tcp[2] - 100), abs=1e-6)
+    c.tool(0, 0, 0)
+    assert c.here()[:3] == pytest.approx((800.0, 0.0, 800.0), abs=1e-6)  # the flange
+
+
+def test_tool_off_the_tool_axis_is_refused(controller):
+    with pytest.raises(InputError) as e:
+        controller.tool(10, 0, 100)
+    assert "TOOL 0 0 dz" in str(e.value)

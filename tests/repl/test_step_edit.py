@@ -56,7 +56,7 @@ def test_help_on_every_new_word():
     from robolang.repl.help import Help
     h = Help()
     for word in ("ELSE ENDIF WHILE WEND DIM ON RESUME ERR ERL SPEED APPRO DEPART DOUT DIN "
-                 "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI JOG").split():
+                 "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI JOG TOOL").split():
         first = h.topic(word).split("\n")[0]
         assert word in first.replace(",", " ").split(), (word, first)
 
