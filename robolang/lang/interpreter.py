@@ -741,6 +741,9 @@ class Interpreter:
                 del self._fors[k + 1:]
                 fr = self._fors[k]
             value = self.variables.get(fr.name, 0.0)
+            if isinstance(value, Position):  # the loop's body put a position in it
+                raise self._error(ins, "TYPE MISMATCH", f"the loop variable {fr.name} holds "
+                                  f"{value.kind}, not a number")
             value = _finite(self, ins, value + fr.step)
             self.variables[fr.name] = value
             if _loop_goes_on(value, fr.end, fr.step):

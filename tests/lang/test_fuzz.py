@@ -38,7 +38,9 @@ WORDS = ["10", "20", "30", " ", " ", "  ", "\n", "JPOS", "JVIA", "CPOS", "CVIA",
          ".X", ".T5", ".Q1", "A(", "P(1)", "ERR", "ERL", "IF X THEN", "WHILE I < 3",
          "ON ERROR GOTO 10", "RESUME NEXT", "DIM A(3)", "P1 = POS(800, 0, 1000, 5, -78)",
          "JPOS P1", "A(2) = P1", "P1.Y = 5", "IF 1 THEN X = 1 ELSE X = 2",
-         "WHILE 1 : " * 20, "ELSE IF 1 THEN " * 20]
+         "WHILE 1 : " * 20, "ELSE IF 1 THEN " * 20, "FOR I = 1 TO 3", "I = HERE",
+         "NEXT I", "I = POS(1, 2, 3, 4, 5)", "DOUT 1, 1", "WAITDI 1, 1, 1", "TOOL 0 0 50",
+         "BASE 0 0 0 0", "APPRO P1, 10", "DEPART 10"]
 
 #: the limits, spelled out (tests/lang/test_limits.py has their exact messages)
 EDGES = ["10 PRINT 1E400", "10 PRINT -1E400", "10 PRINT INT(1E400)", "10 PRINT 1E300*1E300",

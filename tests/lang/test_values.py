@@ -146,3 +146,9 @@ def test_syntax_messages_of_the_new_forms(text, message, hint):
     with pytest.raises(ProgramSyntaxError) as e:
         parse_line(text)
     assert e.value.message == message and e.value.hint == hint
+
+
+def test_a_position_in_a_loop_variable_is_a_type_mismatch_at_next():
+    err = error("10 FOR I = 1 TO 3\n20 I = POS(1, 2, 3, 4, 5)\n30 NEXT I\n")
+    assert (err.code, err.lineno, err.detail) == (
+        "TYPE MISMATCH", 30, "the loop variable I holds a position, not a number")
