@@ -94,15 +94,20 @@ def _cache_dir(args):
     return default_cache_dir()
 
 
-def _load(path: str):
-    """``(text, name, program)`` of a program file, or the exit code after a message."""
+def _load(path: str, args=None):
+    """``(text, name, program, server_start)`` of a program file, or the exit code after a
+    message. ``server_start``: the embedded server, started before parsing when the
+    program has an IPRETRAJ and no ``--server`` is given (:func:`_prestart`)."""
     text = _read(path)
     if text is None:
         return EXIT_USAGE
+    start = _prestart(args, text)
     from .lang import parse
     try:
-        return text, os.path.basename(path), parse(text, path)
+        return text, os.path.basename(path), parse(text, path), start
     except RobolangError as exc:
+        if start is not None:
+            start.cancel()
         print(exc, file=sys.stderr)
         return EXIT_PROGRAM
 
@@ -122,15 +127,43 @@ def _inputs(args):
         return EXIT_USAGE
 
 
+def _prestart(args, text: str):
+    """Begin starting the embedded compute server now, in the background, when the
+    program will ask for it (the word IPRETRAJ in its text), no ``--server`` is given and
+    the trajectory cache is empty (so every motion needs the server): its start then
+    overlaps with the imports, the parsing and the controller's set-up (docs/performance.md,
+    start-up). The first motion that is not a cache hit connects. With cached entries the
+    server starts at the first miss (never, when every motion is a hit)."""
+    if args is None or args.server is not None or "IPRETRAJ" not in text.upper():
+        return None
+    if not args.no_cache:
+        from .dirs import trajectory_cache_dir
+        if _holds_files(args.cache_dir or trajectory_cache_dir()):
+            return None     # motions may all be cache hits: start the server at the first miss
+    from .server.process import BackgroundStart
+    return BackgroundStart(10.0)
+
+
+def _holds_files(directory) -> bool:
+    """Whether ``directory`` holds any file at any depth (stops at the first)."""
+    try:
+        for _, _, files in os.walk(directory):
+            if files:
+                return True
+    except OSError:
+        return True
+    return False
+
+
 def run_command(args) -> int:
     """``robolang run FILE``: run a program, print its output and the run report."""
-    loaded = _load(args.file)
-    if isinstance(loaded, int):
-        return loaded
-    text, name, program = loaded
-    inputs = _inputs(args)
+    inputs = _inputs(args)  # before _load, which may start the server in the background
     if isinstance(inputs, int):
         return inputs
+    loaded = _load(args.file, args)
+    if isinstance(loaded, int):
+        return loaded
+    text, name, program, start = loaded
 
     from .control import Controller
     from .lang import Interpreter
@@ -147,7 +180,8 @@ def run_command(args) -> int:
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
-                            name=name, program=text, inputs=inputs)
+                            name=name, program=text, server_start=start,
+                            prefetch=args.realtime or args.view, inputs=inputs)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -166,6 +200,7 @@ def run_command(args) -> int:
             print(f"error: {exc}", file=out)
         status = EXIT_PROGRAM
     except KeyboardInterrupt:
+        controller.halt()               # a motion moving in the background stops too
         print("\nBREAK", file=sys.stderr)
         status = EXIT_PROGRAM
     finally:
@@ -188,19 +223,20 @@ def run_command(args) -> int:
 
 def check_command(args) -> int:
     """``robolang check FILE``: parse and check every reachable motion before any runs."""
-    loaded = _load(args.file)
-    if isinstance(loaded, int):
-        return loaded
-    text, name, program = loaded
     inputs = _inputs(args)
     if isinstance(inputs, int):
         return inputs
+    loaded = _load(args.file, args)
+    if isinstance(loaded, int):
+        return loaded
+    text, name, program, start = loaded
 
     from .control import Controller
     from .lang import Interpreter
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
-                            output=lambda s: None, name=name, program=text, inputs=inputs)
+                            output=lambda s: None, name=name, program=text,
+                            server_start=start, inputs=inputs)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None
@@ -260,7 +296,8 @@ def check_command(args) -> int:
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``robolang cache``."""
-    p.add_argument("action", choices=("info", "clear"), help="show or empty the cache")
+    p.add_argument("action", nargs="?", default="info", choices=("info", "clear"),
+                   help="show (info, the default) or empty (clear) the cache")
     p.add_argument("--cache-dir", metavar="DIR", help="cache directory (default: the user's)")
     p.set_defaults(func=cache_command)
 
@@ -305,6 +342,12 @@ def format_report(report: dict, *, name: str = "", timing: bool = True) -> str:
     lines.append(f"peak torque (N·m)         {_joint_list(p['peak_torque_Nm'], t_nd)}")
     if any(p.get("saturated_samples", [])):
         lines.append(f"saturated samples         {_joint_list(p['saturated_samples'], 0)}")
+    if not p.get("clean", True):
+        lines.append(f"NOT CLEAN: {p['limit_violations']} samples past a joint limit, "
+                     f"{p['torque_saturated_s']:.3f} s at torque saturation")
+    if timing and p.get("generator_wait_s") is not None:
+        lines.append(f"robot waited {p['generator_wait_s']:.3f} s for the generator "
+                     f"(motions computed while the previous one moved)")
     if timing:
         rt = p.get("realtime_factor")
         lines.append(f"compute {p['compute_time_s']:.3f} s, servo simulation "

@@ -15,18 +15,21 @@ docs/control.md states the semantics (pending vias, IPRETRAJ/QPRETRAJ, fallback,
 from __future__ import annotations
 
 import math
+import threading
 import time
 
 import numpy as np
 
 from ..errors import InputError, Interrupted, ModelError, MotionRefused, RobolangError
-from ..motion import CartesianRequest, CircularRequest, JointRequest, trapezoid
+from ..motion import (CartesianRequest, CircularRequest, JointRequest, shortest_time,
+                      trapezoid)
+from .guard import guard_setpoints
 from .cache import TrajectoryCache
 from .inputs import CHANNELS
 from .plant import DEFAULT_PAYLOAD, Plant, plant_robot
-from .precompute import MAX_MOTION_SAMPLES, Precompute, max_motion_time, max_wait_time
+from .precompute import Precompute, max_motion_time, max_wait_time, motion_limit_text
 from .recording import Recorder, Recording
-from .report import stretch_stats, tool_error
+from .report import limit_stats, stretch_stats, tool_error
 from .servo import Gains, ServoLoop, tune_gains
 
 #: Samples per chunk handed to observers and to the wall-clock pacer in realtime mode.
@@ -85,6 +88,13 @@ class Controller:
         Seconds for the server link (connect/INIT, one trajectory).
     name, program : str
         Program name and text for the recording.
+    server_start : robolang.server.process.BackgroundStart, optional
+        An embedded server already starting, for the first IPRETRAJ (see
+        :class:`~robolang.control.precompute.Precompute`).
+    prefetch : bool
+        With ``realtime``: a motion moves in a worker thread and the call returns, so the
+        interpreter reaches the next motion statement and its trajectory is computed while
+        the robot moves (docs/control.md, prefetch). Every other call waits for the robot.
     inputs : sequence of (time_s, channel, value), optional
         The digital inputs' schedule (:func:`~robolang.control.inputs.parse_inputs`):
         at ``time_s`` of simulated time input ``channel`` (1–16) takes ``value`` (0/1).
@@ -95,7 +105,7 @@ class Controller:
                  observers=(), trace=None, output=None, should_stop=None, dt=0.001,
                  gains: Gains | None = None, substeps: int = 2, timeout: float = 5.0,
                  compute_timeout: float = 10.0, name: str = "", program: str = "",
-                 inputs=()):
+                 server_start=None, prefetch: bool = False, inputs=()):
         if robot is None:
             from ..robot import load
             robot = load("irb6")
@@ -122,13 +132,17 @@ class Controller:
                                  name=name, program=program)
         self.cache = TrajectoryCache(cache_dir, warn=self._warn)
         self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
-                                     compute_timeout=compute_timeout, warn=self._warn)
+                                     compute_timeout=compute_timeout, warn=self._warn,
+                                     server_start=server_start)
         #: Longest segment or motion (with its vias), s: half an hour at 1 kHz.
-        self.max_time = max_motion_time(dt)
+        self.max_time = max_motion_time(dt, robot.n)
         #: Longest WAIT, s: one hour at 1 kHz.
         self.max_wait = max_wait_time(dt)
         self.line = -1
         self._tacc = 0.2
+        self._speed = 100.0
+        self._held_violations = 0          # limit violations / saturation while holding
+        self._held_saturated_s = 0.0
         self._pending: list[dict] = []
         self._grip = 0.0
         self._step = 0
@@ -149,10 +163,15 @@ class Controller:
         self._next_input = 0
         self._base = (np.zeros(3), 0.0)  # the work frame (BASE): origin mm, turn rad
         self._flange = robot             # the model without a TOOL (TOOL 0 0 0)
+        self.prefetch = bool(prefetch) and self.realtime and not self.check_only
+        self._mover = None                  # the motion moving in the background (prefetch)
+        self._idle_since = None             # wall time the last motion ended (prefetch)
+        self._generator_wait = 0.0          # wall time the robot stood waiting for motions
 
     # ================================================================== language API
     def ipretraj(self) -> None:
         """Start (or reach) the compute server and initialise its generator (IPRETRAJ)."""
+        self._sync()
         up = self.precompute.connect()
         self._noticed_trapezoid = False
         text = "generator ready" if up else "generator unavailable, fallback profiles"
@@ -164,6 +183,7 @@ class Controller:
 
         Pending via points are dropped with a warning (there is no JPOS/CPOS to pass them).
         """
+        self._sync()
         if self._pending:
             k = len(self._pending)
             self._pending = []
@@ -172,29 +192,32 @@ class Controller:
         self._event("server", "QPRETRAJ: generator shut down")
         self._tr("QPRETRAJ generator shut down")
 
-    def jvia(self, target, t) -> None:
-        """Queue a joint-space via point for the next JPOS (segment time ``t``)."""
+    def jvia(self, target, t=None) -> None:
+        """Queue a joint-space via point for the next JPOS (segment time ``t``; None: the
+        shortest feasible, SPEED-scaled, chosen at the JPOS)."""
         self._via("J", target, t)
 
-    def cvia(self, target, t) -> None:
-        """Queue a Cartesian via point for the next CPOS (segment time ``t``)."""
+    def cvia(self, target, t=None) -> None:
+        """Queue a Cartesian via point for the next CPOS (segment time ``t``; None: the
+        shortest feasible, SPEED-scaled, chosen at the CPOS)."""
         self._via("C", target, t)
 
-    def jpos(self, target, t) -> None:
-        """Joint-space motion to ``target`` through the pending JVIA points."""
+    def jpos(self, target, t=None) -> None:
+        """Joint-space motion to ``target`` through the pending JVIA points (``t`` None: the
+        shortest feasible time of every check, scaled by 100/SPEED)."""
         tg = self._target(target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         self._no_vias_of("C", "JPOS")
         vias = self._take_vias()
         q_prev = vias[-1]["q"] if vias else self._q_end
         q_end = self._ik(tg, q_prev)
         self._joint_motion("JPOS", vias, q_end, t, tg)
 
-    def jang(self, q_abb, t) -> None:
+    def jang(self, q_abb, t=None) -> None:
         """Joint-space motion to the ABB angles ``q_abb`` (5, degrees) through pending JVIAs."""
         from ..robot.irb6 import abb_to_dh
         a = self._numbers(q_abb, self.robot.n, "JANG angles")
-        t = self._time(t)
+        t = self._time(t, optional=True)
         self._no_vias_of("C", "JANG")
         vias = self._take_vias()
         lo, hi = np.degrees(self.robot.qlim)
@@ -214,55 +237,76 @@ class Controller:
         """Joint-space motion to the home position (all ABB angles 0).
 
         Without ``t`` the time is 1.5× the fastest trapezoid to home, rounded up to
-        0.1 s, and at least ``4·tacc``.
+        0.1 s, and at least ``4·tacc`` — or the SPEED-scaled shortest feasible time when
+        that is longer.
         """
         self._no_vias_of("C", "HOME")
         vias = self._take_vias()
         q_end = np.asarray(self.robot.home(), dtype=float)
+        floor = None
         if t is None:
             start = vias[-1]["q"] if vias else self._q_end
             fast = trapezoid(start, q_end, qd_max=self.robot.qd_max,
                              qdd_max=self.robot.qdd_max, dt=self.dt).duration
-            t = max(math.ceil(15.0 * fast) / 10.0, 4.0 * self._tacc)
-        t = self._time(t)
-        self._joint_motion("HOME", vias, q_end, t, None)
+            floor = max(math.ceil(15.0 * fast) / 10.0, 4.0 * self._tacc)
+        else:
+            t = self._time(t)
+        self._joint_motion("HOME", vias, q_end, t, None, floor=floor)
 
-    def cpos(self, target, t) -> None:
+    def cpos(self, target, t=None) -> None:
         """Straight-line Cartesian motion to ``target`` through the pending CVIA points."""
         tg = self._target(target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         self._no_vias_of("J", "CPOS")
         vias = self._take_vias()
         q_prev = vias[-1]["q"] if vias else self._q_end
         T_end = self._pose(tg)
         q_end = self._ik(tg, q_prev)
         poses = np.stack([self.robot.fkine(self._q_end)] + [v["pose"] for v in vias] + [T_end])
-        times = np.array([v["t"] for v in vias] + [t])
-        self._total_time("CPOS", times)
-        req = CartesianRequest(poses, times, self._q_end, tacc=self._tacc, dt=self.dt)
+        make = lambda tt: CartesianRequest(poses, tt, self._q_end, tacc=self._tacc, dt=self.dt)
+        req, chosen = self._timed("CPOS", make, [v["t"] for v in vias] + [t])
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
-        self._run_motion("CPOS", req, points, vias, tg)
+        self._run_motion("CPOS", req, points, vias, tg, chosen)
 
-    def ccirc(self, via_target, end_target, t) -> None:
+    def ccirc(self, via_target, end_target, t=None) -> None:
         """Circular arc from here through ``via_target`` to ``end_target`` in time ``t``."""
         tv, te = self._target(via_target), self._target(end_target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         if self._pending:
             self._refuse_pending("CCIRC")
         q_via = self._ik(tv, self._q_end)
         q_end = self._ik(te, q_via)
         poses = np.stack([self.robot.fkine(self._q_end), self._pose(tv), self._pose(te)])
-        req = CircularRequest(poses, t, self._q_end, tacc=self._tacc, dt=self.dt)
+        make = lambda tt: CircularRequest(poses, float(tt[0]), self._q_end, tacc=self._tacc,
+                                          dt=self.dt)
+        req, chosen = self._timed("CCIRC", make, [t])
         self.recorder.marker("via", poses[1][:3, 3], self.line)
-        self._run_motion("CCIRC", req, np.stack([self._q_end, q_via, q_end]), [], te)
+        self._run_motion("CCIRC", req, np.stack([self._q_end, q_via, q_end]), [], te, chosen)
 
     def tacc(self, t) -> None:
         """Set the half-width of the via-point transitions (s) for the following motions."""
-        self._tacc = self._time(t, "TACC")
+        v = self._time(t, "TACC")
+        if v < self.dt * (1.0 - 1e-9):
+            raise InputError(f"TACC must be at least one servo period ({self.dt:g} s), got "
+                             f"{v:g} s; the smallest TACC that passes is {self.dt:g} s")
+        self._tacc = v
         self._tr(f"TACC {self._tacc:.3f}")
+
+    def speed(self, percent) -> None:
+        """Set SPEED (percent, 1–100): a motion without a time runs at its shortest feasible
+        time scaled by 100/SPEED (docs/language.md "SPEED and motions without a time")."""
+        try:
+            v = float(percent)
+        except (TypeError, ValueError):
+            raise InputError(f"SPEED must be a number of percent, got {percent!r}") from None
+        if not (math.isfinite(v) and 1.0 <= v <= 100.0):
+            raise InputError(f"SPEED must be between 1 and 100 percent, got {v:g}")
+        self._speed = v
+        self._tr(f"SPEED {v:g}")
 
     def grip(self, closed: bool) -> None:
         """Close (True) or open (False) the gripper."""
+        self._sync()
         self._grip = 1.0 if closed else 0.0
         word = "closed" if closed else "open"
         self._event("grip", f"gripper {word}")
@@ -270,6 +314,7 @@ class Controller:
 
     def wait(self, t) -> None:
         """Hold the current position for ``t`` seconds (the servos keep running)."""
+        self._sync()
         try:
             t = float(t)
         except (TypeError, ValueError):
@@ -290,6 +335,7 @@ class Controller:
     def here(self) -> tuple:
         """The robot's actual position ``(x, y, z, t4, t5)`` in mm (in the work frame,
         BASE) and ABB degrees."""
+        self._sync()
         return self._target_of(self._x[: self.robot.n])
 
     def base(self, x, y, z, a) -> None:
@@ -297,6 +343,7 @@ class Controller:
         ``(x, y, z)`` mm of the base frame, turned by ``a`` degrees about the base z axis.
         ``base(0, 0, 0, 0)`` restores the base frame. t4 and t5 do not change with it (the
         elevation and roll do not depend on a turn about the vertical)."""
+        self._sync()
         v = self._numbers((x, y, z, a), 4, "BASE x y z a")
         if np.any(np.abs(v[:3]) > 1e6) or abs(v[3]) > 3600.0:
             raise InputError(f"BASE takes an origin within 1e6 mm and a turn within "
@@ -317,6 +364,7 @@ class Controller:
         """
         from ..robot.dh import rotz, transl
         from ..robot.irb6 import FLANGE
+        self._sync()
         v = self._numbers((dx, dy, dz), 3, "TOOL dx dy dz")
         if v[0] != 0 or v[1] != 0:
             raise InputError(f"TOOL: the IRB-6 has five axes, so its tool centre point must "
@@ -361,6 +409,7 @@ class Controller:
 
     def jhere(self) -> tuple:
         """The robot's actual ABB joint angles ``(q1, ..., q5)`` in degrees (JHERE)."""
+        self._sync()
         from ..robot.irb6 import dh_to_abb
         a = np.degrees(dh_to_abb(self._x[: self.robot.n]))
         return tuple(float(v) for v in a)
@@ -392,6 +441,7 @@ class Controller:
         if isinstance(axis, bool) or not isinstance(axis, (int, np.integer)) \
                 or not 1 <= axis <= self.robot.n:
             raise InputError(f"JOG: the axes are 1 to {self.robot.n}, got {axis!r}")
+        self._sync()
         d = self._numbers((delta_deg, percent), 2, "JOG degrees and speed")
         if abs(d[0]) > 360.0 or not 1.0 <= d[1] <= 100.0:
             raise InputError(f"JOG moves at most 360 degrees at a speed of 1 to 100 %, got "
@@ -436,6 +486,7 @@ class Controller:
     # ----------------------------------------------------------------- digital I/O
     def dout(self, n: int, v: int) -> None:
         """Set digital output ``n`` (1–16) to ``v`` (0/1): recorded and traced (DOUT)."""
+        self._sync()                        # the output follows the motion before it
         n, v = self._channel(n, "DOUT"), self._bit(v, "DOUT")
         self._dout[n] = v
         self._event("output", f"DOUT {n} = {v}")
@@ -443,12 +494,14 @@ class Controller:
 
     def din(self, n: int) -> int:
         """Digital input ``n`` (1–16) now: 0 or 1 (DIN)."""
+        self._sync()
         n = self._channel(n, "DIN")
         self._apply_inputs()
         return self._din[n]
 
     def setdi(self, n: int, v: int) -> None:
         """Set digital input ``n`` to ``v`` now, as a sensor would (the REPL's SETDI)."""
+        self._sync()
         n, v = self._channel(n, "SETDI"), self._bit(v, "SETDI")
         self._apply_inputs()
         self._din[n] = v
@@ -462,6 +515,7 @@ class Controller:
         Simulated time advances by whole servo periods, to the first one at or after the
         input's change, so the robot holds (the servos run) while it waits.
         """
+        self._sync()
         n, v = self._channel(n, "WAITDI"), self._bit(v, "WAITDI")
         if timeout is not None:
             timeout = float(timeout)
@@ -525,6 +579,7 @@ class Controller:
 
     def status(self) -> dict:
         """Pose (ABB and DH degrees), tool position (mm), gripper, link, cache, simulated time."""
+        self._sync()
         from ..robot.irb6 import dh_to_abb
         q = self._x[: self.robot.n]
         return {"q_abb_deg": [round(float(v), 4) for v in np.degrees(dh_to_abb(q))],
@@ -545,6 +600,7 @@ class Controller:
 
     def report(self) -> dict:
         """The run report: every motion and the program totals (JSON-able)."""
+        self._sync()
         if self._stats:
             cols = list(zip(*self._stats))
             total = stretch_stats(self.robot.n, *(np.concatenate(c) for c in cols))
@@ -559,15 +615,24 @@ class Controller:
             "realtime_factor": round(sim / self._servo_wall, 1) if self._servo_wall > 0 else None,
             "cache_hits": self.cache.hits, "cache_misses": self.cache.misses,
             "compute_time_s": round(self.precompute.compute_s, 4),
+            "generator_wait_s": (round(self._generator_wait, 4) if self.prefetch else None),
             "fallbacks": sum(1 for m in self._motions if m["source"] == "fallback"),
             "trapezoid_motions": sum(1 for m in self._motions if m["source"] == "trapezoid"),
             "torque_ff": self.torque_ff, "plant": self.plant_name, "dt": self.dt,
             "substeps": self.plant.substeps, "gains": self.gains.as_dict(),
             "check_only": self.check_only})
+        violations = (sum(m.get("limit_violations", 0) for m in self._motions)
+                      + self._held_violations)
+        saturated = (sum(m.get("torque_saturated_s", 0.0) for m in self._motions)
+                     + self._held_saturated_s)
+        total.update({"limit_violations": int(violations),
+                      "torque_saturated_s": round(float(saturated), 6),
+                      "clean": violations == 0 and saturated == 0})
         return {"motions": [dict(m) for m in self._motions], "program": total}
 
     def recording(self) -> Recording:
         """The recording of everything run so far (with the report)."""
+        self._sync()
         return self.recorder.recording(self.report())
 
     def close(self) -> None:
@@ -575,8 +640,21 @@ class Controller:
         if self._closed:
             return
         self._closed = True
-        self.precompute.disconnect()
+        try:
+            self._sync()                # a motion still moving (prefetch) ends first
+        except RobolangError:           # it was stopped (halt): recorded already
+            pass
+        finally:
+            self.precompute.close()
         self.recorder.finish(self.recording())
+
+    def halt(self) -> None:
+        """Stop the motion moving in the background (prefetch) now, as a stop request
+        would: the robot holds its position (for Ctrl-C; without prefetch a no-op)."""
+        try:
+            self._sync(stop=True)
+        except RobolangError:           # the Interrupted of the stopped motion
+            pass
 
     def __enter__(self):
         return self
@@ -587,6 +665,7 @@ class Controller:
     # ----------------------------------------------------------------- extras for lang/cli
     def notice(self, text: str) -> None:
         """A notice from the interpreter: recorded as an event and passed to ``output``."""
+        self._sync()
         self._event("notice", text)
         if self._output is not None:
             self._output(f"note: {text}")
@@ -619,9 +698,19 @@ class Controller:
 
     def _target(self, target) -> tuple:
         a = self._numbers(target, 5, "a target (x y z t4 t5)")
+        # t4, t5 are the ABB angles of the wrist bend and roll: they must lie within those
+        # joints' limits (the pose would wrap t5 modulo 360°); docs/control.md
+        lo, hi = np.degrees(self.robot.qlim)
+        tol = math.degrees(1e-9)
+        for k, name in ((3, "t4"), (4, "t5")):
+            if not (lo[k] - tol <= a[k] <= hi[k] + tol):
+                raise InputError(f"{name} = {a[k]:.6g} deg is outside the "
+                                 f"{self.robot.names[k]} limits {lo[k]:g} … {hi[k]:g} deg")
         return tuple(float(v) for v in a)
 
-    def _time(self, t, what="a segment time") -> float:
+    def _time(self, t, what="a segment time", *, optional=False):
+        if t is None and optional:        # no time: the shortest feasible, SPEED-scaled
+            return None
         try:
             t = float(t)
         except (TypeError, ValueError):
@@ -629,7 +718,8 @@ class Controller:
         if not math.isfinite(t) or t <= 0:
             raise InputError(f"{what} must be finite and > 0 s, got {t}")
         if t > self.max_time:
-            raise InputError(f"{what} may be at most {self.max_time:g} s, got {t:g} s")
+            raise InputError(f"{what} may be at most {self.max_time:g} s "
+                             f"({motion_limit_text(self.dt, self.robot.n)}), got {t:g} s")
         return t
 
     def _total_time(self, op, times) -> None:
@@ -637,7 +727,7 @@ class Controller:
         total = float(np.sum(times))
         if total > self.max_time:
             raise InputError(f"{op} with its via points may last at most {self.max_time:g} s "
-                             f"({MAX_MOTION_SAMPLES:,} servo samples), got {total:g} s")
+                             f"({motion_limit_text(self.dt, self.robot.n)}), got {total:g} s")
 
     def _pose(self, tg) -> np.ndarray:
         """The base-frame pose (SI) of a language target given in the work frame (BASE)."""
@@ -649,7 +739,7 @@ class Controller:
 
     def _via(self, kind, target, t) -> None:
         tg = self._target(target)
-        t = self._time(t)
+        t = self._time(t, optional=True)
         other = "C" if kind == "J" else "J"
         self._no_vias_of(other, f"{kind}VIA")
         q_prev = self._pending[-1]["q"] if self._pending else self._q_end
@@ -657,7 +747,8 @@ class Controller:
         self._pending.append({"kind": kind, "target": tg, "t": t, "q": q,
                               "pose": self._pose(tg), "line": self.line})
         self.recorder.marker("via", self._pending[-1]["pose"][:3, 3], self.line)
-        self._tr(f"{kind}VIA {_fmt_target(tg)} {t:.3f}: via point {len(self._pending)} pending")
+        shown = "shortest" if t is None else f"{t:.3f}"
+        self._tr(f"{kind}VIA {_fmt_target(tg)} {shown}: via point {len(self._pending)} pending")
 
     def _no_vias_of(self, kind, op) -> None:
         if self._pending and self._pending[0]["kind"] == kind:
@@ -676,24 +767,54 @@ class Controller:
         vias, self._pending = self._pending, []
         return vias
 
-    def _joint_motion(self, op, vias, q_end, t, tg) -> None:
+    def _joint_motion(self, op, vias, q_end, t, tg, *, floor=None) -> None:
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
-        times = np.array([v["t"] for v in vias] + [t])
-        self._total_time(op, times)
-        req = JointRequest(points, times, tacc=self._tacc, dt=self.dt)
-        self._run_motion(op, req, points, vias, tg)
+        make = lambda tt: JointRequest(points, tt, tacc=self._tacc, dt=self.dt)
+        req, chosen = self._timed(op, make, [v["t"] for v in vias] + [t], floor=floor)
+        self._run_motion(op, req, points, vias, tg, chosen)
 
-    def _run_motion(self, op, request, points, vias, tg) -> None:
+    def _timed(self, op, make, times, *, floor=None):
+        """The request of a motion whose segment ``times`` may hold None (no time given).
+
+        Segments without a time take :func:`robolang.motion.shortest_time` (every check)
+        scaled by 100/SPEED, rounded up to 1 ms; ``floor`` (HOME's historic default) is a
+        lower bound for them. Returns the request and a trace suffix naming the chosen
+        time(s) ("" when every segment had its time).
+        """
+        free = [i for i, t in enumerate(times) if t is None]
+        if not free:
+            tt = np.array(times, dtype=float)
+            self._total_time(op, tt)
+            return make(tt), ""
+        tt = np.array([1.0 if t is None else t for t in times], dtype=float)
+        best, _ = shortest_time(self.robot, make(tt), free)
+        scale = 100.0 / self._speed
+        for i in free:
+            tt[i] = math.ceil(best[i] * scale * 1000.0 - 1e-6) / 1000.0
+        if floor is not None and all(tt[i] <= floor for i in free):
+            tt[free] = floor                  # HOME's historic default decides: as before
+            self._total_time(op, tt)
+            return make(tt), ""
+        self._total_time(op, tt)
+        shown = " ".join(f"{tt[i]:.3f}" for i in free)
+        word = "time" if len(free) == 1 else "times"
+        return make(tt), f" ({word} {shown} s, shortest at SPEED {self._speed:g})"
+
+    def _run_motion(self, op, request, points, vias, tg, chosen="") -> None:
         if self.precompute.state == "off" and not self._noticed_trapezoid:
             self._noticed_trapezoid = True
             self._notice("no IPRETRAJ yet: the controller moves with its own trapezoid "
                          "profile, point to point in joint space")
+        asked = time.monotonic()
         try:
             ans = self.precompute.trajectory(request, points)
         except RobolangError as exc:
+            self._sync()
             self._event("error", f"{op} refused: {exc}")
             self._tr(f"{op} refused: {exc}")
             raise
+        ready = time.monotonic()
+        self._sync()                        # the previous motion has ended (prefetch)
         for note in ans.notes:
             self._warn(f"{op}: {note}")
         traj = ans.traj
@@ -704,7 +825,9 @@ class Controller:
         segs = len(vias) + 1
         # every answer (cache, server, fallback, trapezoid) has passed the check by now
         self._tr(f"{op} {_fmt_target(shown)}: {segs} segment{'s' if segs > 1 else ''}, "
-                 f"{traj.duration:.3f} s, {source}, checked")
+                 f"{traj.duration:.3f} s, {source}, checked{chosen}")
+        if chosen and self._output is not None:
+            self._output(f"note: {op} at line {self.line} runs{chosen}")
         if ans.cache is not None:
             self._event("cache", f"{op}: cache {ans.cache}")
         if ans.source == "fallback":
@@ -714,6 +837,14 @@ class Controller:
                 "source": ans.source, "cache": ans.cache,
                 "compute_s": round(ans.compute_s, 6), "duration_s": round(traj.duration, 6),
                 "target": [round(v, 3) for v in shown]}
+        # the last check before the servos, against the reference the robot holds now (with
+        # prefetch, before that reference moves on; docs/control.md "Setpoint guard")
+        try:
+            guard_setpoints(self.robot, self._q_end, traj.q, self.dt)
+        except MotionRefused as exc:
+            self._event("error", f"{op} refused: {exc}")
+            self._tr(f"{op} refused: {exc}")
+            raise
         if self.check_only:
             n = self.robot.n
             self._x[:n] = traj.q[-1]
@@ -723,15 +854,36 @@ class Controller:
             info["checked_only"] = True
             self._motions.append(info)
             return
+        if not self.prefetch:
+            self._tr(self._move(op, traj, info))
+            return
+        # prefetch: the robot waited from when it stood idle (or the motion was asked for,
+        # if later) until the trajectory was ready; then the motion moves in the background
+        idle = asked if self._idle_since is None else max(asked, self._idle_since)
+        waited = max(0.0, ready - idle)
+        self._generator_wait += waited
+        info["generator_wait_s"] = round(waited, 4)
+        self._tr(f"  prefetched: the robot waited {waited:.3f} s for the generator"
+                 if waited > 0.0005 else "  prefetched: the robot did not wait")
+        self._q_end = traj.q[-1].copy()     # the next motion starts where this one ends
+        self._mover = _Mover(self, op, traj, info)
+
+    def _move(self, op, traj, info) -> str:
+        """Stream ``traj`` to the servos, record its statistics; the trace line of the end.
+
+        Raises :class:`~robolang.errors.Interrupted` after a stop request.
+        """
         m = len(traj) - 1
         q_ref, qd_ref = traj.q[:m], traj.qd[:m]
         tau_ff = traj.tau[:m] if self.torque_ff else np.zeros_like(q_ref)
-        run = self._stream(q_ref, qd_ref, tau_ff, poll=True)
+        q_before = self._x[: self.robot.n].copy()
+        run = self._stream(q_ref, qd_ref, tau_ff, poll=True, line=info["line"])
         done = len(run.q)
         p_ref = None if traj.T is None else traj.T[:done, :3, 3]
         e = q_ref[:done] - run.q
         et = tool_error(self.robot, q_ref[:done], run.q, p_ref)
         info.update(stretch_stats(self.robot.n, e, et, run.tau, run.saturated))
+        info.update(limit_stats(self.robot, q_before, run.q, run.saturated, self.dt))
         self._stats.append((e, et, run.tau, run.saturated))
         if run.stopped is not None:
             info["interrupted"] = True
@@ -741,8 +893,30 @@ class Controller:
         self._motions.append(info)
         # the pose reached, to 0.1 mm / 0.1°: coarser than the servo's friction dead band
         # (about ±0.03° on the wrist roll), so the trace is the same on every machine
-        self._tr(f"  reached {_fmt_target(self._target_of(self._x[:self.robot.n]), 1)}; "
-                 f"max tool error {round(info['max_tool_error_mm'], 1) + 0.0:.1f} mm")
+        return (f"  reached {_fmt_target(self._target_of(self._x[:self.robot.n]), 1)}; "
+                f"max tool error {round(info['max_tool_error_mm'], 1) + 0.0:.1f} mm")
+
+    def _sync(self, *, stop: bool = False) -> None:
+        """Wait for the motion moving in the background (prefetch) to end; give its trace
+        line and raise its error (a stop request's Interrupted) here, in the caller's
+        thread. ``stop=True`` stops it first (the robot holds where it is)."""
+        mover, self._mover = self._mover, None
+        if mover is None:
+            return
+        if stop:
+            mover.stop()
+        try:
+            line = mover.result()
+        except KeyboardInterrupt:           # Ctrl-C while waiting: stop the robot, then go on
+            mover.stop()
+            try:
+                mover.result()
+            except RobolangError:
+                pass
+            raise
+        finally:
+            self._idle_since = time.monotonic()
+        self._tr(line)
 
     def _target_of(self, q) -> tuple:
         """The language target (work frame, mm and ABB degrees) of joint angles ``q``."""
@@ -751,11 +925,13 @@ class Controller:
         a = np.degrees(dh_to_abb(q))
         return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
 
-    def _stream(self, q_ref, qd_ref, tau_ff, *, poll: bool):
-        """Stream setpoints to the servos (chunks in realtime mode) and record them."""
+    def _stream(self, q_ref, qd_ref, tau_ff, *, poll: bool, line: int | None = None):
+        """Stream setpoints to the servos (chunks in realtime mode) and record them
+        (at program line ``line``, default the current one)."""
         from .servo import ServoRun
         m = len(q_ref)
-        stop = self.should_stop if poll else None
+        line = self.line if line is None else line
+        stop = self._stop_poll() if poll else None
         chunk = REALTIME_CHUNK if self.realtime else max(m, 1)
         qs, taus, sats = [], [], []
         stopped = None
@@ -769,7 +945,7 @@ class Controller:
             k = len(run.q)
             t = (self._step + np.arange(k)) * self.dt
             self.recorder.samples(t, q_ref[s:s + k], run.q, run.tau, tau_ff[s:s + k],
-                                  np.full(k, self._grip), np.full(k, self.line, dtype=np.int64))
+                                  np.full(k, self._grip), np.full(k, line, dtype=np.int64))
             self._step += k
             qs.append(run.q), taus.append(run.tau), sats.append(run.saturated)
             if run.stopped is not None:
@@ -784,6 +960,15 @@ class Controller:
         return ServoRun(cat(qs), cat(taus), np.concatenate(sats) if sats else
                         np.zeros((0, n), bool), stopped)
 
+    def _stop_poll(self):
+        """The stop request the servo polls: ``should_stop`` or a close while moving."""
+        mover, asked = self._mover, self.should_stop
+        if mover is None or threading.current_thread() is not mover.thread:
+            return asked
+        if asked is None:
+            return mover.stopping.is_set
+        return lambda: mover.stopping.is_set() or asked()
+
     def _hold(self, m: int, *, poll: bool):
         """Hold the reference at rest for ``m`` samples (feedforward of the static torque)."""
         n = self.robot.n
@@ -795,7 +980,11 @@ class Controller:
             tau_ff = np.broadcast_to(static, (m, n))
         else:
             tau_ff = np.zeros((m, n))
+        q_before = self._x[:n].copy()
         run = self._stream(q_ref, qd_ref, tau_ff, poll=poll)
+        held = limit_stats(self.robot, q_before, run.q, run.saturated, self.dt)
+        self._held_violations += held["limit_violations"]
+        self._held_saturated_s += held["torque_saturated_s"]
         if run.stopped is not None:
             self._interrupt("WAIT")
         return run
@@ -832,3 +1021,33 @@ class Controller:
         self._tr(f"note: {text}")
         if self._output is not None:
             self._output(f"note: {text}")
+
+
+class _Mover:
+    """One motion moving in a worker thread (:meth:`Controller._move`), for prefetch."""
+
+    def __init__(self, controller: Controller, op: str, traj, info: dict):
+        self.stopping = threading.Event()
+        self._value = None
+        self._error = None
+        self.thread = threading.Thread(target=self._run, args=(controller, op, traj, info),
+                                       daemon=True, name=f"robolang-motion-{info['index']}")
+        controller._mover = self            # set before it runs: its stop poll looks for it
+        self.thread.start()
+
+    def _run(self, controller, op, traj, info) -> None:
+        try:
+            self._value = controller._move(op, traj, info)
+        except BaseException as exc:        # handed to the controller's thread at _sync
+            self._error = exc
+
+    def stop(self) -> None:
+        self.stopping.set()
+
+    def result(self) -> str:
+        """The motion's trace line once it has ended; its error raised here."""
+        while self.thread.is_alive():
+            self.thread.join(0.05)          # in steps: Ctrl-C reaches the waiting thread
+        if self._error is not None:
+            raise self._error
+        return self._value

@@ -22,6 +22,7 @@ from ..errors import ModelError
 from ._arrays import batch_poses, batch_vectors, unbatch
 from .dh import chain, dh_modified, dh_standard
 from .dynamics import Dynamics
+from .pose import XYZABC
 
 #: Column names of the 20-column robot matrix (SPEC §2).
 DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
@@ -63,6 +64,14 @@ class Robot:
     """
 
     kind = "dh"
+    #: Whether :meth:`ikine` is closed form: a batch either solves at once or raises
+    #: UnreachableError naming its first unreachable pose, so planners need no cheap
+    #: probe of reachability before the full solve (docs/motion.md).
+    ik_closed_form = False
+    #: :attr:`qlim` is a box on the joint values themselves (numerical IK clamps to it).
+    qlim_on_joints = True
+    #: Names and SI units of a target's components (docs/robots.md, "Pose convention").
+    target_form = XYZABC
 
     def __init__(self, dh, *, name="robot", convention="standard", sigma=None, dynamics=None,
                  qlim=None, qd_max=None, qdd_max=None, tau_max=None, tool=None, base=None,
@@ -268,10 +277,20 @@ class Robot:
         m = np.sqrt(np.clip(np.linalg.det(JJ), 0.0, None))
         return m[0] if single else m
 
-    def ikine(self, T, q0=None, **kwargs) -> np.ndarray:
-        """Numerical inverse kinematics by damped least squares.
+    def kinematic_chain(self):
+        """The robot's :class:`~robolang.robot.chain.SerialChain` (numerical IK's kernel),
+        rebuilt only when :attr:`tool` or :attr:`base` changed."""
+        from .chain import dh_chain
+        key = (self.tool.tobytes(), self.base.tobytes())
+        cached = getattr(self, "_chain_cache", None)
+        if cached is None or cached[0] != key:
+            cached = self._chain_cache = (key, dh_chain(self))
+        return cached[1]
 
-        See :func:`robolang.robot.ikine.ikine_dls`. Returns ``(n,)`` or ``(N, n)``.
+    def ikine(self, T, q0=None, **kwargs) -> np.ndarray:
+        """Numerical inverse kinematics along a path (damped Gauss–Newton, warm-started).
+
+        See :func:`robolang.robot.ikine.ikine_path`. Returns ``(n,)`` or ``(N, n)``.
         """
         from .ikine import ikine_dls
         return ikine_dls(self, T, q0=q0, **kwargs)
@@ -316,10 +335,12 @@ class Robot:
             raise InputError(f"q, qd, qdd must have the same shape, got {qb.shape}, "
                              f"{qdb.shape}, {qddb.shape}")
         tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity))
+        if (armature or friction) and not tau.flags.writeable:
+            tau = tau.copy()                # the drive terms are added in place below
         if armature:
-            tau = tau + self.G ** 2 * self.Jm * qddb
+            tau += self.G ** 2 * self.Jm * qddb
         if friction:
-            tau = tau + self.friction(qdb)
+            tau += self.friction(qdb)
         return unbatch(tau, single)
 
     def gravload(self, q, *, gravity=GRAVITY) -> np.ndarray:

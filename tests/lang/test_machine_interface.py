@@ -12,9 +12,8 @@ from robolang.repl.machine import NoMachine
 from tests.lang.recording import RecordingMachine
 from tests.lang.timeless import TimelessMachine
 
-#: methods the controller gets from the shortest-feasible-time work (docs/language.md,
-#: *Speed*); until then SPEED on the controller is ?MACHINE ERROR
-PENDING_ON_CONTROLLER = {"speed"}
+#: methods of the interface the controller does not have (none)
+PENDING_ON_CONTROLLER = set()
 
 
 def protocol_methods():
@@ -31,9 +30,8 @@ def test_no_machine_and_timeless_machine_implement_the_protocol():
     assert isinstance(TimelessMachine(), M.Machine)
 
 
-def test_recording_machine_lacks_only_speed():
-    missing = {n for n in M.MACHINE_CALLS if not hasattr(RecordingMachine, n)}
-    assert missing <= {"speed"}
+def test_recording_machine_implements_the_protocol():
+    assert isinstance(RecordingMachine(), M.Machine)
 
 
 def test_controller_implements_the_protocol():

@@ -38,9 +38,13 @@ def test_speed_outside_1_to_100(n):
     assert e.value.detail == f"SPEED takes a percentage 1 to 100, got {n}"
 
 
+class NoSpeedMachine(RecordingMachine):
+    speed = None  # a machine without SPEED
+
+
 def test_a_machine_without_speed_says_so():
     with pytest.raises(ProgramRuntimeError) as e:
-        run("10 SPEED 50\n", RecordingMachine())
+        run("10 SPEED 50\n", NoSpeedMachine())
     assert str(e.value).startswith("?MACHINE ERROR IN 10: this machine has no SPEED")
 
 
