@@ -35,7 +35,6 @@ CHECK_MAX_STEPS = 200_000
 CHECK_MAX_MOTIONS = 2_000
 #: Distinct problems `robolang check` lists before it stops looking for more.
 CHECK_MAX_PROBLEMS = 50
-_CHECK_MOTIONS = frozenset({"JPOS", "JVIA", "CPOS", "CVIA", "CCIRC", "JANG", "HOME"})
 
 
 def _server_arg(text: str) -> str:
@@ -57,6 +56,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true",
                    help="print one JSON document on standard output instead of text "
                         "(docs/cli.md)")
+    p.add_argument("--inputs", metavar="FILE",
+                   help="digital inputs: lines 'TIME N V' (simulated seconds, input 1-16, "
+                        "0 or 1; # comments)")
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -127,6 +129,21 @@ def _load(path: str, args=None, *, json_mode: bool = False):
         if json_mode:
             _print_json(_syntax_json(path, exc))
         return EXIT_PROGRAM
+
+
+def _inputs(args):
+    """The ``--inputs`` schedule, ``()`` without one, or the exit code after a message."""
+    if not getattr(args, "inputs", None):
+        return ()
+    text = _read(args.inputs)
+    if text is None:
+        return EXIT_USAGE
+    from .control.inputs import parse_inputs
+    try:
+        return parse_inputs(text, args.inputs)
+    except RobolangError as exc:
+        print(f"robolang: {exc}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 def _prestart(args, text: str):
@@ -247,6 +264,9 @@ def _break_message(controller, program, line) -> str:
 def run_command(args) -> int:
     """``robolang run FILE``: run a program, print its output and the run report."""
     json_mode = getattr(args, "json", False)
+    inputs = _inputs(args)  # before _load, which may start the server in the background
+    if isinstance(inputs, int):
+        return inputs
     loaded = _load(args.file, args, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
@@ -277,7 +297,7 @@ def run_command(args) -> int:
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             should_stop=stop, name=name, program=text, server_start=start,
-                            prefetch=args.realtime or args.view)
+                            prefetch=args.realtime or args.view, inputs=inputs)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -378,6 +398,9 @@ def problem_json(problem, robot) -> dict:
 def check_command(args) -> int:
     """``robolang check FILE``: parse and check every reachable motion before any runs."""
     json_mode = getattr(args, "json", False)
+    inputs = _inputs(args)
+    if isinstance(inputs, int):
+        return inputs
     loaded = _load(args.file, args, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
@@ -388,13 +411,15 @@ def check_command(args) -> int:
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
                             output=lambda s: None, name=name, program=text,
-                            server_start=start)
+                            server_start=start, inputs=inputs)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None
 
+    from .lang.machine import MOTION_OPS
+
     def count_motions(event):
-        if event.kind == "machine" and event.text.split(" ", 1)[0] in _CHECK_MOTIONS:
+        if event.kind == "machine" and event.text.split(" ", 1)[0] in MOTION_OPS:
             tried[0] += 1
 
     def enough() -> bool:
@@ -415,6 +440,16 @@ def check_command(args) -> int:
     n = report.get("motions", 0)
     stopped = result is not None and result.status == "break"
     lines = [p.summary() if hasattr(p, "summary") else str(p) for p in problems]
+    trapped = list(interp.trapped) if interp is not None else []
+    # an error the program handles itself (ON ERROR): shown, not a problem
+    lines += [f"trapped by ON ERROR: {p.headline}" for p in trapped]
+    unreached = interp.unreached_motions() if interp is not None and result is not None else []
+    if unreached and not stopped:
+        # a branch the run did not take (an IF, or inputs: --inputs): not checked
+        which = ", ".join(str(k) for k in unreached)
+        lines.append(f"{name}: not reached, so not checked: the motion"
+                     f"{'s' if len(unreached) > 1 else ''} of line"
+                     f"{'s' if len(unreached) > 1 else ''} {which}")
     why = None
     if stopped:
         if len(problems) >= CHECK_MAX_PROBLEMS:
@@ -436,7 +471,9 @@ def check_command(args) -> int:
         _print_json({"file": args.file, "ok": status == EXIT_OK, "complete": not stopped,
                      "motions_checked": n, "exit": status,
                      "stopped": ({"line": result.lineno, "after": why} if stopped else None),
-                     "problems": [problem_json(p, controller.robot) for p in problems]})
+                     "problems": [problem_json(p, controller.robot) for p in problems],
+                     "trapped": [problem_json(p, controller.robot) for p in trapped],
+                     "unreached_lines": unreached if not stopped else []})
     else:
         print("\n".join(lines))
     return status

@@ -25,6 +25,7 @@ from ..motion import (CartesianRequest, CircularRequest, JointRequest, shortest_
                       trapezoid)
 from .guard import guard_setpoints
 from .cache import TrajectoryCache
+from .inputs import CHANNELS
 from .plant import DEFAULT_PAYLOAD, Plant, plant_robot
 from .precompute import Precompute, max_motion_time, max_wait_time, motion_limit_text
 from .recording import Recorder, Recording
@@ -35,6 +36,8 @@ from .servo import Gains, ServoLoop, tune_gains
 REALTIME_CHUNK = 50
 #: Samples the robot is held at its position after a stop request.
 STOP_HOLD = 100
+#: Jog speed at SPEED 100: this fraction of the axis' speed limit (docs/repl.md, JOG).
+JOG_SPEED = 0.25
 
 
 def _fmt_target(tg, nd: int = 2) -> str:
@@ -92,6 +95,9 @@ class Controller:
         With ``realtime``: a motion moves in a worker thread and the call returns, so the
         interpreter reaches the next motion statement and its trajectory is computed while
         the robot moves (docs/control.md, prefetch). Every other call waits for the robot.
+    inputs : sequence of (time_s, channel, value), optional
+        The digital inputs' schedule (:func:`~robolang.control.inputs.parse_inputs`):
+        at ``time_s`` of simulated time input ``channel`` (1–16) takes ``value`` (0/1).
     """
 
     def __init__(self, robot=None, *, server=None, cache_dir=None, torque_ff=True,
@@ -99,7 +105,7 @@ class Controller:
                  observers=(), trace=None, output=None, should_stop=None, dt=0.001,
                  gains: Gains | None = None, substeps: int = 2, timeout: float = 5.0,
                  compute_timeout: float = 10.0, name: str = "", program: str = "",
-                 server_start=None, prefetch: bool = False):
+                 server_start=None, prefetch: bool = False, inputs=()):
         if robot is None:
             from ..robot import load
             robot = load("irb6")
@@ -149,6 +155,14 @@ class Controller:
         self._servo_wall = 0.0
         self._servo_cpu = 0.0
         self._closed = False
+        # digital I/O (docs/language.md, *I/O*): index 0 unused; the schedule in time order
+        self._din = [0] * (CHANNELS + 1)
+        self._dout = [0] * (CHANNELS + 1)
+        self._inputs = sorted(((float(t), int(n), int(v)) for t, n, v in inputs),
+                              key=lambda e: e[0])
+        self._next_input = 0
+        self._base = (np.zeros(3), 0.0)  # the work frame (BASE): origin mm, turn rad
+        self._flange = robot             # the model without a TOOL (TOOL 0 0 0)
         self.prefetch = bool(prefetch) and self.realtime and not self.check_only
         self._mover = None                  # the motion moving in the background (prefetch)
         self._idle_since = None             # wall time the last motion ended (prefetch)
@@ -266,7 +280,7 @@ class Controller:
         make = lambda tt: CircularRequest(poses, float(tt[0]), self._q_end, tacc=self._tacc,
                                           dt=self.dt)
         req, chosen = self._timed("CCIRC", make, [t])
-        self.recorder.marker("via", np.asarray(tv[:3]) / 1000.0, self.line)
+        self.recorder.marker("via", poses[1][:3, 3], self.line)
         self._run_motion("CCIRC", req, np.stack([self._q_end, q_via, q_end]), [], te, chosen)
 
     def tacc(self, t) -> None:
@@ -319,14 +333,249 @@ class Controller:
         self._hold(m, poll=True)
 
     def here(self) -> tuple:
-        """The robot's actual position ``(x, y, z, t4, t5)`` in mm and ABB degrees."""
+        """The robot's actual position ``(x, y, z, t4, t5)`` in mm (in the work frame,
+        BASE) and ABB degrees."""
+        self._sync()
+        return self._target_of(self._x[: self.robot.n])
+
+    def base(self, x, y, z, a) -> None:
+        """Set the work frame (BASE): targets are given, and HERE answers, in a frame at
+        ``(x, y, z)`` mm of the base frame, turned by ``a`` degrees about the base z axis.
+        ``base(0, 0, 0, 0)`` restores the base frame. t4 and t5 do not change with it (the
+        elevation and roll do not depend on a turn about the vertical)."""
+        self._sync()
+        v = self._numbers((x, y, z, a), 4, "BASE x y z a")
+        if np.any(np.abs(v[:3]) > 1e6) or abs(v[3]) > 3600.0:
+            raise InputError(f"BASE takes an origin within 1e6 mm and a turn within "
+                             f"3600 degrees, got {v.tolist()}")
+        self._base = (v[:3].copy(), math.radians(float(v[3])))
+        self._event("frame", f"BASE {_fmt_target(v)}")
+        self._tr(f"BASE {_fmt_target(v)}")
+
+    def tool(self, dx, dy, dz) -> None:
+        """Set the tool centre point (TOOL): ``(dx, dy, dz)`` mm in the flange frame, z along
+        the tool axis. From then on targets, HERE, the check, the report's tool error and
+        the viewer's markers are the TCP: the controller's model (and the compute server's,
+        by a new INIT when the link is up) becomes the IRB-6 with that tool.
+
+        The IRB-6 has five axes: a tool centre point off the tool axis cannot keep the
+        tool in the arm's vertical plane, so only ``dx = dy = 0`` is taken.
+        ``tool(0, 0, 0)`` restores the flange.
+        """
+        from ..robot.dh import rotz, transl
+        from ..robot.irb6 import FLANGE
+        self._sync()
+        v = self._numbers((dx, dy, dz), 3, "TOOL dx dy dz")
+        if v[0] != 0 or v[1] != 0:
+            raise InputError(f"TOOL: the IRB-6 has five axes, so its tool centre point must "
+                             f"lie on the tool axis: TOOL 0 0 dz (got dx {v[0]:g}, dy {v[1]:g})")
+        if not -FLANGE * 1000.0 < v[2] <= 1000.0:
+            raise InputError(f"TOOL: dz must be more than {-FLANGE * 1000:g} mm and at most "
+                             f"1000 mm, got {v[2]:g}")
+        if self._pending:
+            self._refuse_pending("TOOL")
+        meta, arrays = self._flange.to_arrays()
+        meta = dict(meta, tcp=float(self._flange.tcp + v[2] / 1000.0))
+        arrays = dict(arrays)
+        arrays["tool"] = transl(z=FLANGE + meta["tcp"]) @ rotz(self._flange.tool_roll)
+        robot = type(self._flange).from_arrays(meta, arrays)
+        self.robot = robot
+        self.recorder.robot = robot
+        self.precompute.robot = robot
+        self.precompute.fingerprint = robot.fingerprint()
+        if self.precompute.state == "up" and self.precompute.client is not None:
+            try:
+                self.precompute.client.init(robot)
+            except RobolangError as exc:
+                self.precompute.disconnect()
+                self._warn("TOOL: the compute server did not take the new tool; motions use "
+                           "the controller's trapezoid profile until IPRETRAJ", str(exc))
+        self._event("frame", f"TOOL 0.00 0.00 {v[2]:.2f}")
+        self._tr(f"TOOL 0.00 0.00 {(round(float(v[2]), 2) + 0.0):.2f}")
+
+    def _to_base(self, p) -> np.ndarray:
+        """A work-frame point (mm, shape (3,)) in the base frame."""
+        o, a = self._base
+        c, s = math.cos(a), math.sin(a)
+        x, y, z = (float(v) for v in p)
+        return np.array([o[0] + c * x - s * y, o[1] + s * x + c * y, o[2] + z])
+
+    def _to_work(self, p) -> np.ndarray:
+        """A base-frame point (mm, shape (3,)) in the work frame."""
+        o, a = self._base
+        c, s = math.cos(a), math.sin(a)
+        d = np.asarray(p, dtype=float) - o
+        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+
+    def jhere(self) -> tuple:
+        """The robot's actual ABB joint angles ``(q1, ..., q5)`` in degrees (JHERE)."""
         self._sync()
         from ..robot.irb6 import dh_to_abb
-        q = self._x[: self.robot.n]
-        T = self.robot.fkine(q)
-        a = np.degrees(dh_to_abb(q))
-        p = T[:3, 3] * 1000.0
-        return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
+        a = np.degrees(dh_to_abb(self._x[: self.robot.n]))
+        return tuple(float(v) for v in a)
+
+    def reltool(self, target, d) -> tuple:
+        """``target`` moved by ``d = (dx, dy, dz)`` mm in its own tool frame (RELTOOL,
+        APPRO, DEPART; z along the tool axis, towards the work), t4 t5 kept.
+
+        The tool frame is the orientation of ``robot.target_to_pose`` at the target. An
+        offset along z stays in the vertical plane through the base axis, so the new
+        target has exactly the same tool orientation; a sideways offset moves the
+        target out of that plane, and the IRB-6 (five axes) then turns its tool with it.
+        """
+        tg = self._target(target)
+        dv = self._numbers(d, 3, "a tool-frame offset (dx dy dz)")
+        T = self._pose(tg)
+        p = self._to_work(T[:3, 3] * 1000.0 + T[:3, :3] @ dv)
+        return (float(p[0]), float(p[1]), float(p[2]), tg[3], tg[4])
+
+    def jog(self, axis: int, delta_deg: float, percent: float = 100.0) -> None:
+        """Move ABB axis ``axis`` (1–5) by ``delta_deg`` degrees alone, with the thesis'
+        rectangular velocity profile of manual jogging (docs/repl.md, JOG): constant
+        speed ``JOG_SPEED · qd_max · percent / 100`` from the start, no compute server,
+        no cache. A jog that would leave the joint's limits is refused before it moves.
+        """
+        from ..motion.profiles import rectangular
+        from ..motion.trajectory import with_dynamics
+        from ..robot.irb6 import abb_to_dh, dh_to_abb
+        if isinstance(axis, bool) or not isinstance(axis, (int, np.integer)) \
+                or not 1 <= axis <= self.robot.n:
+            raise InputError(f"JOG: the axes are 1 to {self.robot.n}, got {axis!r}")
+        self._sync()
+        d = self._numbers((delta_deg, percent), 2, "JOG degrees and speed")
+        if abs(d[0]) > 360.0 or not 1.0 <= d[1] <= 100.0:
+            raise InputError(f"JOG moves at most 360 degrees at a speed of 1 to 100 %, got "
+                             f"{d[0]:g} degrees at {d[1]:g} %")
+        if self._pending:
+            self._refuse_pending("JOG")
+        j = int(axis) - 1
+        a0 = dh_to_abb(self._q_end)
+        a1 = a0.copy()
+        a1[j] += math.radians(d[0])
+        lo, hi = self.robot.qlim[:, j]
+        if not lo <= a1[j] <= hi:
+            raise MotionRefused(
+                f"JOG: joint '{self.robot.names[j]}' would reach {math.degrees(a1[j]):.2f} "
+                f"deg, outside its limits {math.degrees(lo):.2f} … {math.degrees(hi):.2f} deg",
+                kind="position", time=0.0, joint=self.robot.names[j], value=float(a1[j]),
+                limit=float(lo if a1[j] < lo else hi))
+        speed = JOG_SPEED * float(self.robot.qd_max[j]) * d[1] / 100.0
+        duration = abs(a1[j] - a0[j]) / speed
+        q1 = abb_to_dh(a1)
+        # the time is the jog speed's; the profile's own speed bound is not the limit here
+        traj = rectangular(self._q_end, q1, qd_max=np.full(self.robot.n, 1e9), dt=self.dt,
+                           time=duration)
+        traj = with_dynamics(self.robot, traj)
+        self._tr(f"JOG axis {axis} {d[0]:+.3f} deg at {d[1]:g} %: {traj.duration:.3f} s, "
+                 f"rectangular profile")
+        self._event("motion", f"JOG axis {axis} {d[0]:+.3f} deg in {traj.duration:.3f} s")
+        if self.check_only or len(traj) < 2:
+            self._x[: self.robot.n] = q1
+            self._x[self.robot.n:] = 0.0
+            self._q_end = q1.copy()
+            self._step += max(len(traj) - 1, 0)
+            return
+        m = len(traj) - 1
+        tau_ff = traj.tau[:m] if self.torque_ff else np.zeros_like(traj.q[:m])
+        run = self._stream(traj.q[:m], traj.qd[:m], tau_ff, poll=True)
+        if run.stopped is not None:
+            self._interrupt("JOG")
+        self._q_end = q1.copy()
+        self.recorder.marker("target", self.robot.fkine(q1)[:3, 3], self.line)
+
+    # ----------------------------------------------------------------- digital I/O
+    def dout(self, n: int, v: int) -> None:
+        """Set digital output ``n`` (1–16) to ``v`` (0/1): recorded and traced (DOUT)."""
+        self._sync()                        # the output follows the motion before it
+        n, v = self._channel(n, "DOUT"), self._bit(v, "DOUT")
+        self._dout[n] = v
+        self._event("output", f"DOUT {n} = {v}")
+        self._tr(f"DOUT {n} = {v}")
+
+    def din(self, n: int) -> int:
+        """Digital input ``n`` (1–16) now: 0 or 1 (DIN)."""
+        self._sync()
+        n = self._channel(n, "DIN")
+        self._apply_inputs()
+        return self._din[n]
+
+    def setdi(self, n: int, v: int) -> None:
+        """Set digital input ``n`` to ``v`` now, as a sensor would (the REPL's SETDI)."""
+        self._sync()
+        n, v = self._channel(n, "SETDI"), self._bit(v, "SETDI")
+        self._apply_inputs()
+        self._din[n] = v
+        self._event("input", f"input {n} = {v}")
+        self._tr(f"input {n} = {v} at t = {self._step * self.dt:.3f} s")
+
+    def waitdi(self, n: int, v: int, timeout=None) -> bool:
+        """Hold the robot until input ``n`` is ``v`` (True) or ``timeout`` s passed
+        (False); without a timeout False at once when the schedule never sets it (WAITDI).
+
+        Simulated time advances by whole servo periods, to the first one at or after the
+        input's change, so the robot holds (the servos run) while it waits.
+        """
+        self._sync()
+        n, v = self._channel(n, "WAITDI"), self._bit(v, "WAITDI")
+        if timeout is not None:
+            timeout = float(timeout)
+            if not math.isfinite(timeout) or timeout < 0:
+                raise InputError(f"WAITDI needs a timeout >= 0 s, got {timeout}")
+            if timeout > self.max_wait:
+                raise InputError(f"WAITDI may wait at most {self.max_wait:g} s, got "
+                                 f"{timeout:g} s")
+        self._apply_inputs()
+        if self._din[n] == v:
+            self._tr(f"WAITDI {n} {v}: input {n} is {v}")
+            return True
+        now = self._step * self.dt
+        change = next((t for t, c, val in self._inputs[self._next_input:]
+                       if c == n and val == v), None)
+        if change is None and timeout is None:
+            self._tr(f"WAITDI {n} {v}: input {n} never becomes {v}")
+            return False
+        if change is not None and change - now > self.max_wait and timeout is None:
+            timeout = self.max_wait
+        late = change is None or (timeout is not None and change - now > timeout)
+        wait = timeout if late else change - now
+        self._hold_for(wait)
+        self._apply_inputs()
+        t_now = self._step * self.dt
+        if late:
+            self._event("notice", f"WAITDI {n} {v} timed out after {wait:.3f} s")
+            self._tr(f"WAITDI {n} {v}: timed out after {wait:.3f} s")
+            return False
+        self._tr(f"WAITDI {n} {v}: input {n} became {v} at t = {t_now:.3f} s")
+        return True
+
+    def _hold_for(self, seconds: float) -> None:
+        m = int(math.ceil(seconds / self.dt - 1e-9))
+        if m <= 0:
+            return
+        if self.check_only:
+            self._step += m
+        else:
+            self._hold(m, poll=True)
+
+    def _apply_inputs(self) -> None:
+        """Apply the schedule's changes up to now (recorded at their own times)."""
+        now = self._step * self.dt + 1e-12
+        while self._next_input < len(self._inputs) and self._inputs[self._next_input][0] <= now:
+            t, n, v = self._inputs[self._next_input]
+            self._next_input += 1
+            if self._din[n] != v:
+                self._din[n] = v
+                self.recorder.event(t, "input", f"input {n} = {v}", self.line)
+
+    def _channel(self, n, what) -> int:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= CHANNELS:
+            raise InputError(f"{what}: the channels are 1 to {CHANNELS}, got {n!r}")
+        return int(n)
+
+    def _bit(self, v, what) -> int:
+        if v not in (0, 1):
+            raise InputError(f"{what}: a digital signal is 0 or 1, got {v!r}")
+        return int(v)
 
     def status(self) -> dict:
         """Pose (ABB and DH degrees), tool position (mm), gripper, link, cache, simulated time."""
@@ -345,7 +594,9 @@ class Controller:
                 "tacc_s": self._tacc,
                 "time_s": round(self._step * self.dt, 6),
                 "torque_ff": self.torque_ff, "plant": self.plant_name,
-                "check_only": self.check_only}
+                "check_only": self.check_only,
+                "inputs": "".join(str(b) for b in self._din[1:]),
+                "outputs": "".join(str(b) for b in self._dout[1:])}
 
     def report(self) -> dict:
         """The run report: every motion and the program totals (JSON-able)."""
@@ -475,7 +726,8 @@ class Controller:
                              f"({motion_limit_text(self.dt, self.robot.n)}), got {total:g} s")
 
     def _pose(self, tg) -> np.ndarray:
-        return self.robot.target_to_pose(np.array(tg[:3]) / 1000.0, math.radians(tg[3]),
+        """The base-frame pose (SI) of a language target given in the work frame (BASE)."""
+        return self.robot.target_to_pose(self._to_base(tg[:3]) / 1000.0, math.radians(tg[3]),
                                          math.radians(tg[4]))
 
     def _ik(self, tg, q_prev) -> np.ndarray:
@@ -490,7 +742,7 @@ class Controller:
         q = self._ik(tg, q_prev)
         self._pending.append({"kind": kind, "target": tg, "t": t, "q": q,
                               "pose": self._pose(tg), "line": self.line})
-        self.recorder.marker("via", np.asarray(tg[:3]) / 1000.0, self.line)
+        self.recorder.marker("via", self._pending[-1]["pose"][:3, 3], self.line)
         shown = "shortest" if t is None else f"{t:.3f}"
         self._tr(f"{kind}VIA {_fmt_target(tg)} {shown}: via point {len(self._pending)} pending")
 
@@ -663,8 +915,9 @@ class Controller:
         self._tr(line)
 
     def _target_of(self, q) -> tuple:
+        """The language target (work frame, mm and ABB degrees) of joint angles ``q``."""
         from ..robot.irb6 import dh_to_abb
-        p = self.robot.fkine(q)[:3, 3] * 1000.0
+        p = self._to_work(self.robot.fkine(q)[:3, 3] * 1000.0)
         a = np.degrees(dh_to_abb(q))
         return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
 

@@ -9,6 +9,7 @@ from typing import Iterator, Optional
 from ..errors import InputError
 from . import ast
 from .errors import ProgramSyntaxError
+from .blocks import check_blocks
 from .parser import MAX_LINE_NUMBER, parse_line, parse_lines
 
 
@@ -22,7 +23,9 @@ def parse(text: str, filename: str = "<input>") -> "Program":
     :class:`~robolang.lang.errors.ProgramSyntaxErrors` (one error: a
     :class:`~robolang.lang.errors.ProgramSyntaxError`).
     """
-    return Program(parse_lines(text, filename), filename=filename)
+    program = Program(parse_lines(text, filename), filename=filename)
+    check_blocks(program.lines, filename)      # IF/ELSE/ENDIF and WHILE/WEND pair up
+    return program
 
 
 class Program:
@@ -131,7 +134,8 @@ class Program:
 
     # -- renumbering ---------------------------------------------------------------------
     def references(self) -> list:
-        """``(line_number, target)`` for every GOTO/GOSUB/THEN target in the program."""
+        """``(line_number, target)`` for every GOTO/GOSUB/THEN/ON ERROR GOTO/RESUME target
+        in the program."""
         out = []
         for ln in self.lines:
             for s in _walk(ln.stmts):
@@ -141,8 +145,8 @@ class Program:
         return out
 
     def renum(self, start: int = 10, step: int = 10) -> dict:
-        """Renumber every line ``start, start+step, ...`` and rewrite GOTO, GOSUB and
-        THEN targets. A target that names no line is left as it is.
+        """Renumber every line ``start, start+step, ...`` and rewrite GOTO, GOSUB, THEN,
+        ELSE, ON ERROR GOTO and RESUME targets. A target that names no line is left as it is.
 
         Returns the map old number → new number.
         """
@@ -164,13 +168,16 @@ def _walk(stmts):
     for s in stmts:
         yield s
         if isinstance(s, ast.If):
-            yield from _walk(s.body)
+            yield from _walk(s.body + s.orelse)
 
 
 def _target(s) -> Optional[int]:
-    if isinstance(s, (ast.Goto, ast.Gosub)):
+    """The line a statement names: GOTO, GOSUB, THEN, ON ERROR GOTO (not 0), RESUME n."""
+    if isinstance(s, (ast.Goto, ast.Gosub, ast.If)):
         return s.target
-    if isinstance(s, ast.If):
+    if isinstance(s, ast.OnError):
+        return s.target or None
+    if isinstance(s, ast.Resume):
         return s.target
     return None
 
@@ -178,12 +185,14 @@ def _target(s) -> Optional[int]:
 def _retarget(stmts: tuple, mapping: dict) -> tuple:
     out = []
     for s in stmts:
-        if isinstance(s, (ast.Goto, ast.Gosub)):
+        if isinstance(s, (ast.Goto, ast.Gosub)) or (isinstance(s, ast.OnError) and s.target):
+            s = dataclasses.replace(s, target=mapping.get(s.target, s.target))
+        elif isinstance(s, ast.Resume) and s.target is not None:
             s = dataclasses.replace(s, target=mapping.get(s.target, s.target))
         elif isinstance(s, ast.If):
             if s.target is not None:
                 s = dataclasses.replace(s, target=mapping.get(s.target, s.target))
-            else:
-                s = dataclasses.replace(s, body=_retarget(s.body, mapping))
+            s = dataclasses.replace(s, body=_retarget(s.body, mapping),
+                                    orelse=_retarget(s.orelse, mapping))
         out.append(s)
     return tuple(out)

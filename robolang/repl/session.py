@@ -4,7 +4,7 @@
 
 * ``30 JPOS ...`` stores or replaces line 30; ``30`` alone deletes it;
 * a command (LIST RUN CONT NEW LOAD SAVE RENUM DELETE TRON TROFF STATUS HELP VIEW
-  BYE EXIT) acts on the program or the session;
+  SETDI BYE EXIT) acts on the program or the session;
 * anything else runs at once (immediate mode) on the same interpreter, so variables
   persist and ``JPOS 800 0 1000 5 -78 2`` moves the robot now.
 
@@ -22,7 +22,7 @@ import threading
 from contextlib import contextmanager
 from typing import Callable, Optional
 
-from ..errors import InputError, ProgramError, RobolangError
+from ..errors import InputError, Interrupted, ProgramError, RobolangError
 from ..lang import Interpreter, Program, ProgramRuntimeError, parse, parse_line
 from ..lang import ast as A
 from .files import program_path, read_program, write_atomic
@@ -82,6 +82,8 @@ class Repl:
         self._status: dict = {}
         self._traced: Optional[int] = None
         self.running = False
+        #: the text EDIT n puts in the next input line (the terminal front end reads it)
+        self.edit_buffer = ""
         self.refresh_status()
 
     def _interpreter(self) -> Interpreter:
@@ -192,9 +194,16 @@ class Repl:
 
     def _immediate(self, text: str) -> None:
         line = parse_line(text)
+        stmts = line.stmts
+        if len(stmts) == 1 and isinstance(stmts[0], A.Here) and len(stmts[0].names) == 1:
+            # teaching: HERE P1 typed at the prompt stores the whole pose (a program's
+            # HERE X still reads x alone, docs/repl.md)
+            name = stmts[0].names[0]
+            line = parse_line(f"{name} = HERE")
         if self.interp.can_continue and not _jumps(line.stmts):
             side = self._side
             side.variables = self.interp.variables
+            side.arrays = self.interp.arrays
             side.generator = self.interp.generator
             try:
                 self._run(lambda: side.execute(line), immediate=True)
@@ -204,7 +213,7 @@ class Repl:
             self._run(lambda: self.interp.execute(line), immediate=True)
 
     # ------------------------------------------------------------------ running
-    def _run(self, go: Callable, immediate: bool = False) -> None:
+    def _run(self, go: Callable, immediate: bool = False):
         self._break = False
         self._traced = None
         self.running = True
@@ -222,8 +231,13 @@ class Repl:
         if result.status == "break":
             where = f" IN {result.lineno}" if result.lineno is not None else ""
             self.message(f"BREAK{where}", "break")
+        elif result.status == "step":
+            nxt = self.interp.next_line()
+            self.message(f"STEP: next {A.format_line(nxt)}" if nxt is not None
+                         else "STEP: the program ends", "break")
         elif result.status == "stop" and not immediate:
             self.message(f"STOP IN {result.lineno}", "break")
+        return result
 
     def _discard_vias(self) -> None:
         discard = getattr(self.machine, "discard_vias", None)
@@ -339,6 +353,57 @@ class Repl:
         self.message(f"viewer: {viewer.url}  (open it in a browser; motions show live)",
                      "info")
 
+    def cmd_edit(self, arg: str) -> None:
+        n = _number(arg, "EDIT") if arg else None
+        line = self.program.get(n) if n is not None else None
+        if line is None:
+            raise InputError(f"EDIT needs the number of a program line, got {arg!r}")
+        self.edit_buffer = A.format_line(line)
+
+    def cmd_step(self, arg: str) -> None:
+        _no_args(arg, "STEP")
+        if not self.interp.can_continue:
+            self._discard_vias()
+        result = self._run(self.interp.step)
+        if result is not None and result.status == "end":
+            self.message(f"STEP: the program ended in {result.lineno}", "break")
+
+    def cmd_jog(self, arg: str) -> None:
+        parts = [p for p in re.split(r"[\s,]+", arg) if p]
+        try:
+            axis, degrees = int(parts[0]), float(parts[1])
+        except (IndexError, ValueError):
+            raise InputError(f"JOG takes an axis and degrees, e.g. JOG 2, -5; got {arg!r}") \
+                from None
+        if len(parts) != 2:
+            raise InputError(f"JOG takes an axis and degrees, e.g. JOG 2, -5; got {arg!r}")
+        jog = getattr(self.machine, "jog", None)
+        if jog is None:
+            raise InputError("JOG: this machine cannot jog")
+        if not self.interp.can_continue:
+            self._discard_vias()
+        self._run(lambda: self._jog(jog, axis, degrees), immediate=True)
+
+    def _jog(self, jog, axis, degrees):
+        from ..lang import RunResult
+        try:
+            jog(axis, degrees, self.interp.speed)
+        except Interrupted:
+            return RunResult("break", None, 1)
+        return RunResult("end", None, 1)
+
+    def cmd_setdi(self, arg: str) -> None:
+        parts = [p for p in re.split(r"[\s,]+", arg) if p]
+        if len(parts) != 2 or not all(p.isdigit() for p in parts):
+            raise InputError(f"SETDI takes an input and a value, e.g. SETDI 1 1; got {arg!r}")
+        n, v = int(parts[0]), int(parts[1])
+        if not 1 <= n <= 16 or v not in (0, 1):
+            raise InputError(f"SETDI n v: n is 1 to 16 and v 0 or 1, got {n} {v}")
+        setdi = getattr(self.machine, "setdi", None)
+        if setdi is None:
+            raise InputError("SETDI: this machine has no digital inputs")
+        setdi(n, v)
+
     def cmd_bye(self, arg: str) -> None:
         self.done = True
 
@@ -388,11 +453,12 @@ def _stdout_write(text: str, style: str = "") -> None:
 
 def _jumps(stmts) -> bool:
     for s in stmts:
-        if isinstance(s, (A.Goto, A.Gosub)) or (isinstance(s, A.If) and s.target is not None):
+        if isinstance(s, (A.Goto, A.Gosub, A.Resume)) or (isinstance(s, A.If)
+                                                          and s.target is not None):
             return True
         if isinstance(s, A.Simple) and s.op == "RETURN":
             return True
-        if isinstance(s, A.If) and _jumps(s.body):
+        if isinstance(s, A.If) and _jumps(s.body + s.orelse):
             return True
     return False
 

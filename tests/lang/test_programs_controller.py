@@ -15,7 +15,9 @@ PROGRAMS = sorted(DIR.glob("*.rob"))
 
 
 def check(path):
-    c = Controller(check_only=True, output=lambda s: None)
+    inputs = path.with_suffix(".inputs")
+    c = Controller(check_only=True, output=lambda s: None,
+                           inputs=parse_inputs(inputs.read_text()) if inputs.exists() else ())
     try:
         interp = Interpreter(parse(path.read_text(), path.name), c, output=lambda s: None,
                              collect_errors=True, max_steps=100_000)
