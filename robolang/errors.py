@@ -53,6 +53,7 @@ class RefusalKind(StrEnum):
     SINGULARITY = "singularity"
     TACC = "tacc"
     SERVER = "server"
+    COLLISION = "collision"
     OTHER = "other"
 
     @property
@@ -73,7 +74,7 @@ _REFUSAL_CODES = {RefusalKind.POSITION: "LIMIT", RefusalKind.LIMIT: "LIMIT",
                   RefusalKind.VELOCITY: "TOO FAST", RefusalKind.ACCELERATION: "TOO FAST",
                   RefusalKind.TORQUE: "TOO FAST", RefusalKind.REACH: "OUT OF REACH",
                   RefusalKind.WORKSPACE: "OUT OF REACH", RefusalKind.SINGULARITY: "SINGULAR",
-                  RefusalKind.TACC: "TIME TOO SHORT"}
+                  RefusalKind.TACC: "TIME TOO SHORT", RefusalKind.COLLISION: "COLLISION"}
 
 
 class MotionRefused(RobolangError):

@@ -174,6 +174,7 @@ class Interpreter:
         self._fors: list = []
         self._pending: list = []  # [(kind 'J'/'C', lineno)]
         self._column = 0
+        self.executed: set = set()  # instruction indices that ran
         self.problems: list = []
         self.steps = 0
         self.status: Optional[str] = None
@@ -190,6 +191,7 @@ class Interpreter:
         if self._pending:
             self._drop_pending()
         self._gosubs, self._fors = [], []
+        self.executed = set()
         static = static_problems(self.program) if self.collect_errors else []
         if start is None:
             pc = 0

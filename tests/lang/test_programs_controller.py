@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from robolang.control.controller import Controller
+from robolang.control.inputs import parse_inputs
 from robolang.lang import Interpreter, parse
 
 DIR = Path(__file__).parents[2] / "programs"
