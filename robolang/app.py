@@ -30,10 +30,12 @@ _CHECK_MOTIONS = frozenset({"JPOS", "JVIA", "CPOS", "CVIA", "CCIRC", "JANG", "HO
 
 
 def _server_arg(text: str) -> str:
-    host, sep, port = text.rpartition(":")
-    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise argparse.ArgumentTypeError(f"expected HOST:PORT, got {text!r}")
-    return text
+    from .server.client import parse_address
+    try:
+        host, port = parse_address(text)
+    except RobolangError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
 
 
 def _common(p: argparse.ArgumentParser) -> None:

@@ -115,7 +115,8 @@ class Controller:
                                  name=name, program=program)
         self.cache = TrajectoryCache(cache_dir, warn=self._warn)
         self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
-                                     compute_timeout=compute_timeout, warn=self._warn)
+                                     compute_timeout=compute_timeout, warn=self._warn,
+                                     notice=self._notice)
         #: Longest segment or motion (with its vias), s: half an hour at 1 kHz.
         self.max_time = max_motion_time(dt)
         #: Longest WAIT, s: one hour at 1 kHz.

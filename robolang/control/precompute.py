@@ -42,6 +42,7 @@ from ..motion import (CartesianRequest, CircularRequest, JointRequest, Trajector
 from ..motion.cartesian import arc_geometry
 from ..motion.drive import check_pose
 from ..motion.paul import check_timing
+from ..server.client import parse_address
 from .cache import TrajectoryCache, cache_key
 
 #: Tolerance on where a server trajectory starts and ends, rad.
@@ -62,6 +63,10 @@ MAX_WAIT_SAMPLES = 3_600_000
 _MOTION_CODES = {"too-large": "the motion's trajectory is too large for the compute-server "
                               "link; use a shorter time or split the motion",
                  "internal": "the compute server failed on this motion"}
+#: Link failures (a bad, late or missing answer) in a row after which the link stays down
+#: until the next IPRETRAJ; after each earlier one the controller reconnects at once
+#: (docs/control.md, docs/security.md §2).
+MAX_LINK_FAILURES = 2
 
 
 def max_motion_time(dt: float) -> float:
@@ -91,21 +96,6 @@ class Answer:
     notes: tuple = ()
 
 
-def parse_address(server: str) -> tuple[str, int]:
-    """``"HOST:PORT"`` → ``(host, port)``; InputError otherwise."""
-    if not isinstance(server, str) or ":" not in server:
-        raise InputError(f"server address must be HOST:PORT, got {server!r}")
-    host, _, port = server.rpartition(":")
-    host = host.strip("[]")
-    try:
-        p = int(port)
-    except ValueError:
-        raise InputError(f"server port must be a number, got {port!r}") from None
-    if not host or not 0 < p < 65536:
-        raise InputError(f"server address must be HOST:PORT with a port 1-65535, got {server!r}")
-    return host, p
-
-
 class Precompute:
     """The compute-server link, the cache and the fallback of one controller.
 
@@ -124,10 +114,19 @@ class Precompute:
     warn : callable(text, detail)
         Receives warnings (link lost, fallback): a deterministic text and the
         underlying error's message (which may name addresses).
+    notice : callable(text)
+        Receives notices for the trace (a reconnection after a bad answer).
+
+    Attributes
+    ----------
+    require : bool
+        ``--require-server``: when the server cannot be used (unreachable at IPRETRAJ, or
+        no usable answer after reconnecting), raise ServerUnavailable instead of falling
+        back.
     """
 
     def __init__(self, robot, *, server=None, cache: TrajectoryCache | None = None,
-                 timeout: float = 5.0, compute_timeout: float = 10.0, warn=None):
+                 timeout: float = 5.0, compute_timeout: float = 10.0, warn=None, notice=None):
         self.robot = robot
         self.fingerprint = robot.fingerprint()
         self.address = None if server is None else parse_address(server)
@@ -135,6 +134,9 @@ class Precompute:
         self.timeout = float(timeout)
         self.compute_timeout = float(compute_timeout)
         self._warn = warn or (lambda text, detail=None: None)
+        self._notice = notice or (lambda text: None)
+        self.require = False
+        self._failures = 0          # link failures in a row (MAX_LINK_FAILURES)
         self.client = None
         self.process = None
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
@@ -177,11 +179,41 @@ class Precompute:
         except (ServerUnavailable, ProtocolError) as exc:
             self._drop()
             self.state = "down"
+            if self.require:
+                raise ServerUnavailable(f"the compute server {self._where()} cannot be used "
+                                        f"(--require-server): {exc}") from None
             self._warn("cannot reach the compute server; motions use the controller's "
                        "trapezoid profile", str(exc))
             return False
         self.state = "up"
         return True
+
+    def _where(self) -> str:
+        return "(embedded)" if self.address is None else f"{self.address[0]}:{self.address[1]}"
+
+    def _link_failed(self, exc: RobolangError) -> bool:
+        """A bad, late or missing answer: drop the connection and reconnect at once,
+        unless this is the MAX_LINK_FAILURES-th failure in a row (then the link stays down
+        until the next IPRETRAJ). Returns whether the link is up again."""
+        self._drop()
+        self._failures += 1
+        if self._failures >= MAX_LINK_FAILURES:
+            self.state = "down"
+            if self.require:
+                raise ServerUnavailable(f"the compute server {self._where()} gave no usable "
+                                        f"answer {self._failures} times in a row "
+                                        f"(--require-server): {exc}") from None
+            self._warn(f"the compute server gave no usable answer {self._failures} times in "
+                       f"a row; this and later motions use the controller's trapezoid "
+                       f"profile until the next IPRETRAJ", str(exc))
+            return False
+        self._warn("the compute server's answer cannot be used; reconnecting", str(exc))
+        self.state = "down"
+        if self.connect():
+            self._notice(f"reconnected to the compute server after a bad answer "
+                         f"({self._failures} of {MAX_LINK_FAILURES - 1} allowed in a row)")
+            return True
+        return False
 
     def disconnect(self) -> None:
         """QPRETRAJ: shut the generator down, close the connection, end the embedded process."""
@@ -235,19 +267,23 @@ class Precompute:
                            "discarded and computed again", str(exc))
             else:
                 return Answer(traj, "cache", "hit", time.perf_counter() - start)
-        if self.state == "up":
+        attempts = 2 if self.require else 1  # --require-server: retry once, never fall back
+        while self.state == "up" and attempts > 0:
+            attempts -= 1
             try:
-                traj = self.client.compute(request)
-                _validate(self.robot, traj, request, points)
+                traj = self.client.compute(request)  # T derived from q by the client
+                _validate(self.robot, traj, request, points, check_poses=False)
             except (ServerUnavailable, ProtocolError) as exc:
                 code = getattr(exc, "code", None)
                 if isinstance(exc, ProtocolError) and code in _MOTION_CODES:
                     raise _motion_error(code, exc) from None
-                self._drop()
-                self.state = "down"
-                self._warn("compute server lost; this and later motions use the "
-                           "controller's trapezoid profile until the next IPRETRAJ", str(exc))
+                self._link_failed(exc)
+                if self.require and self.state != "up":
+                    raise ServerUnavailable(f"the compute server {self._where()} cannot be "
+                                            f"used (--require-server): {exc}") from None
+                continue
             else:
+                self._failures = 0
                 self.check(request, traj)
                 self.cache.put(key, traj)
                 dt = time.perf_counter() - start
@@ -406,7 +442,7 @@ def _segment_limits(robot, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
-              who: str = "server's") -> None:
+              who: str = "server's", check_poses: bool = True) -> None:
     """A server answer or cache entry must be a full trajectory of ``request``.
 
     Torques and tool poses present, ``q (m, n)`` with the robot's n, every value finite; ``t`` starts at 0
@@ -446,6 +482,8 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
         miss = float(np.linalg.norm(end - request.poses[-1][:3, 3]))
         if miss > max(10.0 * request.tol, 1e-4):
             raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
+    if not check_poses:  # the client derived T from q itself (docs/protocol.md §4)
+        return
     p = np.asarray(robot.fkine(traj.q)).reshape(-1, 4, 4)[:, :3, 3]
     if np.max(np.abs(p - traj.T[:, :3, 3])) > _POSE_TOL:
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")

@@ -323,7 +323,7 @@ def _search_segment(robot, req, times, i, factor, max_samples):
     return math.ceil(hi * 1000.0 - 1e-6) / 1000.0
 
 
-def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
+def compute(robot, request, *, check=True, max_samples=None, poses=True) -> Trajectory:
     """Plan a request, add torques and tool poses, and check it.
 
     Before anything is allocated the request's sample count
@@ -339,6 +339,8 @@ def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
     max_samples : int, optional
         Largest trajectory to plan, in samples (:data:`MAX_SAMPLES` = 2,000,000 by default,
         and at most); the search for the shortest passing time stays within it too.
+    poses : bool
+        Fill in the tool poses ``T`` (the compute server does not: docs/protocol.md §4).
 
     Returns
     -------
@@ -358,7 +360,7 @@ def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
         raise InputError(f"not a motion request: {type(request).__name__}")
     limit = _limit(max_samples)
     _check_size(request, limit)
-    traj = with_dynamics(robot, _plan(robot, request))
+    traj = with_dynamics(robot, _plan(robot, request), poses=poses)
     if not check:
         return traj
     try:

@@ -151,11 +151,12 @@ def differentiate(t, q):
     return qd, qdd
 
 
-def with_dynamics(robot, traj: Trajectory) -> Trajectory:
+def with_dynamics(robot, traj: Trajectory, *, poses: bool = True) -> Trajectory:
     """The trajectory with feedforward torques and tool poses filled in.
 
     ``tau = robot.rne(q, qd, qdd, armature=True, friction=True)`` (batched Newton–Euler,
-    SPEC §5) and ``T = robot.fkine(q)``.
+    SPEC §5) and, when ``poses``, ``T = robot.fkine(q)`` (the compute server leaves the
+    poses to the controller, which derives them once: docs/protocol.md §4).
 
     Returns
     -------
@@ -166,5 +167,5 @@ def with_dynamics(robot, traj: Trajectory) -> Trajectory:
         raise InputError(f"trajectory has {traj.q.shape[1]} joints, the robot {robot.n}")
     tau = np.asarray(robot.rne(traj.q, traj.qd, traj.qdd, armature=True, friction=True),
                      dtype=np.float64).reshape(traj.q.shape)
-    T = np.asarray(robot.fkine(traj.q), dtype=np.float64).reshape(-1, 4, 4)
+    T = np.asarray(robot.fkine(traj.q), dtype=np.float64).reshape(-1, 4, 4) if poses else None
     return Trajectory(traj.t, traj.q, traj.qd, traj.qdd, tau, T)

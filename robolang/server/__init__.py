@@ -6,14 +6,31 @@
 - :class:`Client` connects, ``init(robot)``, ``compute(request) -> Trajectory``,
   ``ping()``, ``close()``.
 - ``robolang serve``: :func:`add_serve_arguments` / :func:`run_serve` (``robolang.server.cli``).
+
+The names are imported on first use, so that a client does not load the server's
+asyncio machinery and the server does not load the client's.
 """
 
-from .cli import add_serve_arguments, main, run_serve
-from .client import Client, parse_address
-from .process import LocalServer, ServerProcess, start_local_server
-from .protocol import Limits, Message
-from .server import ComputeServer, ServerConfig, ServerThread, serve
+import importlib
 
-__all__ = ["serve", "ServerThread", "ServerConfig", "ComputeServer", "Client",
-           "parse_address", "start_local_server", "ServerProcess", "LocalServer", "Limits", "Message",
-           "add_serve_arguments", "run_serve", "main"]
+_HOMES = {"add_serve_arguments": "cli", "main": "cli", "run_serve": "cli",
+          "Client": "client", "parse_address": "client",
+          "LocalServer": "process", "ServerProcess": "process", "start_local_server": "process",
+          "Limits": "protocol", "Message": "protocol",
+          "ComputeServer": "server", "ServerConfig": "server", "ServerThread": "server",
+          "serve": "server"}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name):
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_HOMES))

@@ -31,24 +31,33 @@ from . import protocol as P
 from .protocol import Message
 
 
-def parse_address(text: str, default_host: str = "127.0.0.1") -> tuple[str, int]:
-    """Split ``"HOST:PORT"``, ``":PORT"``, ``"PORT"`` or ``"[IPv6]:PORT"`` into ``(host, port)``.
+def parse_address(text, default_host: str = "127.0.0.1") -> tuple[str, int]:
+    """Split ``"HOST:PORT"``, ``"[IPv6]:PORT"``, ``":PORT"`` or ``"PORT"`` (the last two on
+    ``default_host``, loopback) into ``(host, port)``.
+
+    The one parser of server addresses (``--server``, ``Controller(server=)``).
 
     Raises
     ------
     InputError
-        When the text is not an address with a port in 1..65535.
+        When the text is not an address with a port in 1..65535 (an IPv6 host needs its
+        brackets; a host is a name or address without spaces).
     """
     from ..errors import InputError
-    s = str(text).strip()
+    s = str(text).strip() if isinstance(text, str) else None
+    bad = InputError(f"not a server address {text!r}: expected HOST:PORT, e.g. 127.0.0.1:7000")
+    if not s:
+        raise bad
     host, sep, port = s.rpartition(":")
     if not sep:
         host, port = "", s
-    if host.startswith("[") and host.endswith("]"):
+    bracketed = host.startswith("[") and host.endswith("]")
+    if bracketed:
         host = host[1:-1]
-    if not port.isdigit() or not 0 < int(port) < 65536 or (":" in host and not s.startswith("[")):
-        raise InputError(f"not a server address {text!r}: expected HOST:PORT, e.g. "
-                         f"127.0.0.1:7000")
+    if (not port.isascii() or not port.isdigit() or not 0 < int(port) < 65536
+            or (":" in host and not bracketed) or any(c.isspace() or c in "[]/" for c in host)
+            or (not host and bracketed)):
+        raise bad
     return host or default_host, int(port)
 
 
@@ -140,7 +149,7 @@ class Client:
             if isinstance(seconds, (int, float)) and not isinstance(seconds, bool):
                 self.last_compute_seconds = float(seconds)
             try:
-                return M.trajectory_from_message(reply, self.robot.n)
+                return M.trajectory_from_message(reply, self.robot)
             except ProtocolError:
                 self._drop()
                 raise
@@ -280,8 +289,8 @@ class Client:
                                                    f"request {message.id}")
         if reply.type == "ERROR":
             exc = M.exception_from_error(reply)
-            if reply.id is None or getattr(exc, "code", None) in P.FATAL_CODES:
-                self._drop()  # the server closes after these
+            if reply.id is None:
+                self._drop()  # an error about the stream, not a request: the server closes
             raise exc
         if reply.type not in expected:
             self._drop()
@@ -304,6 +313,9 @@ class Client:
                                       f"{exc}") from None
 
     def _receive(self, deadline: float) -> Message:
+        """One reply frame; every size and descriptor is validated before its buffer is
+        allocated (``parse_prefix``, ``decode_header``), so a hostile reply costs at most
+        the client's ``max_reply_bytes``."""
         prefix = self._recv_exactly(P.PREFIX_SIZE, deadline, first=True)
         header_length, payload_length = P.parse_prefix(bytes(prefix), self.limits)
         header_bytes = self._recv_exactly(header_length, deadline)

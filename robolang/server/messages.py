@@ -69,14 +69,15 @@ def request_from_message(message: Message, max_samples: int | None = None,
 # --------------------------------------------------------------------------- trajectories
 
 def trajectory_message(trajectory, request_id: int) -> Message:
-    """TRAJECTORY: every array field of the Trajectory dataclass; scalar fields as params.
+    """TRAJECTORY: every array field of the Trajectory dataclass but the tool poses ``T``
+    (the receiver derives them from ``q``); scalar fields as params.
 
     Fields that are None are left out (the receiver's dataclass default applies).
     """
     arrays, params = {}, {}
     for f in dataclasses.fields(trajectory):
         value = getattr(trajectory, f.name)
-        if value is None:
+        if value is None or f.name == "T":
             continue
         if isinstance(value, np.ndarray) and value.ndim > 0:
             arrays[f.name] = value
@@ -88,7 +89,7 @@ def trajectory_message(trajectory, request_id: int) -> Message:
 
 
 def reply_limit_text(owner: str, max_reply_bytes: int, n: int) -> str:
-    """Why a sample limit holds, for messages: ``"<owner> reply limit: 64 MiB at 296 bytes
+    """Why a sample limit holds, for messages: ``"<owner> reply limit: 64 MiB at 168 bytes
     per sample for 5 joints"``."""
     return (f"{owner} reply limit: {max_reply_bytes / P.MIB:g} MiB at "
             f"{trajectory_bytes(1, n)} bytes per sample for {n} joints")
@@ -96,19 +97,23 @@ def reply_limit_text(owner: str, max_reply_bytes: int, n: int) -> str:
 
 def trajectory_bytes(m: int, n: int) -> int:
     """Payload bytes of a TRAJECTORY of ``m`` samples of an ``n``-joint robot:
-    ``8·m·(1 + 4n + 16)`` — ``t (m,)``, ``q, qd, qdd, tau (m, n)``, ``T (m, 4, 4)`` in float64
-    (296 bytes per sample for the 5-joint IRB-6)."""
-    return 8 * int(m) * (1 + 4 * int(n) + 16)
+    ``8·m·(1 + 4n)`` — ``t (m,)`` and ``q, qd, qdd, tau (m, n)`` in float64 (168 bytes per
+    sample for the 5-joint IRB-6). Tool poses do not travel: the receiver derives them
+    from ``q`` (docs/protocol.md §4)."""
+    return 8 * int(m) * (1 + 4 * int(n))
 
 
-def trajectory_from_message(message: Message, n: int | None = None):
+def trajectory_from_message(message: Message, robot=None):
     """Build a :class:`robolang.motion.Trajectory` from a TRAJECTORY message.
 
-    Checks the shapes the protocol guarantees: ``t (m,)``; ``q, qd, qdd, tau (m, n)``;
-    ``T (m, 4, 4)``; unknown field names are a protocol error.
+    Checks the shapes the protocol guarantees: ``t (m,)``; ``q, qd, qdd, tau (m, n)``, with
+    ``n = robot.n`` when a robot is given; unknown field names and tool poses ``T`` (which
+    never travel) are a protocol error. With ``robot``, the tool poses are derived here,
+    once: ``T = robot.fkine(q)`` ``(m, 4, 4)``.
     """
     from ..motion import Trajectory
     names = {f.name: f for f in dataclasses.fields(Trajectory)}
+    names.pop("T", None)
     values = {}
     for name, value in list(message.params.items()) + list(message.arrays.items()):
         if name.startswith(INFO_PREFIX):
@@ -117,12 +122,19 @@ def trajectory_from_message(message: Message, n: int | None = None):
             raise protocol_error(P.E_BAD_ARRAY, f"TRAJECTORY has an unknown field {name!r}",
                                  message.id)
         values[name] = tuple(value) if isinstance(value, list) else value
+    n = None if robot is None else int(robot.n)
     _check_trajectory_shapes(values, n, message.id)
     try:
-        return Trajectory(**values)
+        traj = Trajectory(**values)
     except (TypeError, ValueError) as exc:
         raise protocol_error(P.E_BAD_ARRAY, f"TRAJECTORY cannot be built: {exc}",
                              message.id) from None
+    if robot is None or len(traj) == 0:
+        return traj
+    if not np.all(np.isfinite(traj.q)):
+        raise protocol_error(P.E_BAD_ARRAY, "TRAJECTORY q has non-finite values", message.id)
+    T = np.asarray(robot.fkine(traj.q), dtype=np.float64).reshape(-1, 4, 4)
+    return dataclasses.replace(traj, T=T)
 
 
 def _check_trajectory_shapes(values: dict, n: int | None, request_id):
@@ -140,10 +152,9 @@ def _check_trajectory_shapes(values: dict, n: int | None, request_id):
             raise protocol_error(P.E_BAD_ARRAY,
                                  f"TRAJECTORY {name} has shape {np.shape(a)}, expected "
                                  f"({m}, {n if n is not None else 'n'})", request_id)
-    T = values.get("T")
-    if T is not None and (not isinstance(T, np.ndarray) or T.shape != (m, 4, 4)):
-        raise protocol_error(P.E_BAD_ARRAY, f"TRAJECTORY T has shape {np.shape(T)}, expected "
-                                            f"({m}, 4, 4)", request_id)
+    for name in ("q", "qd", "qdd", "tau"):
+        if values.get(name) is None:
+            raise protocol_error(P.E_BAD_ARRAY, f"TRAJECTORY lacks {name}", request_id)
 
 
 # --------------------------------------------------------------------------- refusals, errors
@@ -178,6 +189,12 @@ def refusal_from_message(message: Message) -> MotionRefused:
     kwargs = {name: p.get(name) for name in REFUSAL_FIELDS}
     if not isinstance(kwargs["kind"], str):
         kwargs["kind"] = "limit"
+    for name in ("time", "value", "limit", "min_time"):  # a number or nothing, never text
+        v = kwargs[name]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            kwargs[name] = None
+    if not isinstance(kwargs["joint"], (str, int)) or isinstance(kwargs["joint"], bool):
+        kwargs["joint"] = None
     return MotionRefused(text, **kwargs)
 
 
@@ -207,6 +224,7 @@ _ERROR_CLASSES = {
     P.E_BAD_REQUEST: InputError,
     P.E_TIMEOUT: ServerUnavailable,
     P.E_BUSY: ServerUnavailable,
+    P.E_CPU_BUDGET: InputError,
 }
 
 

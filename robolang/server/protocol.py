@@ -33,7 +33,7 @@ from ..errors import ProtocolError
 __all__ = [
     "MAGIC", "VERSION", "PREFIX", "PREFIX_SIZE", "MIB", "Limits", "Message",
     "REQUEST_TYPES", "REPLY_TYPES", "protocol_error", "encode", "encode_parts",
-    "parse_prefix", "decode_header", "decode_payload", "decode", "Header",
+    "parse_prefix", "decode_header", "decode_payload", "decode", "Header", "is_fatal",
 ]
 
 MAGIC = b"RBLG"
@@ -62,6 +62,7 @@ E_BAD_ROBOT = "bad-robot"            #: INIT's robot description cannot be built
 E_BAD_REQUEST = "bad-request"        #: COMPUTE's motion request is invalid
 E_UNREACHABLE = "unreachable"        #: a pose of the request is outside the workspace
 E_BUSY = "busy"                      #: too many connections
+E_CPU_BUDGET = "cpu-budget"          #: a computation exceeded its CPU-time budget
 E_INTERNAL = "internal"              #: the server failed unexpectedly (a bug)
 
 #: Codes after which the byte stream cannot be resynchronised: the receiver closes.
@@ -76,12 +77,21 @@ _DTYPE = "<f8"
 _WIRE_DTYPE = np.dtype("<f8")
 
 
-def protocol_error(code: str, message: str, request_id: int | None = None) -> ProtocolError:
-    """Build a :class:`ProtocolError` carrying ``code`` and the request id (or None)."""
+def protocol_error(code: str, message: str, request_id: int | None = None, *,
+                   fatal: bool | None = None) -> ProtocolError:
+    """Build a :class:`ProtocolError` carrying ``code``, the request id (or None) and
+    ``fatal``: whether the byte stream can no longer be trusted, so that the receiver must
+    close the connection (default: ``code in FATAL_CODES``)."""
     err = ProtocolError(message)
     err.code = code
     err.request_id = request_id
+    err.fatal = code in FATAL_CODES if fatal is None else bool(fatal)
     return err
+
+
+def is_fatal(exc: BaseException) -> bool:
+    """Whether the connection must be closed after ``exc`` (see :func:`protocol_error`)."""
+    return bool(getattr(exc, "fatal", getattr(exc, "code", None) in FATAL_CODES))
 
 
 @dataclass(frozen=True)
@@ -251,8 +261,10 @@ def parse_prefix(prefix: bytes, limits: Limits) -> tuple[int, int]:
     Raises
     ------
     ProtocolError
-        ``bad-magic``, ``bad-version``, ``bad-flags`` or ``too-large``; after any of
-        these the stream cannot be resynchronised and must be closed.
+        ``bad-magic``, ``bad-version``, ``bad-flags``, ``too-large`` or ``bad-header``
+        (header length 0); after any of these the stream cannot be resynchronised and must
+        be closed (``fatal`` is set): the receiver never reads the declared payload as a
+        frame of its own.
     """
     if len(prefix) != PREFIX_SIZE:
         raise protocol_error(E_TRUNCATED, f"frame prefix has {len(prefix)} of {PREFIX_SIZE} bytes")
@@ -267,7 +279,8 @@ def parse_prefix(prefix: bytes, limits: Limits) -> tuple[int, int]:
         raise protocol_error(E_BAD_FLAGS, f"reserved flags must be 0, got {flags:#06x}")
     if header_length == 0 or header_length > limits.max_header_bytes:
         raise protocol_error(E_TOO_LARGE if header_length else E_BAD_HEADER,
-                             f"header length {header_length} outside 1..{limits.max_header_bytes}")
+                             f"header length {header_length} outside 1..{limits.max_header_bytes}",
+                             fatal=True)
     if payload_length > limits.max_payload_bytes:
         raise protocol_error(E_TOO_LARGE, f"payload of {payload_length} bytes exceeds the limit "
                                           f"of {limits.max_payload_bytes} bytes")
@@ -345,15 +358,24 @@ def _check_descriptors(arrays, limits: Limits, request_id):
         if dtype != _DTYPE:
             raise protocol_error(E_BAD_ARRAY, f"array {name!r}: dtype must be {_DTYPE!r}",
                                  request_id)
+        max_items = limits.max_payload_bytes // _WIRE_DTYPE.itemsize
         if (not isinstance(shape, list) or len(shape) > limits.max_ndim
-                or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2 ** 32
+                or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s <= max_items
                            for s in shape)):
             raise protocol_error(E_BAD_ARRAY, f"array {name!r}: shape must be a list of at most "
-                                              f"{limits.max_ndim} non-negative integers",
+                                              f"{limits.max_ndim} integers in 0..{max_items}",
+                                 request_id)
+        # Every dimension, zero or not, must fit the payload limit together: an empty
+        # array of shape [0, 2**32-1, 2**32-1, 2**32-1] is as absurd as a full one (numpy
+        # refuses to even describe it), and nothing is allocated before this holds.
+        if math.prod(max(s, 1) for s in shape) > max_items:
+            raise protocol_error(E_BAD_ARRAY, f"array {name!r}: shape {shape} describes more "
+                                              f"than {max_items} values (the payload limit)",
                                  request_id)
         total += math.prod(shape) * _WIRE_DTYPE.itemsize
         if total > limits.max_payload_bytes:
-            raise protocol_error(E_TOO_LARGE, "arrays exceed the payload limit", request_id)
+            raise protocol_error(E_TOO_LARGE, "arrays exceed the payload limit", request_id,
+                                 fatal=False)
         names.add(name)
         out.append((name, tuple(shape)))
     return tuple(out), total
@@ -419,7 +441,12 @@ def decode_payload(header: Header, payload, limits: Limits) -> dict[str, np.ndar
     arrays, offset = {}, 0
     for name, shape in header.descriptors:
         count = math.prod(shape)
-        a = np.frombuffer(payload, dtype=_WIRE_DTYPE, count=count, offset=offset).reshape(shape)
+        try:
+            a = np.frombuffer(payload, dtype=_WIRE_DTYPE, count=count,
+                              offset=offset).reshape(shape)
+        except ValueError as exc:  # unreachable after decode_header; never a bare ValueError
+            raise protocol_error(E_BAD_ARRAY, f"array {name!r} cannot be read: {exc}",
+                                 header.id) from None
         offset += count * _WIRE_DTYPE.itemsize
         a = a.astype(np.float64, copy=False)
         bad = np.isnan(a) if limits.allow_inf else ~np.isfinite(a)

@@ -1,37 +1,49 @@
 """The compute server: an asyncio TCP server, one session (robot) per connection.
 
-Each connection is a :class:`Session` with its own robot; requests on one
-connection are answered in order, connections are independent. Building robots
-and computing trajectories runs in a thread pool so that a long computation never
-stalls the I/O of other clients. Every wait is bounded: a new connection's first
-frame, the idle time between requests, the time to receive the rest of a started
-frame, a computation, and sending a reply. Connections are capped in total and per
-peer address; a motion request is refused before it is computed when its trajectory
-would not fit in a reply.
+Each connection is a :class:`Session` with its own robot; requests on one connection are
+answered in order, connections are independent. The event loop only frames, validates,
+schedules and forwards: building robots and computing trajectories run in *jobs*, child
+processes with kernel-enforced CPU, memory and wall-clock limits
+(:mod:`robolang.server.worker`), at most ``workers`` at once, admitted round-robin over
+peer addresses. Every wait is bounded: a new connection's first frame, the idle time
+between requests, the rest of a started frame, a job, and each step of sending a reply
+(a peer that stops reading is dropped). Connections are capped in total and per peer
+address; when a cap is reached the longest-idle connection makes room. docs/security.md
+lists every limit and what it defends against.
 """
 
 from __future__ import annotations
 
 import asyncio
-import concurrent.futures
+import collections
 import ipaddress
 import logging
 import os
 import signal
+import socket
+import struct
 import sys
 import threading
 import time
 from dataclasses import dataclass, replace
 
 from .. import __version__
-from ..errors import MotionRefused, ProtocolError, RobolangError
+from ..errors import ProtocolError
 from . import messages as M
 from . import protocol as P
 from .protocol import Message
+from .worker import MAX_JOINTS, JobFailed, Zygote
 
 log = logging.getLogger("robolang.server")
 
 LISTENING = "robolang compute server listening on {host}:{port}"
+
+#: Largest INIT payload (robot description) a session keeps, bytes: far above any robot of
+#: MAX_JOINTS joints (a 32-joint DH robot is about 6 kB), far below a request.
+MAX_INIT_BYTES = 1 * P.MIB
+#: Bytes of a reply handed to the transport at a time; the transport's buffer is kept below
+#: twice this, so a connection's unsent bytes beyond its one reply stay bounded.
+SEND_CHUNK = 256 * 1024
 
 
 @dataclass(frozen=True)
@@ -48,12 +60,23 @@ class ServerConfig:
         Largest reply payload sent (64 MiB); a motion request whose trajectory would be
         larger (:meth:`max_samples`) is answered ERROR ``bad-request`` before computing.
     max_connections : int
-        Connections served at once; more are answered ERROR ``busy`` and closed.
+        Connections served at once; when full, the longest-idle connection is closed to
+        make room, and only when none is idle is the newcomer answered ERROR ``busy``.
     max_connections_per_peer : int
-        Connections served at once from one peer address (IP); more are answered ERROR
-        ``busy`` and closed.
+        The same, for the connections from one peer address (IP).
     workers : int
-        Threads computing robots and trajectories.
+        Jobs (robot builds, computations) running at once (8); more wait, admitted
+        round-robin over peer addresses.
+    cpu_budget : float
+        CPU seconds one job may use (30); beyond it the request is answered ERROR
+        ``cpu-budget``.
+    nice_after : float
+        CPU seconds after which a job runs at the lowest priority (0.5), so that short
+        requests overtake long ones.
+    memory_budget : int
+        Bytes one job's address space may grow by (1 GiB); a request whose estimated
+        working memory (:func:`robolang.server.worker.working_bytes`) is larger is
+        answered ERROR ``too-large`` before computing.
     first_frame_timeout : float
         A new connection must deliver its first complete frame within this time, or it
         is answered ERROR ``timeout`` and closed (so silent sockets do not hold slots).
@@ -62,9 +85,10 @@ class ServerConfig:
     frame_timeout : float
         Once a frame has begun, the rest of it must arrive within this time.
     compute_timeout : float
-        Longest a computation may take before the client is answered ERROR ``timeout``.
+        Longest wall-clock time of one job before the client is answered ERROR ``timeout``.
     write_timeout : float
-        Longest a reply may take to be taken by the client.
+        Longest a peer may take to accept the next chunk of a reply (``SEND_CHUNK``);
+        a peer that stops reading is dropped and its buffers freed.
     """
 
     host: str = "127.0.0.1"
@@ -73,21 +97,24 @@ class ServerConfig:
     max_reply_bytes: int = 64 * P.MIB
     max_connections: int = 32
     max_connections_per_peer: int = 8
-    workers: int = max(2, min(4, os.cpu_count() or 2))
+    workers: int = 8
+    cpu_budget: float = 30.0
+    nice_after: float = 0.5
+    memory_budget: int = 1024 * P.MIB
     first_frame_timeout: float = 5.0
     idle_timeout: float = 3600.0
     frame_timeout: float = 10.0
     compute_timeout: float = 120.0
-    write_timeout: float = 30.0
+    write_timeout: float = 10.0
 
     def __post_init__(self):
         for name in ("max_request_bytes", "max_reply_bytes", "max_connections",
-                     "max_connections_per_peer", "workers"):
+                     "max_connections_per_peer", "workers", "memory_budget"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"ServerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("first_frame_timeout", "idle_timeout", "frame_timeout", "compute_timeout",
-                     "write_timeout"):
+                     "write_timeout", "cpu_budget", "nice_after"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not v > 0:
                 raise ValueError(f"ServerConfig.{name} must be a positive number, got {v!r}")
@@ -100,12 +127,23 @@ class ServerConfig:
         # the robot and motion layers validate values (requests must be finite).
         return P.Limits(max_payload_bytes=self.max_request_bytes, allow_inf=True)
 
+    @property
+    def reply_limits(self) -> P.Limits:
+        """What the server accepts from its own jobs (the reply limit)."""
+        return P.Limits(max_payload_bytes=self.max_reply_bytes)
+
     def max_samples(self, n: int) -> int:
         """Most samples of a trajectory of an ``n``-joint robot that fit in a reply:
-        ``max_reply_bytes // (8·(4n + 17))`` (see :func:`messages.trajectory_bytes`),
-        and at most ``robolang.motion.MAX_SAMPLES``."""
-        from ..motion.requests import MAX_SAMPLES
-        return max(1, min(MAX_SAMPLES, self.max_reply_bytes // M.trajectory_bytes(1, n)))
+        ``max_reply_bytes // (8·(1 + 4n))`` (see :func:`messages.trajectory_bytes`);
+        ``robolang.motion.MAX_SAMPLES`` bounds it further when the job computes."""
+        return max(1, self.max_reply_bytes // M.trajectory_bytes(1, n))
+
+    def job_spec(self) -> dict:
+        """The limits a job runs under (see :mod:`robolang.server.worker`)."""
+        return {"cpu": float(self.cpu_budget), "nice_after": float(self.nice_after),
+                "mem": int(self.memory_budget), "wall": float(self.compute_timeout),
+                "max_request_bytes": int(self.max_request_bytes),
+                "max_reply_bytes": int(self.max_reply_bytes)}
 
 
 def is_loopback(host: str) -> bool:
@@ -119,12 +157,60 @@ def is_loopback(host: str) -> bool:
 
 
 class Session:
-    """The state of one connection: its robot (None until INIT)."""
+    """The state of one connection: its robot (the INIT frame and joint count, None until
+    INIT), when it last finished a request, and whether one is in progress."""
 
-    def __init__(self, peer):
+    def __init__(self, peer, address: str, task):
         self.peer = peer
-        self.robot = None
+        self.address = address
+        self.task = task
+        self.init_frame: bytes | None = None
+        self.n: int | None = None
         self.requests = 0
+        self.busy = False
+        self.last_active = time.monotonic()
+        self.evicted = False
+
+
+class FairSlots:
+    """At most ``size`` holders at once; waiters are admitted round-robin over their keys
+    (peer addresses), first come first served within one key."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self.held = 0
+        self._waiting: collections.OrderedDict[str, collections.deque] = collections.OrderedDict()
+
+    async def acquire(self, key: str) -> None:
+        if self.held < self.size and not self._waiting:
+            self.held += 1
+            return
+        fut = asyncio.get_running_loop().create_future()
+        self._waiting.setdefault(key, collections.deque()).append(fut)
+        try:
+            await fut
+        except asyncio.CancelledError:
+            if fut.done() and not fut.cancelled():
+                self.release()  # admitted and cancelled at once: pass the slot on
+            else:
+                q = self._waiting.get(key)
+                if q is not None and fut in q:
+                    q.remove(fut)
+                    if not q:
+                        del self._waiting[key]
+            raise
+
+    def release(self) -> None:
+        while self._waiting:
+            key, q = next(iter(self._waiting.items()))
+            fut = q.popleft()
+            del self._waiting[key]
+            if q:
+                self._waiting[key] = q  # to the back: the next key goes first
+            if not fut.done():
+                fut.set_result(None)  # the slot passes on; held stays
+                return
+        self.held -= 1
 
 
 class ComputeServer:
@@ -133,10 +219,9 @@ class ComputeServer:
     def __init__(self, config: ServerConfig | None = None):
         self.config = config or ServerConfig()
         self._server: asyncio.AbstractServer | None = None
-        self._executor = concurrent.futures.ThreadPoolExecutor(
-            max_workers=self.config.workers, thread_name_prefix="robolang-compute")
-        self._connections: set[asyncio.Task] = set()
-        self._per_peer: dict[str, int] = {}
+        self._zygote = Zygote()
+        self._slots: FairSlots | None = None
+        self._sessions: dict[asyncio.Task, Session] = {}
         self._stopping: asyncio.Event | None = None
         self.address: tuple[str, int] | None = None
 
@@ -148,6 +233,7 @@ class ComputeServer:
             log.warning("listening on %s, which is not a loopback address: anyone who can "
                         "reach this port can use the compute server", cfg.host)
         self._stopping = asyncio.Event()
+        self._slots = FairSlots(cfg.workers)
         self._server = await asyncio.start_server(self._on_connect, cfg.host, cfg.port,
                                                   limit=2 ** 16)
         host, port = self._server.sockets[0].getsockname()[:2]
@@ -155,9 +241,9 @@ class ComputeServer:
         return self.address
 
     def preload(self) -> None:
-        """Import the robot and motion layers in a worker thread, so that the first INIT
-        does not pay for them (a request arriving meanwhile waits on the import lock)."""
-        asyncio.get_running_loop().run_in_executor(self._executor, _preload)
+        """Start the zygote now, so that it imports the engine while the server waits for
+        its first client (a job arriving meanwhile waits for it)."""
+        self._zygote.start()
 
     def stop(self) -> None:
         """Ask :meth:`serve_forever` to return (call from the loop's thread)."""
@@ -165,7 +251,7 @@ class ComputeServer:
             self._stopping.set()
 
     async def serve_forever(self) -> None:
-        """Serve until :meth:`stop`; then close every connection and the thread pool."""
+        """Serve until :meth:`stop`; then close every connection and the zygote."""
         if self._server is None:
             await self.start()
         try:
@@ -176,57 +262,70 @@ class ComputeServer:
     async def aclose(self) -> None:
         if self._server is not None:
             self._server.close()
-        for task in list(self._connections):
+        for task in list(self._sessions):
             task.cancel()
-        if self._connections:
-            await asyncio.wait(list(self._connections), timeout=2.0)
+        if self._sessions:
+            await asyncio.wait(list(self._sessions), timeout=2.0)
         if self._server is not None:
             try:
                 await asyncio.wait_for(self._server.wait_closed(), 2.0)
             except asyncio.TimeoutError:
                 pass
-        self._executor.shutdown(wait=False, cancel_futures=True)
+        self._zygote.stop()
 
     # ------------------------------------------------------------------ connections
-    def _busy(self, address: str) -> str | None:
-        """Why a new connection from ``address`` is turned away (None: it is served)."""
+    def _make_room(self, address: str) -> str | None:
+        """Make room for a new connection from ``address``: when a cap is reached, close
+        the longest-idle connection that counts against it. Returns why the newcomer is
+        turned away (None: it is served)."""
         cfg = self.config
-        if self._per_peer.get(address, 0) >= cfg.max_connections_per_peer:
-            return (f"too many connections from {address} ({cfg.max_connections_per_peer} "
-                    f"at once per address); close one or try again later")
-        if len(self._connections) >= cfg.max_connections:
-            return (f"too many connections ({cfg.max_connections} at once); "
-                    f"try again later")
+        for cap, pool, what in (
+                (cfg.max_connections_per_peer,
+                 [s for s in self._sessions.values() if s.address == address],
+                 f"from {address} ({cfg.max_connections_per_peer} at once per address)"),
+                (cfg.max_connections, list(self._sessions.values()),
+                 f"({cfg.max_connections} at once)")):
+            live = [s for s in pool if not s.evicted]
+            if len(live) < cap:
+                continue
+            idle = [s for s in live if not s.busy]
+            if not idle:
+                return (f"too many connections {what}, all of them computing; "
+                        f"try again later")
+            victim = min(idle, key=lambda s: s.last_active)
+            victim.evicted = True
+            log.info("%s: closed while idle (%.1f s) to make room for a new client from %s",
+                     victim.peer, time.monotonic() - victim.last_active, address)
+            victim.task.cancel()
         return None
 
     async def _on_connect(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter):
         task = asyncio.current_task()
         peer = writer.get_extra_info("peername")
         address = str(peer[0]) if isinstance(peer, tuple) and peer else str(peer)
-        why = self._busy(address)
+        why = self._make_room(address)
         if why is not None:
-            log.warning("refusing %s: %s", peer, why)
+            log.warning("%s: busy: %s", peer, why)
             await self._send(writer, M.error_message(P.E_BUSY, why, None))
             await self._close(writer)
             return
-        self._connections.add(task)
-        self._per_peer[address] = self._per_peer.get(address, 0) + 1
-        log.info("connection from %s", peer)
+        session = Session(peer, address, task)
+        self._sessions[task] = session
+        writer.transport.set_write_buffer_limits(high=SEND_CHUNK)
+        log.info("%s: connected", peer)
         try:
-            await self._serve_connection(Session(peer), reader, writer)
+            await self._serve_connection(session, reader, writer)
         except asyncio.CancelledError:
             pass
-        except Exception:  # a bug: never let it take the server down
-            log.exception("connection %s failed", peer)
+        except Exception as exc:  # a bug: never let it take the server down, nor log input
+            log.error("%s: internal: %s: %s", peer, type(exc).__name__, str(exc)[:200])
         finally:
-            self._connections.discard(task)
-            left = self._per_peer.get(address, 1) - 1
-            if left > 0:
-                self._per_peer[address] = left
+            self._sessions.pop(task, None)
+            if session.evicted:
+                self._abort(writer)
             else:
-                self._per_peer.pop(address, None)
-            await self._close(writer)
-            log.info("connection from %s closed", peer)
+                await self._close(writer)
+            log.info("%s: closed", peer)
 
     async def _serve_connection(self, session: Session, reader, writer):
         limits = self.config.request_limits
@@ -238,16 +337,29 @@ class ComputeServer:
             except _Closed:
                 return
             except ProtocolError as exc:
-                log.info("%s: %s", session.peer, exc)
+                log.info("%s: %s: %s", session.peer, getattr(exc, "code", P.E_INTERNAL),
+                         str(exc)[:200])
                 sent = await self._send(writer, M.error_for_exception(
                     exc, getattr(exc, "request_id", None)))
-                if exc.code in P.FATAL_CODES or not sent:
+                if P.is_fatal(exc) or not sent:
                     return
                 first = False
                 continue
             first = False
-            reply, close = await self._dispatch(session, message)
-            if not await self._send(writer, reply) or close:
+            session.busy = True
+            reply = None
+            try:
+                reply, close = await self._dispatch(session, message)
+                if isinstance(reply, Message) and reply.type == "ERROR":
+                    log.info("%s: %s: %s", session.peer, reply.params.get("code"),
+                             str(reply.params.get("message"))[:200])
+                sent = await self._send(writer, reply)
+            finally:
+                session.busy = False
+                session.last_active = time.monotonic()
+                if hasattr(reply, "close"):
+                    reply.close()
+            if not sent or close:
                 return
 
     async def _read_first(self, reader: asyncio.StreamReader, limits: P.Limits) -> Message:
@@ -290,30 +402,64 @@ class ComputeServer:
         payload = bytearray(await reader.readexactly(payload_length)) if payload_length else b""
         return header_bytes, payload
 
-    async def _send(self, writer: asyncio.StreamWriter, message: Message) -> bool:
-        """Send one frame; False when the connection is unusable."""
+    async def _send(self, writer: asyncio.StreamWriter, reply) -> bool:
+        """Send one frame (a Message, or a job's Reply forwarded as it came) in chunks of
+        ``SEND_CHUNK``; False when the connection is unusable. A peer that does not take a
+        chunk within ``write_timeout`` is dropped (its transport aborted, buffers freed)."""
+        if isinstance(reply, Message):
+            try:
+                parts = P.encode_parts(reply)
+            except ProtocolError as exc:  # e.g. a field that cannot be encoded
+                log.error("cannot encode %s reply: %s", reply.type, exc)
+                parts = P.encode_parts(M.error_message(P.E_INTERNAL, str(exc), reply.id))
+        else:
+            parts = [reply.head, reply.payload]
         try:
-            parts = P.encode_parts(message)
-        except ProtocolError as exc:  # e.g. a trajectory field that cannot be encoded
-            log.error("cannot encode %s reply: %s", message.type, exc)
-            parts = P.encode_parts(M.error_message(P.E_INTERNAL, str(exc), message.id))
-        try:
-            writer.writelines(parts)
-            await asyncio.wait_for(writer.drain(), self.config.write_timeout)
+            for part in parts:
+                view = memoryview(part).cast("B")
+                try:
+                    for i in range(0, len(view), SEND_CHUNK):
+                        writer.write(bytes(view[i:i + SEND_CHUNK]))
+                        await asyncio.wait_for(writer.drain(), self.config.write_timeout)
+                finally:
+                    view.release()
             return True
-        except (asyncio.TimeoutError, ConnectionError, OSError):
+        except asyncio.TimeoutError:
+            log.info("%s: timeout: stopped reading its reply; dropped",
+                     writer.get_extra_info("peername"))
+            self._abort(writer)
+            return False
+        except (ConnectionError, OSError, RuntimeError):
             return False
 
     @staticmethod
-    async def _close(writer: asyncio.StreamWriter):
+    def _abort(writer: asyncio.StreamWriter) -> None:
+        """Drop a peer at once: discard its unsent bytes, in our buffer and the kernel's
+        (``SO_LINGER`` 0 sends a reset instead of trying to deliver them), so that a peer
+        that stopped reading holds no memory after it is dropped."""
+        try:
+            sock = writer.get_extra_info("socket")
+            if sock is not None:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        except (OSError, ValueError):
+            pass
+        try:
+            writer.transport.abort()
+        except (ConnectionError, OSError, RuntimeError):
+            pass
+
+    @staticmethod
+    async def _close(writer: asyncio.StreamWriter) -> None:
+        """Close after the last reply: what is still buffered (at most one SEND_CHUNK) gets
+        one second to go out, then the connection is dropped."""
         try:
             writer.close()
             await asyncio.wait_for(writer.wait_closed(), 1.0)
-        except (asyncio.TimeoutError, ConnectionError, OSError):
-            pass
+        except (asyncio.TimeoutError, ConnectionError, OSError, RuntimeError):
+            ComputeServer._abort(writer)
 
     # ------------------------------------------------------------------ requests
-    async def _dispatch(self, session: Session, message: Message) -> tuple[Message, bool]:
+    async def _dispatch(self, session: Session, message: Message):
         """Answer one request; return the reply and whether to close afterwards."""
         session.requests += 1
         rid, mtype = message.id, message.type
@@ -335,73 +481,64 @@ class ComputeServer:
         cfg = self.config
         return {"server": "robolang", "version": __version__, "protocol": P.VERSION,
                 "max_request_bytes": cfg.max_request_bytes,
-                "max_reply_bytes": cfg.max_reply_bytes}
+                "max_reply_bytes": cfg.max_reply_bytes, "max_joints": MAX_JOINTS}
 
-    async def _in_pool(self, fn, *args):
-        loop = asyncio.get_running_loop()
-        return await asyncio.wait_for(loop.run_in_executor(self._executor, fn, *args),
-                                      self.config.compute_timeout)
-
-    async def _init(self, session: Session, message: Message) -> Message:
+    async def _job(self, session: Session, frames: list[bytes], rid):
+        """Run one job under the server's limits, waiting for a slot first."""
+        cfg = self.config
+        await self._slots.acquire(session.address)
         try:
-            robot = await self._in_pool(M.robot_from_message, message)
-        except asyncio.TimeoutError:
-            return M.error_message(P.E_TIMEOUT, "building the robot took too long", message.id)
-        except Exception as exc:
-            log.info("%s: INIT refused: %s: %s", session.peer, type(exc).__name__, exc)
-            code = getattr(exc, "code", None)
-            if isinstance(exc, ProtocolError) and isinstance(code, str):
-                return M.error_message(code, str(exc), message.id)
-            return M.error_message(P.E_BAD_ROBOT, f"robot description rejected: "
-                                                  f"{type(exc).__name__}: {exc}", message.id)
-        session.robot = robot
-        return Message("READY", message.id, M.robot_summary(robot))
-
-    async def _compute(self, session: Session, message: Message) -> Message:
-        if session.robot is None:
-            return M.error_message(P.E_NOT_INITIALISED, "send INIT with a robot before COMPUTE",
-                                   message.id)
-        start = time.perf_counter()
-        max_samples = self.config.max_samples(session.robot.n)
-        try:
-            trajectory = await self._in_pool(_compute, session.robot, message, max_samples,
-                                             self.config.max_reply_bytes)
+            return await asyncio.wait_for(
+                self._zygote.run(frames, cfg.job_spec(), cfg.reply_limits),
+                cfg.compute_timeout + 1.0)
         except asyncio.TimeoutError:
             return M.error_message(P.E_TIMEOUT, f"computation exceeded "
-                                                f"{self.config.compute_timeout:g} s", message.id)
-        except MotionRefused as exc:
-            return M.refused_message(exc, message.id)
-        except Exception as exc:
-            bug = not isinstance(exc, RobolangError)
-            log.log(logging.ERROR if bug else logging.INFO, "%s: COMPUTE failed: %s: %s",
-                    session.peer, type(exc).__name__, exc, exc_info=bug)
-            return M.error_for_exception(exc, message.id)
-        reply = M.trajectory_message(trajectory, message.id)
-        reply.params[M.INFO_PREFIX + "compute_s"] = time.perf_counter() - start
-        size = sum(a.size * 8 for a in reply.arrays.values())
-        if size > self.config.max_reply_bytes:  # not reached: _compute bounds the samples
-            return M.error_message(P.E_BAD_REQUEST, f"trajectory of {size} bytes exceeds the "
-                                                    f"reply limit of "
-                                                    f"{self.config.max_reply_bytes} bytes",
+                                                f"{cfg.compute_timeout:g} s", rid)
+        except JobFailed as exc:
+            return M.error_message(exc.code, str(exc), rid)
+        except ProtocolError as exc:  # the job's reply is not a valid frame: a bug
+            return M.error_message(P.E_INTERNAL, f"invalid answer of the computation: {exc}",
+                                   rid)
+        finally:
+            self._slots.release()
+
+    async def _init(self, session: Session, message: Message) -> Message:
+        payload = sum(a.size for a in message.arrays.values()) * 8
+        if payload > MAX_INIT_BYTES:
+            return M.error_message(P.E_TOO_LARGE, f"robot description of {payload} bytes; at "
+                                                  f"most {MAX_INIT_BYTES} are accepted",
                                    message.id)
-        log.debug("%s: COMPUTE %s in %.3f s", session.peer, message.kind,
-                  time.perf_counter() - start)
-        return reply
+        dyn = message.arrays.get("dyn")
+        if dyn is not None and dyn.ndim >= 1 and dyn.shape[0] > MAX_JOINTS:
+            return M.error_message(P.E_TOO_LARGE, f"a robot of {dyn.shape[0]} joints: the "
+                                                  f"compute server builds robots of at most "
+                                                  f"{MAX_JOINTS} joints", message.id)
+        try:
+            frame = P.encode(message)
+        except ProtocolError as exc:
+            return M.error_message(P.E_BAD_ROBOT, f"robot description rejected: {exc}",
+                                   message.id)
+        reply = await self._job(session, [frame], message.id)
+        if isinstance(reply, Message):
+            return reply
+        try:
+            answer = reply.message(self.config.reply_limits)
+        finally:
+            reply.close()
+        if answer.type == "READY":
+            n = answer.params.get("n")
+            session.init_frame, session.n = frame, n if isinstance(n, int) else None
+        return answer
 
-
-def _preload() -> None:
-    from .. import motion, robot  # noqa: F401
-
-
-def _compute(robot, message: Message, max_samples: int, max_reply_bytes: int):
-    """Worker-thread body: decode the request, refuse it (InputError, answered
-    ``bad-request``) if its trajectory would have more than ``max_samples`` samples — the
-    most a reply of ``max_reply_bytes`` holds — before anything is computed, and otherwise
-    compute it."""
-    from ..motion import compute
-    why = M.reply_limit_text("the server's", max_reply_bytes, robot.n)
-    request = M.request_from_message(message, max_samples, why)
-    return compute(robot, request, max_samples=max_samples)
+    async def _compute(self, session: Session, message: Message):
+        if session.init_frame is None:
+            return M.error_message(P.E_NOT_INITIALISED, "send INIT with a robot before COMPUTE",
+                                   message.id)
+        try:
+            frame = P.encode(message)
+        except ProtocolError as exc:
+            return M.error_message(P.E_BAD_REQUEST, str(exc), message.id)
+        return await self._job(session, [session.init_frame, frame], message.id)
 
 
 class _Closed(Exception):
@@ -506,6 +643,7 @@ class ServerThread:
                 self._ready.set()
                 return
             self._ready.set()
+            self._server.preload()
             await self._server.serve_forever()
         asyncio.run(main())
 

@@ -41,10 +41,11 @@ def _joint_frame(rid, seconds, dt):
 
 
 def test_bytes_per_sample_and_the_derived_bound():
-    assert M.trajectory_bytes(1, 5) == 296  # t + 4·5 (q, qd, qdd, tau) + 16 (T) doubles
-    assert M.trajectory_bytes(10001, 5) == 2_960_296  # docs/protocol.md: 10 s at 1 kHz
-    assert ServerConfig().max_samples(5) == 64 * P.MIB // 296 == 226_719
-    assert ServerConfig(max_reply_bytes=P.MIB).max_samples(6) == P.MIB // 328
+    # t + 4·5 (q, qd, qdd, tau) doubles; tool poses are derived by the client
+    assert M.trajectory_bytes(1, 5) == 168
+    assert M.trajectory_bytes(10001, 5) == 1_680_168  # docs/protocol.md: 10 s at 1 kHz
+    assert ServerConfig().max_samples(5) == 64 * P.MIB // 168 == 399_457
+    assert ServerConfig(max_reply_bytes=P.MIB).max_samples(6) == P.MIB // 200
 
 
 def test_huge_and_tiny_dt_requests_are_refused_before_computing(irb6):
@@ -59,12 +60,12 @@ def test_huge_and_tiny_dt_requests_are_refused_before_computing(irb6):
             base = _peak_rss_mb(proc.pid)
             start = time.perf_counter()
             with pytest.raises(InputError) as info:
-                c.compute(JointRequest([Q0, Q0 + 0.01], [300.0]))  # 89 MB > 64 MiB
+                c.compute(JointRequest([Q0, Q0 + 0.01], [500.0]))  # 84 MB > 64 MiB
             assert time.perf_counter() - start < 0.5
             msg = str(info.value)
-            assert msg.startswith("compute server: motion of 300 s at dt 0.001 s needs "
-                                  "300,001 samples; at most 226,719 are allowed (the server's "
-                                  "reply limit: 64 MiB at 296 bytes per sample for 5 joints)"), msg
+            assert msg.startswith("compute server: motion of 500 s at dt 0.001 s needs "
+                                  "500,001 samples; at most 399,457 are allowed (the server's "
+                                  "reply limit: 64 MiB at 168 bytes per sample for 5 joints)"), msg
             assert "split it" in msg and "larger dt" in msg
             assert info.value.code == "bad-request"
             assert c.connected  # a refusal of the motion, not a lost link
@@ -75,9 +76,9 @@ def test_huge_and_tiny_dt_requests_are_refused_before_computing(irb6):
             s.sendall(P.encode(M.init_message(irb6, 1)))
             assert read_one(s).type == "READY"
             cases = [(2, 1.0, 1e-9, "dt must be between"),
-                     (3, 1e5, 0.001, "needs 100,000,001 samples; at most 226,719"),
-                     (4, 1000.0, 1e-5, "needs 100,000,001 samples; at most 226,719"),
-                     (5, 1e300, 0.001, "samples; at most 226,719")]
+                     (3, 1e5, 0.001, "needs 100,000,001 samples; at most 399,457"),
+                     (4, 1000.0, 1e-5, "needs 100,000,001 samples; at most 399,457"),
+                     (5, 1e300, 0.001, "samples; at most 399,457")]
             for rid, seconds, dt, text in cases:
                 start = time.perf_counter()
                 s.sendall(_joint_frame(rid, seconds, dt))
@@ -98,7 +99,7 @@ def test_huge_and_tiny_dt_requests_are_refused_before_computing(irb6):
 
 def test_the_bound_is_exact_at_the_reply_limit(irb6):
     with ServerThread(config=ServerConfig(max_reply_bytes=P.MIB)) as srv:
-        most = P.MIB // 296  # 3542 samples of the IRB-6
+        most = P.MIB // 168  # 6241 samples of the IRB-6
         with Client(srv.host, srv.port, timeout=10) as c:
             c.init(irb6)
             fits = JointRequest([Q0, Q0 + 0.01], [(most - 1) / 1000])
@@ -113,7 +114,7 @@ def test_the_client_refuses_what_it_would_not_accept(irb6):
     with ServerThread() as srv:
         with Client(srv.host, srv.port, timeout=10, max_reply_bytes=P.MIB) as c:
             c.init(irb6)
-            with pytest.raises(InputError, match=r"at most 3,542 are allowed \(this client's "
+            with pytest.raises(InputError, match=r"at most 6,241 are allowed \(this client's "
                                                  r"reply limit: 1 MiB"):
                 c.compute(JointRequest([Q0, Q0 + 0.01], [10.0]))
             assert c.connected and len(c.compute(JointRequest([Q0, Q0 + 0.01], [1.0]))) == 1001
@@ -136,59 +137,77 @@ def test_a_silent_connection_is_dropped_after_the_first_frame_deadline():
 
 
 def test_silent_sockets_no_longer_lock_out_a_real_client(irb6):
-    """32 silent sockets (the global cap) used to lock every client out for an hour."""
-    config = ServerConfig(first_frame_timeout=0.5)  # caps: 32 in all, 8 per address
+    """32 silent sockets (the global cap) used to lock every client out until the
+    first-frame deadline; now each newcomer closes the longest-idle connection."""
+    config = ServerConfig(first_frame_timeout=30)  # caps: 32 in all, 8 per address
     with ServerThread(config=config) as srv:
         silent = [socket.create_connection((srv.host, srv.port), timeout=5) for _ in range(32)]
         try:
-            # the 24 beyond the per-address cap are told at once why
-            busy = []
-            for s in silent[8:]:
-                frames, closed = read_frames(s, timeout=2)
-                busy.append(closed and [m.params["code"] for m in frames] == ["busy"])
-            assert all(busy)
-            start = time.monotonic()
-            with pytest.raises(ServerUnavailable, match=r"too many connections from "
-                                                        r"127\.0\.0\.1 \(8 at once per address"):
-                Client(srv.host, srv.port, timeout=5)
-            assert time.monotonic() - start < 0.5
-            while True:  # the 8 held slots free once the first-frame deadline passes
-                try:
-                    c = Client(srv.host, srv.port, timeout=5)
-                    break
-                except ServerUnavailable:
-                    assert time.monotonic() - start < 3.0
-                    time.sleep(0.05)
-            with c:
+            with Client(srv.host, srv.port, timeout=5) as c:  # at once, long before 30 s
                 c.init(irb6)
                 assert len(c.compute(JointRequest([Q0, Q0 + 0.01], [1.0]))) == 1001
-            for s in silent[:8]:
+            # the first 25 silent ones were closed without a word, the oldest first
+            for s in silent[:25]:
                 frames, closed = read_frames(s, timeout=2)
-                assert closed and [m.params["code"] for m in frames] == ["timeout"]
+                assert closed and not frames
         finally:
             for s in silent:
                 s.close()
 
 
-def test_per_address_cap_turns_away_with_a_clear_error():
-    with ServerThread(config=ServerConfig(max_connections_per_peer=2)) as srv:
+def _stalled_reader(srv, irb6, seconds):
+    """A raw connection that asks for a trajectory of ``seconds`` and never reads it."""
+    s = socket.create_connection((srv.host, srv.port), timeout=5)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    s.sendall(P.encode(M.init_message(irb6, 1)))
+    assert read_one(s).type == "READY"
+    s.sendall(P.encode(M.compute_message(JointRequest([Q0, Q0 + 0.01], [seconds]), 2)))
+    return s
+
+
+def test_idle_connections_make_room_and_busy_ones_are_not_taken():
+    """At the per-address cap a newcomer closes the longest-idle connection; when every
+    connection is busy it is told so; a peer that stops reading is dropped."""
+    irb6 = load("irb6")
+    config = ServerConfig(max_connections_per_peer=2, write_timeout=1.0)
+    with ServerThread(config=config) as srv:
         a = Client(srv.host, srv.port, timeout=5)
         b = Client(srv.host, srv.port, timeout=5)
-        with pytest.raises(ServerUnavailable,
-                           match=r"from 127\.0\.0\.1 \(2 at once per address\)") as info:
+        assert b.ping() > 0  # b is now the more recently active
+        c = Client(srv.host, srv.port, timeout=5)  # closes a, the longest idle
+        assert c.ping() > 0 and b.ping() > 0
+        for x in (a, b, c):
+            x.close()
+        time.sleep(0.2)
+        # two connections whose 20 MB replies are never read: busy while they send
+        stalled = [_stalled_reader(srv, irb6, 120.0) for _ in range(2)]
+        time.sleep(0.5)
+        with pytest.raises(ServerUnavailable, match=r"from 127\.0\.0\.1 \(2 at once per "
+                                                    r"address\), all of them computing") as info:
             Client(srv.host, srv.port, timeout=5)
         assert info.value.code == "busy"
-        assert a.ping() > 0 and b.ping() > 0
-        a.close()
-        deadline = time.monotonic() + 3
-        while True:  # a's slot frees once the server has seen it close
+        # after write_timeout without progress both are dropped and their slots free
+        deadline = time.monotonic() + 10
+        while True:
             try:
                 Client(srv.host, srv.port, timeout=5).close()
                 break
             except ServerUnavailable:
                 assert time.monotonic() < deadline
-                time.sleep(0.05)
-        b.close()
+                time.sleep(0.1)
+        for s in stalled:
+            s.settimeout(5)
+            got = 0
+            try:
+                while True:
+                    chunk = s.recv(1 << 20)
+                    if not chunk:
+                        break
+                    got += len(chunk)
+            except (ConnectionResetError, socket.timeout):
+                pass
+            assert got < 20_000_000  # dropped before its whole reply was sent
+            s.close()
 
 
 def test_the_command_line_sets_the_new_bounds():

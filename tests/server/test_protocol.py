@@ -139,7 +139,7 @@ GOOD = {"type": "PING", "id": 1}
                                                  {"name": "a", "dtype": "<f8", "shape": [1]}]},
            b"\0" * 16), "bad-array"),
     (frame({"type": "PING", "id": 1, "arrays": [{"name": "a", "dtype": "<f8",
-                                                  "shape": [2 ** 31, 2 ** 31]}]}), "too-large"),
+                                                  "shape": [2 ** 31, 2 ** 31]}]}), "bad-array"),
     (frame({"type": "PING", "id": 1, "arrays": [{"name": "a", "dtype": "<f8", "shape": [1]}]},
            struct.pack("<d", float("nan"))), "bad-array"),
     (frame({"type": "PING", "id": 1, "arrays": [{"name": "a", "dtype": "<f8", "shape": [1]}]},

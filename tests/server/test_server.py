@@ -569,22 +569,15 @@ def test_stop_is_clean_and_quick():
         Client(host, port, timeout=1.0)
 
 
-def test_too_many_connections_are_turned_away():
+def test_at_the_global_cap_the_idle_connection_makes_room(robots):
     with ServerThread(config=ServerConfig(max_connections=1)) as srv:
         with Client(srv.host, srv.port, timeout=5) as first:
-            start = time.monotonic()
-            with pytest.raises(ServerUnavailable) as info:
-                Client(srv.host, srv.port, timeout=5)
-            assert info.value.code == "busy" and time.monotonic() - start < 1.0
-            assert first.ping() > 0
-        deadline = time.monotonic() + 3
-        while True:  # the slot frees once the first connection is gone
-            try:
-                Client(srv.host, srv.port, timeout=5).close()
-                break
-            except ServerUnavailable:
-                assert time.monotonic() < deadline
-                time.sleep(0.05)
+            first.init(robots["irb6"])
+            with Client(srv.host, srv.port, timeout=5) as second:  # closes the idle first
+                assert second.ping() > 0
+                # the first finds its connection closed and reconnects (closing second's)
+                assert len(first.compute(joint_request(robots["irb6"]))) > 1
+                assert second.ping() > 0
 
 
 def test_command_line_rejects_bad_settings(capsys):
