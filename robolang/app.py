@@ -38,10 +38,26 @@ def _server_arg(text: str) -> str:
     return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
 
 
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value <= 3600:
+        raise argparse.ArgumentTypeError(f"expected seconds in (0, 3600], got {text!r}")
+    return value
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="program file (.rob)")
     p.add_argument("--server", type=_server_arg, metavar="HOST:PORT",
                    help="use a running compute server (default: start an embedded one)")
+    p.add_argument("--server-timeout", type=_seconds, default=10.0, metavar="S",
+                   help="seconds the compute server has for each answer (default %(default)g); "
+                        "a late answer counts as a bad one")
+    p.add_argument("--require-server", action="store_true",
+                   help="exit non-zero when the compute server cannot be used, instead of "
+                        "falling back to the controller's own profiles")
     cache = p.add_mutually_exclusive_group()
     cache.add_argument("--cache-dir", metavar="DIR",
                        help="trajectory cache directory (default: the user cache directory)")
@@ -126,10 +142,12 @@ def run_command(args) -> int:
         observers.append(viewer)
     trace_line = (lambda s: print(s, file=out, flush=True)) if args.trace else None
     controller = Controller(server=args.server, cache_dir=_cache_dir(args),
+                            compute_timeout=args.server_timeout,
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             name=name, program=text)
+    controller.precompute.require = args.require_server
 
     def on_trace(event):
         if event.lineno is not None:
@@ -179,7 +197,9 @@ def check_command(args) -> int:
     from .lang import Interpreter
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
+                            compute_timeout=args.server_timeout,
                             output=lambda s: None, name=name, program=text)
+    controller.precompute.require = args.require_server
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None
@@ -203,6 +223,9 @@ def check_command(args) -> int:
     finally:
         controller.close()
     report = controller.report()["program"]
+    note = _fallback_note(name, report, args.server)
+    if note:
+        print(note)
     for p in problems:
         print(p.summary() if hasattr(p, "summary") else p)
     n = report.get("motions", 0)
@@ -224,6 +247,18 @@ def check_command(args) -> int:
         return EXIT_PROGRAM
     print(f"{name}: OK, {n} motion{'s' if n != 1 else ''} checked, nothing moved")
     return EXIT_OK
+
+
+def _fallback_note(name: str, report: dict, server) -> str | None:
+    """The line `robolang check` prints when motions were checked on the controller's
+    fallback profile because the compute server could not be used (None: none were)."""
+    k = report.get("fallbacks", 0)
+    if not k:
+        return None
+    where = f"at {server}" if server else "(embedded)"
+    return (f"{name}: note: the compute server {where} could not be used; {k} "
+            f"motion{'s were' if k != 1 else ' was'} checked on the controller's fallback "
+            f"profile, not on the trajectory the server would plan")
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:
