@@ -33,9 +33,21 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
                         default=d.max_connections_per_peer, metavar="N",
                         help="clients served at once from one address (default %(default)s)")
     parser.add_argument("--workers", type=int, default=d.workers, metavar="N",
-                        help="computation threads (default %(default)s)")
+                        help="computations (child processes) running at once "
+                             "(default %(default)s)")
     parser.add_argument("--compute-timeout", type=float, default=d.compute_timeout, metavar="S",
-                        help="longest computation in seconds (default %(default)g)")
+                        help="longest computation in wall-clock seconds (default %(default)g)")
+    parser.add_argument("--cpu-budget", type=float, default=d.cpu_budget, metavar="S",
+                        help="CPU seconds one computation may use (default %(default)g)")
+    parser.add_argument("--nice-after", type=float, default=d.nice_after, metavar="S",
+                        help="CPU seconds after which a computation runs at the lowest "
+                             "priority (default %(default)g)")
+    parser.add_argument("--memory-budget-mib", type=float, default=d.memory_budget / MIB,
+                        metavar="M", help="memory one computation may use, MiB "
+                                          "(default %(default)g)")
+    parser.add_argument("--write-timeout", type=float, default=d.write_timeout, metavar="S",
+                        help="drop a client that takes no part of its reply for this long "
+                             "(default %(default)g s)")
     parser.add_argument("--first-frame-timeout", type=float, default=d.first_frame_timeout,
                         metavar="S", help="a new connection's first complete frame must arrive "
                                           "within this time (default %(default)g s)")
@@ -60,6 +72,9 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
                         max_connections=args.max_connections,
                         max_connections_per_peer=args.max_connections_per_peer,
                         workers=args.workers, compute_timeout=args.compute_timeout,
+                        cpu_budget=args.cpu_budget, nice_after=args.nice_after,
+                        memory_budget=int(args.memory_budget_mib * MIB),
+                        write_timeout=args.write_timeout,
                         first_frame_timeout=args.first_frame_timeout,
                         idle_timeout=args.idle_timeout, frame_timeout=args.frame_timeout)
 

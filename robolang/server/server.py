@@ -170,6 +170,7 @@ class Session:
         self.busy = False
         self.last_active = time.monotonic()
         self.evicted = False
+        self.reader = None
 
 
 class FairSlots:
@@ -310,6 +311,7 @@ class ComputeServer:
             await self._close(writer)
             return
         session = Session(peer, address, task)
+        session.reader = reader
         self._sessions[task] = session
         writer.transport.set_write_buffer_limits(high=SEND_CHUNK)
         log.info("%s: connected", peer)
@@ -349,10 +351,14 @@ class ComputeServer:
             session.busy = True
             reply = None
             try:
-                reply, close = await self._dispatch(session, message)
-                if isinstance(reply, Message) and reply.type == "ERROR":
-                    log.info("%s: %s: %s", session.peer, reply.params.get("code"),
-                             str(reply.params.get("message"))[:200])
+                try:
+                    reply, close = await self._dispatch(session, message)
+                except _Closed:  # the peer left while its job ran
+                    return
+                what = reply if isinstance(reply, Message) else reply.header
+                if what.type == "ERROR":  # one line: the peer and the error code
+                    log.info("%s: %s: %s", session.peer, what.params.get("code"),
+                             str(what.params.get("message"))[:200])
                 sent = await self._send(writer, reply)
             finally:
                 session.busy = False
@@ -484,13 +490,18 @@ class ComputeServer:
                 "max_reply_bytes": cfg.max_reply_bytes, "max_joints": MAX_JOINTS}
 
     async def _job(self, session: Session, frames: list[bytes], rid):
-        """Run one job under the server's limits, waiting for a slot first."""
+        """Run one job under the server's limits, waiting for a slot first. A peer that
+        closes its connection meanwhile gets nothing: its job is stopped at once."""
         cfg = self.config
-        await self._slots.acquire(session.address)
+        job = asyncio.ensure_future(self._run_job(session, frames))
         try:
-            return await asyncio.wait_for(
-                self._zygote.run(frames, cfg.job_spec(), cfg.reply_limits),
-                cfg.compute_timeout + 1.0)
+            while True:
+                done, _ = await asyncio.wait([job], timeout=0.1)
+                if done:
+                    return job.result()
+                if session.reader is not None and session.reader.at_eof():
+                    job.cancel()
+                    raise _Closed()
         except asyncio.TimeoutError:
             return M.error_message(P.E_TIMEOUT, f"computation exceeded "
                                                 f"{cfg.compute_timeout:g} s", rid)
@@ -499,6 +510,17 @@ class ComputeServer:
         except ProtocolError as exc:  # the job's reply is not a valid frame: a bug
             return M.error_message(P.E_INTERNAL, f"invalid answer of the computation: {exc}",
                                    rid)
+        finally:
+            if not job.done():
+                job.cancel()
+
+    async def _run_job(self, session: Session, frames: list[bytes]):
+        cfg = self.config
+        await self._slots.acquire(session.address)
+        try:
+            return await asyncio.wait_for(
+                self._zygote.run(frames, cfg.job_spec(), cfg.reply_limits),
+                cfg.compute_timeout + 1.0)
         finally:
             self._slots.release()
 
