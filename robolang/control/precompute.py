@@ -207,7 +207,10 @@ class Precompute:
                        f"a row; this and later motions use the controller's trapezoid "
                        f"profile until the next IPRETRAJ", str(exc))
             return False
-        self._warn("the compute server's answer cannot be used; reconnecting", str(exc))
+        what = ("compute server lost" if isinstance(exc, ServerUnavailable)
+                else "the compute server's answer cannot be used")
+        self._warn(f"{what}; this motion uses the controller's trapezoid profile; "
+                   f"reconnecting", str(exc))
         self.state = "down"
         if self.connect():
             self._notice(f"reconnected to the compute server after a bad answer "

@@ -51,7 +51,7 @@ def test_one_bad_answer_falls_back_then_reconnects(program, tmp_path, how):
                      "--server-timeout", "1", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "Traceback" not in r.stderr and "internal error" not in r.stderr
-    assert "warning: the compute server's answer cannot be used; reconnecting" in r.stderr
+    assert "this motion uses the controller's trapezoid profile; reconnecting" in r.stderr
     assert "note: reconnected to the compute server after a bad answer" in r.stdout
     assert "--- run report: p.rob ---" in r.stdout
     assert "motions 3 (1 on fallback" in r.stdout
