@@ -29,6 +29,7 @@ The zygote exits, killing its jobs, when the server's end of the pair closes.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import resource
@@ -234,6 +235,10 @@ def zygote_main(fd: int) -> int:
     ctl = socket.socket(fileno=fd)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the server decides when we stop
     _preload()
+    # Move every object into the permanent generation, so that a job's garbage collections
+    # never walk (and so copy-on-write copy) the zygote's pages.
+    gc.collect()
+    gc.freeze()
     jobs: dict[int, int] = {}  # pid -> job id
     try:
         ctl.send(json.dumps({"ready": True}).encode())
