@@ -197,6 +197,29 @@ def _latencies(robot, host, port, request, k):
     return out
 
 
+def _wait_niced(k, timeout):
+    """Wait until ``k`` compute jobs run at nice 19 (past ``--nice-after`` of CPU); return
+    the seconds waited (the attack's start-up, when the heavy jobs still run at nice 0)."""
+    start = time.monotonic()
+    while time.monotonic() - start < timeout:
+        found = 0
+        for pid in os.listdir("/proc"):
+            if not pid.isdigit():
+                continue
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as f:
+                    if b"robolang.server.worker" not in f.read():
+                        continue
+                if os.getpriority(os.PRIO_PROCESS, int(pid)) == 19:
+                    found += 1
+            except OSError:
+                continue
+        if found >= k:
+            break
+        time.sleep(0.05)
+    return time.monotonic() - start
+
+
 def _pct(xs, p):
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(round(p / 100 * (len(xs) - 1))))]
@@ -211,7 +234,7 @@ def load_test(robot, samples):
         idle = _latencies(robot, host, port, request, samples)
         attack = Attack(robot, host, port)
         try:
-            time.sleep(2.0)  # the heavy requests are past their first 0.5 s of CPU
+            niced = _wait_niced(4, 60.0)  # the heavy jobs are past --nice-after
             busy = _latencies(robot, host, port, request, samples)
         finally:
             attack.stop()
@@ -220,7 +243,8 @@ def load_test(robot, samples):
     load = os.getloadavg()
     print(f"\nLoad test: the valid 10 s joint motion, {samples} requests each, "
           f"load average {load[0]:.1f} / {load[1]:.1f} on {os.cpu_count()} cores; "
-          f"heavy requests answered meanwhile: {attack.heavy_answers}\n")
+          f"heavy requests answered meanwhile: {attack.heavy_answers}; the four heavy jobs "
+          f"reached nice 19 {niced:.1f} s after they were sent (measured from then)\n")
     print("| server | p50 | p99 | best | worst | p50 ratio | p99 ratio |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for name, xs in (("idle", idle), ("under the attacks", busy)):

@@ -71,8 +71,8 @@ class ServerConfig:
         CPU seconds one job may use (30); beyond it the request is answered ERROR
         ``cpu-budget``.
     nice_after : float
-        CPU seconds after which a job runs at the lowest priority (0.5), so that short
-        requests overtake long ones.
+        CPU seconds after which a job runs at the lowest priority (0.2), so that short
+        requests overtake long ones (a valid 10 s motion of the IRB-6 needs 15–60 ms).
     memory_budget : int
         Bytes one job's address space may grow by (1 GiB); a request whose estimated
         working memory (:func:`robolang.server.worker.working_bytes`) is larger is
@@ -99,7 +99,7 @@ class ServerConfig:
     max_connections_per_peer: int = 8
     workers: int = 8
     cpu_budget: float = 30.0
-    nice_after: float = 0.5
+    nice_after: float = 0.2
     memory_budget: int = 1024 * P.MIB
     first_frame_timeout: float = 5.0
     idle_timeout: float = 3600.0

@@ -8,11 +8,12 @@ milliseconds, and when it ends every byte it allocated goes back to the system.
 
 Each job gets, from the kernel (docs/security.md §3):
 
-- ``RLIMIT_CPU``: at ``nice_after`` seconds of CPU the job lowers its own priority to
-  nice 19, so that short requests of other connections overtake long ones (the kernel's
-  scheduler interleaves the work of different connections); at ``cpu`` seconds it stops
-  with ``ERROR cpu-budget``; one second later the kernel kills it (SIGKILL) even if it is
-  stuck in a long C call;
+- a CPU-time timer (``ITIMER_PROF``): at ``nice_after`` seconds of CPU the job lowers its
+  own priority to nice 19, so that short requests of other connections overtake long ones
+  (the kernel's scheduler interleaves the work of different connections); at ``cpu``
+  seconds it stops with ``ERROR cpu-budget``; ``RLIMIT_CPU`` is the kernel's backstop
+  (SIGXCPU about a second later, SIGKILL a second after that) for a job stuck in a long C
+  call;
 - ``RLIMIT_AS``: its address space may grow by at most ``mem`` bytes; an allocation beyond
   fails (MemoryError → ``ERROR too-large``);
 - a wall-clock timer (``ITIMER_REAL``): ``ERROR timeout`` after ``wall`` seconds.
@@ -160,31 +161,36 @@ def _compute(spec: dict, robot, message: P.Message) -> P.Message:
 
 
 def _set_limits(spec: dict) -> None:
+    """The job's limits: a CPU-time timer (``ITIMER_PROF``, all threads, microsecond
+    resolution) first at ``nice_after`` (the job drops to nice 19), then at ``cpu``
+    (``ERROR cpu-budget``); ``RLIMIT_CPU`` one second later as the kernel's backstop
+    (SIGXCPU, and SIGKILL a second after that); ``RLIMIT_AS``; a wall-clock timer."""
     cpu, nice_after = float(spec["cpu"]), float(spec["nice_after"])
-    used = time.process_time()  # ~0 right after fork; kept for clarity
-    stage = [0]
+    stage = [0 if nice_after < cpu else 1]
 
-    def on_xcpu(signum, frame):
-        if stage[0] == 0 and nice_after < cpu:
+    def budget_exceeded(signum=None, frame=None):
+        raise _Budget(P.E_CPU_BUDGET, f"the computation exceeded its CPU budget of {cpu:g} s")
+
+    def on_prof(signum, frame):
+        if stage[0] == 0:
             stage[0] = 1
             try:
                 os.setpriority(os.PRIO_PROCESS, 0, 19)
             except OSError:
                 pass
-            soft = max(int(used + cpu + 0.999), 1)
-            resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))
+            signal.setitimer(signal.ITIMER_PROF, max(cpu - nice_after, 1e-3))
             return
-        raise _Budget(P.E_CPU_BUDGET, f"the computation exceeded its CPU budget of {cpu:g} s")
+        budget_exceeded()
 
     def on_alarm(signum, frame):
         raise _Budget(P.E_TIMEOUT, f"computation exceeded {spec['wall']:g} s")
 
-    signal.signal(signal.SIGXCPU, on_xcpu)
+    signal.signal(signal.SIGPROF, on_prof)
+    signal.signal(signal.SIGXCPU, budget_exceeded)
     signal.signal(signal.SIGALRM, on_alarm)
-    first = nice_after if nice_after < cpu else cpu
-    soft = max(int(used + first + 0.999), 1)
-    hard = max(int(used + cpu + 0.999), 1) + 1
-    resource.setrlimit(resource.RLIMIT_CPU, (soft, hard))
+    signal.setitimer(signal.ITIMER_PROF, nice_after if stage[0] == 0 else cpu)
+    soft = int(cpu + time.process_time()) + 2
+    resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))
     signal.setitimer(signal.ITIMER_REAL, float(spec["wall"]))
     try:
         with open("/proc/self/statm") as f:
@@ -214,6 +220,7 @@ def _run_job(spec: dict, sock: socket.socket) -> None:
                 P.E_TOO_LARGE, f"the computation needed more than the memory budget of "
                                f"{int(spec['mem']) // P.MIB:,} MiB per request", rid))
         signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.setitimer(signal.ITIMER_PROF, 0)
         signal.signal(signal.SIGXCPU, signal.SIG_IGN)
         for part in parts:
             sock.sendall(part)

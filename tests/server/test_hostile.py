@@ -134,7 +134,7 @@ def test_idle_hello_connections_and_other_loopback_addresses_do_not_lock_out_a_c
 
 def test_a_valid_request_overtakes_four_long_ones():
     """Four 13-CPU-second requests used to leave valid clients unanswered past their
-    timeout. Now each runs in its own child, niced after 0.5 s of CPU: the valid 10 s motion
+    timeout. Now each runs in its own child, niced after 0.2 s of CPU: the valid 10 s motion
     is answered while all four are still computing."""
     config = ServerConfig(cpu_budget=8.0)
     with ServerThread(config=config) as srv:
@@ -157,7 +157,7 @@ def test_a_valid_request_overtakes_four_long_ones():
         threads = [threading.Thread(target=wait_heavy, args=(s,), daemon=True) for s in heavy]
         for t in threads:
             t.start()
-        time.sleep(1.0)  # the four are past their first 0.5 s of CPU
+        time.sleep(1.0)  # the four are past their first 0.2 s of CPU
         with Client(srv.host, srv.port, timeout=60) as c:
             c.init(IRB6)
             for _ in range(3):
