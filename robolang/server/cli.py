@@ -65,7 +65,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
 
 
 def config_from_args(args: argparse.Namespace) -> ServerConfig:
-    """The :class:`ServerConfig` the parsed options describe (ValueError if invalid)."""
+    """The :class:`ServerConfig` the parsed options describe (InputError if invalid)."""
     return ServerConfig(host=args.host, port=args.port,
                         max_request_bytes=int(args.max_request_mib * MIB),
                         max_reply_bytes=int(args.max_reply_mib * MIB),

@@ -87,7 +87,7 @@ class Client:
                  compute_timeout: float | None = None, max_reply_bytes: int = 64 * P.MIB,
                  reconnect: bool = True):
         if not (isinstance(timeout, (int, float)) and timeout > 0):
-            raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
+            raise InputError(f"timeout must be a positive number of seconds, got {timeout!r}")
         self.host, self.port = host, int(port)
         self.timeout = float(timeout)
         self.compute_timeout = float(compute_timeout if compute_timeout is not None else timeout)

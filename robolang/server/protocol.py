@@ -28,7 +28,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ..errors import ProtocolError
+from ..errors import InputError, ProtocolError
 
 __all__ = [
     "MAGIC", "VERSION", "PREFIX", "PREFIX_SIZE", "MIB", "Limits", "Message",
@@ -126,9 +126,9 @@ class Limits:
                      "max_params", "max_string", "max_list"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"Limits.{name} must be a positive integer, got {value!r}")
+                raise InputError(f"Limits.{name} must be a positive integer, got {value!r}")
         if self.max_payload_bytes >= 2 ** 32 or self.max_header_bytes >= 2 ** 32:
-            raise ValueError("frame limits must stay below 4 GiB (32-bit length fields)")
+            raise InputError("frame limits must stay below 4 GiB (32-bit length fields)")
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ import time
 from dataclasses import dataclass, replace
 
 from .. import __version__
-from ..errors import ProtocolError
+from ..errors import InputError, ProtocolError
 from . import messages as M
 from . import protocol as P
 from .protocol import Message
@@ -112,14 +112,14 @@ class ServerConfig:
                      "max_connections_per_peer", "workers", "memory_budget"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"ServerConfig.{name} must be a positive integer, got {v!r}")
+                raise InputError(f"ServerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("first_frame_timeout", "idle_timeout", "frame_timeout", "compute_timeout",
                      "write_timeout", "cpu_budget", "nice_after"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not v > 0:
-                raise ValueError(f"ServerConfig.{name} must be a positive number, got {v!r}")
+                raise InputError(f"ServerConfig.{name} must be a positive number, got {v!r}")
         if not isinstance(self.port, int) or not 0 <= self.port < 65536:
-            raise ValueError(f"port must be in 0..65535, got {self.port!r}")
+            raise InputError(f"port must be in 0..65535, got {self.port!r}")
 
     @property
     def request_limits(self) -> P.Limits:

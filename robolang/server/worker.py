@@ -247,11 +247,13 @@ def zygote_main(fd: int) -> int:
     gc.collect()
     gc.freeze()
     jobs: dict[int, int] = {}  # pid -> job id
+    stopped: set[int] = set()  # long jobs paused while a short one runs
     try:
         ctl.send(json.dumps({"ready": True}).encode())
         while True:
-            ready, _, _ = select.select([ctl], [], [], 0.05 if jobs else 1.0)
+            ready, _, _ = select.select([ctl], [], [], 0.02 if jobs else 1.0)
             _reap(ctl, jobs)
+            _schedule(jobs, stopped)
             if not ready:
                 continue
             try:
@@ -288,6 +290,7 @@ def zygote_main(fd: int) -> int:
                     os._exit(1)
             os.close(fds[0])
             jobs[pid] = spec.get("job")
+            _schedule(jobs, stopped)
     except OSError:  # the server is gone
         pass
     finally:
@@ -302,6 +305,39 @@ def zygote_main(fd: int) -> int:
             except OSError:
                 pass
     return 0
+
+
+def _schedule(jobs: dict[int, int], stopped: set[int]) -> None:
+    """While a short job runs (one still at nice 0, below ``nice_after`` of CPU), the long
+    ones (at nice 19) are paused (SIGSTOP), so that on a machine with few cores — or two
+    hyperthreads of one — they take neither a core nor its caches from it; they continue
+    (SIGCONT) when no short job is left. Their CPU budget does not run while paused; their
+    wall-clock limit does."""
+    stopped.intersection_update(jobs)
+    short, long_ = False, []
+    for pid in jobs:
+        try:
+            nice = os.getpriority(os.PRIO_PROCESS, pid)
+        except OSError:
+            continue
+        if nice < 19:
+            short = True
+        elif pid not in stopped:
+            long_.append(pid)
+    if short:
+        for pid in long_:
+            try:
+                os.kill(pid, signal.SIGSTOP)
+                stopped.add(pid)
+            except OSError:
+                pass
+    elif stopped:
+        for pid in stopped:
+            try:
+                os.kill(pid, signal.SIGCONT)
+            except OSError:
+                pass
+        stopped.clear()
 
 
 def _reap(ctl: socket.socket, jobs: dict[int, int]) -> None:
