@@ -79,6 +79,7 @@ def main(argv=None):
         with Client(host, port, timeout=60) as client:
             client.init(robot)
             ping = median_time(client.ping, 50 * args.repeat)
+            job = median_time(lambda: client.init(robot), 5 * args.repeat)  # a job's floor
             rows = []
             for name, req in requests(robot).items():
                 local_traj = compute(robot, req)
@@ -103,7 +104,8 @@ def main(argv=None):
     finally:
         proc.stop()
     print(f"robot {robot.name}, {args.repeat} runs (median), server process on {host}, "
-          f"PING round trip {ping * 1e3:.3f} ms\n")
+          f"PING round trip {ping * 1e3:.3f} ms, INIT round trip (one job: fork, build the "
+          f"robot, answer) {job * 1e3:.1f} ms\n")
     print("| motion | samples | local compute | server round trip | transport overhead | reply size "
           "| reply / (q, qd, qdd, tau) | encode+decode | max diff |")
     print("|---|---|---|---|---|---|---|---|---|")
