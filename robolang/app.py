@@ -142,12 +142,12 @@ def run_command(args) -> int:
         observers.append(viewer)
     trace_line = (lambda s: print(s, file=out, flush=True)) if args.trace else None
     controller = Controller(server=args.server, cache_dir=_cache_dir(args),
-                            compute_timeout=args.server_timeout,
+                            compute_timeout=getattr(args, "server_timeout", 10.0),
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             name=name, program=text)
-    controller.precompute.require = args.require_server
+    controller.precompute.require = getattr(args, "require_server", False)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -197,9 +197,9 @@ def check_command(args) -> int:
     from .lang import Interpreter
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
-                            compute_timeout=args.server_timeout,
+                            compute_timeout=getattr(args, "server_timeout", 10.0),
                             output=lambda s: None, name=name, program=text)
-    controller.precompute.require = args.require_server
+    controller.precompute.require = getattr(args, "require_server", False)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None
