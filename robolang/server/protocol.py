@@ -37,7 +37,8 @@ __all__ = [
 ]
 
 MAGIC = b"RBLG"
-VERSION = 1
+#: Protocol version 2: TRAJECTORY no longer carries tool poses (docs/protocol.md §4, §9).
+VERSION = 2
 PREFIX = struct.Struct("<4sHHII")
 PREFIX_SIZE = PREFIX.size  # 16
 MIB = 1024 * 1024

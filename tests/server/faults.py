@@ -81,7 +81,7 @@ class FaultServer:
                 msg = P.decode(prefix + body, P.Limits(allow_inf=True))
                 if msg.type == "HELLO":
                     conn.sendall(P.encode(P.Message("HELLO", msg.id, {
-                        "server": "robolang", "version": "test", "protocol": 1,
+                        "server": "robolang", "version": "test", "protocol": P.VERSION,
                         "max_request_bytes": 16 * P.MIB, "max_reply_bytes": 64 * P.MIB})))
                 elif msg.type == "INIT":
                     robot = M.robot_from_message(msg)

@@ -187,9 +187,9 @@ def test_no_traceback_in_the_log_for_any_input():
                   '"dtype":"<f8","shape":[0,4294967295,4294967295,4294967295]}]}').encode()
         init = P.encode(M.init_message(IRB6, 1))
         bad_inputs = [
-            P.PREFIX.pack(P.MAGIC, 1, 0, len(absurd), 0) + absurd,
-            init + P.PREFIX.pack(P.MAGIC, 1, 0, len(absurd), 0) + absurd,
-            P.PREFIX.pack(P.MAGIC, 1, 0, 0, 20) + b"x" * 20,
+            P.PREFIX.pack(P.MAGIC, P.VERSION, 0, len(absurd), 0) + absurd,
+            init + P.PREFIX.pack(P.MAGIC, P.VERSION, 0, len(absurd), 0) + absurd,
+            P.PREFIX.pack(P.MAGIC, P.VERSION, 0, 0, 20) + b"x" * 20,
             b"GET / HTTP/1.1\r\n\r\n",
             P.encode(M.init_message(dh_robot(500), 1)),
             P.encode(M.compute_message(valid_request(), 1)),

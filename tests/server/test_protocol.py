@@ -61,7 +61,7 @@ def test_wire_layout_is_documented_one():
     q = np.arange(6.0).reshape(2, 3)
     data = P.encode(Message("COMPUTE", 7, {"dt": 0.001}, {"q": q.T}, "joint"))
     magic, version, flags, hlen, plen = struct.unpack("<4sHHII", data[:16])
-    assert (magic, version, flags, plen) == (b"RBLG", 1, 0, 48)
+    assert (magic, version, flags, plen) == (b"RBLG", P.VERSION, 0, 48)
     header = json.loads(data[16:16 + hlen])
     assert header == {"type": "COMPUTE", "id": 7, "kind": "joint", "params": {"dt": 0.001},
                       "arrays": [{"name": "q", "dtype": "<f8", "shape": [3, 2]}]}
@@ -95,7 +95,7 @@ GOOD = {"type": "PING", "id": 1}
 
 @pytest.mark.parametrize("data, code", [
     (frame(GOOD, magic=b"HTTP"), "bad-magic"),
-    (frame(GOOD, version=2), "bad-version"),
+    (frame(GOOD, version=P.VERSION + 1), "bad-version"),
     (frame(GOOD, flags=1), "bad-flags"),
     (frame(b"", header_length=0), "bad-header"),
     (frame(GOOD, header_length=10 ** 6), "too-large"),

@@ -217,7 +217,8 @@ def _good_header(**kw):
     return json.dumps({"type": "PING", "id": 1, **kw}).encode()
 
 
-def _frame(header, payload=b"", *, magic=b"RBLG", version=1, flags=0, hlen=None, plen=None):
+def _frame(header, payload=b"", *, magic=b"RBLG", version=P.VERSION, flags=0, hlen=None,
+           plen=None):
     return struct.pack("<4sHHII", magic, version, flags,
                        len(header) if hlen is None else hlen,
                        len(payload) if plen is None else plen) + header + payload
@@ -314,7 +315,7 @@ def test_stalled_frame_times_out(server, bystander, robots):
     _bystander_ok(bystander, robots)
 
 
-_prefix = struct.pack("<4sHH", b"RBLG", 1, 0)
+_prefix = struct.pack("<4sHH", b"RBLG", P.VERSION, 0)
 
 
 @settings(max_examples=40, deadline=None,
