@@ -201,6 +201,13 @@ def _set_limits(spec: dict) -> None:
         pass
 
 
+def _clear_timers() -> None:
+    signal.setitimer(signal.ITIMER_REAL, 0)
+    signal.setitimer(signal.ITIMER_PROF, 0)
+    for sig in (signal.SIGXCPU, signal.SIGPROF, signal.SIGALRM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def _run_job(spec: dict, sock: socket.socket) -> None:
     """Body of a forked job: read the frames, answer, exit (never returns)."""
     code = 0
@@ -212,16 +219,16 @@ def _run_job(spec: dict, sock: socket.socket) -> None:
         try:
             _set_limits(spec)
             reply = _answer(spec, frames)
-            parts = P.encode_parts(reply)
+            _clear_timers()  # a budget signal before this line still lands in the excepts
         except _Budget as exc:
-            parts = P.encode_parts(M.error_message(exc.code, exc.text, rid))
+            _clear_timers()
+            reply = M.error_message(exc.code, exc.text, rid)
         except MemoryError:
-            parts = P.encode_parts(M.error_message(
+            _clear_timers()
+            reply = M.error_message(
                 P.E_TOO_LARGE, f"the computation needed more than the memory budget of "
-                               f"{int(spec['mem']) // P.MIB:,} MiB per request", rid))
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.setitimer(signal.ITIMER_PROF, 0)
-        signal.signal(signal.SIGXCPU, signal.SIG_IGN)
+                               f"{int(spec['mem']) // P.MIB:,} MiB per request", rid)
+        parts = P.encode_parts(reply)
         for part in parts:
             sock.sendall(part)
     except BaseException:  # the server sees a job without a reply and says so
