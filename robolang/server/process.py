@@ -149,8 +149,11 @@ def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
     cmd = [python or sys.executable, "-m", "robolang.server", "--host", host, "--port", "0",
            "--watch-stdin", *args]
     try:
+        # cwd: ``-m`` puts the working directory first on sys.path, so a child started from
+        # inside another checkout would run that checkout's robolang
         popen = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                 stderr=subprocess.PIPE, env=env, start_new_session=True)
+                                 stderr=subprocess.PIPE, env=env, start_new_session=True,
+                                 cwd=_PACKAGE_ROOT)
     except OSError as exc:
         raise ServerUnavailable(f"cannot start a compute server process: {exc}") from None
     lines: queue.Queue = queue.Queue()

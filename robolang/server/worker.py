@@ -440,7 +440,7 @@ class Zygote:
             self._popen = subprocess.Popen(
                 [sys.executable, "-m", "robolang.server.worker", str(theirs.fileno())],
                 pass_fds=(theirs.fileno(),), env=env, stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL)
+                stdout=subprocess.DEVNULL, cwd=root)  # cwd: see process.start_local_server
         finally:
             theirs.close()
         ours.setblocking(False)
