@@ -4,7 +4,9 @@ The compute server's event loop never plans, builds a robot or computes torques 
 every INIT and COMPUTE runs in a *job*, a child process forked from one pre-loaded
 *zygote* process (``python -m robolang.server.worker FD``) that has imported the robot and
 motion layers once. A fork shares those pages copy-on-write, so a job starts in a few
-milliseconds, and when it ends every byte it allocated goes back to the system.
+milliseconds, and when it ends every byte it allocated goes back to the system. The zygote
+keeps one *spare* forked ahead, warmed up on a tiny motion and waiting for its job, so that
+neither the fork nor the first copy-on-write faults are on a client's critical path.
 
 Each job gets, from the kernel (docs/security.md §3):
 
@@ -255,7 +257,9 @@ def zygote_main(fd: int) -> int:
     gc.freeze()
     jobs: dict[int, int] = {}  # pid -> job id
     stopped: set[int] = set()  # long jobs paused while a short one runs
+    spare = None  # (pid, socket): a child forked ahead, warmed up, waiting for its job
     try:
+        spare = _fork_spare(ctl)
         ctl.send(json.dumps({"ready": True}).encode())
         while True:
             ready, _, _ = select.select([ctl], [], [], 0.02 if jobs else 1.0)
@@ -287,20 +291,34 @@ def zygote_main(fd: int) -> int:
                 for f in fds:
                     os.close(f)
                 continue
-            pid = os.fork()
-            if pid == 0:
+            pid = None
+            if spare is not None:  # hand the job to the waiting spare
+                spare_pid, spare_sock = spare
+                spare = None
                 try:
-                    ctl.close()
-                    signal.signal(signal.SIGINT, signal.SIG_DFL)
-                    _run_job(spec, socket.socket(fileno=fds[0]))
-                finally:
-                    os._exit(1)
+                    socket.send_fds(spare_sock, [data], [fds[0]])
+                    pid = spare_pid
+                except OSError:
+                    pass
+                spare_sock.close()
+            if pid is None:
+                pid = os.fork()
+                if pid == 0:
+                    try:
+                        ctl.close()
+                        signal.signal(signal.SIGINT, signal.SIG_DFL)
+                        _run_job(spec, socket.socket(fileno=fds[0]))
+                    finally:
+                        os._exit(1)
             os.close(fds[0])
             jobs[pid] = spec.get("job")
             _schedule(jobs, stopped)
+            spare = _fork_spare(ctl)
     except OSError:  # the server is gone
         pass
     finally:
+        if spare is not None:
+            jobs[spare[0]] = None
         for pid in jobs:
             try:
                 os.kill(pid, signal.SIGKILL)
@@ -312,6 +330,41 @@ def zygote_main(fd: int) -> int:
             except OSError:
                 pass
     return 0
+
+
+def _fork_spare(ctl: socket.socket):
+    """Fork the next job ahead of its request: it warms up (runs a tiny motion, so that the
+    copy-on-write faults of the engine's pages happen now, not while a client waits) and
+    blocks until the zygote hands it a job spec and socket. Returns ``(pid, socket)``."""
+    ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    pid = os.fork()
+    if pid == 0:
+        try:
+            ctl.close()
+            ours.close()
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+            try:
+                _warm_up()
+            except Exception:
+                pass
+            data, fds, _, _ = socket.recv_fds(theirs, 4096, 1)
+            theirs.close()
+            if data and len(fds) == 1:
+                _run_job(json.loads(data), socket.socket(fileno=fds[0]))
+        finally:
+            os._exit(1)
+    theirs.close()
+    return pid, ours
+
+
+def _warm_up() -> None:
+    """Plan, add torques to and check a 0.1 s motion of the IRB-6 (a few milliseconds)."""
+    import numpy as np
+    from ..motion import JointRequest, compute
+    from ..robot import load
+    robot = load("irb6")
+    q = np.asarray(robot.home(), dtype=float)
+    compute(robot, JointRequest(np.array([q, q + 0.01]), np.array([0.1]), tacc=0.02))
 
 
 def _schedule(jobs: dict[int, int], stopped: set[int]) -> None:

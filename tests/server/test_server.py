@@ -506,8 +506,15 @@ def test_compute_timeout_on_the_server(robots):
     proc, host, port = start_local_server(timeout=30, args=("--compute-timeout", "0.001"))
     try:
         with Client(host, port, timeout=5) as c:
-            with pytest.raises(ServerUnavailable) as info:
-                c.init(robots["puma560"])
+            robot = robots["puma560"]
+            try:
+                c.init(robot)  # a warm job may build the robot within 1 ms
+            except ServerUnavailable as exc:
+                assert exc.code == "timeout"
+                return
+            q = np.zeros(robot.n)
+            with pytest.raises(ServerUnavailable) as info:  # 30,001 samples cannot take 1 ms
+                c.compute(JointRequest([q, q + 0.1], [30.0]))
             assert info.value.code == "timeout"
     finally:
         proc.stop()
