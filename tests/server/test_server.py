@@ -633,6 +633,25 @@ def test_parse_address_rejects(text):
         parse_address(text)
 
 
+def test_one_address_parser_for_the_command_line_the_controller_and_the_client():
+    """--server, Controller(server=) and the client used three parsers that accepted
+    different inputs; now they are one."""
+    import argparse
+    from robolang import app
+    from robolang.control import precompute
+    from robolang.server import parse_address
+    assert precompute.parse_address is parse_address
+    assert app._server_arg("7002") == "127.0.0.1:7002"
+    assert app._server_arg(":7001") == "127.0.0.1:7001"
+    assert app._server_arg("[::1]:7003") == "[::1]:7003"
+    assert parse_address(app._server_arg("[::1]:7003")) == ("::1", 7003)
+    for bad in ("a b:80", "[::1:80", "h:٨٠", "h:0"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            app._server_arg(bad)
+        with pytest.raises(InputError):
+            parse_address(bad)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_robolang_serve_command_announces_and_stops_on_signal(sig):
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
