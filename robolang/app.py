@@ -38,16 +38,34 @@ CHECK_MAX_PROBLEMS = 50
 
 
 def _server_arg(text: str) -> str:
-    host, sep, port = text.rpartition(":")
-    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise argparse.ArgumentTypeError(f"expected HOST:PORT, got {text!r}")
-    return text
+    from .server.client import parse_address
+    try:
+        host, port = parse_address(text)
+    except RobolangError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value <= 3600:
+        raise argparse.ArgumentTypeError(f"expected seconds in (0, 3600], got {text!r}")
+    return value
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", help="program file (.rob)")
     p.add_argument("--server", type=_server_arg, metavar="HOST:PORT",
                    help="use a running compute server (default: start an embedded one)")
+    p.add_argument("--server-timeout", type=_seconds, default=10.0, metavar="S",
+                   help="seconds the compute server has for each answer (default %(default)g); "
+                        "a late answer counts as a bad one")
+    p.add_argument("--require-server", action="store_true",
+                   help="exit non-zero when the compute server cannot be used, instead of "
+                        "falling back to the controller's own profiles")
     cache = p.add_mutually_exclusive_group()
     cache.add_argument("--cache-dir", metavar="DIR",
                        help="trajectory cache directory (default: the user cache directory)")
@@ -293,11 +311,13 @@ def run_command(args) -> int:
         observers.append(viewer)
     stop = BreakRequest()
     controller = Controller(server=args.server, cache_dir=_cache_dir(args),
+                            compute_timeout=getattr(args, "server_timeout", 10.0),
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             should_stop=stop, name=name, program=text, server_start=start,
                             prefetch=args.realtime or args.view, inputs=inputs)
+    controller.precompute.require = getattr(args, "require_server", False)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -410,8 +430,10 @@ def check_command(args) -> int:
     from .lang import Interpreter
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
+                            compute_timeout=getattr(args, "server_timeout", 10.0),
                             output=lambda s: None, name=name, program=text,
                             server_start=start, inputs=inputs)
+    controller.precompute.require = getattr(args, "require_server", False)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None
@@ -439,7 +461,9 @@ def check_command(args) -> int:
     report = controller.report()["program"]
     n = report.get("motions", 0)
     stopped = result is not None and result.status == "break"
-    lines = [p.summary() if hasattr(p, "summary") else str(p) for p in problems]
+    note = _fallback_note(name, report, args.server)
+    lines = [note] if note else []
+    lines += [p.summary() if hasattr(p, "summary") else str(p) for p in problems]
     trapped = list(interp.trapped) if interp is not None else []
     # an error the program handles itself (ON ERROR): shown, not a problem
     lines += [f"trapped by ON ERROR: {p.headline}" for p in trapped]
@@ -473,10 +497,23 @@ def check_command(args) -> int:
                      "stopped": ({"line": result.lineno, "after": why} if stopped else None),
                      "problems": [problem_json(p, controller.robot) for p in problems],
                      "trapped": [problem_json(p, controller.robot) for p in trapped],
-                     "unreached_lines": unreached if not stopped else []})
+                     "unreached_lines": unreached if not stopped else [],
+                     "fallback_note": note})
     else:
         print("\n".join(lines))
     return status
+
+
+def _fallback_note(name: str, report: dict, server) -> str | None:
+    """The line `robolang check` prints when motions were checked on the controller's
+    fallback profile because the compute server could not be used (None: none were)."""
+    k = report.get("fallbacks", 0)
+    if not k:
+        return None
+    where = f"at {server}" if server else "(embedded)"
+    return (f"{name}: note: the compute server {where} could not be used; {k} "
+            f"motion{'s were' if k != 1 else ' was'} checked on the controller's fallback "
+            f"profile, not on the trajectory the server would plan")
 
 
 def add_cache_arguments(p: argparse.ArgumentParser) -> None:

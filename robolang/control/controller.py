@@ -133,7 +133,7 @@ class Controller:
         self.cache = TrajectoryCache(cache_dir, warn=self._warn)
         self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
                                      compute_timeout=compute_timeout, warn=self._warn,
-                                     server_start=server_start)
+                                     server_start=server_start, notice=self._notice)
         #: Longest segment or motion (with its vias), s: half an hour at 1 kHz.
         self.max_time = max_motion_time(dt, robot.n)
         #: Longest WAIT, s: one hour at 1 kHz.

@@ -361,7 +361,7 @@ def _segments_at(request, t) -> tuple:
     return tuple(out)
 
 
-def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
+def compute(robot, request, *, check=True, max_samples=None, poses=True) -> Trajectory:
     """Plan a request, add torques and tool poses, and check it.
 
     Before anything is allocated the request's sample count
@@ -377,6 +377,8 @@ def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
     max_samples : int, optional
         Largest trajectory to plan, in samples (:data:`MAX_SAMPLES` = 2,000,000 by default,
         and at most); the search for the shortest passing time stays within it too.
+    poses : bool
+        Fill in the tool poses ``T`` (the compute server does not: docs/protocol.md §4).
 
     Returns
     -------
@@ -404,7 +406,7 @@ def compute(robot, request, *, check=True, max_samples=None) -> Trajectory:
         exc = kinematic_refusal(robot, request, max_samples=limit)
         if exc is not None:
             raise exc
-    traj = with_dynamics(robot, _plan(robot, request))
+    traj = with_dynamics(robot, _plan(robot, request), poses=poses)
     if check:
         check_request(robot, request, traj, max_samples=limit, kinematic=False)
     return traj

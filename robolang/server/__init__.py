@@ -6,29 +6,31 @@
 - :class:`Client` connects, ``init(robot)``, ``compute(request) -> Trajectory``,
   ``ping()``, ``close()``.
 - ``robolang serve``: :func:`add_serve_arguments` / :func:`run_serve` (``robolang.server.cli``).
+
+The names are imported on first use, so that a client does not load the server's
+asyncio machinery and the server does not load the client's.
 """
 
 import importlib
 
-#: Where each public name lives; a name's module is imported when it is first used, so
-#: that ``robolang.server.process`` (spawning a server) costs no numpy or asyncio import
-#: (docs/performance.md, start-up).
-_EXPORTS = {
-    "add_serve_arguments": "cli", "main": "cli", "run_serve": "cli",
-    "Client": "client", "parse_address": "client",
-    "LocalServer": "process", "ServerProcess": "process", "start_local_server": "process",
-    "Limits": "protocol", "Message": "protocol",
-    "ComputeServer": "server", "ServerConfig": "server", "ServerThread": "server",
-    "serve": "server",
-}
+_HOMES = {"add_serve_arguments": "cli", "main": "cli", "run_serve": "cli",
+          "Client": "client", "parse_address": "client",
+          "LocalServer": "process", "ServerProcess": "process", "start_local_server": "process",
+          "Limits": "protocol", "Message": "protocol",
+          "ComputeServer": "server", "ServerConfig": "server", "ServerThread": "server",
+          "serve": "server"}
+
+__all__ = sorted(_HOMES)
 
 
 def __getattr__(name):
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
 
 
-__all__ = ["serve", "ServerThread", "ServerConfig", "ComputeServer", "Client",
-           "parse_address", "start_local_server", "ServerProcess", "LocalServer", "Limits", "Message",
-           "add_serve_arguments", "run_serve", "main"]
+def __dir__():
+    return sorted(set(globals()) | set(_HOMES))

@@ -217,7 +217,8 @@ def _good_header(**kw):
     return json.dumps({"type": "PING", "id": 1, **kw}).encode()
 
 
-def _frame(header, payload=b"", *, magic=b"RBLG", version=1, flags=0, hlen=None, plen=None):
+def _frame(header, payload=b"", *, magic=b"RBLG", version=P.VERSION, flags=0, hlen=None,
+           plen=None):
     return struct.pack("<4sHHII", magic, version, flags,
                        len(header) if hlen is None else hlen,
                        len(payload) if plen is None else plen) + header + payload
@@ -314,7 +315,7 @@ def test_stalled_frame_times_out(server, bystander, robots):
     _bystander_ok(bystander, robots)
 
 
-_prefix = struct.pack("<4sHH", b"RBLG", 1, 0)
+_prefix = struct.pack("<4sHH", b"RBLG", P.VERSION, 0)
 
 
 @settings(max_examples=40, deadline=None,
@@ -505,8 +506,15 @@ def test_compute_timeout_on_the_server(robots):
     proc, host, port = start_local_server(timeout=30, args=("--compute-timeout", "0.001"))
     try:
         with Client(host, port, timeout=5) as c:
-            with pytest.raises(ServerUnavailable) as info:
-                c.init(robots["puma560"])
+            robot = robots["puma560"]
+            try:
+                c.init(robot)  # a warm job may build the robot within 1 ms
+            except ServerUnavailable as exc:
+                assert exc.code == "timeout"
+                return
+            q = np.zeros(robot.n)
+            with pytest.raises(ServerUnavailable) as info:  # 30,001 samples cannot take 1 ms
+                c.compute(JointRequest([q, q + 0.1], [30.0]))
             assert info.value.code == "timeout"
     finally:
         proc.stop()
@@ -569,22 +577,15 @@ def test_stop_is_clean_and_quick():
         Client(host, port, timeout=1.0)
 
 
-def test_too_many_connections_are_turned_away():
+def test_at_the_global_cap_the_idle_connection_makes_room(robots):
     with ServerThread(config=ServerConfig(max_connections=1)) as srv:
         with Client(srv.host, srv.port, timeout=5) as first:
-            start = time.monotonic()
-            with pytest.raises(ServerUnavailable) as info:
-                Client(srv.host, srv.port, timeout=5)
-            assert info.value.code == "busy" and time.monotonic() - start < 1.0
-            assert first.ping() > 0
-        deadline = time.monotonic() + 3
-        while True:  # the slot frees once the first connection is gone
-            try:
-                Client(srv.host, srv.port, timeout=5).close()
-                break
-            except ServerUnavailable:
-                assert time.monotonic() < deadline
-                time.sleep(0.05)
+            first.init(robots["irb6"])
+            with Client(srv.host, srv.port, timeout=5) as second:  # closes the idle first
+                assert second.ping() > 0
+                # the first finds its connection closed and reconnects (closing second's)
+                assert len(first.compute(joint_request(robots["irb6"]))) > 1
+                assert second.ping() > 0
 
 
 def test_command_line_rejects_bad_settings(capsys):
@@ -630,6 +631,25 @@ def test_parse_address_rejects(text):
     from robolang.server import parse_address
     with pytest.raises(InputError):
         parse_address(text)
+
+
+def test_one_address_parser_for_the_command_line_the_controller_and_the_client():
+    """--server, Controller(server=) and the client used three parsers that accepted
+    different inputs; now they are one."""
+    import argparse
+    from robolang import app
+    from robolang.control import precompute
+    from robolang.server import parse_address
+    assert precompute.parse_address is parse_address
+    assert app._server_arg("7002") == "127.0.0.1:7002"
+    assert app._server_arg(":7001") == "127.0.0.1:7001"
+    assert app._server_arg("[::1]:7003") == "[::1]:7003"
+    assert parse_address(app._server_arg("[::1]:7003")) == ("::1", 7003)
+    for bad in ("a b:80", "[::1:80", "h:٨٠", "h:0"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            app._server_arg(bad)
+        with pytest.raises(InputError):
+            parse_address(bad)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
