@@ -54,6 +54,7 @@ class RefusalKind(StrEnum):
     TACC = "tacc"
     SERVER = "server"
     COLLISION = "collision"
+    PLANNING = "planning"
     OTHER = "other"
 
     @property
@@ -74,7 +75,8 @@ _REFUSAL_CODES = {RefusalKind.POSITION: "LIMIT", RefusalKind.LIMIT: "LIMIT",
                   RefusalKind.VELOCITY: "TOO FAST", RefusalKind.ACCELERATION: "TOO FAST",
                   RefusalKind.TORQUE: "TOO FAST", RefusalKind.REACH: "OUT OF REACH",
                   RefusalKind.WORKSPACE: "OUT OF REACH", RefusalKind.SINGULARITY: "SINGULAR",
-                  RefusalKind.TACC: "TIME TOO SHORT", RefusalKind.COLLISION: "COLLISION"}
+                  RefusalKind.TACC: "TIME TOO SHORT", RefusalKind.COLLISION: "COLLISION",
+                  RefusalKind.PLANNING: "NO PATH"}
 
 
 class MotionRefused(RobolangError):

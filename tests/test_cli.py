@@ -234,4 +234,4 @@ def test_check_json_of_a_syntax_error(tmp_path):
     doc = json.loads(p.stdout)
     assert doc["ended"]["status"] == "syntax error"
     assert [(q["kind"], q["line"], q["column"]) for q in doc["problems"]] == [("syntax", 2, 4)]
-    assert doc["problems"][0]["message"] == "JPOS takes x y z t4 t5 t (6 values), got 4"
+    assert doc["problems"][0]["message"] == "JPOS takes x y z t4 t5 [t] (5 or 6 values), got 4"

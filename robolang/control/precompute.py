@@ -79,7 +79,7 @@ LINK_REPLY_BYTES = 64 * 1024 * 1024
 
 def link_max_samples(n: int) -> int:
     """Most samples of one motion of an ``n``-joint robot that fit the link's reply limit:
-    ``LINK_REPLY_BYTES // (8·(1 + 4n + 16))`` (226,719 for the IRB-6)."""
+    ``LINK_REPLY_BYTES // (8·(1 + 4n))`` (399,457 for the IRB-6; docs/protocol.md)."""
     from ..server.messages import trajectory_bytes
     return LINK_REPLY_BYTES // trajectory_bytes(1, n)
 

@@ -45,13 +45,19 @@ def ompl_available() -> bool:
 
 
 class PlanRefused(MotionRefused):
-    """No collision-free path: ``kind`` is ``'start'`` or ``'goal'`` (in collision,
+    """No collision-free path: ``reason`` is ``'start'`` or ``'goal'`` (in collision,
     ``collision`` the :class:`~robolang.scene.check.Collision`), ``'budget'`` (no path
-    within the planning budget), ``'position'`` (outside the joint limits) or
-    ``'unavailable'`` (OMPL, or toppra for :func:`timed_path`, is not installed)."""
+    within the planning budget), ``'position'`` (outside the joint limits),
+    ``'unavailable'`` (OMPL, or toppra for :func:`timed_path`, is not installed) or
+    ``'toppra'`` (toppra found no timing). ``kind`` is the refusal's
+    :class:`~robolang.errors.RefusalKind`: ``collision`` for an end in collision,
+    ``position`` outside the limits, else ``planning``."""
+
+    _KINDS = {"start": "collision", "goal": "collision", "position": "position"}
 
     def __init__(self, message, *, kind, collision=None, time=None):
-        super().__init__(message, kind=kind, time=time)
+        super().__init__(message, kind=self._KINDS.get(kind, "planning"), time=time)
+        self.reason = kind
         self.collision = collision
 
 

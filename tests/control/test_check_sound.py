@@ -59,16 +59,16 @@ def test_wrist_angles_outside_their_limits_are_illegal_quantities(robot):
 
 
 def test_motion_limit_is_the_same_with_and_without_the_generator(robot, server):
-    # 300 s: more than the link carries (64 MiB / 296 bytes = 226,719 samples, 226.717 s)
+    # 500 s: more than the link carries (64 MiB / 168 bytes = 399,457 samples, 399.455 s)
     msgs = []
     for up in (False, True):
         with Controller(robot, server=server, check_only=True) as c:
             if up:
                 c.ipretraj()
             with pytest.raises(InputError) as e:
-                c.jpos((900, 0, 1000, 5, -78), 300)
+                c.jpos((900, 0, 1000, 5, -78), 500)
             msgs.append(str(e.value))
-    assert msgs[0] == msgs[1] and "at most 226.717 s" in msgs[0]
+    assert msgs[0] == msgs[1] and "at most 399.455 s" in msgs[0]
 
 
 def test_target_exactly_on_a_limit_passes(robot, server):

@@ -154,22 +154,23 @@ def test_huge_times_are_input_errors_naming_the_limit(robot, server, ipretraj):
     try:
         if ipretraj:
             c.ipretraj()
-        # the motion limit is the compute link's: 64 MiB / 296 bytes per sample = 226,719
-        # samples, a motion of T s has floor(T/dt + 1/2) + 1 of them: T <= 226.717 s
+        # the motion limit is the compute link's: 64 MiB / 168 bytes per sample (t, q, qd, qdd, tau
+        # of 5 joints) = 399,457 samples, a motion of T s has floor(T/dt + 1/2) + 1 of them:
+        # T <= 399.455 s
         for call, limit in ((lambda: c.wait(1e9), "3600"),
                             (lambda: c.wait(3600.5), "3600"),
-                            (lambda: c.jpos((800, 0, 1000, 5, -78), 1e9), "226.717"),
-                            (lambda: c.jang((0, 0, 0, 0, 0), 227), "226.717"),
-                            (lambda: c.ccirc(A, B, 1e9), "226.717"),
-                            (lambda: c.tacc(1e9), "226.717")):
+                            (lambda: c.jpos((800, 0, 1000, 5, -78), 1e9), "399.455"),
+                            (lambda: c.jang((0, 0, 0, 0, 0), 400), "399.455"),
+                            (lambda: c.ccirc(A, B, 1e9), "399.455"),
+                            (lambda: c.tacc(1e9), "399.455")):
             peak, error = _peak_mib_and_error(call)
             assert isinstance(error, InputError), error
             assert f"at most {limit} s" in str(error)
-            assert any(s in str(error) for s in ("1e+09", "got 227 s", "3600.5"))
+            assert any(s in str(error) for s in ("1e+09", "got 400 s", "3600.5"))
             assert peak < 5                                 # nothing big was allocated
-        c.jvia(A, 150.0)
-        with pytest.raises(InputError, match="at most 226.717 s.*got 300 s"):
-            c.jpos(B, 150.0)
+        c.jvia(A, 250.0)
+        with pytest.raises(InputError, match="at most 399.455 s.*got 500 s"):
+            c.jpos(B, 250.0)
         assert c.report()["motions"] == [] and c.status()["time_s"] == 0.0
         c.wait(0.01)                                    # a sane WAIT still runs
     finally:
@@ -187,14 +188,14 @@ def test_huge_wait_through_the_interpreter(robot):
         finally:
             c.close()
         assert "ILLEGAL QUANTITY" in str(info.value)
-        assert ("3600 s" if "WAIT" in text else "226.717 s") in str(info.value)
+        assert ("3600 s" if "WAIT" in text else "399.455 s") in str(info.value)
         assert "10" in str(info.value)
 
 
 def test_precompute_bounds_motion_length_itself(robot):
     p = Precompute(robot)
     req = JointRequest(np.zeros((2, 5)), [MAX_MOTION_S * 10])
-    with pytest.raises(InputError, match="at most 226.717 s"):
+    with pytest.raises(InputError, match="at most 399.455 s"):
         p.trajectory(req, req.points)
 
 

@@ -57,7 +57,7 @@ def test_start_in_collision(irb6, world):
     with pytest.raises(PlanRefused, match=r"^start in collision: link '[a-z ]+' hits PILLAR") \
             as info:
         plan(irb6, world.scene, q, QB, seed=0, budget_s=1.0, world=world)
-    assert info.value.kind == "start" and info.value.collision.other == "PILLAR"
+    assert info.value.reason == "start" and info.value.kind == "collision" and info.value.collision.other == "PILLAR"
 
 
 def test_goal_in_collision(irb6, world):
@@ -65,7 +65,7 @@ def test_goal_in_collision(irb6, world):
     with pytest.raises(PlanRefused, match=r"^goal in collision: link '[a-z ]+' hits PILLAR") \
             as info:
         plan(irb6, world.scene, QA, q, seed=0, budget_s=1.0, world=world)
-    assert info.value.kind == "goal"
+    assert info.value.reason == "goal"
 
 
 def test_goal_within_the_clearance(irb6):
@@ -110,7 +110,7 @@ def test_no_path_within_the_budget():
     with pytest.raises(PlanRefused, match=r"^no path within the planning budget of 0\.2 s "
                                           r"\(RRT-Connect, seed 0") as info:
         plan(PointRobot(), world.scene, start, goal, seed=0, budget_s=0.2, world=world)
-    assert info.value.kind == "budget"
+    assert info.value.reason == "budget" and info.value.kind == "planning"
 
 
 def test_narrow_gap_is_found():
