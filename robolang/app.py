@@ -74,13 +74,20 @@ def add_check_arguments(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=check_command)
 
 
-def _read(path: str) -> str | None:
+def _read(path: str) -> str | int:
+    """The program text, or the exit code after a message (unreadable: usage; not
+    UTF-8: a program error, ``FILE:LINE:COL: not UTF-8 text (byte 0xff)``)."""
     try:
-        return Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        print(f"robolang: cannot read {path}: {getattr(exc, 'strerror', None) or exc}",
-              file=sys.stderr)
-        return None
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        print(f"robolang: cannot read {path}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    from .lang.parser import decode_program
+    try:
+        return decode_program(data, path)
+    except RobolangError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_PROGRAM
 
 
 def _cache_dir(args):
@@ -95,8 +102,8 @@ def _cache_dir(args):
 def _load(path: str):
     """``(text, name, program)`` of a program file, or the exit code after a message."""
     text = _read(path)
-    if text is None:
-        return EXIT_USAGE
+    if isinstance(text, int):
+        return text
     from .lang import parse
     try:
         return text, os.path.basename(path), parse(text, path)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import difflib
 import functools
 import math
+import re
 from dataclasses import dataclass
 from importlib import resources
 from typing import Iterator, Optional
@@ -24,6 +25,7 @@ from lark.exceptions import (UnexpectedCharacters, UnexpectedInput, UnexpectedTo
                              VisitError)
 
 from . import ast
+from ..errors import ProgramError
 from .errors import ProgramSyntaxError, ProgramSyntaxErrors
 
 #: statements whose arguments may be separated by white space (the argument-sign rule)
@@ -237,6 +239,47 @@ def _line_ref(tok: Token) -> int:
     return n
 
 
+#: Unicode bidirectional controls (embeddings, overrides, isolates, marks): refused in
+#: program text because they make a line display in another order than it runs
+#: ("Trojan source"); docs/language.md.
+_BIDI = re.compile("[\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+
+
+class ProgramTextError(ProgramError):
+    """A program file that is not text robolang reads: ``FILE:LINE:COL: message``.
+
+    ``file``, ``line``, ``column`` (1-based, in characters of the line) and ``byte`` (the
+    offending byte value, or None).
+    """
+
+    def __init__(self, message: str, *, file: str, line: int, column: int,
+                 byte: Optional[int] = None):
+        self.message, self.file, self.line, self.column, self.byte = (message, file, line,
+                                                                      column, byte)
+        super().__init__(f"{file}:{line}:{column}: {message}")
+
+
+def decode_program(data: bytes, filename: str = "<input>") -> str:
+    """The text of a program file's bytes: UTF-8 (a leading byte-order mark dropped).
+
+    Raises
+    ------
+    ProgramTextError
+        At the first byte that is not UTF-8: ``FILE:LINE:COL: not UTF-8 text (byte 0xff)``,
+        the column counted in characters of the (valid) text before it on its line.
+    """
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        start = exc.start
+        line_start = data.rfind(b"\n", 0, start) + 1
+        column = len(data[line_start:start].decode("utf-8", errors="replace")) + 1
+        line = data.count(b"\n", 0, start) + 1
+        raise ProgramTextError(f"not UTF-8 text (byte 0x{data[start]:02x})", file=filename,
+                               line=line, column=column, byte=data[start]) from None
+    return text[1:] if text.startswith("\ufeff") else text
+
+
 def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.Line:
     """Parse one physical line (numbered or not) into an :class:`ast.Line`.
 
@@ -253,6 +296,13 @@ def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.L
             f"line too long: {len(text):,} characters (at most {MAX_LINE_LENGTH:,})",
             file=file, line=file_line, column=MAX_LINE_LENGTH + 1, source=text,
             hint="split it into several lines")
+    bidi = _BIDI.search(text)
+    if bidi:
+        raise ProgramSyntaxError(
+            f"bidirectional control character U+{ord(bidi.group()):04X} is not allowed "
+            f"(it makes the line display in another order than it runs)", file=file,
+            line=file_line, column=bidi.start() + 1, source=_BIDI.sub("?", text),
+            hint="remove it (it is shown as ? above)")
     try:
         number, stmts, comment = _lark().parse(text)
         lineno = _line_ref(number) if number is not None else None

@@ -39,10 +39,11 @@ def read_program(path: Path) -> str:
     if size > MAX_PROGRAM_BYTES:
         raise InputError(f"{str(path)!r} is {size} bytes; a program file may have at most "
                          f"{MAX_PROGRAM_BYTES}")
+    from ..lang.parser import ProgramTextError, decode_program
     try:
-        return path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"{str(path)!r} is not UTF-8 text (byte {exc.start})") from None
+        return decode_program(path.read_bytes(), str(path))
+    except ProgramTextError as exc:          # FILE:LINE:COL: not UTF-8 text (byte 0xff)
+        raise InputError(str(exc)) from None
     except OSError as exc:
         raise InputError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
 
