@@ -240,15 +240,24 @@ def add_cache_arguments(p: argparse.ArgumentParser) -> None:
 
 def cache_command(args) -> int:
     """``robolang cache info|clear``."""
-    from .control.cache import clear_cache_dir, default_cache_dir
+    from .control.cache import clear_cache_dir, default_cache_dir, scan_cache_dir
     directory = Path(args.cache_dir) if args.cache_dir else default_cache_dir()
     if args.action == "clear":
         n = clear_cache_dir(directory)
         print(f"removed {n} cached trajector{'y' if n == 1 else 'ies'} from {directory}")
     else:
-        files = list(directory.glob("*/*.npz")) if directory.is_dir() else []
-        size = sum(f.stat().st_size for f in files)
-        print(f"{directory}: {len(files)} trajectories, {size / 1e6:.1f} MB")
+        s = scan_cache_dir(directory)
+        n = s["entries"]
+        line = f"{directory}: {n} trajector{'y' if n == 1 else 'ies'}, " \
+               f"{s['entry_bytes'] / 1e6:.1f} MB"
+        for count, one, many, note in (
+                (s["damaged"], "damaged entry", "damaged entries", "removed by clear"),
+                (s["old"], "entry", "entries", "of an older format, removed by clear"),
+                (s["temp"], "stray temporary file", "stray temporary files", "removed by clear"),
+                (s["other"], "other file", "other files", "not the cache's, left alone")):
+            if count:
+                line += f"; {count} {one if count == 1 else many} ({note})"
+        print(line)
     return EXIT_OK
 
 

@@ -7,19 +7,25 @@ recordings (``robolang run --save``) and trajectory-cache entries.
 from __future__ import annotations
 
 import os
+import secrets
 import tempfile
 from pathlib import Path
 from typing import BinaryIO, Callable
 
 
-def atomic_write(path, write: Callable[[BinaryIO], None]) -> None:
+def atomic_write(path, write: Callable[[BinaryIO], None], *,
+                 follow_symlinks: bool = True) -> None:
     """Write a file through ``write(fh)`` atomically.
 
-    The data goes to a temporary file in the same directory, is flushed and fsynced,
-    gets the permission bits of the file it replaces (or the umask's defaults), and is
-    renamed over ``path`` with :func:`os.replace` (atomic on POSIX and Windows). On any
-    failure the temporary file is removed and the exception propagates (``OSError`` for
-    file-system problems); ``path`` is then untouched.
+    The data goes to a temporary file in the destination's directory, is flushed and
+    fsynced, gets the permission bits of the file it replaces (or the umask's defaults), and
+    is renamed over the destination with :func:`os.replace` (atomic on POSIX and Windows).
+
+    Where the system has them (Linux), the temporary file is created unnamed
+    (``O_TMPFILE``) and only given a name just before the rename: a process killed while it
+    writes (even by SIGKILL) leaves no temporary file behind. Elsewhere a named temporary
+    file (``.NAME.XXXX.tmp``) is removed on any exception. On any failure the exception
+    propagates (``OSError`` for file-system problems) and the destination is untouched.
 
     Parameters
     ----------
@@ -27,19 +33,31 @@ def atomic_write(path, write: Callable[[BinaryIO], None]) -> None:
         The file to write; its directory must exist.
     write : callable(BinaryIO)
         Writes the whole content to the open binary file it is given.
+    follow_symlinks : bool
+        When ``path`` is a symbolic link: True writes through to the file it points to
+        (the link stays a link; a user's SAVE over a linked program updates the program);
+        False replaces the link itself by the new file (the trajectory cache: a link planted
+        in its directory never redirects a write).
     """
     path = Path(path)
+    if follow_symlinks and path.is_symlink():
+        path = Path(os.path.realpath(path))
     directory = path.parent if str(path.parent) else Path(".")
+    try:
+        mode = path.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        mode = 0o666 & ~_umask()
+    fd = _unnamed_temp(directory)
+    if fd is not None:
+        _write_unnamed(fd, path, directory, write, mode)
+        return
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
-        try:
-            os.chmod(tmp, path.stat().st_mode & 0o7777)
-        except FileNotFoundError:
-            os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -47,6 +65,62 @@ def atomic_write(path, write: Callable[[BinaryIO], None]) -> None:
         except OSError:
             pass
         raise
+
+
+def _unnamed_temp(directory: Path) -> int | None:
+    """A file descriptor of an unnamed file in ``directory`` (``O_TMPFILE``), or None where
+    the system or the file system has none (or ``/proc/self/fd`` is missing, which naming it
+    needs)."""
+    flag = getattr(os, "O_TMPFILE", None)
+    if flag is None or not os.path.isdir("/proc/self/fd"):
+        return None
+    try:
+        return os.open(directory, flag | os.O_WRONLY, 0o600)
+    except OSError as exc:
+        import errno
+        if exc.errno in (errno.EOPNOTSUPP, errno.EISDIR, errno.EINVAL, errno.ENOENT,
+                         errno.ENOTSUP):
+            if exc.errno == errno.ENOENT and not directory.is_dir():
+                raise
+            return None
+        raise
+
+
+def _write_unnamed(fd: int, path: Path, directory: Path, write, mode: int) -> None:
+    """Fill the unnamed file ``fd``, then link it under a fresh temporary name and rename
+    that over ``path`` (the only moment a temporary name exists)."""
+    tmp = None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fchmod(fh.fileno(), mode)
+            os.fsync(fh.fileno())
+            # linkat(AT_SYMLINK_FOLLOW) names the unnamed file (os.link uses linkat only
+            # with a directory descriptor)
+            dfd = os.open(directory, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+            try:
+                for _ in range(8):
+                    name = f".{path.name}.{secrets.token_hex(6)}.tmp"
+                    try:
+                        os.link(f"/proc/self/fd/{fh.fileno()}", name, dst_dir_fd=dfd,
+                                follow_symlinks=True)
+                    except FileExistsError:
+                        continue
+                    tmp = directory / name
+                    break
+                else:  # pragma: no cover - eight random names taken
+                    raise FileExistsError(f"no free temporary name in {directory}")
+            finally:
+                os.close(dfd)
+        os.replace(tmp, path)
+        tmp = None
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
 
 
 def _umask() -> int:

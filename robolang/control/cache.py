@@ -1,7 +1,7 @@
 """The precompute cache: checked trajectories, content-addressed, in memory and on disk.
 
-The key of a motion is everything that determines its trajectory (issue 4): the code that
-computes it, the robot's description and the canonical request
+The key of a motion is everything that determines its trajectory (docs/control.md): the
+code that computes it, the robot's description and the canonical request
 (:func:`robolang.motion.request_to_arrays` — start state, points/poses, times, tacc, dt, IK
 settings)::
 
@@ -13,16 +13,22 @@ settings)::
 planners) and ``robolang.robot`` (IK, dynamics), computed once per process: a changed
 planner never serves a trajectory computed by the old one.
 
-On disk an entry is ``<dir>/<key[:2]>/<key>.npz`` (``numpy.savez`` of float64 arrays,
-loaded with ``allow_pickle=False``). A write goes to a temporary file in the same
-directory, is flushed and fsynced, then renamed over the final name (``os.replace``,
-atomic on POSIX and Windows): a crash mid-write leaves either no entry or a complete
-one, never a torn file. A file that does not load or validate is a miss (and is replaced
-by the next write). A directory that cannot be written (not a directory, no permission, disk
-full) is reported once through ``warn`` and the cache goes on in memory only.
+On disk an entry is ``<dir>/<key[:2]>/<key>.traj`` in the cache's own format
+(:func:`encode_entry`): a 32-byte prefix (:data:`MAGIC`, the header length, the CRC-32 of
+everything after the prefix), a JSON header (format, key, the check's verdict, array names,
+shapes and offsets) and the raw little-endian float64 arrays. The digest covers the header
+and every array; a file whose digest, magic, header or shapes do not match is refused.
+Nothing is unpickled. A write goes through :func:`robolang.atomic.atomic_write` (an unnamed
+temporary file, renamed over the final name): a crash or kill mid-write leaves either no
+entry or a complete one, and no temporary file. A directory that cannot be written (not a
+directory, no permission, disk full) is reported once through ``warn`` and the cache goes
+on in memory only.
 
-A hit is only a candidate: :class:`robolang.control.precompute.Precompute` validates and
-checks every trajectory it takes from here exactly as a server answer.
+In memory an entry's arrays are read-only views of one immutable ``bytes`` object (the
+entry's encoding): nothing can change a cached trajectory after it was stored or verified.
+
+A hit is a candidate: :class:`robolang.control.precompute.Precompute` decides what it
+re-derives (docs/control.md, "What the cache guarantees").
 """
 
 from __future__ import annotations
@@ -31,6 +37,9 @@ import functools
 import hashlib
 import json
 import os
+import re
+import stat
+import zlib
 from collections import OrderedDict
 from pathlib import Path
 
@@ -41,7 +50,23 @@ from ..errors import InputError
 from ..motion import Trajectory, request_to_arrays
 
 FORMAT = "robolang-trajectory-v2"
+#: The format of an entry file (its header's ``format``).
+ENTRY_FORMAT = "robolang-cache-entry-v3"
+#: First 16 bytes of every entry file the cache writes.
+MAGIC = b"robolang-cache\x00\x03"
+#: Prefix: MAGIC, header length (u64 LE), CRC-32 of header + arrays (u32 LE), 4 zero bytes.
+PREFIX = 32
+#: File name suffix of an entry.
+SUFFIX = ".traj"
+#: Largest header, bytes.
+MAX_HEADER_BYTES = 1 << 16
+#: The previous format (``numpy.savez`` with ``key`` and ``format`` members): read never,
+#: removed by :func:`clear_cache_dir`.
+OLD_FORMAT = "robolang-trajectory-v2"
 _FIELDS = ("t", "q", "qd", "qdd", "tau", "T")
+_KEY = re.compile(r"[0-9a-f]{64}")
+#: Temporary files an older robolang left in an entry directory (``.<key>.npz.XXXX.tmp``).
+_STRAY_TMP = re.compile(r"\.[0-9a-f]{64}\.(npz|traj)\.[^/]*\.tmp")
 #: Largest entry file read back (uncompressed bytes of its members): 1 GiB.
 MAX_ENTRY_BYTES = 1 << 30
 #: Packages whose source determines a trajectory (planners; IK and dynamics).
@@ -65,6 +90,14 @@ def code_hash() -> str:
             h.update(len(data).to_bytes(8, "little"))
             h.update(data)
     return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def check_hash() -> str:
+    """SHA-256 (hex) of what decides a check's verdict: :func:`code_hash` (the check lives in
+    ``robolang.motion``) and the controller's validation (``control/precompute.py``)."""
+    src = (Path(__file__).resolve().parent / "precompute.py").read_bytes()
+    return hashlib.sha256(code_hash().encode() + src).hexdigest()
 
 
 def cache_key(robot, request, *, fingerprint: str | None = None) -> str:
@@ -95,6 +128,117 @@ def default_cache_dir() -> Path:
         return Path.home() / ".cache" / "robolang" / "trajectories"
 
 
+class CacheEntryError(Exception):
+    """An entry file the cache refuses (internal: a miss with a reason)."""
+
+
+def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
+    """The file content of an entry: prefix, JSON header, float64 arrays (module notes).
+
+    Parameters
+    ----------
+    key : str
+        The entry's content address (64 hex digits).
+    traj : Trajectory
+    verdict : str or None
+        The check's verdict key (:meth:`Precompute.verdict_key
+        <robolang.control.precompute.Precompute.verdict_key>`) under which ``traj`` passed,
+        or None (not checked).
+    """
+    arrays, offset = [], 0
+    blobs = []
+    for name in _FIELDS:
+        v = getattr(traj, name)
+        if v is None:
+            continue
+        a = np.ascontiguousarray(v, dtype="<f8")
+        arrays.append([name, list(a.shape), offset])
+        blobs.append(a.tobytes())
+        offset += a.nbytes
+    header = json.dumps({"format": ENTRY_FORMAT, "key": key, "verdict": verdict,
+                         "arrays": arrays}, separators=(",", ":")).encode()
+    header += b" " * (-(PREFIX + len(header)) % 8)          # arrays 8-byte aligned
+    body = b"".join([header] + blobs)
+    crc = zlib.crc32(body)
+    return b"".join([MAGIC, len(header).to_bytes(8, "little"), crc.to_bytes(4, "little"),
+                     bytes(4), body])
+
+
+def decode_entry(data: bytes, key: str | None = None) -> tuple[str, Trajectory, str | None]:
+    """``(key, trajectory, verdict)`` of an entry's bytes; the arrays are read-only views of
+    ``data``.
+
+    Raises
+    ------
+    CacheEntryError
+        Not an entry (magic), a digest that does not match, a bad header, shapes that do not
+        fit, another key than ``key``.
+    """
+    if len(data) < PREFIX or data[:16] != MAGIC:
+        raise CacheEntryError("not a robolang cache entry")
+    hlen = int.from_bytes(data[16:24], "little")
+    if hlen > min(MAX_HEADER_BYTES, len(data) - PREFIX):
+        raise CacheEntryError("bad header length")
+    view = memoryview(data)
+    if zlib.crc32(view[PREFIX:]) != int.from_bytes(data[24:28], "little"):
+        raise CacheEntryError("its digest does not match its content (a changed or damaged "
+                              "file)")
+    try:
+        h = json.loads(bytes(view[PREFIX:PREFIX + hlen]))
+        if h["format"] != ENTRY_FORMAT or not isinstance(h["key"], str):
+            raise CacheEntryError("unknown entry format")
+        verdict = h["verdict"]
+        if verdict is not None and not isinstance(verdict, str):
+            raise CacheEntryError("bad verdict")
+        base = PREFIX + hlen
+        a = {}
+        for name, shape, off in h["arrays"]:
+            if name not in _FIELDS or name in a:
+                raise CacheEntryError(f"unknown array {name!r}")
+            shape = tuple(int(d) for d in shape)
+            count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+            if any(d < 0 for d in shape) or off < 0 or base + off + 8 * count > len(data):
+                raise CacheEntryError(f"array {name!r} outside the file")
+            a[name] = np.frombuffer(data, dtype="<f8", count=count,
+                                    offset=base + int(off)).reshape(shape)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CacheEntryError(f"bad header ({exc})") from None
+    if key is not None and h["key"] != key:
+        raise CacheEntryError("it is stored under another key")
+    if not {"t", "q", "qd", "qdd"} <= a.keys():
+        raise CacheEntryError("arrays missing")
+    try:
+        traj = Trajectory(a["t"], a["q"], a["qd"], a["qdd"], a.get("tau"), a.get("T"))
+    except InputError as exc:
+        raise CacheEntryError(str(exc)) from None
+    if traj.t.ndim != 1:
+        raise CacheEntryError("bad time array")
+    return h["key"], traj, verdict
+
+
+def read_entry_file(path) -> bytes:
+    """The bytes of a regular file of at most :data:`MAX_ENTRY_BYTES`, opened without
+    following a symbolic link and without blocking on a FIFO.
+
+    Raises
+    ------
+    OSError
+        Missing, a link, a FIFO or device, too large, unreadable.
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+    fd = os.open(path, flags)
+    with os.fdopen(fd, "rb", buffering=0) as fh:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise OSError(f"{path}: not a regular file")
+        if st.st_size > MAX_ENTRY_BYTES:
+            raise OSError(f"{path}: larger than {MAX_ENTRY_BYTES} bytes")
+        data = fh.read(st.st_size + 1)
+    if len(data) > st.st_size:
+        raise OSError(f"{path}: grew while read")
+    return data
+
+
 class TrajectoryCache:
     """Trajectories by key: an LRU in memory, optionally backed by a directory.
 
@@ -105,11 +249,19 @@ class TrajectoryCache:
     max_memory : int
         Entries kept in memory (least recently used dropped first).
     max_bytes : int
-        Array bytes kept in memory (128 MiB; a 10 s trajectory with poses is ~1.5 MB).
+        Array bytes kept in memory (128 MiB; a 10 s trajectory with poses is ~3 MB).
         The directory is not bounded (``clear`` empties it).
     warn : callable(text, detail), optional
         Told once when the directory cannot be written; from then on entries are kept in
         memory only (reads from the directory go on).
+
+    Attributes
+    ----------
+    hits, misses : int
+        Lookups answered / not answered.
+    bad_files : int
+        Entries refused (a file that does not decode or verify, or an entry that the
+        caller rejected).
     """
 
     def __init__(self, directory=None, *, max_memory: int = 256, max_bytes: int = 128 << 20,
@@ -120,6 +272,7 @@ class TrajectoryCache:
         self.max_memory = int(max_memory)
         self.max_bytes = int(max_bytes)
         self._mem: OrderedDict[str, Trajectory] = OrderedDict()
+        self._verdict: dict[str, str | None] = {}
         self._bytes = 0
         self.hits = 0
         self.misses = 0
@@ -137,142 +290,236 @@ class TrajectoryCache:
             return False
 
     def path(self, key: str) -> Path:
-        """Disk location of ``key`` (``<dir>/<key[:2]>/<key>.npz``)."""
+        """Disk location of ``key`` (``<dir>/<key[:2]>/<key>.traj``)."""
         if self.directory is None:
             raise InputError("this cache has no directory")
-        return self.directory / key[:2] / f"{key}.npz"
+        return self.directory / key[:2] / f"{key}{SUFFIX}"
 
-    def get(self, key: str, n: int | None = None) -> Trajectory | None:
-        """The trajectory of ``key`` or None; counts a hit or a miss."""
+    def lookup(self, key: str, n: int | None = None):
+        """The entry of ``key``: ``(trajectory, verdict, origin)`` with ``origin`` ``"memory"``
+        or ``"disk"`` (just read and decoded: the caller verifies what it re-derives), or
+        ``(None, None, reason)`` for a file that was refused (a miss; counted as a bad file
+        and deleted when it carries the cache's header), or None for no entry. Counts a hit
+        or a miss."""
         traj = self._mem.get(key)
         if traj is not None:
             self._mem.move_to_end(key)
             self.hits += 1
-            return traj
+            return traj, self._verdict.get(key), "memory"
         if self.directory is not None:
-            traj = self._read(key, n)
-            if traj is not None:
-                self._remember(key, traj)
+            try:
+                data = read_entry_file(self.path(key))
+            except OSError:
+                data = None
+            if data is not None:
+                try:
+                    _, traj, verdict = decode_entry(data, key)
+                    if n is not None and (traj.q.ndim != 2 or traj.q.shape[1] != n):
+                        raise CacheEntryError(f"it has {traj.q.shape[-1]} joints, the robot {n}")
+                except CacheEntryError as exc:
+                    self.misses += 1
+                    self.bad_files += 1
+                    if data[:16] == MAGIC:
+                        self._unlink(key)
+                    return None, None, str(exc)
+                self._remember(key, traj, verdict)
                 self.hits += 1
-                return traj
+                return traj, verdict, "disk"
         self.misses += 1
         return None
 
-    def put(self, key: str, traj: Trajectory) -> None:
-        """Store a (checked) trajectory in memory and, with a directory, on disk."""
-        self._remember(key, traj)
+    def get(self, key: str, n: int | None = None) -> Trajectory | None:
+        """The trajectory of ``key`` or None (see :meth:`lookup`)."""
+        found = self.lookup(key, n)
+        return None if found is None else found[0]
+
+    def put(self, key: str, traj: Trajectory, verdict: str | None = None) -> Trajectory:
+        """Store a trajectory (that passed the check of ``verdict``) in memory and, with a
+        directory, on disk; returns the stored (read-only) trajectory."""
+        data = encode_entry(key, traj, verdict)
+        _, stored, _ = decode_entry(data, key)
+        self._remember(key, stored, verdict)
         if self.directory is not None and self.writable:
             try:
-                self._write(key, traj)
+                self._write(key, data)
             except OSError as exc:
                 self.writable = False
                 if self.warn is not None:
                     self.warn("cannot write the trajectory cache directory; this run caches "
                               "trajectories in memory only",
                               f"{self.directory}: {exc.strerror or exc}")
+        return stored
 
     def reject(self, key: str) -> None:
-        """Undo the hit of ``key`` (its entry failed validation): count a miss and a bad
+        """Undo the hit of ``key`` (its entry failed verification): count a miss and a bad
         entry instead, drop it from memory and delete its file."""
         self.hits -= 1
         self.misses += 1
         self.bad_files += 1
+        self._forget(key)
+        self._unlink(key)
+
+    def clear(self) -> int:
+        """Forget every entry, in memory and on disk; return the number of files removed."""
+        self._mem.clear()
+        self._verdict.clear()
+        self._bytes = 0
+        return 0 if self.directory is None else clear_cache_dir(self.directory)
+
+    def disk_entries(self) -> int:
+        """Number of entry files in the directory (0 without one): files named by a key
+        that carry the cache's header (digests are verified when an entry is read)."""
+        if self.directory is None:
+            return 0
+        return scan_cache_dir(self.directory, verify=False)["entries"]
+
+    # ------------------------------------------------------------------ internals
+    def _forget(self, key: str) -> None:
         old = self._mem.pop(key, None)
+        self._verdict.pop(key, None)
         if old is not None:
             self._bytes -= _nbytes(old)
+
+    def _unlink(self, key: str) -> None:
         if self.directory is not None:
             try:
                 self.path(key).unlink()
             except OSError:
                 pass
 
-    def clear(self) -> int:
-        """Forget every entry, in memory and on disk; return the number of files removed."""
-        self._mem.clear()
-        self._bytes = 0
-        return 0 if self.directory is None else clear_cache_dir(self.directory)
-
-    def disk_entries(self) -> int:
-        """Number of entry files in the directory (0 without one)."""
-        try:
-            if self.directory is None or not self.directory.is_dir():
-                return 0
-            return sum(1 for _ in self.directory.glob("??/*.npz"))
-        except OSError:
-            return 0
-
-    # ------------------------------------------------------------------ internals
-    def _remember(self, key: str, traj: Trajectory) -> None:
-        old = self._mem.pop(key, None)
-        if old is not None:
-            self._bytes -= _nbytes(old)
+    def _remember(self, key: str, traj: Trajectory, verdict: str | None) -> None:
+        self._forget(key)
         self._mem[key] = traj
+        self._verdict[key] = verdict
         self._bytes += _nbytes(traj)
         while len(self._mem) > 1 and (len(self._mem) > self.max_memory
                                       or self._bytes > self.max_bytes):
-            _, dropped = self._mem.popitem(last=False)
+            old, dropped = self._mem.popitem(last=False)
+            self._verdict.pop(old, None)
             self._bytes -= _nbytes(dropped)
 
-    def _write(self, key: str, traj: Trajectory) -> None:
+    def _write(self, key: str, data: bytes) -> None:
         final = self.path(key)
         final.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {"key": np.frombuffer(key.encode(), dtype=np.uint8),
-                  "format": np.frombuffer(FORMAT.encode(), dtype=np.uint8)}
-        for name in _FIELDS:
-            v = getattr(traj, name)
-            if v is not None:
-                arrays[name] = np.ascontiguousarray(v, dtype="<f8")
-        atomic_write(final, lambda fh: np.savez(fh, **arrays))
-
-    def _read(self, key: str, n: int | None) -> Trajectory | None:
-        path = self.path(key)
-        try:
-            if not path.is_file():
-                return None
-        except OSError:                 # e.g. a directory we may not search
-            return None
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                if sum(info.file_size for info in z.zip.infolist()) > MAX_ENTRY_BYTES:
-                    raise ValueError("entry larger than MAX_ENTRY_BYTES")
-                if bytes(z["format"]).decode() != FORMAT or bytes(z["key"]).decode() != key:
-                    raise ValueError("wrong format or key")
-                a = {name: np.array(z[name], dtype=np.float64) for name in _FIELDS if name in z}
-            traj = Trajectory(a["t"], a["q"], a["qd"], a["qdd"], a.get("tau"), a.get("T"))
-            if n is not None and traj.q.shape[1] != n:
-                raise ValueError("wrong joint count")
-            if not all(np.all(np.isfinite(getattr(traj, f))) for f in _FIELDS
-                       if getattr(traj, f) is not None):
-                raise ValueError("non-finite values")
-            return traj
-        except Exception:  # any unreadable file is a miss; the next put replaces it
-            self.bad_files += 1
-            return None
+        atomic_write(final, lambda fh: fh.write(data), follow_symlinks=False)
 
 
 def _nbytes(traj: Trajectory) -> int:
     return sum(getattr(traj, f).nbytes for f in _FIELDS if getattr(traj, f) is not None)
 
 
-def clear_cache_dir(directory) -> int:
-    """Delete every cache entry (and stray temporary file) under ``directory``.
+def _classify(f: Path, verify: bool = True) -> str:
+    """``"entry"`` (a valid entry under its own name), ``"damaged"`` (the cache's header,
+    but it does not decode or verify), ``"old"`` (an entry of :data:`OLD_FORMAT`),
+    ``"temp"`` (a temporary file an older robolang left) or ``"other"`` (not the cache's:
+    never touched)."""
+    name = f.name
+    if _STRAY_TMP.fullmatch(name):
+        return "temp"
+    stem, dot, ext = name.partition(".")
+    if not _KEY.fullmatch(stem) or f.parent.name != stem[:2] or dot + ext not in (SUFFIX,
+                                                                                  ".npz"):
+        return "other"
+    if not verify and ext != "npz":
+        try:
+            with open(f, "rb") as fh:
+                return "entry" if fh.read(16) == MAGIC else "other"
+        except OSError:
+            return "other"
+    try:
+        data = read_entry_file(f)
+    except OSError:
+        return "other"
+    if ext == "npz":
+        try:
+            import io
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                ok = ("format" in z.files and bytes(z["format"]).decode() == OLD_FORMAT
+                      and bytes(z["key"]).decode() == stem)
+        except Exception:  # not an npz of ours (a user's file): left alone
+            ok = False
+        return "old" if ok else "other"
+    if data[:16] != MAGIC:
+        return "other"
+    try:
+        decode_entry(data, stem)
+    except CacheEntryError:
+        return "damaged"
+    return "entry"
 
-    Only files of the cache's own layout (``??/*.npz``, ``??/.*.tmp``) are removed, and
-    then the empty two-letter subdirectories. Returns the number of entries removed.
+
+def _cache_files(directory: Path):
+    """``(file, size)`` of every regular file in a two-letter subdirectory (no links)."""
+    try:
+        subs = [s for s in directory.iterdir()
+                if len(s.name) == 2 and s.is_dir() and not s.is_symlink()]
+    except OSError:
+        return
+    for sub in sorted(subs):
+        try:
+            files = sorted(sub.iterdir())
+        except OSError:
+            continue
+        for f in files:
+            try:
+                st = f.lstat()
+            except OSError:
+                continue
+            if stat.S_ISREG(st.st_mode):
+                yield f, st.st_size
+
+
+def scan_cache_dir(directory, *, verify: bool = True) -> dict:
+    """What a cache directory holds: ``entries`` / ``entry_bytes`` (valid entries),
+    ``damaged`` (the cache's files that do not verify), ``old`` (entries of the previous
+    format), ``temp`` (stray temporary files), ``other`` / ``other_bytes`` (files that are
+    not the cache's, left alone). ``verify`` reads every entry and checks its digest;
+    without it an entry is a file named by a key that starts with :data:`MAGIC`."""
+    out = dict(entries=0, entry_bytes=0, damaged=0, old=0, temp=0, other=0, other_bytes=0)
+    d = Path(directory)
+    try:
+        if not d.is_dir():
+            return out
+    except OSError:
+        return out
+    for f, size in _cache_files(d):
+        kind = _classify(f, verify)
+        if kind == "entry":
+            out["entries"] += 1
+            out["entry_bytes"] += size
+        elif kind == "other":
+            out["other"] += 1
+            out["other_bytes"] += size
+        else:
+            out[kind] += 1
+    return out
+
+
+def clear_cache_dir(directory) -> int:
+    """Delete the cache's files under ``directory``; return the number of entries removed.
+
+    Only files the cache wrote and that carry its header are removed: valid and damaged
+    entries (:data:`MAGIC` under their key's name), entries of :data:`OLD_FORMAT` (their
+    ``format`` and ``key`` members), the cache's stray temporary files; then the emptied
+    two-letter subdirectories. Anything else — a user's ``--save d/ab/myrun.npz``, a file
+    named like an entry that is not one, a symbolic link — stays.
     """
     d = Path(directory)
     if not d.is_dir():
         return 0
     removed = 0
-    for sub in d.iterdir():
-        if not (sub.is_dir() and len(sub.name) == 2):
+    subs = set()
+    for f, _ in list(_cache_files(d)):
+        kind = _classify(f)
+        if kind == "other":
             continue
-        for f in list(sub.glob("*.npz")) + list(sub.glob(".*.tmp")):
-            try:
-                f.unlink()
-                removed += f.suffix == ".npz"
-            except OSError:
-                pass
+        try:
+            f.unlink()
+            removed += kind != "temp"
+            subs.add(f.parent)
+        except OSError:
+            pass
+    for sub in subs:
         try:
             sub.rmdir()
         except OSError:

@@ -29,6 +29,8 @@ thesis"); the controller gives a one-time notice.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -42,7 +44,7 @@ from ..motion import (CartesianRequest, CircularRequest, JointRequest, Trajector
 from ..motion.cartesian import arc_geometry
 from ..motion.drive import check_pose
 from ..motion.paul import check_timing
-from .cache import TrajectoryCache, cache_key
+from .cache import TrajectoryCache, cache_key, check_hash
 
 #: Tolerance on where a server trajectory starts and ends, rad.
 _END_TOL = 1e-6
@@ -140,6 +142,9 @@ class Precompute:
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
         self.fallbacks = 0
         self.compute_s = 0.0
+        self._verdicts: dict[str, str] = {}
+        #: Chooses the samples a disk hit re-derives (unpredictable to whoever wrote the file).
+        self._rng = np.random.default_rng()
 
     # ------------------------------------------------------------------ link
     @property
@@ -225,16 +230,9 @@ class Precompute:
             return self.fallback(request, points, source="trapezoid")
         start = time.perf_counter()
         key = cache_key(self.robot, request, fingerprint=self.fingerprint)
-        traj = self.cache.get(key, self.robot.n)
-        if traj is not None:
-            try:
-                self.accept(traj, request, points, who="cached")
-            except (ProtocolError, MotionRefused, InputError) as exc:
-                self.cache.reject(key)
-                self._warn("a cached trajectory is not valid for this motion; it is "
-                           "discarded and computed again", str(exc))
-            else:
-                return Answer(traj, "cache", "hit", time.perf_counter() - start)
+        hit = self._cache_hit(key, request, points)
+        if hit is not None:
+            return Answer(hit, "cache", "hit", time.perf_counter() - start)
         if self.state == "up":
             try:
                 traj = self.client.compute(request)
@@ -249,7 +247,7 @@ class Precompute:
                            "controller's trapezoid profile until the next IPRETRAJ", str(exc))
             else:
                 self.check(request, traj)
-                self.cache.put(key, traj)
+                traj = self.cache.put(key, traj, self.verdict_key(request))
                 dt = time.perf_counter() - start
                 self.compute_s += dt
                 return Answer(traj, "server", "miss", dt)
@@ -257,6 +255,52 @@ class Precompute:
         ans = self.fallback(request, points, source="fallback")
         ans.cache = "miss"
         return ans
+
+    def verdict_key(self, request) -> str:
+        """What a stored "passed the check" depends on: the check's and the validation's
+        code (:func:`~robolang.control.cache.check_hash`), the robot with its limits
+        (fingerprint) and the singularity margins of the motion's kind."""
+        margin = None if isinstance(request, JointRequest) else default_singular_margin(self.robot)
+        kind = json.dumps(sorted((margin or {}).items()))
+        got = self._verdicts.get(kind)
+        if got is None:
+            h = hashlib.sha256(f"robolang-verdict-v1|{check_hash()}|{self.fingerprint}|"
+                               f"{kind}".encode())
+            got = self._verdicts[kind] = h.hexdigest()
+        return got
+
+    def _cache_hit(self, key: str, request, points: np.ndarray) -> Trajectory | None:
+        """The cached trajectory of ``key`` if it may move the robot, else None.
+
+        An entry whose stored verdict is this check's (:meth:`verdict_key`) is not checked
+        again: from memory it is used as it is (immutable since it was stored or verified),
+        from disk (its digest verified by the cache) it must pass :func:`verify_sampled`. An
+        entry without this verdict is validated and checked in full (:meth:`accept`) and
+        stored again with it. A refused entry is discarded with a warning and the motion
+        computed again (docs/control.md, "What the cache guarantees").
+        """
+        found = self.cache.lookup(key, self.robot.n)
+        if found is None:
+            return None
+        traj, verdict, origin = found
+        why = "a cached trajectory is not valid for this motion; it is discarded and " \
+              "computed again"
+        if traj is None:                           # a file the cache refused (digest, format)
+            self._warn(why, f"the cache entry {origin}")
+            return None
+        verdict_now = self.verdict_key(request)
+        try:
+            if verdict != verdict_now:
+                self.accept(traj, request, points, who="cached")
+            elif origin == "disk":
+                verify_sampled(self.robot, traj, request, points, self._rng)
+        except (ProtocolError, MotionRefused, InputError) as exc:
+            self.cache.reject(key)
+            self._warn(why, str(exc))
+            return None
+        if verdict != verdict_now:
+            traj = self.cache.put(key, traj, verdict_now)
+        return traj
 
     def accept(self, traj: Trajectory, request, points: np.ndarray, *, who: str) -> None:
         """Validate (:func:`_validate`) and check a trajectory before it may move the robot.
@@ -451,7 +495,83 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
 
 
+#: Random samples a disk hit re-derives (besides the first and the last two).
+VERIFY_SAMPLES = 16
+
+
+def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
+                   samples: int = VERIFY_SAMPLES) -> None:
+    """The cheap re-derivation of a cache entry read from disk (docs/control.md, "What the
+    cache guarantees").
+
+    In full (every sample): shape, every value finite (one sum per array: a NaN or an
+    infinity makes it non-finite). Exactly: the duration is the request's, ``q[0]`` its
+    start, a joint motion ends on its end point, a Cartesian one with ``fkine(q[-1])`` on its
+    end position. At the first and last two samples and ``samples`` random interior ones
+    (drawn from ``rng`` on each read, so whoever wrote the file cannot know them): the time
+    grid (``t_i = i·dt``), the torques ``rne(q, qd, qdd)`` (armature, friction;
+    1e-6·max(τmax, 1) N·m), the tool poses ``fkine(q)`` (1 µm), and that ``qd`` and ``qdd``
+    are the rates of ``q`` and ``qd``: each lies between the backward and forward difference
+    quotients around it, widened by half their spread and 1e-3 of the largest limit.
+
+    Raises
+    ------
+    ProtocolError
+        Naming the first quantity that does not re-derive.
+    """
+    name = "the cached trajectory"
+    n, m = robot.n, len(traj)
+    if (traj.tau is None or traj.T is None or traj.q.ndim != 2 or traj.q.shape[1] != n
+            or m < 2):
+        raise ProtocolError(f"{name} lacks torques or tool poses or has the wrong shape")
+    for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T):
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not math.isfinite(float(np.add.reduce(a, axis=None))):
+                raise ProtocolError(f"{name} has non-finite values")
+    dt = request.dt
+    expected = float(np.sum(_segment_times(request)))
+    if traj.t[0] != 0.0 or not math.isclose(traj.duration, expected, rel_tol=0, abs_tol=dt):
+        raise ProtocolError(f"{name} lasts {traj.duration:.3f} s, the request {expected:.3f} s")
+    if np.max(np.abs(traj.q[0] - points[0])) > _END_TOL:
+        raise ProtocolError(f"{name} does not start at the requested start")
+    if isinstance(request, JointRequest) and np.max(np.abs(traj.q[-1] - points[-1])) > _END_TOL:
+        raise ProtocolError(f"{name} does not end at the requested point")
+    picks = [0, m - 2, m - 1] if m > 2 else [0, m - 1]
+    if m > 4:
+        picks = np.concatenate([picks, rng.integers(2, m - 2, size=samples)])
+    idx = np.unique(np.asarray(picks, dtype=np.intp))
+    inner = idx[(idx >= 1) & (idx <= m - 2)]
+    if np.any(np.abs(traj.t[idx[idx < m - 1]] - idx[idx < m - 1] * dt) > 1e-9 * max(1.0, m * dt)):
+        raise ProtocolError(f"{name} is not sampled every {dt:g} s from 0")
+    tau = np.asarray(robot.rne(traj.q[idx], traj.qd[idx], traj.qdd[idx], armature=True,
+                               friction=True)).reshape(len(idx), n)
+    tau_max = np.asarray(robot.tau_max, dtype=float)
+    tol = 1e-6 * max(float(np.max(np.where(np.isfinite(tau_max), tau_max, 1.0))), 1.0)
+    if np.max(np.abs(tau - traj.tau[idx])) > tol:
+        raise ProtocolError(f"{name}'s torques are not those of its motion")
+    T = np.asarray(robot.fkine(traj.q[idx])).reshape(-1, 4, 4)
+    if np.max(np.abs(T - traj.T[idx])) > _POSE_TOL:
+        raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
+    if not isinstance(request, JointRequest):
+        miss = float(np.linalg.norm(T[-1, :3, 3] - request.poses[-1][:3, 3]))
+        if miss > max(10.0 * request.tol, 1e-4):
+            raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
+    if inner.size:
+        h0 = (traj.t[inner] - traj.t[inner - 1])[:, None]
+        h1 = (traj.t[inner + 1] - traj.t[inner])[:, None]
+        for what, x, dx, lim in (("speeds", traj.q, traj.qd, robot.qd_max),
+                                 ("accelerations", traj.qd, traj.qdd, robot.qdd_max)):
+            back = (x[inner] - x[inner - 1]) / h0
+            fwd = (x[inner + 1] - x[inner]) / h1
+            lo, hi = np.minimum(back, fwd), np.maximum(back, fwd)
+            slack = 0.5 * (hi - lo) + 1e-3 * float(np.max(lim))
+            d = dx[inner]
+            if np.any(d < lo - slack) or np.any(d > hi + slack):
+                raise ProtocolError(f"{name}'s joint {what} are not the rates of its motion")
+
+
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
+           "verify_sampled", "VERIFY_SAMPLES",
            "max_motion_time", "max_wait_time", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
            "MAX_WAIT_S", "MAX_WAIT_SAMPLES", "CartesianRequest",
            "CircularRequest", "JointRequest"]

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from robolang.control import Controller, TrajectoryCache, cache_key, clear_cache_dir
+from robolang.control import cache as cache_mod
 from robolang.control.experiments import run_thesis
 from robolang.motion import JointRequest, joint_via
 
@@ -55,11 +56,15 @@ def test_crash_mid_write_leaves_no_torn_entry(tmp_path, monkeypatch):
     cache.put("ab" + "0" * 62, _traj())
     good = cache.path("ab" + "0" * 62).read_bytes()
 
-    def crash(fh, **arrays):
-        fh.write(b"PK\x03\x04 half a file")
-        raise KeyboardInterrupt("power cut")
+    real = cache_mod.atomic_write
 
-    monkeypatch.setattr(np, "savez", crash)
+    def crash(path, write, **kw):
+        def half(fh):
+            fh.write(b"robolang-cache half a file")
+            raise KeyboardInterrupt("power cut")
+        real(path, half, **kw)
+
+    monkeypatch.setattr(cache_mod, "atomic_write", crash)
     with pytest.raises(KeyboardInterrupt):
         cache.put("ab" + "0" * 62, _traj())
     with pytest.raises(KeyboardInterrupt):

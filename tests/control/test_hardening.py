@@ -22,15 +22,26 @@ B = (928.58, 0.00, 1122.93, 5.97, -78.21)
 
 
 def _entries(directory):
-    return sorted(directory.glob("??/*.npz"))
+    return sorted(directory.glob("??/*.traj"))
 
 
-def _tamper(path, change):
-    with np.load(path, allow_pickle=False) as z:
-        arrays = {k: np.array(z[k]) for k in z.files}
+def _tamper(path, change, *, digest=True):
+    """Rewrite an entry as an attacker who can write the cache directory: the arrays
+    changed, the stored verdict kept, and (``digest``) a digest recomputed to match."""
+    key, traj, verdict = cache_mod.decode_entry(path.read_bytes())
+    arrays = {k: np.array(getattr(traj, k)) for k in ("t", "q", "qd", "qdd", "tau", "T")}
     change(arrays)
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
+    data = cache_mod.encode_entry(key, _Arrays(arrays), verdict)
+    if not digest:                         # the new content under the old digest
+        old = path.read_bytes()
+        data = data[:24] + old[24:28] + data[28:]
+    path.write_bytes(data)
+
+
+class _Arrays:
+    def __init__(self, a):
+        for k in ("t", "q", "qd", "qdd", "tau", "T"):
+            setattr(self, k, a.get(k))
 
 
 def _ramp_waist(a):                       # the review's repro: waist driven to 403°
@@ -56,11 +67,12 @@ def _coarse_time_grid(a):                 # every other sample: the robot would 
         a[k] = a[k][::2]
 
 
+@pytest.mark.parametrize("digest", [True, False], ids=["digest-recomputed", "digest-kept"])
 @pytest.mark.parametrize("change", [_ramp_waist, _bump_inside_limits, _torque_over_limits,
                                     _no_tool_poses, _coarse_time_grid])
 @pytest.mark.parametrize("op", ["jpos", "cpos"])
 def test_tampered_cache_entry_is_recomputed_never_streamed(robot, server, tmp_path, sink, op,
-                                                           change):
+                                                           change, digest):
     first = Controller(robot, server=server, cache_dir=tmp_path)
     try:
         first.ipretraj()
@@ -69,7 +81,7 @@ def test_tampered_cache_entry_is_recomputed_never_streamed(robot, server, tmp_pa
         first.close()
     (entry,) = _entries(tmp_path)
     good = first.recording().q_ref
-    _tamper(entry, change)
+    _tamper(entry, change, digest=digest)
     second = Controller(robot, server=server, cache_dir=tmp_path, output=sink)
     try:
         second.ipretraj()
@@ -90,22 +102,28 @@ def test_tampered_cache_entry_is_recomputed_never_streamed(robot, server, tmp_pa
         third.close()
 
 
-def test_tampered_entry_in_memory_is_also_refused(robot, server, sink):
+def test_a_cached_trajectory_in_memory_cannot_be_changed(robot, server, sink):
+    """Memory entries are views of one immutable bytes object: a later bug that writes
+    into a cached array fails loudly instead of moving the robot on changed data."""
     c = Controller(robot, server=server, output=sink)
     try:
         c.ipretraj()
         c.jpos(A, 3.0)
         c.jpos(B, 3.0)
         (key, traj), = [(k, v) for k, v in c.cache._mem.items()][:1]
-        traj.q[:, 0] += 0.01                    # a later bug mutating a cached array
-        c.jpos(A, 3.0)                          # B→A: not the tampered entry
+        for name in ("t", "q", "qd", "qdd", "tau", "T"):
+            a = getattr(traj, name)
+            with pytest.raises(ValueError):
+                a[..., 0] += 0.01
+            with pytest.raises(ValueError):
+                a.setflags(write=True)
         c.home(3.0)
-        c.jpos(A, 3.0)                          # home→A: the tampered one
+        c.jpos(A, 3.0)                          # home→A: a memory hit
         motions = c.report()["motions"]
     finally:
         c.close()
-    assert motions[-1]["source"] == "server"
-    assert sink.count("a cached trajectory is not valid") == 1
+    assert motions[-1]["source"] == "cache"
+    assert sink.count("a cached trajectory is not valid") == 0
 
 
 def test_cache_key_covers_version_and_motion_source(robot, monkeypatch):

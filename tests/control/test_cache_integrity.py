@@ -1,0 +1,200 @@
+"""The cache against tampering and for the user's files: digests, sampled re-derivation,
+stored verdicts, a clear that deletes only the cache's files, writes that leave no temporary
+file after a kill and that write through a user's symbolic link (docs/control.md, "What the
+cache guarantees")."""
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robolang.control import Controller
+from robolang.control import precompute as pre_mod
+from robolang.control.experiments import run_thesis
+from robolang.motion import joint_via
+
+ROOT = Path(__file__).resolve().parents[2]
+FIELDS = ("t", "q", "qd", "qdd", "tau", "T")
+
+
+def _entry_files(directory):
+    return sorted(p for p in Path(directory).glob("??/*") if p.suffix in (".traj", ".npz"))
+
+
+def _rewrite(path, change):
+    """An attacker who can write the cache directory rewrites an entry: arrays changed and
+    every digest the format has recomputed, so the file is self-consistent."""
+    if path.suffix == ".npz":                                    # the format before digests
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: np.array(z[k]) for k in z.files}
+        change(arrays)
+        with open(path, "wb") as fh:
+            np.savez(fh, **arrays)
+        return
+    from robolang.control import cache as cache_mod
+    key, traj, verdict = cache_mod.decode_entry(path.read_bytes())
+    arrays = {k: np.array(getattr(traj, k)) for k in FIELDS}
+    change(arrays)
+    holder = type("T", (), {})()
+    for k in FIELDS:
+        setattr(holder, k, arrays[k])
+    path.write_bytes(cache_mod.encode_entry(key, holder, verdict))
+
+
+def _thesis(robot, server, directory, sink=None):
+    c = Controller(robot, server=server, cache_dir=directory, output=sink)
+    try:
+        rep = run_thesis(c, settle=0.0)
+    finally:
+        c.close()
+    return c, rep
+
+
+@pytest.mark.parametrize("factor", [1.3, 2.0, -1.0, 0.0])
+def test_scaled_torques_in_a_self_consistent_entry_are_caught(robot, server, tmp_path, sink,
+                                                              factor):
+    first, _ = _thesis(robot, server, tmp_path)
+    files = _entry_files(tmp_path)
+    assert len(files) == 2
+    for f in files:
+        _rewrite(f, lambda a: a.__setitem__("tau", a["tau"] * factor))
+    second, rep = _thesis(robot, server, tmp_path, sink)
+    assert [m["source"] for m in rep["motions"]] == ["server", "server"]     # recomputed
+    assert rep["program"]["cache_hits"] == 0
+    assert sink.count("a cached trajectory is not valid for this motion") == 2
+    np.testing.assert_array_equal(second.recording().tau_ff, first.recording().tau_ff)
+
+
+def test_a_warm_hit_is_not_checked_again(robot, server, tmp_path, monkeypatch):
+    """The check's verdict is stored in the entry: a disk hit re-derives a few samples but
+    neither re-runs the check nor the full validation."""
+    _thesis(robot, server, tmp_path)
+    calls = []
+    monkeypatch.setattr(pre_mod, "check", lambda *a, **k: calls.append("check"))
+    monkeypatch.setattr(pre_mod, "_validate", lambda *a, **k: calls.append("validate"))
+    _, rep = _thesis(robot, server, tmp_path)
+    assert [m["source"] for m in rep["motions"]] == ["cache", "cache"]
+    assert calls == []
+
+
+def test_a_verdict_of_other_check_code_is_checked_again_and_restored(robot, server, tmp_path,
+                                                                     monkeypatch):
+    from robolang.control import cache as cache_mod
+    _thesis(robot, server, tmp_path)
+    monkeypatch.setattr(pre_mod, "check_hash", lambda: "another check")
+    calls = []
+    real = pre_mod.check
+    monkeypatch.setattr(pre_mod, "check", lambda *a, **k: (calls.append(1), real(*a, **k)))
+    c, rep = _thesis(robot, server, tmp_path)
+    assert [m["source"] for m in rep["motions"]] == ["cache", "cache"] and len(calls) == 2
+    verdicts = {cache_mod.decode_entry(f.read_bytes())[2] for f in _entry_files(tmp_path)}
+    assert verdicts == {c.precompute.verdict_key(pre_mod.JointRequest(
+        np.zeros((2, 5)), [1.0])), c.precompute.verdict_key(pre_mod.CartesianRequest(
+            np.stack([np.eye(4)] * 2), [1.0], np.zeros(5)))}
+
+
+def test_cache_clear_deletes_only_the_caches_files(robot, server, tmp_path):
+    _thesis(robot, server, tmp_path)
+    entries = _entry_files(tmp_path)
+    assert len(entries) == 2
+    sub = entries[0].parent
+    rec = Controller(robot, server=server)
+    try:
+        rec.wait(0.01)
+        rec.recording().save(sub / "myrun.npz")              # --save d/ab/myrun.npz
+    finally:
+        rec.close()
+    lookalike = sub / (entries[0].stem[:-1] + "0" + entries[0].suffix)   # a key's name
+    lookalike.write_bytes(b"my own notes")
+    (tmp_path / "zz").mkdir()
+    (tmp_path / "zz" / "notes.txt").write_text("mine")
+    info = subprocess.run([sys.executable, "-m", "robolang", "cache", "info", "--cache-dir",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120,
+                          cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert info.returncode == 0, info.stderr
+    assert ": 2 trajector" in info.stdout and "3 other files" in info.stdout, info.stdout
+    done = subprocess.run([sys.executable, "-m", "robolang", "cache", "clear", "--cache-dir",
+                           str(tmp_path)], capture_output=True, text=True, timeout=120,
+                          cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert "removed 2 cached trajectories" in done.stdout, done.stdout + done.stderr
+    assert (sub / "myrun.npz").is_file() and lookalike.read_bytes() == b"my own notes"
+    assert (tmp_path / "zz" / "notes.txt").read_text() == "mine"
+    assert not [e for e in entries if e.exists()]
+
+
+def test_a_damaged_entry_is_counted_apart_and_cleared(robot, server, tmp_path):
+    from robolang.control.cache import TrajectoryCache, clear_cache_dir, scan_cache_dir
+    cache = TrajectoryCache(tmp_path)
+    tr = joint_via(np.array([[0.0, 0.0], [1.0, 2.0]]), np.array([1.0]), dt=0.01)
+    cache.put("ab" + "0" * 62, tr)
+    cache.put("cd" + "1" * 62, tr)
+    f = cache.path("cd" + "1" * 62)
+    data = bytearray(f.read_bytes())
+    data[-3] ^= 0x40                                         # one flipped bit
+    f.write_bytes(bytes(data))
+    s = scan_cache_dir(tmp_path)
+    assert (s["entries"], s["damaged"], s["other"]) == (1, 1, 0)
+    assert TrajectoryCache(tmp_path).get("cd" + "1" * 62) is None
+    assert clear_cache_dir(tmp_path) == 1 and not list(tmp_path.rglob("*.traj"))
+
+
+_KILLED_WRITER = """
+import sys, time
+from robolang.atomic import atomic_write
+def write(fh):
+    fh.write(b"x" * 100000)
+    fh.flush()
+    print("writing", flush=True)
+    time.sleep(60)
+atomic_write(sys.argv[1], write)
+"""
+
+
+def test_a_writer_killed_mid_write_leaves_no_temporary_file(tmp_path):
+    target = tmp_path / "prog.rob"
+    target.write_text("10 PRINT 1\n")
+    p = subprocess.Popen([sys.executable, "-c", _KILLED_WRITER, str(target)],
+                         stdout=subprocess.PIPE, text=True, cwd=ROOT,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    try:
+        assert p.stdout.readline().strip() == "writing"
+        os.kill(p.pid, signal.SIGKILL)
+    finally:
+        p.wait(timeout=30)
+        p.stdout.close()
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["prog.rob"]
+    assert target.read_text() == "10 PRINT 1\n"
+
+
+def test_save_over_a_symlink_writes_through_to_its_target(tmp_path):
+    from robolang.repl.files import write_atomic
+    real = tmp_path / "real"
+    real.mkdir()
+    target = real / "prog.rob"
+    target.write_text("10 PRINT 1\n")
+    os.chmod(target, 0o640)
+    link = tmp_path / "prog.rob"
+    link.symlink_to(target)
+    write_atomic(link, "10 PRINT 2\n")
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert target.read_text() == "10 PRINT 2\n" and (target.stat().st_mode & 0o777) == 0o640
+    assert sorted(x.name for x in real.iterdir()) == ["prog.rob"]
+
+
+def test_a_link_planted_in_the_cache_never_redirects_a_write(tmp_path):
+    """Guard (not a regression): the cache replaces a link at an entry's name by its entry;
+    the file the link pointed to is not touched."""
+    from robolang.control.cache import TrajectoryCache
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep")
+    cache = TrajectoryCache(tmp_path / "c")
+    key = "ab" + "0" * 62
+    cache.path(key).parent.mkdir(parents=True)
+    cache.path(key).symlink_to(victim)
+    assert TrajectoryCache(tmp_path / "c").get(key) is None     # a link is not read either
+    cache.put(key, joint_via(np.array([[0.0], [1.0]]), np.array([1.0]), dt=0.01))
+    assert victim.read_text() == "keep" and not cache.path(key).is_symlink()
