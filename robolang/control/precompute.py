@@ -5,10 +5,14 @@ the trajectory cache and the controller's own fallback. For every motion
 :meth:`Precompute.trajectory` answers, in this order:
 
 1. **cache** — a trajectory stored under the motion's content address
-   (:func:`robolang.control.cache.cache_key`), without asking the server. A hit is
-   validated and checked exactly like a server answer (below); an entry that fails is
-   discarded with a warning and the motion is computed again — a stale or tampered file
-   never moves the robot;
+   (:func:`robolang.control.cache.cache_key`), without asking the server. An entry carries
+   the verdict of the check it passed (:meth:`Precompute.verdict_key`: check and
+   validation code, robot and limits, margins); with this check's verdict a memory entry
+   is used as it is and a disk entry (its digest verified by the cache) passes
+   :func:`verify_sampled`, a cheap re-derivation at random samples. Without it the entry is
+   validated and checked in full like a server answer. An entry that fails is discarded
+   with a warning and the motion is computed again (docs/control.md, "What the cache
+   guarantees");
 2. **server** — ``Client.compute(request)``; the answer is validated (shape, finite, time
    grid, start and end on the requested points, tool poses = ``fkine(q)``) and checked
    here with :func:`robolang.motion.check` before it enters the cache — a refusal raises
@@ -17,14 +21,15 @@ the trajectory cache and the controller's own fallback. For every motion
    the motion (InputError / MotionRefused); the link stays up;
 3. **fallback** — when the link is down (the server died, closed the connection, did not
    answer within ``compute_timeout``, or sent something that is not a valid answer): the
-   controller's own synchronised trapezoid (:func:`robolang.motion.trapezoid`) through the
-   motion's joint points, stopping at each, with torques from the controller's model; a
-   warning says so and the program goes on. The fallback first validates the request as
-   the server would (:func:`validate_request`). A fallback trajectory is checked but
-   never cached (it is not the generator's answer).
+   controller's own trapezoid profile — a joint motion through its joint points
+   (:func:`trapezoid_path`), a Cartesian or circular one along its path
+   (:func:`cartesian_trapezoid`), stopping at each via — with torques from the
+   controller's model; a warning says so and the program goes on. The fallback first
+   validates the request as the server would (:func:`validate_request`). A fallback
+   trajectory is checked but never cached (it is not the generator's answer).
 
-Before IPRETRAJ (link "off") every motion is a trapezoid ("as the robot worked before the
-thesis"); the controller gives a one-time notice.
+Before IPRETRAJ (link "off") every motion is a joint-space trapezoid ("as the robot worked
+before the thesis"); the controller gives a one-time notice.
 """
 
 from __future__ import annotations
@@ -321,14 +326,26 @@ class Precompute:
         check(self.robot, traj, singular_margin=margin)
 
     def fallback(self, request, points: np.ndarray, *, source: str) -> Answer:
-        """The controller's own trapezoid through ``points``, stopping at each (checked)."""
+        """The controller's own trapezoid profile (checked; torques from its model).
+
+        With the link lost (``source="fallback"``) a Cartesian motion keeps its path:
+        :func:`cartesian_trapezoid` along its lines (stopping at each via) or its arc; a
+        joint motion, and every motion before IPRETRAJ (``source="trapezoid"``), is
+        :func:`trapezoid_path` through ``points`` in joint space, stopping at each.
+        """
         start = time.perf_counter()
         _check_size(request)
         validate_request(self.robot, request)
-        times = _segment_times(request)
-        traj, notes = trapezoid_path(self.robot, points, times, dt=request.dt)
+        if source == "fallback" and not isinstance(request, JointRequest):
+            traj, notes = cartesian_trapezoid(self.robot, request)
+        else:
+            traj, notes = trapezoid_path(self.robot, points, _segment_times(request),
+                                         dt=request.dt)
         traj = with_dynamics(self.robot, traj)
-        check(self.robot, traj)
+        if source == "fallback":
+            self.check(request, traj)
+        else:
+            check(self.robot, traj)
         return Answer(traj, source, None, time.perf_counter() - start, tuple(notes))
 
     def close(self) -> None:
@@ -424,6 +441,132 @@ def trapezoid_path(robot, points, times, *, dt: float) -> tuple[Trajectory, list
         parts.append((seg.t[sl] + t0, seg.q[sl], seg.qd[sl], seg.qdd[sl]))
         t0 += seg.duration
     t, q, qd, qdd = (np.concatenate(c) for c in zip(*parts))
+    return Trajectory(t, q, qd, qdd), notes
+
+
+#: Poses per segment at which :func:`cartesian_trapezoid` measures how fast the joints move
+#: along the path (``dq/dσ``) to turn the joint limits into limits on σ.
+PATH_PROBES = 65
+#: Share of the σ acceleration limit the profile uses: the rest covers the path's curvature
+#: in joint space (the ``d²q/dσ²·σ̇²`` term), which the first-order bound leaves out.
+PATH_ACCEL_SHARE = 0.8
+
+
+def _path_segments(request):
+    """``[(pose_of(σ), time)]``: each segment of a Cartesian or circular request as a map
+    from ``σ (k,)`` in [0, 1] to tool poses ``(k, 4, 4)`` with exactly the segment's end
+    pose at σ = 1.
+
+    A line is Paul's drive transform from its start pose (:func:`robolang.motion.drive.
+    drive_params`): the tool centre moves on the straight line, the orientation turns about
+    the drive axes, both linear in σ. An arc is the circle through its three points
+    (:func:`robolang.motion.cartesian.arc_geometry`) with the angle ``σ·sweep`` and the
+    orientation of ``start → end`` turned the same way (as :func:`robolang.motion.cartesian.
+    arc_poses`).
+    """
+    from ..motion.drive import drive_matrix, drive_params
+    segs = []
+    if isinstance(request, CircularRequest):
+        S, V, E = request.poses
+        centre, R, u, w, _, sweep = arc_geometry(S[:3, 3], V[:3, 3], E[:3, 3])
+        prm = drive_params(S, E)
+
+        def arc(sig, S=S, E=E, prm=prm, centre=centre, R=R, u=u, w=w, sweep=sweep):
+            phi = sig * sweep
+            out = np.zeros((sig.size, 4, 4))
+            out[:, :3, 3] = centre + R * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
+            rot = sig[:, None] * np.array([0.0, 0.0, 0.0, prm[3], prm[4]])
+            out[:, :3, :3] = S[:3, :3] @ drive_matrix(rot, np.full(sig.size, prm[5]))[:, :3, :3]
+            out[:, 3, 3] = 1.0
+            out[sig >= 1.0] = E
+            return out
+        return [(arc, float(request.time))]
+    P = request.poses
+    for i, T in enumerate(np.asarray(request.times, dtype=float)):
+        prm = drive_params(P[i], P[i + 1])
+
+        def line(sig, A=P[i], B=P[i + 1], prm=prm):
+            out = A @ drive_matrix(sig[:, None] * prm[:5], np.full(sig.size, prm[5]))
+            out[sig >= 1.0] = B
+            return out
+        segs.append((line, float(T)))
+    return segs
+
+
+def cartesian_trapezoid(robot, request, *, scale: float = 1.0,
+                        _rounds: int = 3) -> tuple[Trajectory, list[str]]:
+    """The controller's own profile for a Cartesian or circular request: on its path.
+
+    Each segment (a line between two of ``request.poses``, or the whole arc of a circle)
+    is run with one trapezoid in its path coordinate σ from 0 to 1
+    (:func:`robolang.motion.trapezoid` on one coordinate), at rest at each via point, in
+    its requested time; the joints come from the robot's own IK (``robot.ikine``, closed
+    form on the IRB-6, one batched call for all samples through
+    :func:`robolang.motion.cartesian.solve_path`) and their rates from differences of q
+    (:func:`robolang.motion.trajectory.differentiate`). So the tool stays on the motion's
+    lines (to the IK's accuracy) where a joint-space trapezoid would cut across.
+
+    The σ limits come from the joint limits: with ``g_j = max |dq_j/dσ|`` over
+    :data:`PATH_PROBES` poses of the segment (in ``robot.limit_rates`` coordinates),
+    ``σ̇_max = min_j qd_max_j/g_j`` and ``σ̈_max = PATH_ACCEL_SHARE·min_j qdd_max_j/g_j``. A
+    segment too short for them takes its shortest time (a note says so). If the sampled
+    joint rates still exceed the limits by a factor ``s`` (the path's curvature), every
+    limit is divided by ``s`` (``s²`` for the acceleration) and the motion planned again
+    (at most three rounds; the check decides after that).
+
+    Returns
+    -------
+    traj : Trajectory (no tau / T)
+    notes : list of str
+
+    Raises
+    ------
+    MotionRefused
+        A pose of the path out of reach (``kind="reach"``).
+    """
+    from ..motion.cartesian import solve_path
+    from ..motion.check import limit_rates
+    from ..motion.trajectory import differentiate
+    dt = request.dt
+    q_start = np.asarray(request.q0, dtype=float)
+    probe = np.linspace(0.0, 1.0, PATH_PROBES)
+    qd_max = np.asarray(robot.qd_max, dtype=float)
+    qdd_max = np.asarray(robot.qdd_max, dtype=float)
+    notes: list[str] = []
+    t_parts, pose_parts = [], []
+    t0 = 0.0
+    q_from = q_start
+    for i, (pose_of, T) in enumerate(_path_segments(request)):
+        poses = pose_of(probe)
+        qp = solve_path(robot, poses, probe, q_from)
+        g = np.max(np.abs(limit_rates(robot, np.diff(qp, axis=0) / np.diff(probe)[:, None])),
+                   axis=0)
+        with np.errstate(divide="ignore"):
+            V = float(np.min(np.where(g > 0, qd_max / g, np.inf))) / scale
+            A = PATH_ACCEL_SHARE * float(np.min(np.where(g > 0, qdd_max / g, np.inf))) / scale**2
+        if not np.isfinite(V):                    # the tool does not move: any σ rate
+            V = A = 1.0 / max(T, dt)
+        try:
+            sig = trapezoid([0.0], [1.0], qd_max=V, qdd_max=A, dt=dt, time=T)
+        except MotionRefused as exc:
+            sig = trapezoid([0.0], [1.0], qd_max=V, qdd_max=A, dt=dt, time=exc.min_time)
+            notes.append(f"segment {i + 1} takes {sig.duration:.3f} s instead of {T:.3f} s "
+                         f"(the trapezoid's limits along the path)")
+        sl = slice(0 if i == 0 else 1, None)
+        t_parts.append(sig.t[sl] + t0)
+        pose_parts.append(pose_of(sig.q[sl, 0]))
+        t0 += sig.duration
+        q_from = qp[-1]
+    t = np.concatenate(t_parts)
+    poses = np.concatenate(pose_parts)
+    q = solve_path(robot, poses, t, q_start)
+    qd, qdd = differentiate(t, q)
+    over = max(float(np.max(np.abs(limit_rates(robot, qd)) / qd_max)),
+               math.sqrt(float(np.max(np.abs(limit_rates(robot, qdd)) / qdd_max))))
+    if over > 1.0 and _rounds > 1:
+        traj, more = cartesian_trapezoid(robot, request, scale=scale * over * (1 + 1e-3),
+                                         _rounds=_rounds - 1)
+        return traj, more
     return Trajectory(t, q, qd, qdd), notes
 
 
@@ -571,6 +714,7 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
 
 
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
+           "cartesian_trapezoid",
            "verify_sampled", "VERIFY_SAMPLES",
            "max_motion_time", "max_wait_time", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
            "MAX_WAIT_S", "MAX_WAIT_SAMPLES", "CartesianRequest",

@@ -1,0 +1,192 @@
+"""Cache benchmark (not a test): a hit against computing the same motion; `robolang check`
+warm against cold, above the motion-free floor.
+
+    python benchmarks/bench_cache.py [--repeat N]
+
+In-process, through :meth:`robolang.control.precompute.Precompute.trajectory` (what a
+motion of a program costs the controller), for a 10 s joint motion and a 10 s Cartesian
+motion at 1 kHz (10 001 samples, q/qd/qdd/τ and tool poses: 2.96 MB):
+
+* **compute**: ``robolang.motion.compute`` in this process (plan, torques, tool poses,
+  check) — the cheapest way to have the trajectory without a cache;
+* **miss**: ``Precompute.trajectory`` with an empty cache and a real server process
+  (round trip, validation, check, storing the entry);
+* **hit, memory**: ``Precompute.trajectory`` again (key, lookup; nothing re-derived);
+* **hit, disk**: a fresh cache object on the same directory each time (read, CRC-32 of
+  header and arrays, the sampled re-derivation; file in the page cache).
+
+Whole command (`python -m robolang check`, a subprocess each, wall time):
+
+* **floor**: a motion-free program (``IPRETRAJ`` / ``QPRETRAJ``): start-up, parsing, the
+  embedded server's start and stop;
+* **cold**: six 10 s motions (three JPOS, three CPOS) with an empty cache directory;
+* **warm**: the same with the directory the cold run filled.
+
+Best of ``--repeat`` (20× that for the in-process figures), with the spread (best /
+median) printed; the machine's load is printed with the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from robolang.control.cache import TrajectoryCache  # noqa: E402
+from robolang.control.experiments import thesis_robot  # noqa: E402
+from robolang.control.precompute import Precompute  # noqa: E402
+from robolang.motion import CartesianRequest, JointRequest, compute  # noqa: E402
+from robolang.server import start_local_server  # noqa: E402
+
+A = (794.20, 4.76, 718.94, 5.97, -78.21)
+B = (928.58, 0.00, 1122.93, 5.97, -78.21)
+C = (879.46, -165.49, 1381.27, 5.11, -77.89)
+
+SIX = """10 IPRETRAJ
+20 JPOS 794.20 4.76 718.94 5.97 -78.21 10
+30 JPOS 928.58 0.00 1122.93 5.97 -78.21 10
+40 JPOS 794.20 4.76 718.94 5.97 -78.21 10
+50 CPOS 879.46 -165.49 1381.27 5.11 -77.89 10
+60 CPOS 794.20 4.76 718.94 5.97 -78.21 10
+70 CPOS 879.46 -165.49 1381.27 5.11 -77.89 10
+80 QPRETRAJ
+90 END
+"""
+FLOOR = "10 IPRETRAJ\n20 QPRETRAJ\n30 END\n"
+
+
+def _pose(robot, tg):
+    return robot.target_to_pose(np.array(tg[:3]) / 1000.0, np.radians(tg[3]), np.radians(tg[4]))
+
+
+def motions(robot):
+    """``{name: (request, points)}``: a 10 s JPOS home → A and a 10 s CPOS A → C."""
+    q0 = np.asarray(robot.home(), dtype=float)
+    qa = robot.ikine(_pose(robot, A), q0=q0)
+    qc = robot.ikine(_pose(robot, C), q0=qa)
+    joint = JointRequest(np.stack([q0, qa]), np.array([10.0]))
+    cart = CartesianRequest(np.stack([robot.fkine(qa), _pose(robot, C)]), np.array([10.0]), qa)
+    return {"10 s JPOS": (joint, joint.points), "10 s CPOS": (cart, np.stack([qa, qc]))}
+
+
+def timed(fn, repeat):
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return min(ts), statistics.median(ts)
+
+
+def in_process(robot, server, repeat):
+    rows = []
+    for name, (req, points) in motions(robot).items():
+        comp = timed(lambda: compute(robot, req), repeat)
+        with tempfile.TemporaryDirectory() as d:
+            misses = []
+            for _ in range(max(3, repeat // 4)):
+                for sub in Path(d).iterdir():
+                    for f in sub.iterdir():
+                        f.unlink()
+                pc = Precompute(robot, server=server, cache=TrajectoryCache(d))
+                pc.connect()
+                t = time.perf_counter()
+                ans = pc.trajectory(req, points)
+                misses.append(time.perf_counter() - t)
+                assert ans.source == "server"
+                if len(misses) < max(3, repeat // 4):
+                    pc.close()
+            miss = (min(misses), statistics.median(misses))
+            assert pc.trajectory(req, points).source == "cache"
+            mem = timed(lambda: pc.trajectory(req, points), repeat)
+            pc.close()
+
+            def disk_hit():
+                fresh = Precompute(robot, cache=TrajectoryCache(d))
+                fresh.state = "down"                     # never asks a server
+                t = time.perf_counter()
+                ans = fresh.trajectory(req, points)
+                out.append(time.perf_counter() - t)
+                assert ans.source == "cache"
+            out = []
+            for _ in range(repeat):
+                disk_hit()
+            disk = (min(out), statistics.median(out))
+        rows.append((name, comp, miss, mem, disk))
+    return rows
+
+
+def _check(path, cache_dir):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    t = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "robolang", "check", str(path), "--cache-dir",
+                        str(cache_dir)], capture_output=True, text=True, env=env, timeout=300)
+    dt = time.perf_counter() - t
+    if p.returncode != 0:
+        raise SystemExit(f"robolang check failed: {p.stdout}{p.stderr}")
+    return dt
+
+
+def whole_command(repeat):
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        six, floor = d / "six.rob", d / "floor.rob"
+        six.write_text(SIX)
+        floor.write_text(FLOOR)
+        cold, warm, fl = [], [], []
+        for i in range(repeat):
+            cache = d / f"cache{i}"
+            fl.append(_check(floor, cache))
+            cold.append(_check(six, cache))
+            warm.append(_check(six, cache))
+    return ((min(fl), statistics.median(fl)), (min(cold), statistics.median(cold)),
+            (min(warm), statistics.median(warm)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args(argv)
+    load0 = os.getloadavg()
+    robot = thesis_robot()
+    proc, host, port = start_local_server(timeout=30)
+    try:
+        rows = in_process(robot, f"{host}:{port}", 20 * args.repeat)
+    finally:
+        proc.stop()
+    fl, cold, warm = whole_command(args.repeat)
+    ms = lambda p: f"{p[0] * 1e3:.3f} ms ({p[1] * 1e3:.3f})"
+    print(f"machine: {os.cpu_count()} cores, load average before/after "
+          f"{load0[0]:.1f}/{os.getloadavg()[0]:.1f}\n")
+    print("| motion | compute in-process | miss (server) | hit, memory | hit, disk | "
+          "compute / memory hit | compute / disk hit |")
+    print("|---|---|---|---|---|---|---|")
+    for name, comp, miss, mem, disk in rows:
+        print(f"| {name} | {ms(comp)} | {ms(miss)} | {ms(mem)} | {ms(disk)} | "
+              f"{comp[0] / mem[0]:.0f}× | {comp[0] / disk[0]:.1f}× |")
+    print("\n(best of N, median in parentheses)\n")
+    print("| `robolang check`, six 10 s motions | wall (median) |")
+    print("|---|---|")
+    s = lambda p: f"{p[0]:.3f} s ({p[1]:.3f} s)"
+    print(f"| floor (IPRETRAJ, QPRETRAJ) | {s(fl)} |")
+    print(f"| cold cache | {s(cold)} |")
+    print(f"| warm cache | {s(warm)} |")
+    above_cold, above_warm = cold[0] - fl[0], warm[0] - fl[0]
+    ratio = above_cold / above_warm if above_warm > 0 else float("inf")
+    print(f"| above the floor: cold / warm | {above_cold * 1e3:.0f} ms / "
+          f"{above_warm * 1e3:.0f} ms = {ratio:.0f}× |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
