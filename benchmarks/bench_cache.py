@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -79,22 +80,15 @@ def motions(robot):
     return {"10 s JPOS": (joint, joint.points), "10 s CPOS": (cart, np.stack([qa, qc]))}
 
 
-def timed(fn, repeat):
-    ts = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return min(ts), statistics.median(ts)
-
-
 def in_process(robot, server, repeat):
+    """Per motion: (compute, miss, memory hit, disk hit), each ``(best, median)`` s. The
+    compute and the two hits are measured interleaved (one of each per round), so that the
+    machine's load weighs on all three alike."""
     rows = []
     for name, (req, points) in motions(robot).items():
-        comp = timed(lambda: compute(robot, req), repeat)
         with tempfile.TemporaryDirectory() as d:
             misses = []
-            for _ in range(max(3, repeat // 4)):
+            for i in range(max(3, repeat // 4)):
                 for sub in Path(d).iterdir():
                     for f in sub.iterdir():
                         f.unlink()
@@ -104,53 +98,60 @@ def in_process(robot, server, repeat):
                 ans = pc.trajectory(req, points)
                 misses.append(time.perf_counter() - t)
                 assert ans.source == "server"
-                if len(misses) < max(3, repeat // 4):
-                    pc.close()
-            miss = (min(misses), statistics.median(misses))
+                pc.close()
+            pc = Precompute(robot, cache=TrajectoryCache(d))
+            pc.state = "down"                            # never asks a server
             assert pc.trajectory(req, points).source == "cache"
-            mem = timed(lambda: pc.trajectory(req, points), repeat)
-            pc.close()
-
-            def disk_hit():
+            comp, mem, disk = [], [], []
+            for _ in range(repeat):
+                t = time.perf_counter()
+                compute(robot, req)
+                comp.append(time.perf_counter() - t)
+                t = time.perf_counter()
+                ans = pc.trajectory(req, points)
+                mem.append(time.perf_counter() - t)
+                assert ans.source == "cache"
                 fresh = Precompute(robot, cache=TrajectoryCache(d))
-                fresh.state = "down"                     # never asks a server
+                fresh.state = "down"
                 t = time.perf_counter()
                 ans = fresh.trajectory(req, points)
-                out.append(time.perf_counter() - t)
+                disk.append(time.perf_counter() - t)
                 assert ans.source == "cache"
-            out = []
-            for _ in range(repeat):
-                disk_hit()
-            disk = (min(out), statistics.median(out))
-        rows.append((name, comp, miss, mem, disk))
+        best = lambda x: (min(x), statistics.median(x))
+        rows.append((name, best(comp), best(misses), best(mem), best(disk)))
     return rows
 
 
 def _check(path, cache_dir):
+    """Wall time and CPU time (user + system of the command and of the server process it
+    starts and waits for) of one ``robolang check``."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     p = subprocess.run([sys.executable, "-m", "robolang", "check", str(path), "--cache-dir",
                         str(cache_dir)], capture_output=True, text=True, env=env, timeout=300)
     dt = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if p.returncode != 0:
         raise SystemExit(f"robolang check failed: {p.stdout}{p.stderr}")
-    return dt
+    return dt, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def whole_command(repeat):
+    """``{"floor"|"cold"|"warm": {"wall"|"cpu": (best, median)}}``."""
+    runs = {k: [] for k in ("floor", "cold", "warm")}
     with tempfile.TemporaryDirectory() as d:
         d = Path(d)
         six, floor = d / "six.rob", d / "floor.rob"
         six.write_text(SIX)
         floor.write_text(FLOOR)
-        cold, warm, fl = [], [], []
         for i in range(repeat):
             cache = d / f"cache{i}"
-            fl.append(_check(floor, cache))
-            cold.append(_check(six, cache))
-            warm.append(_check(six, cache))
-    return ((min(fl), statistics.median(fl)), (min(cold), statistics.median(cold)),
-            (min(warm), statistics.median(warm)))
+            runs["floor"].append(_check(floor, cache))
+            runs["cold"].append(_check(six, cache))
+            runs["warm"].append(_check(six, cache))
+    return {k: {m: (min(x[j] for x in v), statistics.median(x[j] for x in v))
+                for j, m in enumerate(("wall", "cpu"))} for k, v in runs.items()}
 
 
 def main(argv=None) -> int:
@@ -164,7 +165,7 @@ def main(argv=None) -> int:
         rows = in_process(robot, f"{host}:{port}", 20 * args.repeat)
     finally:
         proc.stop()
-    fl, cold, warm = whole_command(args.repeat)
+    runs = whole_command(args.repeat)
     ms = lambda p: f"{p[0] * 1e3:.3f} ms ({p[1] * 1e3:.3f})"
     print(f"machine: {os.cpu_count()} cores, load average before/after "
           f"{load0[0]:.1f}/{os.getloadavg()[0]:.1f}\n")
@@ -174,17 +175,21 @@ def main(argv=None) -> int:
     for name, comp, miss, mem, disk in rows:
         print(f"| {name} | {ms(comp)} | {ms(miss)} | {ms(mem)} | {ms(disk)} | "
               f"{comp[0] / mem[0]:.0f}× | {comp[0] / disk[0]:.1f}× |")
-    print("\n(best of N, median in parentheses)\n")
-    print("| `robolang check`, six 10 s motions | wall (median) |")
-    print("|---|---|")
+    print(f"\n(best of {20 * args.repeat}, median in parentheses)\n")
+    print(f"| `robolang check`, six 10 s motions (best of {args.repeat}, median) | wall | CPU |")
+    print("|---|---|---|")
     s = lambda p: f"{p[0]:.3f} s ({p[1]:.3f} s)"
-    print(f"| floor (IPRETRAJ, QPRETRAJ) | {s(fl)} |")
-    print(f"| cold cache | {s(cold)} |")
-    print(f"| warm cache | {s(warm)} |")
-    above_cold, above_warm = cold[0] - fl[0], warm[0] - fl[0]
-    ratio = above_cold / above_warm if above_warm > 0 else float("inf")
-    print(f"| above the floor: cold / warm | {above_cold * 1e3:.0f} ms / "
-          f"{above_warm * 1e3:.0f} ms = {ratio:.0f}× |")
+    names = {"floor": "floor (IPRETRAJ, QPRETRAJ only)", "cold": "cold cache",
+             "warm": "warm cache"}
+    for k in ("floor", "cold", "warm"):
+        print(f"| {names[k]} | {s(runs[k]['wall'])} | {s(runs[k]['cpu'])} |")
+    cells = []
+    for m in ("wall", "cpu"):
+        c = runs["cold"][m][0] - runs["floor"][m][0]
+        w = runs["warm"][m][0] - runs["floor"][m][0]
+        cells.append(f"{c * 1e3:.0f} ms / {w * 1e3:.0f} ms = "
+                     + (f"{c / w:.0f}×" if w > 0 else "warm at the floor"))
+    print(f"| above the floor: cold / warm | {cells[0]} | {cells[1]} |")
     return 0
 
 

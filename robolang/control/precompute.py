@@ -667,10 +667,11 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     if (traj.tau is None or traj.T is None or traj.q.ndim != 2 or traj.q.shape[1] != n
             or m < 2):
         raise ProtocolError(f"{name} lacks torques or tool poses or has the wrong shape")
-    for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T):
-        with np.errstate(over="ignore", invalid="ignore"):
-            if not math.isfinite(float(np.add.reduce(a, axis=None))):
-                raise ProtocolError(f"{name} has non-finite values")
+    with np.errstate(over="ignore", invalid="ignore"):
+        sums = [float(np.add.reduce(a, axis=None))
+                for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T)]
+    if not all(map(math.isfinite, sums)):
+        raise ProtocolError(f"{name} has non-finite values")
     dt = request.dt
     expected = float(np.sum(_segment_times(request)))
     if traj.t[0] != 0.0 or not math.isclose(traj.duration, expected, rel_tol=0, abs_tol=dt):

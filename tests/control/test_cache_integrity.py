@@ -198,3 +198,67 @@ def test_a_link_planted_in_the_cache_never_redirects_a_write(tmp_path):
     assert TrajectoryCache(tmp_path / "c").get(key) is None     # a link is not read either
     cache.put(key, joint_via(np.array([[0.0], [1.0]]), np.array([1.0]), dt=0.01))
     assert victim.read_text() == "keep" and not cache.path(key).is_symlink()
+
+
+class _EverySample:
+    """An rng whose "random" interior samples are all of them."""
+
+    def integers(self, lo, hi, size):
+        return np.arange(lo, hi)
+
+
+def _pose(robot, tg):
+    return robot.target_to_pose(np.array(tg[:3]) / 1000.0, np.radians(tg[3]), np.radians(tg[4]))
+
+
+A_ = (794.20, 4.76, 718.94, 5.97, -78.21)
+B_ = (928.58, 0.00, 1122.93, 5.97, -78.21)
+C_ = (879.46, -165.49, 1381.27, 5.11, -77.89)
+D_ = (594.14, 554.94, 1160.23, 5.20, -77.73)
+
+
+def _requests(robot):
+    from robolang.motion import CartesianRequest, CircularRequest, JointRequest
+    q0 = robot.home()
+    qa = robot.ikine(_pose(robot, A_), q0=q0)
+    qb = robot.ikine(_pose(robot, B_), q0=qa)
+    out = [(JointRequest(np.stack([q0, qb, qa]), [2.0, 3.0], tacc=tacc), None)
+           for tacc in (0.1, 0.2, 0.5)]
+    out.append((CartesianRequest(np.stack([robot.fkine(qa), _pose(robot, C_),
+                                           _pose(robot, D_)]), [1.0, 4.0], qa), qa))
+    out.append((CircularRequest(np.stack([robot.fkine(qa), _pose(robot, B_),
+                                          _pose(robot, C_)]), 3.0, qa), qa))
+    return out
+
+
+def test_valid_trajectories_re_derive_at_every_sample(robot):
+    """No false alarm: what the engine computes passes the sampled re-derivation at every
+    sample, for joint motions (short and long blends), lines and an arc."""
+    from robolang.motion import compute
+    for req, q0 in _requests(robot):
+        traj = compute(robot, req)
+        points = req.points if q0 is None else np.stack([q0, traj.q[-1]])
+        pre_mod.verify_sampled(robot, traj, req, points, _EverySample())
+
+
+@pytest.mark.parametrize("what,change", [
+    ("torques", lambda a: a.__setitem__("tau", a["tau"] * 1.3)),
+    ("speeds", lambda a: a.__setitem__("qd", a["qd"] * 1.3)),      # tau recomputed below
+    ("accelerations", lambda a: a.__setitem__("qdd", a["qdd"] * 1.3)),
+    ("tool poses", lambda a: a["T"].__setitem__((slice(None), 0, 3), a["T"][:, 0, 3] + 1e-3)),
+    ("sampled every", lambda a: a["t"].__setitem__(slice(1, -1), a["t"][1:-1] + 3e-4)),
+])
+def test_a_consistent_rewrite_of_one_quantity_is_caught(robot, what, change):
+    """Each quantity on its own, the torques recomputed by rne so that only the changed
+    quantity disagrees (for speeds and accelerations)."""
+    from dataclasses import replace
+    from robolang.motion import compute
+    req, _ = _requests(robot)[1]
+    traj = compute(robot, req)
+    a = {k: np.array(getattr(traj, k)) for k in FIELDS}
+    change(a)
+    if what in ("speeds", "accelerations"):
+        a["tau"] = robot.rne(a["q"], a["qd"], a["qdd"], armature=True, friction=True)
+    bad = replace(traj, **a)
+    with pytest.raises(pre_mod.ProtocolError, match=what):
+        pre_mod.verify_sampled(robot, bad, req, req.points, np.random.default_rng())
