@@ -22,6 +22,9 @@ Whole command (`python -m robolang check`, a subprocess each, wall time):
 * **cold**: six 10 s motions (three JPOS, three CPOS) with an empty cache directory;
 * **warm**: the same with the directory the cold run filled.
 
+The same three in this process through ``robolang.cli.main`` with ``--server`` pointing at
+the running server (no process start, so far less noise above the floor).
+
 Best of ``--repeat`` (20× that for the in-process figures), with the spread (best /
 median) printed; the machine's load is printed with the table.
 """
@@ -154,6 +157,33 @@ def whole_command(repeat):
                 for j, m in enumerate(("wall", "cpu"))} for k, v in runs.items()}
 
 
+def check_in_process(server, repeat):
+    """``robolang check`` through ``robolang.cli.main`` in this process against the running
+    server (no process start): ``{"floor"|"cold"|"warm": (best, median)}`` wall seconds,
+    the three measured in turn in each round."""
+    import contextlib
+    import io
+    from robolang.cli import main as cli
+    runs = {k: [] for k in ("floor", "cold", "warm")}
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        six, floor = d / "six.rob", d / "floor.rob"
+        six.write_text(SIX)
+        floor.write_text(FLOOR)
+        for i in range(repeat):
+            cache = d / f"cache{i}"
+            for k, prog in (("floor", floor), ("cold", six), ("warm", six)):
+                out = io.StringIO()
+                t = time.perf_counter()
+                with contextlib.redirect_stdout(out):
+                    code = cli(["check", str(prog), "--cache-dir", str(cache), "--server",
+                                server])
+                runs[k].append(time.perf_counter() - t)
+                if code != 0 or "OK" not in out.getvalue():
+                    raise SystemExit(f"robolang check failed: {out.getvalue()}")
+    return {k: (min(v), statistics.median(v)) for k, v in runs.items()}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
@@ -163,6 +193,7 @@ def main(argv=None) -> int:
     proc, host, port = start_local_server(timeout=30)
     try:
         rows = in_process(robot, f"{host}:{port}", 20 * args.repeat)
+        inproc = check_in_process(f"{host}:{port}", 4 * args.repeat)
     finally:
         proc.stop()
     runs = whole_command(args.repeat)
@@ -190,6 +221,15 @@ def main(argv=None) -> int:
         cells.append(f"{c * 1e3:.0f} ms / {w * 1e3:.0f} ms = "
                      + (f"{c / w:.0f}×" if w > 0 else "warm at the floor"))
     print(f"| above the floor: cold / warm | {cells[0]} | {cells[1]} |")
+    print(f"\n| `robolang check` in-process, `--server` running (best of {4 * args.repeat}, "
+          f"median) | wall |")
+    print("|---|---|")
+    for k in ("floor", "cold", "warm"):
+        print(f"| {names[k]} | {inproc[k][0] * 1e3:.1f} ms ({inproc[k][1] * 1e3:.1f} ms) |")
+    c = inproc["cold"][0] - inproc["floor"][0]
+    w = inproc["warm"][0] - inproc["floor"][0]
+    print(f"| above the floor: cold / warm | {c * 1e3:.1f} ms / {w * 1e3:.1f} ms = "
+          + (f"{c / w:.0f}× |" if w > 0 else "warm at the floor |"))
     return 0
 
 

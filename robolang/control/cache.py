@@ -164,9 +164,10 @@ def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
                      bytes(4), body])
 
 
-def decode_entry(data: bytes, key: str | None = None) -> tuple[str, Trajectory, str | None]:
+def decode_entry(data: bytes, key: str | None = None, *,
+                 check_digest: bool = True) -> tuple[str, Trajectory, str | None]:
     """``(key, trajectory, verdict)`` of an entry's bytes; the arrays are read-only views of
-    ``data``.
+    ``data``. ``check_digest=False`` only for bytes :func:`encode_entry` just made.
 
     Raises
     ------
@@ -180,7 +181,7 @@ def decode_entry(data: bytes, key: str | None = None) -> tuple[str, Trajectory, 
     if hlen > min(MAX_HEADER_BYTES, len(data) - PREFIX):
         raise CacheEntryError("bad header length")
     view = memoryview(data)
-    if zlib.crc32(view[PREFIX:]) != int.from_bytes(data[24:28], "little"):
+    if check_digest and zlib.crc32(view[PREFIX:]) != int.from_bytes(data[24:28], "little"):
         raise CacheEntryError("its digest does not match its content (a changed or damaged "
                               "file)")
     try:
@@ -337,7 +338,7 @@ class TrajectoryCache:
         """Store a trajectory (that passed the check of ``verdict``) in memory and, with a
         directory, on disk; returns the stored (read-only) trajectory."""
         data = encode_entry(key, traj, verdict)
-        _, stored, _ = decode_entry(data, key)
+        _, stored, _ = decode_entry(data, key, check_digest=False)
         self._remember(key, stored, verdict)
         if self.directory is not None and self.writable:
             try:
