@@ -6,11 +6,16 @@ recordings (``robolang run --save``) and trajectory-cache entries.
 
 from __future__ import annotations
 
+import errno
 import os
 import secrets
 import tempfile
 from pathlib import Path
 from typing import BinaryIO, Callable
+
+
+#: Errors of ``linkat`` through ``/proc/self/fd`` that mean "not possible here".
+_NO_LINKAT = (errno.EPERM, errno.EACCES, errno.ENOENT, errno.EXDEV, errno.EOPNOTSUPP)
 
 
 def atomic_write(path, write: Callable[[BinaryIO], None], *,
@@ -48,8 +53,7 @@ def atomic_write(path, write: Callable[[BinaryIO], None], *,
     except FileNotFoundError:
         mode = 0o666 & ~_umask()
     fd = _unnamed_temp(directory)
-    if fd is not None:
-        _write_unnamed(fd, path, directory, write, mode)
+    if fd is not None and _write_unnamed(fd, path, directory, write, mode):
         return
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
     try:
@@ -77,7 +81,6 @@ def _unnamed_temp(directory: Path) -> int | None:
     try:
         return os.open(directory, flag | os.O_WRONLY, 0o600)
     except OSError as exc:
-        import errno
         if exc.errno in (errno.EOPNOTSUPP, errno.EISDIR, errno.EINVAL, errno.ENOENT,
                          errno.ENOTSUP):
             if exc.errno == errno.ENOENT and not directory.is_dir():
@@ -86,9 +89,11 @@ def _unnamed_temp(directory: Path) -> int | None:
         raise
 
 
-def _write_unnamed(fd: int, path: Path, directory: Path, write, mode: int) -> None:
+def _write_unnamed(fd: int, path: Path, directory: Path, write, mode: int) -> bool:
     """Fill the unnamed file ``fd``, then link it under a fresh temporary name and rename
-    that over ``path`` (the only moment a temporary name exists)."""
+    that over ``path`` (the only moment a temporary name exists). False (nothing written)
+    when the system refuses to name an unnamed file (a sandbox without ``linkat`` through
+    ``/proc``): the caller then uses a named temporary file."""
     tmp = None
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -107,6 +112,10 @@ def _write_unnamed(fd: int, path: Path, directory: Path, write, mode: int) -> No
                                 follow_symlinks=True)
                     except FileExistsError:
                         continue
+                    except OSError as exc:
+                        if exc.errno in _NO_LINKAT:
+                            return False
+                        raise
                     tmp = directory / name
                     break
                 else:  # pragma: no cover - eight random names taken
@@ -115,6 +124,7 @@ def _write_unnamed(fd: int, path: Path, directory: Path, write, mode: int) -> No
                 os.close(dfd)
         os.replace(tmp, path)
         tmp = None
+        return True
     finally:
         if tmp is not None:
             try:

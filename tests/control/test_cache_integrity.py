@@ -262,3 +262,21 @@ def test_a_consistent_rewrite_of_one_quantity_is_caught(robot, what, change):
     bad = replace(traj, **a)
     with pytest.raises(pre_mod.ProtocolError, match=what):
         pre_mod.verify_sampled(robot, bad, req, req.points, np.random.default_rng())
+
+
+def test_atomic_write_without_linkat_uses_a_named_temporary_file(tmp_path, monkeypatch):
+    """Guard: where an unnamed file cannot be named (a sandbox), the write still happens
+    atomically through a named temporary file, removed on failure."""
+    import errno
+    from robolang import atomic
+
+    def refuse(*a, **k):
+        raise PermissionError(errno.EPERM, "linkat refused")
+
+    monkeypatch.setattr(atomic.os, "link", refuse)
+    target = tmp_path / "f.bin"
+    atomic.atomic_write(target, lambda fh: fh.write(b"data"))
+    assert target.read_bytes() == b"data" and sorted(os.listdir(tmp_path)) == ["f.bin"]
+    with pytest.raises(ZeroDivisionError):
+        atomic.atomic_write(target, lambda fh: 1 / 0)
+    assert target.read_bytes() == b"data" and sorted(os.listdir(tmp_path)) == ["f.bin"]
