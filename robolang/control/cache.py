@@ -15,9 +15,9 @@ planner never serves a trajectory computed by the old one.
 
 On disk an entry is ``<dir>/<key[:2]>/<key>.traj`` in the cache's own format
 (:func:`encode_entry`): a 32-byte prefix (:data:`MAGIC`, the header length, the CRC-32 of
-everything after the prefix), a JSON header (format, key, the check's verdict, array names,
-shapes and offsets) and the raw little-endian float64 arrays. The digest covers the header
-and every array; a file whose digest, magic, header or shapes do not match is refused.
+the whole file but the CRC itself), a JSON header (format, key, the check's verdict, array
+names, shapes and offsets) and the raw little-endian float64 arrays. The digest covers the
+prefix, the header and every array; a file whose digest, magic, header or shapes do not match is refused.
 Nothing is unpickled. A write goes through :func:`robolang.atomic.atomic_write` (an unnamed
 temporary file, renamed over the final name): a crash or kill mid-write leaves either no
 entry or a complete one, and no temporary file. A directory that cannot be written (not a
@@ -54,7 +54,8 @@ FORMAT = "robolang-trajectory-v2"
 ENTRY_FORMAT = "robolang-cache-entry-v3"
 #: First 16 bytes of every entry file the cache writes.
 MAGIC = b"robolang-cache\x00\x03"
-#: Prefix: MAGIC, header length (u64 LE), CRC-32 of header + arrays (u32 LE), 4 zero bytes.
+#: Prefix: MAGIC, header length (u64 LE), 4 zero bytes, then the CRC-32 (u32 LE) of the
+#: whole file but these last 4 bytes (the prefix before it, the header and the arrays).
 PREFIX = 32
 #: File name suffix of an entry.
 SUFFIX = ".traj"
@@ -158,10 +159,10 @@ def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
     header = json.dumps({"format": ENTRY_FORMAT, "key": key, "verdict": verdict,
                          "arrays": arrays}, separators=(",", ":")).encode()
     header += b" " * (-(PREFIX + len(header)) % 8)          # arrays 8-byte aligned
+    head = MAGIC + len(header).to_bytes(8, "little") + bytes(4)
     body = b"".join([header] + blobs)
-    crc = zlib.crc32(body)
-    return b"".join([MAGIC, len(header).to_bytes(8, "little"), crc.to_bytes(4, "little"),
-                     bytes(4), body])
+    crc = zlib.crc32(body, zlib.crc32(head))
+    return b"".join([head, crc.to_bytes(4, "little"), body])
 
 
 def decode_entry(data: bytes, key: str | None = None, *,
@@ -181,7 +182,8 @@ def decode_entry(data: bytes, key: str | None = None, *,
     if hlen > min(MAX_HEADER_BYTES, len(data) - PREFIX):
         raise CacheEntryError("bad header length")
     view = memoryview(data)
-    if check_digest and zlib.crc32(view[PREFIX:]) != int.from_bytes(data[24:28], "little"):
+    if check_digest and (zlib.crc32(view[PREFIX:], zlib.crc32(view[:28]))
+                         != int.from_bytes(data[28:32], "little")):
         raise CacheEntryError("its digest does not match its content (a changed or damaged "
                               "file)")
     try:

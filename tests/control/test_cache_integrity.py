@@ -280,3 +280,51 @@ def test_atomic_write_without_linkat_uses_a_named_temporary_file(tmp_path, monke
     with pytest.raises(ZeroDivisionError):
         atomic.atomic_write(target, lambda fh: 1 / 0)
     assert target.read_bytes() == b"data" and sorted(os.listdir(tmp_path)) == ["f.bin"]
+
+
+@pytest.mark.parametrize("header", [
+    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[-1],0]]}',
+    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[9e18],0]]}',
+    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":7,"arrays":[]}',
+    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["x",[1],0]]}',
+    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":"t"}',
+    b'{"format":"other","key":"K","verdict":null,"arrays":[]}',
+    b'[1, 2, 3]',
+    b'\xff\xfe not json',
+])
+def test_a_hostile_header_with_a_valid_digest_is_a_miss(tmp_path, header):
+    """An attacker's header (digest recomputed) never raises past the cache: a miss with a
+    reason, the file (it carries the header) deleted."""
+    import zlib
+    from robolang.control import cache as cache_mod
+    key = "ab" + "0" * 62
+    header = header.replace(b"K", key.encode())
+    header += b" " * (-(cache_mod.PREFIX + len(header)) % 8)
+    body = header + np.arange(16.0).tobytes()
+    head = cache_mod.MAGIC + len(header).to_bytes(8, "little") + bytes(4)
+    data = head + zlib.crc32(body, zlib.crc32(head)).to_bytes(4, "little") + body
+    c = cache_mod.TrajectoryCache(tmp_path)
+    c.path(key).parent.mkdir(parents=True)
+    c.path(key).write_bytes(data)
+    found = c.lookup(key, 5)
+    assert found is not None and found[0] is None and isinstance(found[2], str)
+    assert c.bad_files == 1 and not c.path(key).exists()
+
+
+def test_truncated_or_flipped_entries_are_misses(tmp_path):
+    from robolang.control.cache import TrajectoryCache
+    tr = joint_via(np.array([[0.0, 0.0], [1.0, 2.0]]), np.array([1.0]), dt=0.01)
+    key = "cd" + "1" * 62
+    TrajectoryCache(tmp_path).put(key, tr)
+    good = TrajectoryCache(tmp_path).path(key).read_bytes()
+    rng = np.random.default_rng(7)
+    cuts = list(range(0, len(good), max(1, len(good) // 40)))
+    hlen = int.from_bytes(good[16:24], "little")
+    flips = list(range(32 + hlen)) + list(rng.integers(32 + hlen, len(good), 40))  # every
+    # byte of prefix and header, and some of the arrays
+    for bad in [good[:k] for k in cuts] + [
+            good[:i] + bytes([good[i] ^ 1]) + good[i + 1:] for i in flips]:
+        c = TrajectoryCache(tmp_path)
+        c.path(key).write_bytes(bad)
+        found = c.lookup(key, 2)
+        assert found is None or found[0] is None, "a damaged entry was served"

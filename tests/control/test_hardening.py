@@ -34,7 +34,7 @@ def _tamper(path, change, *, digest=True):
     data = cache_mod.encode_entry(key, _Arrays(arrays), verdict)
     if not digest:                         # the new content under the old digest
         old = path.read_bytes()
-        data = data[:24] + old[24:28] + data[28:]
+        data = data[:28] + old[28:32] + data[32:]
     path.write_bytes(data)
 
 
