@@ -106,22 +106,24 @@ def in_process(robot, server, repeat):
             pc.state = "down"                            # never asks a server
             assert pc.trajectory(req, points).source == "cache"
             comp, mem, disk = [], [], []
+            clocks = (time.perf_counter, time.process_time)
             for _ in range(repeat):
-                t = time.perf_counter()
+                t = [c() for c in clocks]
                 compute(robot, req)
-                comp.append(time.perf_counter() - t)
-                t = time.perf_counter()
+                comp.append([c() - t0 for c, t0 in zip(clocks, t)])
+                t = [c() for c in clocks]
                 ans = pc.trajectory(req, points)
-                mem.append(time.perf_counter() - t)
+                mem.append([c() - t0 for c, t0 in zip(clocks, t)])
                 assert ans.source == "cache"
                 fresh = Precompute(robot, cache=TrajectoryCache(d))
                 fresh.state = "down"
-                t = time.perf_counter()
+                t = [c() for c in clocks]
                 ans = fresh.trajectory(req, points)
-                disk.append(time.perf_counter() - t)
+                disk.append([c() - t0 for c, t0 in zip(clocks, t)])
                 assert ans.source == "cache"
-        best = lambda x: (min(x), statistics.median(x))
-        rows.append((name, best(comp), best(misses), best(mem), best(disk)))
+        best = lambda x, j=0: (min(v[j] for v in x), statistics.median(v[j] for v in x))
+        rows.append((name, best(comp), (min(misses), statistics.median(misses)), best(mem),
+                     best(disk), best(comp, 1), best(mem, 1), best(disk, 1)))
     return rows
 
 
@@ -203,10 +205,18 @@ def main(argv=None) -> int:
     print("| motion | compute in-process | miss (server) | hit, memory | hit, disk | "
           "compute / memory hit | compute / disk hit |")
     print("|---|---|---|---|---|---|---|")
-    for name, comp, miss, mem, disk in rows:
+    for name, comp, miss, mem, disk, *_ in rows:
         print(f"| {name} | {ms(comp)} | {ms(miss)} | {ms(mem)} | {ms(disk)} | "
               f"{comp[0] / mem[0]:.0f}× | {comp[0] / disk[0]:.1f}× |")
-    print(f"\n(best of {20 * args.repeat}, median in parentheses)\n")
+    print(f"\n(wall time, best of {20 * args.repeat}, median in parentheses)\n")
+    print("| motion, CPU time of this process | compute | hit, memory | hit, disk | "
+          "compute / memory hit | compute / disk hit |")
+    print("|---|---|---|---|---|---|")
+    for name, *_, comp, mem, disk in rows:
+        print(f"| {name} | {ms(comp)} | {ms(mem)} | {ms(disk)} | "
+              f"{comp[0] / max(mem[0], 1e-9):.0f}× | {comp[0] / max(disk[0], 1e-9):.1f}× |")
+    print("\n(CPU time: what other processes take of the machine is left out; "
+          "`time.process_time`, coarse for the memory hit)\n")
     print(f"| `robolang check`, six 10 s motions (best of {args.repeat}, median) | wall | CPU |")
     print("|---|---|---|")
     s = lambda p: f"{p[0]:.3f} s ({p[1]:.3f} s)"
