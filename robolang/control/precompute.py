@@ -655,7 +655,9 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     grid (``t_i = i·dt``), the torques ``rne(q, qd, qdd)`` (armature, friction;
     1e-6·max(τmax, 1) N·m), the tool poses ``fkine(q)`` (1 µm), and that ``qd`` and ``qdd``
     are the rates of ``q`` and ``qd``: each lies between the backward and forward difference
-    quotients around it, widened by half their spread and 1e-3 of the largest limit.
+    quotients around it, widened by their spread, by ``h²/3·|x3|`` (twice what a peak of
+    the rate can leave that bracket by; ``x3`` the third difference quotient of the
+    integrated quantity alone) and by 1e-3 of the largest limit.
 
     Raises
     ------
@@ -684,7 +686,7 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     if m > 4:
         picks = np.concatenate([picks, rng.integers(2, m - 2, size=samples)])
     idx = np.unique(np.asarray(picks, dtype=np.intp))
-    inner = idx[(idx >= 1) & (idx <= m - 2)]
+    inner = idx[(idx >= 1) & (idx <= m - 3)]
     if np.any(np.abs(traj.t[idx[idx < m - 1]] - idx[idx < m - 1] * dt) > 1e-9 * max(1.0, m * dt)):
         raise ProtocolError(f"{name} is not sampled every {dt:g} s from 0")
     tau = np.asarray(robot.rne(traj.q[idx], traj.qd[idx], traj.qdd[idx], armature=True,
@@ -703,12 +705,17 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     if inner.size:
         h0 = (traj.t[inner] - traj.t[inner - 1])[:, None]
         h1 = (traj.t[inner + 1] - traj.t[inner])[:, None]
+        h3 = ((traj.t[inner + 2] - traj.t[inner - 1]) / 3.0)[:, None]
         for what, x, dx, lim in (("speeds", traj.q, traj.qd, robot.qd_max),
                                  ("accelerations", traj.qd, traj.qdd, robot.qdd_max)):
             back = (x[inner] - x[inner - 1]) / h0
             fwd = (x[inner + 1] - x[inner]) / h1
             lo, hi = np.minimum(back, fwd), np.maximum(back, fwd)
-            slack = 0.5 * (hi - lo) + 1e-3 * float(np.max(lim))
+            # a rate may leave [lo, hi] where it peaks, by up to h²/6·|x3| with x3 the third
+            # derivative of x, taken from the third difference of x alone (so a changed dx
+            # cannot widen its own tolerance); twice that is allowed
+            x3 = (x[inner + 2] - 3.0 * x[inner + 1] + 3.0 * x[inner] - x[inner - 1]) / h3**3
+            slack = (hi - lo) + h3 * h3 / 3.0 * np.abs(x3) + 1e-3 * float(np.max(lim))
             d = dx[inner]
             if np.any(d < lo - slack) or np.any(d > hi + slack):
                 raise ProtocolError(f"{name}'s joint {what} are not the rates of its motion")

@@ -328,3 +328,37 @@ def test_truncated_or_flipped_entries_are_misses(tmp_path):
         c.path(key).write_bytes(bad)
         found = c.lookup(key, 2)
         assert found is None or found[0] is None, "a damaged entry was served"
+
+
+from hypothesis import assume, given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.lists(st.floats(-0.4, 0.4), min_size=5, max_size=5), min_size=1,
+                max_size=3),
+       st.lists(st.floats(0.3, 3.0), min_size=3, max_size=3),
+       st.sampled_from([0.01, 0.05, 0.1, 0.2]), st.sampled_from([0.0005, 0.001, 0.002, 0.01]),
+       st.booleans())
+def test_no_false_alarm_on_any_valid_motion(robot, steps, times, tacc, dt, cartesian):
+    """Whatever the engine computes and checks passes the re-derivation at every sample:
+    joint motions and lines, short blends, coarse servo periods."""
+    from robolang.errors import InputError, MotionRefused
+    from robolang.motion import CartesianRequest, JointRequest, compute
+    q0 = np.asarray(robot.home(), dtype=float)
+    k = len(steps)
+    try:
+        if cartesian:
+            poses = [robot.fkine(q0)]
+            for d in steps:
+                T = poses[-1].copy()
+                T[:3, 3] += 0.3 * np.asarray(d[:3])
+                poses.append(T)
+            req = CartesianRequest(np.stack(poses), times[:k], q0, tacc=tacc, dt=dt)
+        else:
+            pts = q0 + np.cumsum([np.zeros(5)] + [np.asarray(d) for d in steps], axis=0)
+            req = JointRequest(pts, times[:k], tacc=tacc, dt=dt)
+        traj = compute(robot, req)
+    except (MotionRefused, InputError):
+        assume(False)
+    points = np.stack([q0, traj.q[-1]]) if cartesian else req.points
+    pre_mod.verify_sampled(robot, traj, req, points, _EverySample())
