@@ -110,6 +110,11 @@ def test_cache_clear_deletes_only_the_caches_files(robot, server, tmp_path):
         rec.close()
     lookalike = sub / (entries[0].stem[:-1] + "0" + entries[0].suffix)   # a key's name
     lookalike.write_bytes(b"my own notes")
+    old_key = "ee" + "7" * 62                                # the format before digests
+    (tmp_path / "ee").mkdir()
+    with open(tmp_path / "ee" / f"{old_key}.npz", "wb") as fh:
+        np.savez(fh, key=np.frombuffer(old_key.encode(), np.uint8), t=np.zeros(2),
+                 format=np.frombuffer(b"robolang-trajectory-v2", np.uint8))
     (tmp_path / "zz").mkdir()
     (tmp_path / "zz" / "notes.txt").write_text("mine")
     info = subprocess.run([sys.executable, "-m", "robolang", "cache", "info", "--cache-dir",
@@ -117,10 +122,12 @@ def test_cache_clear_deletes_only_the_caches_files(robot, server, tmp_path):
                           cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
     assert info.returncode == 0, info.stderr
     assert ": 2 trajector" in info.stdout and "3 other files" in info.stdout, info.stdout
+    assert "1 entry (of an older format" in info.stdout, info.stdout
     done = subprocess.run([sys.executable, "-m", "robolang", "cache", "clear", "--cache-dir",
                            str(tmp_path)], capture_output=True, text=True, timeout=120,
                           cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    assert "removed 2 cached trajectories" in done.stdout, done.stdout + done.stderr
+    assert "removed 3 cached trajectories" in done.stdout, done.stdout + done.stderr
+    assert not (tmp_path / "ee").exists()
     assert (sub / "myrun.npz").is_file() and lookalike.read_bytes() == b"my own notes"
     assert (tmp_path / "zz" / "notes.txt").read_text() == "mine"
     assert not [e for e in entries if e.exists()]
