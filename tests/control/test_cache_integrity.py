@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings, strategies as st
 
 from robolang.control import Controller
 from robolang.control import precompute as pre_mod
@@ -335,9 +336,6 @@ def test_truncated_or_flipped_entries_are_misses(tmp_path):
         c.path(key).write_bytes(bad)
         found = c.lookup(key, 2)
         assert found is None or found[0] is None, "a damaged entry was served"
-
-
-from hypothesis import assume, given, settings, strategies as st  # noqa: E402
 
 
 @settings(max_examples=40, deadline=None)
