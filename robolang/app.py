@@ -107,13 +107,20 @@ def add_check_arguments(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=check_command)
 
 
-def _read(path: str) -> str | None:
+def _read(path: str) -> str | int:
+    """The program text, or the exit code after a message (unreadable: usage; not
+    UTF-8: a program error, ``FILE:LINE:COL: not UTF-8 text (byte 0xff)``)."""
     try:
-        return Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        print(f"robolang: cannot read {path}: {getattr(exc, 'strerror', None) or exc}",
-              file=sys.stderr)
-        return None
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        print(f"robolang: cannot read {path}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    from .lang.parser import decode_program
+    try:
+        return decode_program(data, path)
+    except RobolangError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_PROGRAM
 
 
 def _cache_dir(args):
@@ -134,8 +141,8 @@ def _load(path: str, args=None, *, json_mode: bool = False):
     :func:`_syntax_json` on standard output (the message still goes to standard error).
     """
     text = _read(path)
-    if text is None:
-        return EXIT_USAGE
+    if isinstance(text, int):
+        return text
     start = _prestart(args, text)
     from .lang import parse
     try:
@@ -526,15 +533,24 @@ def add_cache_arguments(p: argparse.ArgumentParser) -> None:
 
 def cache_command(args) -> int:
     """``robolang cache info|clear``."""
-    from .control.cache import clear_cache_dir, default_cache_dir
+    from .control.cache import clear_cache_dir, default_cache_dir, scan_cache_dir
     directory = Path(args.cache_dir) if args.cache_dir else default_cache_dir()
     if args.action == "clear":
         n = clear_cache_dir(directory)
         print(f"removed {n} cached trajector{'y' if n == 1 else 'ies'} from {directory}")
     else:
-        files = list(directory.glob("*/*.npz")) if directory.is_dir() else []
-        size = sum(f.stat().st_size for f in files)
-        print(f"{directory}: {len(files)} trajectories, {size / 1e6:.1f} MB")
+        s = scan_cache_dir(directory)
+        n = s["entries"]
+        line = f"{directory}: {n} trajector{'y' if n == 1 else 'ies'}, " \
+               f"{s['entry_bytes'] / 1e6:.1f} MB"
+        for count, one, many, note in (
+                (s["damaged"], "damaged entry", "damaged entries", "removed by clear"),
+                (s["old"], "entry", "entries", "of an older format, removed by clear"),
+                (s["temp"], "stray temporary file", "stray temporary files", "removed by clear"),
+                (s["other"], "other file", "other files", "not the cache's, left alone")):
+            if count:
+                line += f"; {count} {one if count == 1 else many} ({note})"
+        print(line)
     return EXIT_OK
 
 

@@ -5,10 +5,14 @@ the trajectory cache and the controller's own fallback. For every motion
 :meth:`Precompute.trajectory` answers, in this order:
 
 1. **cache** — a trajectory stored under the motion's content address
-   (:func:`robolang.control.cache.cache_key`), without asking the server. A hit is
-   validated and checked exactly like a server answer (below); an entry that fails is
-   discarded with a warning and the motion is computed again — a stale or tampered file
-   never moves the robot;
+   (:func:`robolang.control.cache.cache_key`), without asking the server. An entry carries
+   the verdict of the check it passed (:meth:`Precompute.verdict_key`: check and
+   validation code, robot and limits, margins); with this check's verdict a memory entry
+   is used as it is and a disk entry (its digest verified by the cache) passes
+   :func:`verify_sampled`, a cheap re-derivation at random samples. Without it the entry is
+   validated and checked in full like a server answer. An entry that fails is discarded
+   with a warning and the motion is computed again (docs/control.md, "What the cache
+   guarantees");
 2. **server** — ``Client.compute(request)``; the answer is validated (shape, finite, time
    grid, start and end on the requested points, tool poses = ``fkine(q)``) and checked
    here with :func:`robolang.motion.check` before it enters the cache — a refusal raises
@@ -17,18 +21,21 @@ the trajectory cache and the controller's own fallback. For every motion
    the motion (InputError / MotionRefused); the link stays up;
 3. **fallback** — when the link is down (the server died, closed the connection, did not
    answer within ``compute_timeout``, or sent something that is not a valid answer): the
-   controller's own synchronised trapezoid (:func:`robolang.motion.trapezoid`) through the
-   motion's joint points, stopping at each, with torques from the controller's model; a
-   warning says so and the program goes on. The fallback first validates the request as
-   the server would (:func:`validate_request`). A fallback trajectory is checked but
-   never cached (it is not the generator's answer).
+   controller's own trapezoid profile — a joint motion through its joint points
+   (:func:`trapezoid_path`), a Cartesian or circular one along its path
+   (:func:`cartesian_trapezoid`), stopping at each via — with torques from the
+   controller's model; a warning says so and the program goes on. The fallback first
+   validates the request as the server would (:func:`validate_request`). A fallback
+   trajectory is checked but never cached (it is not the generator's answer).
 
-Before IPRETRAJ (link "off") every motion is a trapezoid ("as the robot worked before the
-thesis"); the controller gives a one-time notice.
+Before IPRETRAJ (link "off") every motion is a joint-space trapezoid ("as the robot worked
+before the thesis"); the controller gives a one-time notice.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -43,7 +50,7 @@ from ..motion.cartesian import arc_geometry
 from ..motion.drive import check_pose
 from ..motion.paul import check_timing
 from ..server.client import parse_address
-from .cache import TrajectoryCache, cache_key
+from .cache import TrajectoryCache, cache_key, check_hash
 
 #: Tolerance on where a server trajectory starts and ends, rad.
 _END_TOL = 1e-6
@@ -178,6 +185,9 @@ class Precompute:
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
         self.fallbacks = 0
         self.compute_s = 0.0
+        self._verdicts: dict[str, str] = {}
+        #: Chooses the samples a disk hit re-derives (unpredictable to whoever wrote the file).
+        self._rng = np.random.default_rng()
 
     # ------------------------------------------------------------------ link
     @property
@@ -350,16 +360,9 @@ class Precompute:
             return self.fallback(request, points, source="trapezoid")
         start = time.perf_counter()
         key = cache_key(self.robot, request, fingerprint=self.fingerprint)
-        traj = self.cache.get(key, self.robot.n)
-        if traj is not None:
-            try:
-                self.accept(traj, request, points, who="cached")
-            except (ProtocolError, MotionRefused, InputError) as exc:
-                self.cache.reject(key)
-                self._warn("a cached trajectory is not valid for this motion; it is "
-                           "discarded and computed again", str(exc))
-            else:
-                return Answer(traj, "cache", "hit", time.perf_counter() - start)
+        hit = self._cache_hit(key, request, points)
+        if hit is not None:
+            return Answer(hit, "cache", "hit", time.perf_counter() - start)
         attempts = 2 if self.require else 1  # --require-server: retry once, never fall back
         while (self.state == "up" and attempts > 0
                and (self.client is not None or self._link_client())):
@@ -379,7 +382,7 @@ class Precompute:
             else:
                 self._failures = 0
                 self.check(request, traj)
-                self.cache.put(key, traj)
+                traj = self.cache.put(key, traj, self.verdict_key(request))
                 dt = time.perf_counter() - start
                 self.compute_s += dt
                 return Answer(traj, "server", "miss", dt)
@@ -387,6 +390,52 @@ class Precompute:
         ans = self.fallback(request, points, source="fallback")
         ans.cache = "miss"
         return ans
+
+    def verdict_key(self, request) -> str:
+        """What a stored "passed the check" depends on: the check's and the validation's
+        code (:func:`~robolang.control.cache.check_hash`), the robot with its limits
+        (fingerprint) and the singularity margins of the motion's kind."""
+        margin = None if isinstance(request, JointRequest) else default_singular_margin(self.robot)
+        kind = json.dumps(sorted((margin or {}).items()))
+        got = self._verdicts.get(kind)
+        if got is None:
+            h = hashlib.sha256(f"robolang-verdict-v1|{check_hash()}|{self.fingerprint}|"
+                               f"{kind}".encode())
+            got = self._verdicts[kind] = h.hexdigest()
+        return got
+
+    def _cache_hit(self, key: str, request, points: np.ndarray) -> Trajectory | None:
+        """The cached trajectory of ``key`` if it may move the robot, else None.
+
+        An entry whose stored verdict is this check's (:meth:`verdict_key`) is not checked
+        again: from memory it is used as it is (immutable since it was stored or verified),
+        from disk (its digest verified by the cache) it must pass :func:`verify_sampled`. An
+        entry without this verdict is validated and checked in full (:meth:`accept`) and
+        stored again with it. A refused entry is discarded with a warning and the motion
+        computed again (docs/control.md, "What the cache guarantees").
+        """
+        found = self.cache.lookup(key, self.robot.n)
+        if found is None:
+            return None
+        traj, verdict, origin = found
+        why = "a cached trajectory is not valid for this motion; it is discarded and " \
+              "computed again"
+        if traj is None:                           # a file the cache refused (digest, format)
+            self._warn(why, f"the cache entry {origin}")
+            return None
+        verdict_now = self.verdict_key(request)
+        try:
+            if verdict != verdict_now:
+                self.accept(traj, request, points, who="cached")
+            elif origin == "disk":
+                verify_sampled(self.robot, traj, request, points, self._rng)
+        except (ProtocolError, MotionRefused, InputError) as exc:
+            self.cache.reject(key)
+            self._warn(why, str(exc))
+            return None
+        if verdict != verdict_now:
+            traj = self.cache.put(key, traj, verdict_now)
+        return traj
 
     def accept(self, traj: Trajectory, request, points: np.ndarray, *, who: str) -> None:
         """Validate (:func:`_validate`) and check a trajectory before it may move the robot.
@@ -410,14 +459,26 @@ class Precompute:
         check_request(self.robot, request, traj)
 
     def fallback(self, request, points: np.ndarray, *, source: str) -> Answer:
-        """The controller's own trapezoid through ``points``, stopping at each (checked)."""
+        """The controller's own trapezoid profile (checked; torques from its model).
+
+        With the link lost (``source="fallback"``) a Cartesian motion keeps its path:
+        :func:`cartesian_trapezoid` along its lines (stopping at each via) or its arc; a
+        joint motion, and every motion before IPRETRAJ (``source="trapezoid"``), is
+        :func:`trapezoid_path` through ``points`` in joint space, stopping at each.
+        """
         start = time.perf_counter()
         _check_size(request)
         validate_request(self.robot, request)
-        times = _segment_times(request)
-        traj, notes = trapezoid_path(self.robot, points, times, dt=request.dt)
+        if source == "fallback" and not isinstance(request, JointRequest):
+            traj, notes = cartesian_trapezoid(self.robot, request)
+        else:
+            traj, notes = trapezoid_path(self.robot, points, _segment_times(request),
+                                         dt=request.dt)
         traj = with_dynamics(self.robot, traj)
-        check(self.robot, traj)
+        if source == "fallback":
+            self.check(request, traj)
+        else:
+            check(self.robot, traj)
         return Answer(traj, source, None, time.perf_counter() - start, tuple(notes))
 
     def close(self) -> None:
@@ -525,6 +586,132 @@ def trapezoid_path(robot, points, times, *, dt: float) -> tuple[Trajectory, list
     return Trajectory(t, q, qd, qdd), notes
 
 
+#: Poses per segment at which :func:`cartesian_trapezoid` measures how fast the joints move
+#: along the path (``dq/dσ``) to turn the joint limits into limits on σ.
+PATH_PROBES = 65
+#: Share of the σ acceleration limit the profile uses: the rest covers the path's curvature
+#: in joint space (the ``d²q/dσ²·σ̇²`` term), which the first-order bound leaves out.
+PATH_ACCEL_SHARE = 0.8
+
+
+def _path_segments(request):
+    """``[(pose_of(σ), time)]``: each segment of a Cartesian or circular request as a map
+    from ``σ (k,)`` in [0, 1] to tool poses ``(k, 4, 4)`` with exactly the segment's end
+    pose at σ = 1.
+
+    A line is Paul's drive transform from its start pose (:func:`robolang.motion.drive.
+    drive_params`): the tool centre moves on the straight line, the orientation turns about
+    the drive axes, both linear in σ. An arc is the circle through its three points
+    (:func:`robolang.motion.cartesian.arc_geometry`) with the angle ``σ·sweep`` and the
+    orientation of ``start → end`` turned the same way (as :func:`robolang.motion.cartesian.
+    arc_poses`).
+    """
+    from ..motion.drive import drive_matrix, drive_params
+    segs = []
+    if isinstance(request, CircularRequest):
+        S, V, E = request.poses
+        centre, R, u, w, _, sweep = arc_geometry(S[:3, 3], V[:3, 3], E[:3, 3])
+        prm = drive_params(S, E)
+
+        def arc(sig, S=S, E=E, prm=prm, centre=centre, R=R, u=u, w=w, sweep=sweep):
+            phi = sig * sweep
+            out = np.zeros((sig.size, 4, 4))
+            out[:, :3, 3] = centre + R * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * w)
+            rot = sig[:, None] * np.array([0.0, 0.0, 0.0, prm[3], prm[4]])
+            out[:, :3, :3] = S[:3, :3] @ drive_matrix(rot, np.full(sig.size, prm[5]))[:, :3, :3]
+            out[:, 3, 3] = 1.0
+            out[sig >= 1.0] = E
+            return out
+        return [(arc, float(request.time))]
+    P = request.poses
+    for i, T in enumerate(np.asarray(request.times, dtype=float)):
+        prm = drive_params(P[i], P[i + 1])
+
+        def line(sig, A=P[i], B=P[i + 1], prm=prm):
+            out = A @ drive_matrix(sig[:, None] * prm[:5], np.full(sig.size, prm[5]))
+            out[sig >= 1.0] = B
+            return out
+        segs.append((line, float(T)))
+    return segs
+
+
+def cartesian_trapezoid(robot, request, *, scale: float = 1.0,
+                        _rounds: int = 3) -> tuple[Trajectory, list[str]]:
+    """The controller's own profile for a Cartesian or circular request: on its path.
+
+    Each segment (a line between two of ``request.poses``, or the whole arc of a circle)
+    is run with one trapezoid in its path coordinate σ from 0 to 1
+    (:func:`robolang.motion.trapezoid` on one coordinate), at rest at each via point, in
+    its requested time; the joints come from the robot's own IK (``robot.ikine``, closed
+    form on the IRB-6, one batched call for all samples through
+    :func:`robolang.motion.cartesian.solve_path`) and their rates from differences of q
+    (:func:`robolang.motion.trajectory.differentiate`). So the tool stays on the motion's
+    lines (to the IK's accuracy) where a joint-space trapezoid would cut across.
+
+    The σ limits come from the joint limits: with ``g_j = max |dq_j/dσ|`` over
+    :data:`PATH_PROBES` poses of the segment (in ``robot.limit_rates`` coordinates),
+    ``σ̇_max = min_j qd_max_j/g_j`` and ``σ̈_max = PATH_ACCEL_SHARE·min_j qdd_max_j/g_j``. A
+    segment too short for them takes its shortest time (a note says so). If the sampled
+    joint rates still exceed the limits by a factor ``s`` (the path's curvature), every
+    limit is divided by ``s`` (``s²`` for the acceleration) and the motion planned again
+    (at most three rounds; the check decides after that).
+
+    Returns
+    -------
+    traj : Trajectory (no tau / T)
+    notes : list of str
+
+    Raises
+    ------
+    MotionRefused
+        A pose of the path out of reach (``kind="reach"``).
+    """
+    from ..motion.cartesian import solve_path
+    from ..motion.check import limit_rates
+    from ..motion.trajectory import differentiate
+    dt = request.dt
+    q_start = np.asarray(request.q0, dtype=float)
+    probe = np.linspace(0.0, 1.0, PATH_PROBES)
+    qd_max = np.asarray(robot.qd_max, dtype=float)
+    qdd_max = np.asarray(robot.qdd_max, dtype=float)
+    notes: list[str] = []
+    t_parts, pose_parts = [], []
+    t0 = 0.0
+    q_from = q_start
+    for i, (pose_of, T) in enumerate(_path_segments(request)):
+        poses = pose_of(probe)
+        qp = solve_path(robot, poses, probe, q_from)
+        g = np.max(np.abs(limit_rates(robot, np.diff(qp, axis=0) / np.diff(probe)[:, None])),
+                   axis=0)
+        with np.errstate(divide="ignore"):
+            V = float(np.min(np.where(g > 0, qd_max / g, np.inf))) / scale
+            A = PATH_ACCEL_SHARE * float(np.min(np.where(g > 0, qdd_max / g, np.inf))) / scale**2
+        if not np.isfinite(V):                    # the tool does not move: any σ rate
+            V = A = 1.0 / max(T, dt)
+        try:
+            sig = trapezoid([0.0], [1.0], qd_max=V, qdd_max=A, dt=dt, time=T)
+        except MotionRefused as exc:
+            sig = trapezoid([0.0], [1.0], qd_max=V, qdd_max=A, dt=dt, time=exc.min_time)
+            notes.append(f"segment {i + 1} takes {sig.duration:.3f} s instead of {T:.3f} s "
+                         f"(the trapezoid's limits along the path)")
+        sl = slice(0 if i == 0 else 1, None)
+        t_parts.append(sig.t[sl] + t0)
+        pose_parts.append(pose_of(sig.q[sl, 0]))
+        t0 += sig.duration
+        q_from = qp[-1]
+    t = np.concatenate(t_parts)
+    poses = np.concatenate(pose_parts)
+    q = solve_path(robot, poses, t, q_start)
+    qd, qdd = differentiate(t, q)
+    over = max(float(np.max(np.abs(limit_rates(robot, qd)) / qd_max)),
+               math.sqrt(float(np.max(np.abs(limit_rates(robot, qdd)) / qdd_max))))
+    if over > 1.0 and _rounds > 1:
+        traj, more = cartesian_trapezoid(robot, request, scale=scale * over * (1 + 1e-3),
+                                         _rounds=_rounds - 1)
+        return traj, more
+    return Trajectory(t, q, qd, qdd), notes
+
+
 def _segment_limits(robot, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-joint speed/acceleration limits for the trapezoid of one straight joint move.
 
@@ -600,7 +787,92 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
 
 
+#: Random samples a disk hit re-derives (besides the first and the last two).
+VERIFY_SAMPLES = 16
+
+
+def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
+                   samples: int = VERIFY_SAMPLES) -> None:
+    """The cheap re-derivation of a cache entry read from disk (docs/control.md, "What the
+    cache guarantees").
+
+    In full (every sample): shape, every value finite (one sum per array: a NaN or an
+    infinity makes it non-finite). Exactly: the duration is the request's, ``q[0]`` its
+    start, a joint motion ends on its end point, a Cartesian one with ``fkine(q[-1])`` on its
+    end position. At the first and last two samples and ``samples`` random interior ones
+    (drawn from ``rng`` on each read, so whoever wrote the file cannot know them): the time
+    grid (``t_i = i·dt``), the torques ``rne(q, qd, qdd)`` (armature, friction;
+    1e-6·max(τmax, 1) N·m), the tool poses ``fkine(q)`` (1 µm), and that ``qd`` and ``qdd``
+    are the rates of ``q`` and ``qd``: each lies between the backward and forward difference
+    quotients around it, widened by their spread, by ``h²/3·|x3|`` (twice what a peak of
+    the rate can leave that bracket by; ``x3`` the third difference quotient of the
+    integrated quantity alone) and by 1e-3 of the largest limit.
+
+    Raises
+    ------
+    ProtocolError
+        Naming the first quantity that does not re-derive.
+    """
+    name = "the cached trajectory"
+    n, m = robot.n, len(traj)
+    if (traj.tau is None or traj.T is None or traj.q.ndim != 2 or traj.q.shape[1] != n
+            or m < 2):
+        raise ProtocolError(f"{name} lacks torques or tool poses or has the wrong shape")
+    with np.errstate(over="ignore", invalid="ignore"):
+        sums = [float(np.add.reduce(a, axis=None))
+                for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T)]
+    if not all(map(math.isfinite, sums)):
+        raise ProtocolError(f"{name} has non-finite values")
+    dt = request.dt
+    expected = float(np.sum(_segment_times(request)))
+    if traj.t[0] != 0.0 or not math.isclose(traj.duration, expected, rel_tol=0, abs_tol=dt):
+        raise ProtocolError(f"{name} lasts {traj.duration:.3f} s, the request {expected:.3f} s")
+    if np.max(np.abs(traj.q[0] - points[0])) > _END_TOL:
+        raise ProtocolError(f"{name} does not start at the requested start")
+    if isinstance(request, JointRequest) and np.max(np.abs(traj.q[-1] - points[-1])) > _END_TOL:
+        raise ProtocolError(f"{name} does not end at the requested point")
+    picks = [0, m - 2, m - 1] if m > 2 else [0, m - 1]
+    if m > 4:
+        picks = np.concatenate([picks, rng.integers(2, m - 2, size=samples)])
+    idx = np.unique(np.asarray(picks, dtype=np.intp))
+    inner = idx[(idx >= 1) & (idx <= m - 3)]
+    if np.any(np.abs(traj.t[idx[idx < m - 1]] - idx[idx < m - 1] * dt) > 1e-9 * max(1.0, m * dt)):
+        raise ProtocolError(f"{name} is not sampled every {dt:g} s from 0")
+    tau = np.asarray(robot.rne(traj.q[idx], traj.qd[idx], traj.qdd[idx], armature=True,
+                               friction=True)).reshape(len(idx), n)
+    tau_max = np.asarray(robot.tau_max, dtype=float)
+    tol = 1e-6 * max(float(np.max(np.where(np.isfinite(tau_max), tau_max, 1.0))), 1.0)
+    if np.max(np.abs(tau - traj.tau[idx])) > tol:
+        raise ProtocolError(f"{name}'s torques are not those of its motion")
+    T = np.asarray(robot.fkine(traj.q[idx])).reshape(-1, 4, 4)
+    if np.max(np.abs(T - traj.T[idx])) > _POSE_TOL:
+        raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
+    if not isinstance(request, JointRequest):
+        miss = float(np.linalg.norm(T[-1, :3, 3] - request.poses[-1][:3, 3]))
+        if miss > max(10.0 * request.tol, 1e-4):
+            raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
+    if inner.size:
+        h0 = (traj.t[inner] - traj.t[inner - 1])[:, None]
+        h1 = (traj.t[inner + 1] - traj.t[inner])[:, None]
+        h3 = ((traj.t[inner + 2] - traj.t[inner - 1]) / 3.0)[:, None]
+        for what, x, dx, lim in (("speeds", traj.q, traj.qd, robot.qd_max),
+                                 ("accelerations", traj.qd, traj.qdd, robot.qdd_max)):
+            back = (x[inner] - x[inner - 1]) / h0
+            fwd = (x[inner + 1] - x[inner]) / h1
+            lo, hi = np.minimum(back, fwd), np.maximum(back, fwd)
+            # a rate may leave [lo, hi] where it peaks, by up to h²/6·|x3| with x3 the third
+            # derivative of x, taken from the third difference of x alone (so a changed dx
+            # cannot widen its own tolerance); twice that is allowed
+            x3 = (x[inner + 2] - 3.0 * x[inner + 1] + 3.0 * x[inner] - x[inner - 1]) / h3**3
+            slack = (hi - lo) + h3 * h3 / 3.0 * np.abs(x3) + 1e-3 * float(np.max(lim))
+            d = dx[inner]
+            if np.any(d < lo - slack) or np.any(d > hi + slack):
+                raise ProtocolError(f"{name}'s joint {what} are not the rates of its motion")
+
+
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
-           "max_motion_time", "max_wait_time", "link_max_samples", "LINK_REPLY_BYTES", "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
+           "cartesian_trapezoid", "verify_sampled", "VERIFY_SAMPLES",
+           "max_motion_time", "max_wait_time", "link_max_samples", "LINK_REPLY_BYTES",
+           "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
            "MAX_WAIT_S", "MAX_WAIT_SAMPLES", "CartesianRequest",
            "CircularRequest", "JointRequest"]
