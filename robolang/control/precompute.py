@@ -45,7 +45,7 @@ import numpy as np
 from ..errors import (InputError, MotionRefused, ProtocolError, RobolangError,
                       ServerUnavailable)
 from ..motion import (CartesianRequest, CircularRequest, JointRequest, Trajectory, check,
-                      check_request, trapezoid, with_dynamics)
+                      check_request, default_singular_margin, trapezoid, with_dynamics)
 from ..motion.cartesian import arc_geometry
 from ..motion.drive import check_pose
 from ..motion.paul import check_timing

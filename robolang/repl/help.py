@@ -274,10 +274,33 @@ def _row(row: str) -> str:
 
 
 def _plain(text: str) -> str:
-    """Markdown emphasis and code marks removed (the terminal shows plain text)."""
-    text = re.sub(r"\*\*(.+?)\*\*", r"\1", text)
-    text = re.sub(r"(?<![\w*])\*(?!\s)(.+?)(?<!\s)\*(?![\w*])", r"\1", text)
-    return text.replace("`", "")
+    """Markdown emphasis and code marks removed (the terminal shows plain text); a fenced
+    block (```console …```) becomes its lines indented by four spaces, without the fences."""
+    out, fence, prose = [], None, []
+
+    def flush():
+        if prose:
+            t = re.sub(r"\*\*(.+?)\*\*", r"\1", "\n".join(prose))
+            t = re.sub(r"(?<![\w*])\*(?!\s)(.+?)(?<!\s)\*(?![\w*])", r"\1", t)
+            out.append(t.replace("`", ""))
+            prose.clear()
+
+    for line in text.split("\n"):
+        m = _FENCE.match(line)
+        if fence is None and m:
+            flush()
+            fence = m.group(1)
+        elif fence is not None and line.strip().startswith(fence):
+            fence = None
+        elif fence is not None:
+            out.append("    " + line if line.strip() else "")
+        else:
+            prose.append(line)
+    flush()
+    return "\n".join(out)
+
+
+_FENCE = re.compile(r"^\s*(`{3,}|~{3,})")
 
 
 def _signature(key: str) -> str:

@@ -75,7 +75,7 @@ def test_a_warm_hit_is_not_checked_again(robot, server, tmp_path, monkeypatch):
     neither re-runs the check nor the full validation."""
     _thesis(robot, server, tmp_path)
     calls = []
-    monkeypatch.setattr(pre_mod, "check", lambda *a, **k: calls.append("check"))
+    monkeypatch.setattr(pre_mod, "check_request", lambda *a, **k: calls.append("check"))
     monkeypatch.setattr(pre_mod, "_validate", lambda *a, **k: calls.append("validate"))
     _, rep = _thesis(robot, server, tmp_path)
     assert [m["source"] for m in rep["motions"]] == ["cache", "cache"]
@@ -88,8 +88,9 @@ def test_a_verdict_of_other_check_code_is_checked_again_and_restored(robot, serv
     _thesis(robot, server, tmp_path)
     monkeypatch.setattr(pre_mod, "check_hash", lambda: "another check")
     calls = []
-    real = pre_mod.check
-    monkeypatch.setattr(pre_mod, "check", lambda *a, **k: (calls.append(1), real(*a, **k)))
+    real = pre_mod.check_request
+    monkeypatch.setattr(pre_mod, "check_request",
+                        lambda *a, **k: (calls.append(1), real(*a, **k)))
     c, rep = _thesis(robot, server, tmp_path)
     assert [m["source"] for m in rep["motions"]] == ["cache", "cache"] and len(calls) == 2
     verdicts = {cache_mod.decode_entry(f.read_bytes())[2] for f in _entry_files(tmp_path)}

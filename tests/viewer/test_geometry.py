@@ -68,7 +68,8 @@ def test_stanford_prismatic_rod_lies_on_joint_axis(u):
     assert abs(abs(d @ z) - 1) < 1e-9
     o2 = frames[2, :3, 3]
     assert np.linalg.norm(np.cross(o2 - a, z)) < 1e-9  # o2 on the rod's line …
-    assert (o2 - a) @ (b - o2) > 0                      # … between its ends: it slides through
+    # … between its ends (an end reaches o2 with the joint at its limit): it slides through
+    assert (o2 - a) @ (b - o2) >= -1e-12
 
 
 @settings(max_examples=30, deadline=None)
