@@ -98,6 +98,13 @@ class Controller:
     inputs : sequence of (time_s, channel, value), optional
         The digital inputs' schedule (:func:`~robolang.control.inputs.parse_inputs`):
         at ``time_s`` of simulated time input ``channel`` (1–16) takes ``value`` (0/1).
+    scene : robolang.scene.Scene, optional
+        The cell around the robot (``--scene FILE``); default the floor alone. Every
+        motion is checked against it (docs/scene.md, *In the language*).
+    seed : int
+        Seed of the planner of JPOS ... AVOID.
+    plan_budget : float, optional
+        Planning budget of one AVOID, s (default :data:`robolang.control.cell.PLAN_BUDGET`).
     """
 
     def __init__(self, robot=None, *, server=None, cache_dir=None, torque_ff=True,
@@ -105,7 +112,8 @@ class Controller:
                  observers=(), trace=None, output=None, should_stop=None, dt=0.001,
                  gains: Gains | None = None, substeps: int = 2, timeout: float = 5.0,
                  compute_timeout: float = 10.0, name: str = "", program: str = "",
-                 server_start=None, prefetch: bool = False, inputs=()):
+                 server_start=None, prefetch: bool = False, inputs=(), scene=None,
+                 seed: int = 0, plan_budget: float | None = None):
         if robot is None:
             from ..robot import load
             robot = load("irb6")
@@ -167,6 +175,11 @@ class Controller:
         self._mover = None                  # the motion moving in the background (prefetch)
         self._idle_since = None             # wall time the last motion ended (prefetch)
         self._generator_wait = 0.0          # wall time the robot stood waiting for motions
+        from .cell import PLAN_BUDGET, Cell
+        self.cell = Cell(robot, scene, seed=seed,
+                         budget=PLAN_BUDGET if plan_budget is None else plan_budget)
+        if scene is not None:           # the viewer draws the cell of --scene FILE
+            self.recorder.marker("scene", (0.0, 0.0, 0.0), -1, **self.cell.drawing())
 
     # ================================================================== language API
     def ipretraj(self) -> None:
@@ -392,6 +405,60 @@ class Controller:
                            "the controller's trapezoid profile until IPRETRAJ", str(exc))
         self._event("frame", f"TOOL 0.00 0.00 {v[2]:.2f}")
         self._tr(f"TOOL 0.00 0.00 {(round(float(v[2]), 2) + 0.0):.2f}")
+
+    # -- the cell (docs/scene.md, *In the language*): mm and degrees in, SI in the scene
+    def box(self, name, x, y, z, dx, dy, dz, a=0.0) -> None:
+        """BOX name x y z dx dy dz [a]: a box centred at (x, y, z) mm of the base frame."""
+        self._scene_call("box", name, x, y, z, dx, dy, dz, a)
+
+    def cylinder(self, name, x, y, z, r, h) -> None:
+        """CYLINDER name x y z r h: upright, centred (half-way up) at (x, y, z) mm."""
+        self._scene_call("cylinder", name, x, y, z, r, h)
+
+    def sphere(self, name, x, y, z, r) -> None:
+        """SPHERE name x y z r (mm)."""
+        self._scene_call("sphere", name, x, y, z, r)
+
+    def remove(self, name) -> None:
+        """REMOVE name: the obstacle leaves the scene (names are case-insensitive)."""
+        self._scene_call("remove", name)
+
+    def clearance(self, d) -> None:
+        """CLEARANCE d: every moving link keeps d mm from every obstacle."""
+        self._scene_call("clearance", d)
+
+    def floor(self, on: bool) -> None:
+        """FLOOR ON / FLOOR OFF."""
+        self._scene_call("floor", bool(on))
+
+    def _scene_call(self, what, *args) -> None:
+        self._sync()                     # a motion still moving is checked in the old scene
+        text = getattr(self.cell, what)(*args)
+        self.recorder.marker("scene", (0.0, 0.0, 0.0), self.line, **self.cell.drawing())
+        self._event("scene", text)
+        self._tr(text)
+
+    def jpos_avoid(self, target, t=None) -> None:
+        """JPOS target [t] AVOID: a collision-free joint path to ``target`` (planned here,
+        timed through its waypoints; ``t`` None: the shortest timing, SPEED-scaled)."""
+        tg = self._target(target)
+        t = self._time(t, optional=True)
+        if self._pending:
+            self._refuse_pending("JPOS AVOID")
+        self._sync()
+        q_end = self._ik(tg, self._q_end)
+        start = time.perf_counter()
+        try:
+            traj, p = self.cell.plan(self._q_end, q_end, t, self._speed, self.dt, self._grip)
+        except RobolangError as exc:
+            self._event("error", f"JPOS AVOID refused: {exc}")
+            self._tr(f"JPOS AVOID refused: {exc}")
+            raise
+        from .precompute import Answer
+        ans = Answer(traj, f"planned, {len(p.waypoints)} waypoints (seed {p.seed})", None,
+                     time.perf_counter() - start)
+        self._run_motion("JPOS AVOID", None, p.waypoints, [None] * (len(p.waypoints) - 2),
+                         tg, answer=ans)
 
     def _to_base(self, p) -> np.ndarray:
         """A work-frame point (mm, shape (3,)) in the base frame."""
@@ -800,14 +867,17 @@ class Controller:
         word = "time" if len(free) == 1 else "times"
         return make(tt), f" ({word} {shown} s, shortest at SPEED {self._speed:g})"
 
-    def _run_motion(self, op, request, points, vias, tg, chosen="") -> None:
+    def _run_motion(self, op, request, points, vias, tg, chosen="", *, answer=None) -> None:
         if self.precompute.state == "off" and not self._noticed_trapezoid:
             self._noticed_trapezoid = True
             self._notice("no IPRETRAJ yet: the controller moves with its own trapezoid "
                          "profile, point to point in joint space")
         asked = time.monotonic()
         try:
-            ans = self.precompute.trajectory(request, points)
+            # every answer passes the scene check here (a planned one was checked when timed)
+            ans = answer if answer is not None else self.precompute.trajectory(request, points)
+            if answer is None:
+                self.cell.check(ans.traj.q, ans.traj.t, self._grip)
         except RobolangError as exc:
             self._sync()
             self._event("error", f"{op} refused: {exc}")

@@ -152,8 +152,11 @@ class Recorder:
         self._notify("on_event", ev)
         return ev
 
-    def marker(self, kind: str, position, line: int) -> None:
-        mk = {"kind": kind, "position": [float(v) for v in position], "line": int(line)}
+    def marker(self, kind: str, position, line: int, **extra) -> None:
+        """A marker; ``extra`` holds further JSON-able fields (a ``"scene"`` marker's
+        ``obstacles`` and ``floor``: the cell from then on, docs/scene.md)."""
+        mk = {"kind": kind, "position": [float(v) for v in position], "line": int(line),
+              **extra}
         self.markers.append(mk)
         self.start()
         self._notify("on_marker", mk)

@@ -512,8 +512,13 @@ class Viewer:
         self._markers_root = sc.add_frame("/markers", show_axes=False,
                                           visible=self.cb_markers.value)
         r = 0.6 * geo.link_radius(self.robot)
+        scenes = [m for m in self.markers if m.get("kind") == "scene"]
+        if scenes:  # the cell as the last scene statement left it (docs/scene.md)
+            _draw_obstacles(sc, scenes[-1].get("obstacles", ()))
         for k, m in enumerate(self.markers):
             kind = m.get("kind", "target")
+            if kind == "scene":
+                continue
             sc.add_icosphere(f"/markers/{kind}{k}", radius=r if kind == "target" else 0.7 * r,
                              color=MARKER_COLORS.get(kind, (120, 120, 120)),
                              position=np.asarray(m["position"], dtype=float), cast_shadow=False)
@@ -577,3 +582,26 @@ def recording_robot(recording):
 
 
 __all__ = ["Viewer", "program_html", "recording_robot", "report_markdown"]
+
+
+#: colour of the obstacles of the cell
+OBSTACLE_COLOR = (160, 130, 100)
+
+
+def _draw_obstacles(sc, obstacles) -> None:
+    """Boxes, upright cylinders and spheres of a ``"scene"`` marker, under /markers/cell
+    (drawn again with the markers)."""
+    for k, o in enumerate(obstacles):
+        name = f"/markers/cell/{k}_{o.get('name', '')}"
+        c = np.asarray(o["centre"], dtype=float)
+        shape = o.get("shape")
+        if shape == "box":
+            yaw = float(o.get("yaw", 0.0))
+            sc.add_box(name, color=OBSTACLE_COLOR, dimensions=tuple(o["size"]), position=c,
+                       wxyz=(np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)), opacity=0.8)
+        elif shape == "cylinder":
+            sc.add_cylinder(name, radius=float(o["radius"]), height=float(o["height"]),
+                            color=OBSTACLE_COLOR, position=c, opacity=0.8)
+        elif shape == "sphere":
+            sc.add_icosphere(name, radius=float(o["radius"]), color=OBSTACLE_COLOR,
+                             position=c, opacity=0.8)

@@ -1,0 +1,206 @@
+"""The robot's cell in the controller: the scene, the collision check of every motion,
+and collision-free planning (JPOS ... AVOID); docs/scene.md, *In the language*.
+
+The :class:`Cell` takes the scene statements in language units (mm, degrees) and keeps
+a :class:`robolang.scene.Scene` in SI units; the Controller calls it at its units
+boundary. Every trajectory the controller accepts — from the cache, the compute server,
+the fallback or the trapezoid — passes :meth:`Cell.check` before it may move the robot
+(the verdict is never cached: the trajectory cache is keyed by the motion, not by the
+scene, so the check runs again on every hit). Planning runs in the controller's process.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InputError, MotionRefused
+from ..scene import (Box, CollisionRefused, Cylinder, Scene, Sphere, World, first_collision,
+                     plan, robot_collision_model, timed_path)
+from ..scene.plan import _segment_times
+
+#: Planning budget (s of wall time) of one JPOS ... AVOID: OMPL stops the search then.
+PLAN_BUDGET = 5.0
+#: The vias' segment-time factor on the speed limits at SPEED 100 (docs/scene.md).
+PLAN_SCALE = 1.25
+
+
+class Cell:
+    """The scene around the controller's robot and the worlds built from it.
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+        The robot without a tool (the gripper is part of its collision model).
+    scene : Scene, optional
+        The starting cell (``--scene FILE``); default: the floor alone, clearance 0.
+    seed : int
+        Seed of the planner (the same program and seed plan the same paths).
+    budget : float
+        Planning budget per AVOID, s.
+    """
+
+    def __init__(self, robot, scene: Scene | None = None, *, seed: int = 0,
+                 budget: float = PLAN_BUDGET):
+        self.robot = robot
+        self.scene = scene if scene is not None else Scene()
+        self.seed = int(seed)
+        self.budget = float(budget)
+        self._models: dict = {}           # grip state -> CollisionModel
+        self._worlds: dict = {}           # (scene, grip) -> World (the last few)
+
+    # ---------------------------------------------------------------- statements
+    def box(self, name, x, y, z, dx, dy, dz, a=0.0) -> str:
+        """BOX: a box centred at ``(x, y, z)`` mm with sizes ``(dx, dy, dz)`` mm, turned by
+        ``a`` degrees about z; returns the trace text."""
+        v = _mm(self, (x, y, z, dx, dy, dz), "BOX x y z dx dy dz")
+        self.scene = self.scene.with_obstacle(
+            Box(str(name), v[:3] / 1000.0, v[3:] / 1000.0, math.radians(_deg(a, "BOX a"))))
+        return f"BOX {name} at {_fmt(v[:3])}, size {_fmt(v[3:])}, turned {float(a):.1f}"
+
+    def cylinder(self, name, x, y, z, r, h) -> str:
+        """CYLINDER: upright, its centre (half-way up) at ``(x, y, z)`` mm, radius ``r``
+        and height ``h`` mm."""
+        v = _mm(self, (x, y, z, r, h), "CYLINDER x y z r h")
+        self.scene = self.scene.with_obstacle(Cylinder(str(name), v[:3] / 1000.0,
+                                                       v[3] / 1000.0, v[4] / 1000.0))
+        return f"CYLINDER {name} at {_fmt(v[:3])}, radius {v[3]:.1f}, height {v[4]:.1f}"
+
+    def sphere(self, name, x, y, z, r) -> str:
+        """SPHERE: centre ``(x, y, z)`` mm, radius ``r`` mm."""
+        v = _mm(self, (x, y, z, r), "SPHERE x y z r")
+        self.scene = self.scene.with_obstacle(Sphere(str(name), v[:3] / 1000.0, v[3] / 1000.0))
+        return f"SPHERE {name} at {_fmt(v[:3])}, radius {v[3]:.1f}"
+
+    def remove(self, name) -> str:
+        """REMOVE: take the obstacle ``name`` (any case) out of the scene."""
+        gone = self.scene.get(str(name)).name
+        self.scene = self.scene.without(gone)
+        return f"REMOVE {gone}"
+
+    def clearance(self, d) -> str:
+        """CLEARANCE: every moving link keeps ``d`` mm (≥ 0) from every obstacle."""
+        v = _mm(self, (d,), "CLEARANCE d")[0]
+        if v < 0:
+            raise InputError(f"CLEARANCE needs a distance >= 0 mm, got {v:g}")
+        self.scene = self.scene.with_clearance(v / 1000.0)
+        return f"CLEARANCE {v:.1f}"
+
+    def floor(self, on) -> str:
+        """FLOOR ON / FLOOR OFF: the half space z <= 0 of the base frame is an obstacle."""
+        self.scene = self.scene.with_floor(bool(on))
+        return f"FLOOR {'ON' if on else 'OFF'}"
+
+    def drawing(self) -> dict:
+        """The scene for the viewer (JSON-able, SI): ``{"obstacles": [...], "floor": bool}``,
+        each obstacle ``{"name", "shape": "box"|"cylinder"|"sphere", "centre"}`` with
+        ``size`` and ``yaw``, ``radius`` and ``height``, or ``radius``."""
+        out = []
+        for o in self.scene.obstacles:
+            d = {"name": o.name, "centre": [float(v) for v in o.centre]}
+            if isinstance(o, Box):
+                d.update(shape="box", size=[float(v) for v in o.size], yaw=float(o.yaw))
+            elif isinstance(o, Cylinder):
+                d.update(shape="cylinder", radius=float(o.radius), height=float(o.height))
+            else:
+                d.update(shape="sphere", radius=float(o.radius))
+            out.append(d)
+        return {"obstacles": out, "floor": bool(self.scene.floor)}
+
+    # ---------------------------------------------------------------- checks
+    def world(self, grip: float) -> World:
+        """The robot (gripper at ``grip``) in the current scene, built once per scene."""
+        key = (self.scene, float(grip))
+        w = self._worlds.get(key)
+        if w is None:
+            model = self._models.get(float(grip))
+            if model is None:
+                model = self._models[float(grip)] = robot_collision_model(self.robot,
+                                                                          grip=float(grip))
+            if len(self._worlds) >= 8:
+                self._worlds.pop(next(iter(self._worlds)))
+            w = self._worlds[key] = World(model, self.scene)
+        return w
+
+    def check(self, q, t, grip: float) -> None:
+        """Refuse a motion (samples ``q`` (m, n) at times ``t`` (m,), s) that touches an
+        obstacle or the robot itself or enters the clearance, between samples too.
+
+        Raises
+        ------
+        robolang.scene.CollisionRefused
+            Its message gives the time within the motion (docs/scene.md).
+        """
+        hit = first_collision(self.world(grip), q, t=t)
+        if hit is not None:
+            raise CollisionRefused(hit)
+
+    # ---------------------------------------------------------------- planning
+    def plan(self, q_start, q_goal, t, speed: float, dt: float, grip: float):
+        """A collision-free timed trajectory from ``q_start`` to ``q_goal`` (DH, (n,)).
+
+        ``t`` None: the vias' shortest timing scaled by 100/``speed``; else the path is
+        timed to last ``t`` s, and a ``t`` shorter than the shortest timing is refused
+        with it as ``min_time``. Returns ``(trajectory, plan)``.
+
+        Raises
+        ------
+        robolang.scene.PlanRefused
+            Start or goal in collision, no path within the budget.
+        MotionRefused
+            ``t`` too short (``kind='velocity'``).
+        """
+        world = self.world(grip)
+        p = plan(self.robot, self.scene, q_start, q_goal, seed=self.seed,
+                 budget_s=self.budget, world=world)
+        P = p.waypoints
+        if t is None:
+            return timed_path(self.robot, world, P, dt=dt, scale=PLAN_SCALE * 100.0 / speed), p
+        fast = timed_path(self.robot, world, P, dt=dt, scale=PLAN_SCALE)
+        if fast.duration > t + 1e-9:
+            raise MotionRefused(f"the planned path needs {fast.duration:.3f} s, more than "
+                                f"the {t:g} s given", kind="velocity",
+                                min_time=math.ceil(fast.duration * 1000.0) / 1000.0)
+        # the factor on the speed-limited times that makes the segments add up to t
+        base = float(np.sum(_segment_times(self.robot, P, PLAN_SCALE)[0]))
+        extra = fast.duration - base              # what the blends add to the segments
+        lo, hi = PLAN_SCALE, PLAN_SCALE * max(2.0, 2.0 * t / max(fast.duration, 1e-9))
+        while float(np.sum(_segment_times(self.robot, P, hi)[0])) + extra < t:
+            hi *= 2.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if float(np.sum(_segment_times(self.robot, P, mid)[0])) + extra <= t:
+                lo = mid
+            else:
+                hi = mid
+        traj = timed_path(self.robot, world, P, dt=dt, scale=lo)
+        if traj.duration > t + 1e-6:
+            raise MotionRefused(f"the planned path cannot be timed to {t:g} s (it needs "
+                                f"{traj.duration:.3f} s with its stops)", kind="velocity",
+                                min_time=math.ceil(traj.duration * 1000.0) / 1000.0)
+        return traj, p
+
+
+def _mm(cell, values, what) -> np.ndarray:
+    try:
+        v = np.array([float(x) for x in values])
+    except (TypeError, ValueError):
+        raise InputError(f"{what} takes numbers (mm), got {values!r}") from None
+    if not np.all(np.isfinite(v)) or np.any(np.abs(v) > 1e6):
+        raise InputError(f"{what} takes finite lengths within 1e6 mm, got {v.tolist()}")
+    return v
+
+
+def _deg(a, what) -> float:
+    try:
+        v = float(a)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} takes an angle in degrees, got {a!r}") from None
+    if not math.isfinite(v) or abs(v) > 3600.0:
+        raise InputError(f"{what} takes an angle within 3600 degrees, got {v:g}")
+    return v
+
+
+def _fmt(v) -> str:
+    return " ".join(f"{round(float(x), 1) + 0.0:.1f}" for x in v)
