@@ -47,6 +47,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inputs", metavar="FILE",
                    help="digital inputs: lines 'TIME N V' (simulated seconds, input 1-16, "
                         "0 or 1; # comments)")
+    p.add_argument("--scene", metavar="FILE",
+                   help="the cell around the robot: a TOML scene file (docs/scene.md)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the JPOS ... AVOID planner (default 0)")
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -127,6 +131,18 @@ def _inputs(args):
         return EXIT_USAGE
 
 
+def _scene(args):
+    """The ``--scene`` cell, None without one, or the exit code after a message."""
+    if not getattr(args, "scene", None):
+        return None
+    from .scene import load_scene
+    try:
+        return load_scene(args.scene)
+    except RobolangError as exc:
+        print(f"robolang: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
 def _prestart(args, text: str):
     """Begin starting the embedded compute server now, in the background, when the
     program will ask for it (the word IPRETRAJ in its text), no ``--server`` is given and
@@ -160,6 +176,9 @@ def run_command(args) -> int:
     inputs = _inputs(args)  # before _load, which may start the server in the background
     if isinstance(inputs, int):
         return inputs
+    cell = _scene(args)
+    if isinstance(cell, int):
+        return cell
     loaded = _load(args.file, args)
     if isinstance(loaded, int):
         return loaded
@@ -181,7 +200,8 @@ def run_command(args) -> int:
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             name=name, program=text, server_start=start,
-                            prefetch=args.realtime or args.view, inputs=inputs)
+                            prefetch=args.realtime or args.view, inputs=inputs,
+                            scene=cell, seed=args.seed)
 
     def on_trace(event):
         if event.lineno is not None:
@@ -226,6 +246,9 @@ def check_command(args) -> int:
     inputs = _inputs(args)
     if isinstance(inputs, int):
         return inputs
+    cell = _scene(args)
+    if isinstance(cell, int):
+        return cell
     loaded = _load(args.file, args)
     if isinstance(loaded, int):
         return loaded
@@ -236,7 +259,7 @@ def check_command(args) -> int:
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
                             output=lambda s: None, name=name, program=text,
-                            server_start=start, inputs=inputs)
+                            server_start=start, inputs=inputs, scene=cell, seed=args.seed)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None

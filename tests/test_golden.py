@@ -28,6 +28,8 @@ def run_trace(program: Path, tmp_path: Path) -> str:
     env = dict(os.environ, PYTHONHASHSEED="0")
     inputs = program.with_suffix(".inputs")  # a program's digital inputs, if it has any
     extra = ["--inputs", str(inputs.relative_to(ROOT))] if inputs.exists() else []
+    scene = program.with_suffix(".toml")  # a program's cell (--scene), if it has one
+    extra += ["--scene", str(scene.relative_to(ROOT))] if scene.exists() else []
     proc = subprocess.run(
         [sys.executable, "-m", "robolang", "run", str(program.relative_to(ROOT)), "--trace",
          "--cache-dir", str(tmp_path / "cache")] + extra,

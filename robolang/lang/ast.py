@@ -240,6 +240,34 @@ class Motion:
 
 
 @dataclass(frozen=True)
+class SceneStmt:
+    """A statement of the cell: BOX CYLINDER SPHERE (a name, then numbers), REMOVE (a
+    name), CLEARANCE (a number), FLOOR (``on``); ``name`` is kept as written."""
+
+    op: str
+    name: str = ""
+    args: tuple = ()
+    on: bool = True
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
+class Avoid:
+    """``JPOS target [t] AVOID``: the motion, planned round the obstacles."""
+
+    motion: "Motion"
+    col: int = field(default=0, compare=False)
+
+    @property
+    def op(self) -> str:
+        return self.motion.op
+
+    @property
+    def args(self) -> tuple:
+        return self.motion.args
+
+
+@dataclass(frozen=True)
 class Grip:
     closed: bool
     col: int = field(default=0, compare=False)
@@ -252,7 +280,7 @@ class Here:
 
 
 Stmt = Union[Let, Print, Goto, Gosub, If, For, Next, Rem, Simple, Motion, Grip, Here, While,
-             Dim, OnError, Resume]
+             Dim, OnError, Resume, SceneStmt, Avoid]
 
 
 @dataclass(frozen=True)
@@ -390,6 +418,12 @@ def format_stmt(s: Stmt) -> str:
         return " ".join([s.op] + [_format_arg(a) for a in s.args])
     if isinstance(s, Grip):
         return "GRIP CLOSE" if s.closed else "GRIP OPEN"
+    if isinstance(s, SceneStmt):
+        if s.op == "FLOOR":
+            return "FLOOR ON" if s.on else "FLOOR OFF"
+        return " ".join([s.op] + ([s.name] if s.name else []) + [_format_arg(x) for x in s.args])
+    if isinstance(s, Avoid):
+        return format_stmt(s.motion) + " AVOID"
     if isinstance(s, Here):
         return "HERE " + " ".join(s.names)
     raise TypeError(f"not a statement: {s!r}")

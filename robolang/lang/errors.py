@@ -54,6 +54,10 @@ RUNTIME_CODES = {
     "REDIM'D ARRAY": "DIM of an array that was dimensioned before",
     "RESUME WITHOUT ERROR": "RESUME outside an ON ERROR handler",
     "TIMEOUT": "WAITDI's time ran out before the input had its value",
+    "COLLISION": "a motion during which a link touches an obstacle, the floor or another "
+                 "link, or comes closer than the CLEARANCE; or JPOS ... AVOID found no "
+                 "collision-free path (start or goal in collision, no path within the "
+                 "planning budget)",
 }
 
 #: ERR, the number of each runtime error code an ON ERROR handler sees (docs/language.md);
@@ -67,6 +71,7 @@ ERROR_NUMBERS = {
     "VIA MISMATCH": 100, "PENDING VIA": 101, "OUT OF REACH": 102, "LIMIT": 103,
     "TOO FAST": 104, "TIME TOO SHORT": 105, "SINGULAR": 106, "MOTION REFUSED": 107,
     "SERVER UNAVAILABLE": 108, "SERVER ERROR": 109, "MACHINE ERROR": 110, "TIMEOUT": 111,
+    "COLLISION": 112,
 }
 
 #: codes an ON ERROR handler never sees: they end the run

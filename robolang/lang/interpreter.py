@@ -32,7 +32,7 @@ from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, Rob
 from . import ast
 from .blocks import check_blocks
 from .errors import ERROR_NUMBERS, UNTRAPPABLE, ProgramRuntimeError
-from .machine import IO_CHANNELS, MOTION_OPS, MOTIONS, MOVES_AS, VIA_OPS
+from .machine import IO_CHANNELS, MOTION_OPS, MOTIONS, MOVES_AS, SCENE_OPS, VIA_OPS
 from .parser import FUNCTION_ARITY
 from .program import Program
 from .values import Position, kind_of
@@ -455,6 +455,7 @@ class Interpreter:
             "CVIA": self._motion, "CCIRC": self._motion, "JANG": self._motion,
             "HOME": self._motion, "TACC": self._motion, "WAIT": self._motion,
             "GRIP": self._grip, "HERE": self._here,
+            **{op: self._scene for op in SCENE_OPS},
         }
 
     # -- errors ----------------------------------------------------------------------------
@@ -824,8 +825,9 @@ class Interpreter:
             raise self._error(ins, "ILLEGAL QUANTITY",
                               f"{op} needs {what} > 0 s, got {format_number(t)}")
         move = MOVES_AS.get(op, op)
-        self._via_rule(ins, move, op)
-        method = move.lower()
+        avoid = isinstance(s, ast.Avoid)       # JPOS ... AVOID plans its own path
+        self._via_rule(ins, "AVOID" if avoid else move, "JPOS AVOID" if avoid else op)
+        method = "jpos_avoid" if avoid else move.lower()
         if op == "HOME":
             args = (t,) if t is not None else ()
         elif op == "APPRO":
@@ -847,6 +849,24 @@ class Interpreter:
             self._pending.append((op[0], ins.line.number))
         else:
             self._pending = []
+
+    def _scene(self, ins):
+        """BOX, CYLINDER, SPHERE, REMOVE, CLEARANCE, FLOOR: the cell round the robot
+        (docs/language.md, *Scene and collisions*); the name goes as written."""
+        s = ins.stmt
+        vals = [self._number(ins, a, f"{s.op} argument {k + 1}") for k, a in
+                enumerate(s.args)]
+        if s.op == "FLOOR":
+            self._call(ins, "floor", s.on)
+        elif s.op == "BOX":
+            self._call(ins, "box", s.name, *vals, *([0.0] if len(vals) == 6 else []))
+        elif s.op == "CLEARANCE":
+            if vals[0] < 0:
+                raise self._error(ins, "ILLEGAL QUANTITY", f"CLEARANCE needs a distance "
+                                  f">= 0 mm, got {format_number(vals[0])}")
+            self._call(ins, "clearance", vals[0])
+        else:
+            self._call(ins, s.op.lower(), *(([s.name] if s.name else []) + vals))
 
     def _io(self, ins):
         """DOUT n, v and WAITDI n, v [, timeout] (simulated digital I/O)."""
@@ -1264,7 +1284,7 @@ def _opname(s) -> str:
         return "NEXT"
     if isinstance(s, ast.Rem):
         return "REM"
-    if isinstance(s, (ast.Simple, ast.Motion)):
+    if isinstance(s, (ast.Simple, ast.Motion, ast.SceneStmt, ast.Avoid)):
         return s.op
     if isinstance(s, ast.Grip):
         return "GRIP"
@@ -1369,7 +1389,10 @@ def describe_machine_error(exc: RobolangError) -> tuple:
         code = {"reach": "OUT OF REACH", "workspace": "OUT OF REACH", "position": "LIMIT",
                 "limit": "LIMIT", "velocity": "TOO FAST", "acceleration": "TOO FAST",
                 "torque": "TOO FAST", "singularity": "SINGULAR",
-                "tacc": "TIME TOO SHORT"}.get(kind, "MOTION REFUSED")
+                "tacc": "TIME TOO SHORT",
+                # the cell: a collision, or JPOS ... AVOID without a path (docs/scene.md)
+                "collision": "COLLISION", "start": "COLLISION", "goal": "COLLISION",
+                "budget": "COLLISION"}.get(kind, "MOTION REFUSED")
         if not any(ch.isdigit() for ch in msg):  # a bare message: add the figures
             extra = []
             if exc.joint is not None:

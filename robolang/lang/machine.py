@@ -67,7 +67,13 @@ MOVES_AS = {"APPRO": "JPOS", "DEPART": "CPOS"}
 #: the statements with numeric arguments that are not motions: op -> (names, counts)
 SETTINGS = {"TACC": ("t", (1,)), "WAIT": ("t", (1,)), "SPEED": ("percent", (1,)),
             "DOUT": ("n v", (2,)), "WAITDI": ("n v [timeout]", (2, 3)),
-            "BASE": ("x y z a", (4,)), "TOOL": ("dx dy dz", (3,))}
+            "BASE": ("x y z a", (4,)), "TOOL": ("dx dy dz", (3,)),
+            # the cell (docs/language.md, *Scene and collisions*); the name comes first
+            "BOX": ("name x y z dx dy dz [a]", (6, 7)), "CYLINDER": ("name x y z r h", (5,)),
+            "SPHERE": ("name x y z r", (4,)), "CLEARANCE": ("d", (1,))}
+
+#: the scene statements (the cell around the robot; docs/language.md)
+SCENE_OPS = frozenset({"BOX", "CYLINDER", "SPHERE", "REMOVE", "CLEARANCE", "FLOOR"})
 
 #: digital inputs and outputs are numbered 1 to this (docs/language.md, *I/O*)
 IO_CHANNELS = 16
@@ -132,8 +138,26 @@ class Machine(Protocol):
 
     def waitdi(self, n: int, v: int, timeout: Optional[float]) -> bool: ...
 
+    # the cell (docs/language.md, *Scene and collisions*): mm and degrees, names as written
+    def box(self, name: str, x: float, y: float, z: float, dx: float, dy: float, dz: float,
+            a: float) -> None: ...
+
+    def cylinder(self, name: str, x: float, y: float, z: float, r: float,
+                 h: float) -> None: ...
+
+    def sphere(self, name: str, x: float, y: float, z: float, r: float) -> None: ...
+
+    def remove(self, name: str) -> None: ...
+
+    def clearance(self, d: float) -> None: ...
+
+    def floor(self, on: bool) -> None: ...
+
+    def jpos_avoid(self, target: Sequence[float], t: Optional[float]) -> None: ...
+
 
 #: the method names of :class:`Machine`
 MACHINE_CALLS = ("ipretraj", "qpretraj", "jvia", "jpos", "cvia", "cpos", "ccirc", "jang",
                  "home", "tacc", "speed", "grip", "wait", "here", "jhere", "reltool", "base",
-                 "tool", "dout", "din", "waitdi")
+                 "tool", "dout", "din", "waitdi", "box", "cylinder", "sphere", "remove",
+                 "clearance", "floor", "jpos_avoid")

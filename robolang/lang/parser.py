@@ -30,7 +30,8 @@ from .machine import MOTIONS, SETTINGS
 
 #: statements whose arguments may be separated by white space (the argument-sign rule)
 ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT", "SPEED", "APPRO", "DEPART",
-                            "DOUT", "WAITDI", "BASE", "TOOL"})
+                            "DOUT", "WAITDI", "BASE", "TOOL", "BOX", "CYLINDER", "SPHERE",
+                            "CLEARANCE"})
 
 #: argument signatures: op -> (names shown in messages, allowed counts when every
 #: argument is a number); from the one table of motion statements
@@ -38,10 +39,12 @@ SIGNATURES = {**{op: (f.names, f.counts) for op, f in MOTIONS.items()}, **SETTIN
 
 KEYWORDS = ("IF THEN GOTO GOSUB RETURN FOR TO STEP NEXT END STOP LET PRINT REM IPRETRAJ "
             "QPRETRAJ HOME TACC WAIT GRIP OPEN CLOSE HERE AND OR NOT JPOS JVIA CPOS CVIA "
-            "CCIRC JANG ELSE ENDIF WHILE WEND DIM ON ERROR RESUME SPEED APPRO DEPART DOUT WAITDI BASE TOOL JHERE").split()
+            "CCIRC JANG ELSE ENDIF WHILE WEND DIM ON ERROR RESUME SPEED APPRO DEPART DOUT WAITDI BASE TOOL JHERE "
+            "BOX CYLINDER SPHERE REMOVE CLEARANCE FLOOR OFF AVOID").split()
 FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG POS OFFSET RELTOOL DIN".split()
 STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN", "CLOSE",
-                                                    "AND", "OR", "NOT", "ERROR", "JHERE")]
+                                                    "AND", "OR", "NOT", "ERROR", "JHERE",
+                                                    "OFF", "AVOID")]
 #: functions that give a position (the others give numbers)
 POSITION_FUNCTIONS = frozenset({"POS", "OFFSET", "RELTOOL"})
 #: number of arguments of each function
@@ -327,6 +330,31 @@ class _Build(Transformer):
     def depart_stmt(self, kw, args):
         return ast.Motion("DEPART", args, col=kw.column)
 
+    # the cell (docs/language.md, *Scene and collisions*)
+    def box_stmt(self, kw, name, args):
+        return ast.SceneStmt("BOX", name.value, args, col=kw.column)
+
+    def cylinder_stmt(self, kw, name, args):
+        return ast.SceneStmt("CYLINDER", name.value, args, col=kw.column)
+
+    def sphere_stmt(self, kw, name, args):
+        return ast.SceneStmt("SPHERE", name.value, args, col=kw.column)
+
+    def remove_stmt(self, kw, name):
+        return ast.SceneStmt("REMOVE", name.value, col=kw.column)
+
+    def clearance_stmt(self, kw, args):
+        return ast.SceneStmt("CLEARANCE", "", args, col=kw.column)
+
+    def floor_stmt(self, kw, word):
+        return ast.SceneStmt("FLOOR", on=word.type == "ON", col=kw.column)
+
+    def avoid_stmt(self, kw, args, avoid):
+        if kw.value.upper() != "JPOS":
+            raise _TokenError(avoid, f"AVOID plans joint motions: it follows JPOS, not "
+                                     f"{kw.value.upper()}")
+        return ast.Avoid(ast.Motion("JPOS", args, col=kw.column), col=kw.column)
+
     def stmts(self, *items):
         return tuple(s for s in items if s is not None and not isinstance(s, Token))
 
@@ -413,6 +441,10 @@ def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
     _check_depth(line, text, file, file_line)
     for s in _walk_stmts(line.stmts):
         if isinstance(s, ast.Motion):
+            _check_count(s, text, file, file_line)
+        elif isinstance(s, ast.Avoid):
+            _check_count(s.motion, text, file, file_line)
+        elif isinstance(s, ast.SceneStmt) and s.op in SIGNATURES:
             _check_count(s, text, file, file_line)
         elif isinstance(s, ast.Here):
             if not 1 <= len(s.names) <= 5:
@@ -556,7 +588,7 @@ def _children(node) -> tuple:
         return (node.cond,) + tuple(node.body) + tuple(node.orelse)
     if isinstance(node, ast.For):
         return tuple(e for e in (node.start, node.end, node.step) if e is not None)
-    if isinstance(node, ast.Motion):
+    if isinstance(node, (ast.Motion, ast.SceneStmt, ast.Avoid)):
         return node.args
     return ()
 

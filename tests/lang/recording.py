@@ -146,6 +146,28 @@ class RecordingMachine:
     def tool(self, dx, dy, dz):
         self.calls.append(("tool", dx, dy, dz))
 
+    # the cell: recorded as called (language units, names as written)
+    def box(self, name, x, y, z, dx, dy, dz, a=0.0):
+        self.calls.append(("box", name, x, y, z, dx, dy, dz, a))
+
+    def cylinder(self, name, x, y, z, r, h):
+        self.calls.append(("cylinder", name, x, y, z, r, h))
+
+    def sphere(self, name, x, y, z, r):
+        self.calls.append(("sphere", name, x, y, z, r))
+
+    def remove(self, name):
+        self.calls.append(("remove", name))
+
+    def clearance(self, d):
+        self.calls.append(("clearance", d))
+
+    def floor(self, on):
+        self.calls.append(("floor", on))
+
+    def jpos_avoid(self, target, t=None):
+        self._move("jpos_avoid", target, t)
+
     def dout(self, n, v):
         self.calls.append(("dout", n, v))
 
