@@ -201,7 +201,7 @@ def run_command(args) -> int:
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             name=name, program=text, server_start=start,
                             prefetch=args.realtime or args.view, inputs=inputs,
-                            scene=cell, seed=args.seed)
+                            scene=cell, seed=getattr(args, "seed", 0))
 
     def on_trace(event):
         if event.lineno is not None:
@@ -259,7 +259,8 @@ def check_command(args) -> int:
 
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
                             output=lambda s: None, name=name, program=text,
-                            server_start=start, inputs=inputs, scene=cell, seed=args.seed)
+                            server_start=start, inputs=inputs, scene=cell,
+                            seed=getattr(args, "seed", 0))
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None

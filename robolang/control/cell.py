@@ -159,8 +159,9 @@ class Cell:
             return timed_path(self.robot, world, P, dt=dt, scale=PLAN_SCALE * 100.0 / speed), p
         fast = timed_path(self.robot, world, P, dt=dt, scale=PLAN_SCALE)
         if fast.duration > t + 1e-9:
-            raise MotionRefused(f"the planned path needs {fast.duration:.3f} s, more than "
-                                f"the {t:g} s given", kind="velocity",
+            raise MotionRefused(f"the shortest time of the planned path is "
+                                f"{fast.duration:.3f} s, more than the {t:g} s given",
+                                kind="velocity",
                                 min_time=math.ceil(fast.duration * 1000.0) / 1000.0)
         # the factor on the speed-limited times that makes the segments add up to t
         base = float(np.sum(_segment_times(self.robot, P, PLAN_SCALE)[0]))

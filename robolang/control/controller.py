@@ -180,6 +180,9 @@ class Controller:
                          budget=PLAN_BUDGET if plan_budget is None else plan_budget)
         if scene is not None:           # the viewer draws the cell of --scene FILE
             self.recorder.marker("scene", (0.0, 0.0, 0.0), -1, **self.cell.drawing())
+            self._tr(f"scene: {', '.join(scene.names) or 'no obstacles'}; floor "
+                     f"{'on' if scene.floor else 'off'}; clearance "
+                     f"{scene.clearance * 1000:.1f} mm")
 
     # ================================================================== language API
     def ipretraj(self) -> None:
@@ -455,7 +458,8 @@ class Controller:
             self._tr(f"JPOS AVOID refused: {exc}")
             raise
         from .precompute import Answer
-        ans = Answer(traj, f"planned, {len(p.waypoints)} waypoints (seed {p.seed})", None,
+        ans = Answer(traj, f"planned by the controller (RRT-Connect, seed {p.seed}, "
+                           f"{len(p.waypoints)} waypoints)", None,
                      time.perf_counter() - start)
         self._run_motion("JPOS AVOID", None, p.waypoints, [None] * (len(p.waypoints) - 2),
                          tg, answer=ans)

@@ -45,6 +45,8 @@ FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG POS OFFSET RELTOOL DIN
 STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN", "CLOSE",
                                                     "AND", "OR", "NOT", "ERROR", "JHERE",
                                                     "OFF", "AVOID")]
+#: the statements of the cell (suggested for an unknown word only when it is close)
+_SCENE_WORDS = frozenset({"BOX", "CYLINDER", "SPHERE", "REMOVE", "CLEARANCE", "FLOOR"})
 #: functions that give a position (the others give numbers)
 POSITION_FUNCTIONS = frozenset({"POS", "OFFSET", "RELTOOL"})
 #: number of arguments of each function
@@ -736,6 +738,8 @@ def _syntax_error(exc: UnexpectedInput, text: str, file: str, file_line: int):
             (len(before) == 1 or before[-2].type in ("NUMBER", "COLON", "THEN")):
         word = before[-1].value.upper()
         close = difflib.get_close_matches(word, STATEMENT_WORDS, n=1, cutoff=0.6)
+        if close and close[0] in _SCENE_WORDS:   # the cell's words only for near misses
+            close = difflib.get_close_matches(word, close, n=1, cutoff=0.85)
         message = f"unknown statement {before[-1].value!r}"
         col = before[-1].column
         hint = (f"did you mean {close[0]}?" if close else

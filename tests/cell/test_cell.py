@@ -210,7 +210,9 @@ def test_avoid_is_deterministic_under_the_seed():
 
 def test_avoid_with_a_time_too_short_says_the_shortest():
     err = error_of(run(CELL + "50 JPOS 800 250 800 -85 0 0.5 AVOID\n")[0])
-    assert err.code == "TOO FAST" and "the planned path needs" in err.detail
+    assert err.code == "TOO FAST"
+    assert re.fullmatch(r"the shortest time of the planned path is \d+\.\d{3} s, more than "
+                        r"the 0\.5 s given", err.detail), err.detail
 
 
 def test_avoid_refuses_a_goal_in_collision():
@@ -251,12 +253,12 @@ def _robolang(*args, timeout=300):
 def test_check_with_a_scene_file_names_the_collision(tmp_path):
     rc, out = _robolang("check", "programs/cell_scene.rob", "--scene",
                         "programs/cell_scene.toml", "--cache-dir", str(tmp_path))
-    assert rc != 0
-    assert re.search(r"\?COLLISION IN 30: link '[a-z ]+' hits Wall at t = \d+\.\d{3} s "
-                     r"\(penetration \d+ mm\)", out), out
-    # without the scene the same program passes
-    rc, out = _robolang("check", "programs/cell_scene.rob", "--cache-dir", str(tmp_path))
     assert rc == 0, out
+    assert re.search(r"trapped by ON ERROR: \?COLLISION IN 40: link '[a-z ]+' hits Wall at "
+                     r"t = \d+\.\d{3} s \(penetration \d+ mm\)", out), out
+    # without the scene the same motion passes: nothing is trapped
+    rc, out = _robolang("check", "programs/cell_scene.rob", "--cache-dir", str(tmp_path))
+    assert rc == 0 and "COLLISION" not in out, out
 
 
 def test_a_bad_scene_file_is_a_clear_message(tmp_path):
