@@ -537,6 +537,7 @@ class Controller:
         traj = rectangular(self._q_end, q1, qd_max=np.full(self.robot.n, 1e9), dt=self.dt,
                            time=duration)
         traj = with_dynamics(self.robot, traj)
+        self.cell.check(traj.q, traj.t, self._grip)   # a jog is checked against the cell too
         self._tr(f"JOG axis {axis} {d[0]:+.3f} deg at {d[1]:g} %: {traj.duration:.3f} s, "
                  f"rectangular profile")
         self._event("motion", f"JOG axis {axis} {d[0]:+.3f} deg in {traj.duration:.3f} s")
