@@ -266,3 +266,15 @@ def test_a_bad_scene_file_is_a_clear_message(tmp_path):
     bad.write_text("[[box]]\nname = 'A'\ncentre = [0, 0, 0]\nsize = [1, 0, 1]\n")
     rc, out = _robolang("check", "programs/cell_scene.rob", "--scene", str(bad))
     assert rc != 0 and "box[1].size" in out and "Traceback" not in out
+
+
+def test_a_cache_hit_is_checked_against_the_cell_of_the_moment(tmp_path):
+    # line 60 repeats line 30's motion (from -250 to +250): it comes from the cache, and
+    # the wall put up in between refuses it
+    text = ("10 IPRETRAJ\n20 JPOS 800 -250 800 -85 0 3\n30 JPOS 800 250 800 -85 0 3\n"
+            "40 JPOS 800 -250 800 -85 0 3\n50 BOX Wall 800 0 675 400 20 350\n"
+            "60 JPOS 800 250 800 -85 0 3\n")
+    res, c, trace = run(text, cache_dir=tmp_path)
+    err = error_of(res)
+    assert err.code == "COLLISION" and err.lineno == 60 and "hits Wall" in err.detail
+    assert c.cache.hits == 1                      # line 60, a cache hit
