@@ -448,12 +448,12 @@ class Controller:
         t = self._time(t, optional=True)
         if self._pending:
             self._refuse_pending("JPOS AVOID")
-        self._sync()
         q_end = self._ik(tg, self._q_end)
         start = time.perf_counter()
-        try:
+        try:    # from the end of the motion before (with prefetch it may still be moving)
             traj, p = self.cell.plan(self._q_end, q_end, t, self._speed, self.dt, self._grip)
         except RobolangError as exc:
+            self._sync()
             self._event("error", f"JPOS AVOID refused: {exc}")
             self._tr(f"JPOS AVOID refused: {exc}")
             raise
