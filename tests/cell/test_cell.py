@@ -41,10 +41,11 @@ def run(text, **kw):
     """Run ``text`` on a check-only Controller (the trapezoid profile, no server);
     returns (result, controller, trace lines)."""
     lines = []
+    printed = kw.pop("printed", [])
     c = Controller(check_only=kw.pop("check_only", True), trace=lines.append,
                    output=lambda s: None, **kw)
     try:
-        res = Interpreter(parse(text), c).run()
+        res = Interpreter(parse(text), c, output=printed.append).run()
     except ProgramRuntimeError as exc:   # the run's error (the interpreter raises it)
         res = exc
     finally:
@@ -96,10 +97,18 @@ def test_scene_statements_bad_forms_are_syntax_errors(text, message):
 
 
 def test_collision_has_its_error_number_and_is_trappable():
+    printed = []
     res, c, _ = run(f"10 {PLATE}\n20 {ABOVE}\n30 ON ERROR GOTO 100\n"
                     f"40 JPOS 800 0 {PLATE_TOP + FINGER - 23:.2f} -90 0 2\n50 END\n"
-                    "100 PRINT ERR; ERL\n")
+                    "100 PRINT ERR, ERL\n", printed=printed)
     assert res.status == "end"
+    assert "".join(printed).split() == ["112", "40"]
+
+
+def test_remove_of_an_unknown_name_says_what_the_cell_has():
+    err = error_of(run(f"10 {PLATE}\n20 REMOVE Wall\n")[0])
+    assert err.code == "ILLEGAL QUANTITY" and err.lineno == 20
+    assert err.detail == "no obstacle called 'Wall'; the scene has Plate"
 
 
 # --------------------------------------------------------------------- checked motions
