@@ -77,6 +77,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inputs", metavar="FILE",
                    help="digital inputs: lines 'TIME N V' (simulated seconds, input 1-16, "
                         "0 or 1; # comments)")
+    p.add_argument("--scene", metavar="FILE",
+                   help="the cell around the robot: a TOML scene file (docs/scene.md)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the JPOS ... AVOID planner (default 0)")
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -166,6 +170,18 @@ def _inputs(args):
     from .control.inputs import parse_inputs
     try:
         return parse_inputs(text, args.inputs)
+    except RobolangError as exc:
+        print(f"robolang: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _scene(args):
+    """The ``--scene`` cell, None without one, or the exit code after a message."""
+    if not getattr(args, "scene", None):
+        return None
+    from .scene import load_scene
+    try:
+        return load_scene(args.scene)
     except RobolangError as exc:
         print(f"robolang: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -292,6 +308,9 @@ def run_command(args) -> int:
     inputs = _inputs(args)  # before _load, which may start the server in the background
     if isinstance(inputs, int):
         return inputs
+    cell = _scene(args)
+    if isinstance(cell, int):
+        return cell
     loaded = _load(args.file, args, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
@@ -323,7 +342,8 @@ def run_command(args) -> int:
                             plant=args.plant, observers=observers, trace=trace_line,
                             output=lambda s: print(s, file=sys.stderr, flush=True),
                             should_stop=stop, name=name, program=text, server_start=start,
-                            prefetch=args.realtime or args.view, inputs=inputs)
+                            prefetch=args.realtime or args.view, inputs=inputs,
+                            scene=cell, seed=getattr(args, "seed", 0))
     controller.precompute.require = getattr(args, "require_server", False)
 
     def on_trace(event):
@@ -428,6 +448,9 @@ def check_command(args) -> int:
     inputs = _inputs(args)
     if isinstance(inputs, int):
         return inputs
+    cell = _scene(args)
+    if isinstance(cell, int):
+        return cell
     loaded = _load(args.file, args, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
@@ -439,7 +462,8 @@ def check_command(args) -> int:
     controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
                             compute_timeout=getattr(args, "server_timeout", 10.0),
                             output=lambda s: None, name=name, program=text,
-                            server_start=start, inputs=inputs)
+                            server_start=start, inputs=inputs, scene=cell,
+                            seed=getattr(args, "seed", 0))
     controller.precompute.require = getattr(args, "require_server", False)
     problems = []
     tried = [0]  # motion statements the check has computed (passed or refused)

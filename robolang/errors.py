@@ -76,7 +76,8 @@ _REFUSAL_CODES = {RefusalKind.POSITION: "LIMIT", RefusalKind.LIMIT: "LIMIT",
                   RefusalKind.TORQUE: "TOO FAST", RefusalKind.REACH: "OUT OF REACH",
                   RefusalKind.WORKSPACE: "OUT OF REACH", RefusalKind.SINGULARITY: "SINGULAR",
                   RefusalKind.TACC: "TIME TOO SHORT", RefusalKind.COLLISION: "COLLISION",
-                  RefusalKind.PLANNING: "NO PATH"}
+                  # no collision-free path within the planning budget (docs/scene.md)
+                  RefusalKind.PLANNING: "COLLISION"}
 
 
 class MotionRefused(RobolangError):
