@@ -9,7 +9,7 @@ from robolang.control import Controller
 from robolang.lang import Interpreter, parse
 from robolang.robot import load
 
-viewer_mod = pytest.importorskip("robolang.viewer")
+import robolang.viewer as viewer_mod
 from tests.viewer.synth import synth_recording  # noqa: E402
 
 

@@ -11,7 +11,7 @@ from tests.lang.recording import RecordingMachine
 
 @pytest.fixture
 def controller():
-    control = pytest.importorskip("robolang.control")
+    import robolang.control as control
     c = control.Controller(check_only=True, output=lambda s: None)
     yield c
     c.close()
@@ -57,7 +57,7 @@ def test_base_statement_reaches_the_machine():
 
 
 def test_jog_moves_one_axis_at_the_jog_speed():
-    control = pytest.importorskip("robolang.control")
+    import robolang.control as control
     from robolang.errors import MotionRefused
     c = control.Controller(output=lambda s: None)
     try:

@@ -50,7 +50,7 @@ def test_timeout_is_trappable():
 
 @pytest.fixture(scope="module")
 def controller_factory():
-    control = pytest.importorskip("robolang.control")
+    import robolang.control as control
     made = []
 
     def make(inputs=(), **kw):

@@ -35,7 +35,7 @@ def test_recording_machine_implements_the_protocol():
 
 
 def test_controller_implements_the_protocol():
-    control = pytest.importorskip("robolang.control")
+    import robolang.control as control
     missing = {n for n in M.MACHINE_CALLS if not hasattr(control.Controller, n)}
     assert missing <= PENDING_ON_CONTROLLER, missing
     # the same argument names as the protocol

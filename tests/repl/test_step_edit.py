@@ -69,7 +69,7 @@ def test_arrays_of_a_stopped_program_are_seen_at_the_prompt():
 
 def test_jog_command():
     import pytest
-    control = pytest.importorskip("robolang.control")
+    import robolang.control as control
     out = []
     c = control.Controller(check_only=True, output=lambda s: None)
     repl = Repl(c, write=lambda t, s="": out.append(t))
