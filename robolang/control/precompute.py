@@ -225,12 +225,7 @@ class Precompute:
             self.state = "up"
             return True
         try:
-            from ..server import Client
-            host, port = self.address
-            self.client = Client(host, port, timeout=self.timeout,
-                                 compute_timeout=self.compute_timeout,
-                                 max_reply_bytes=LINK_REPLY_BYTES)
-            self.client.init(self.robot)
+            self._open_client(*self.address)
         except (ServerUnavailable, ProtocolError) as exc:
             self._drop()
             self.state = "down"
@@ -274,11 +269,7 @@ class Precompute:
         try:
             if proc is None:
                 raise self._start_error or ServerUnavailable("no compute server process")
-            from ..server import Client
-            self.client = Client(proc.host, proc.port, timeout=self.timeout,
-                                 compute_timeout=self.compute_timeout,
-                                 max_reply_bytes=LINK_REPLY_BYTES)
-            self.client.init(self.robot)
+            self._open_client(proc.host, proc.port)
         except (ServerUnavailable, ProtocolError) as exc:
             self._drop()
             self.state = "down"
@@ -287,6 +278,15 @@ class Precompute:
                        "profile until the next IPRETRAJ", str(exc))
             return False
         return True
+    def _open_client(self, host: str, port: int) -> None:
+        """Connect to the server at ``host:port`` (replies bounded by LINK_REPLY_BYTES) and
+        INIT it with the robot."""
+        from ..server import Client
+        self.client = Client(host, port, timeout=self.timeout,
+                             compute_timeout=self.compute_timeout,
+                             max_reply_bytes=LINK_REPLY_BYTES)
+        self.client.init(self.robot)
+
     def _where(self) -> str:
         return "(embedded)" if self.address is None else f"{self.address[0]}:{self.address[1]}"
 

@@ -3,7 +3,6 @@
 import time
 
 import numpy as np
-import pytest
 
 from robolang.control import Controller
 from robolang.lang import Interpreter, parse

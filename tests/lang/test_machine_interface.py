@@ -4,7 +4,6 @@ implement the same methods, and every consumer of the motion statements uses the
 
 import inspect
 
-import pytest
 
 from robolang.lang import machine as M
 from robolang.lang.parser import KEYWORDS, SIGNATURES
