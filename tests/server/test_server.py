@@ -378,7 +378,8 @@ def test_long_computation_does_not_block_other_clients(server, robots):
     T0 = robot.fkine(q0)
     T1 = T0.copy()
     T1[:3, 3] += [0.05, -0.04, 0.03]
-    slow = CartesianRequest(np.array([T0, T1]), np.array([20.0]), q0)
+    # 80 s of Cartesian motion: long enough (≈ 0.5–1 s here) that a blocked server would show
+    slow = CartesianRequest(np.array([T0, T1]), np.array([80.0]), q0)
     done = threading.Event()
     box = {}
 
