@@ -494,6 +494,9 @@ def check_command(args) -> int:
     stopped = result is not None and result.status == "break"
     note = _fallback_note(name, report, args.server)
     lines = [note] if note else []
+    # the time chosen for each motion given without one (SPEED; docs/language.md)
+    lines += [f"note: {m['op']} at line {m['line']} runs {m['time_chosen']}"
+              for m in controller.report()["motions"] if m.get("time_chosen")]
     lines += [p.summary() if hasattr(p, "summary") else str(p) for p in problems]
     trapped = list(interp.trapped) if interp is not None else []
     # an error the program handles itself (ON ERROR): shown, not a problem

@@ -235,3 +235,16 @@ def test_check_json_of_a_syntax_error(tmp_path):
     assert doc["ended"]["status"] == "syntax error"
     assert [(q["kind"], q["line"], q["column"]) for q in doc["problems"]] == [("syntax", 2, 4)]
     assert doc["problems"][0]["message"] == "JPOS takes x y z t4 t5 [t] (5 or 6 values), got 4"
+
+
+def test_check_names_the_time_chosen_for_a_motion_without_one():
+    """programs/speed.rob: P1 → P2 turns the waist by 2·atan(200/800) = 28.07°; with the
+    default TACC 0.2 s a lone segment needs 4·TACC = 0.8 s (docs/language.md, TACC), and
+    in 0.8 s the line part (0.4 s) needs 70 °/s < 95 °/s: the timing rule decides, 0.800 s.
+    SPEED 50 doubles it; line 80 gives its time and gets no note."""
+    p = robolang("check", "programs/speed.rob", "--no-cache")
+    assert p.returncode == 0, p.stdout + p.stderr
+    notes = [ln for ln in p.stdout.splitlines() if ln.startswith("note: ")]
+    assert "note: JPOS at line 40 runs (time 0.800 s, shortest at SPEED 100)" in notes
+    assert "note: JPOS at line 60 runs (time 1.600 s, shortest at SPEED 50)" in notes
+    assert not any("line 80" in ln for ln in notes)

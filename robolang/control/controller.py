@@ -908,6 +908,8 @@ class Controller:
                 "source": ans.source, "cache": ans.cache,
                 "compute_s": round(ans.compute_s, 6), "duration_s": round(traj.duration, 6),
                 "target": [round(v, 3) for v in shown]}
+        if chosen:                          # the time a motion without one was given
+            info["time_chosen"] = chosen.strip()
         # the last check before the servos, against the reference the robot holds now (with
         # prefetch, before that reference moves on; docs/control.md "Setpoint guard")
         try:
