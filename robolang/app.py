@@ -165,7 +165,7 @@ def _inputs(args):
     if not getattr(args, "inputs", None):
         return ()
     text = _read(args.inputs)
-    if text is None:
+    if isinstance(text, int):           # unreadable or not UTF-8: said already
         return EXIT_USAGE
     from .control.inputs import parse_inputs
     try:

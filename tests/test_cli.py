@@ -248,3 +248,13 @@ def test_check_names_the_time_chosen_for_a_motion_without_one():
     assert "note: JPOS at line 40 runs (time 0.800 s, shortest at SPEED 100)" in notes
     assert "note: JPOS at line 60 runs (time 1.600 s, shortest at SPEED 50)" in notes
     assert not any("line 80" in ln for ln in notes)
+
+
+@pytest.mark.parametrize("what", ["/nonexistent/inputs", "programs"])
+def test_an_unreadable_inputs_file_is_a_usage_error(what):
+    """--inputs naming a missing file or a directory: one line, exit 2 (it was an internal
+    error: the reader's exit code taken for the file's text)."""
+    for cmd in ("run", "check"):
+        p = robolang(cmd, "programs/thesis.rob", "--inputs", what, "--no-cache")
+        assert p.returncode == 2, (cmd, p.stdout, p.stderr)
+        assert f"cannot read {what}" in p.stderr and "internal error" not in p.stderr

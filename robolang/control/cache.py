@@ -36,6 +36,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 import os
 import re
 import stat
@@ -196,12 +197,14 @@ def decode_entry(data: bytes, key: str | None = None, *,
             if name not in _FIELDS or name in a:
                 raise CacheEntryError(f"unknown array {name!r}")
             shape = tuple(int(d) for d in shape)
-            count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+            off = int(off)
+            # Python integers: a crafted 2**64 cannot overflow the size test
+            count = math.prod(shape)
             if any(d < 0 for d in shape) or off < 0 or base + off + 8 * count > len(data):
                 raise CacheEntryError(f"array {name!r} outside the file")
             a[name] = np.frombuffer(data, dtype="<f8", count=count,
                                     offset=base + int(off)).reshape(shape)
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise CacheEntryError(f"bad header ({exc})") from None
     if key is not None and h["key"] != key:
         raise CacheEntryError("it is stored under another key")

@@ -868,6 +868,25 @@ class Controller:
         word = "time" if len(free) == 1 else "times"
         return make(tt), f" ({word} {shown} s, shortest at SPEED {self._speed:g})"
 
+    def _guarded(self, op, request, points, ans):
+        """``ans`` once its setpoints pass the guard, the last check before the servos,
+        against the reference the robot holds now (with prefetch, the end of the motion
+        before; docs/control.md "Setpoint guard"). A cache hit that fails it is discarded
+        and the motion computed again, once; any other failure is the motion's refusal."""
+        try:
+            guard_setpoints(self.robot, self._q_end, ans.traj.q, self.dt)
+            return ans
+        except MotionRefused as exc:
+            if ans.source != "cache":
+                raise
+            self._warn(f"{op}: a cached trajectory fails the setpoint guard; it is discarded "
+                       f"and computed again", str(exc))
+        self.precompute.discard(request)
+        ans = self.precompute.trajectory(request, points)
+        self.cell.check(ans.traj.q, ans.traj.t, self._grip)
+        guard_setpoints(self.robot, self._q_end, ans.traj.q, self.dt)
+        return ans
+
     def _run_motion(self, op, request, points, vias, tg, chosen="", *, answer=None) -> None:
         if self.precompute.state == "off" and not self._noticed_trapezoid:
             self._noticed_trapezoid = True
@@ -879,6 +898,7 @@ class Controller:
             ans = answer if answer is not None else self.precompute.trajectory(request, points)
             if answer is None:
                 self.cell.check(ans.traj.q, ans.traj.t, self._grip)
+            ans = self._guarded(op, request, points, ans)
         except RobolangError as exc:
             self._sync()
             self._event("error", f"{op} refused: {exc}")
@@ -910,14 +930,6 @@ class Controller:
                 "target": [round(v, 3) for v in shown]}
         if chosen:                          # the time a motion without one was given
             info["time_chosen"] = chosen.strip()
-        # the last check before the servos, against the reference the robot holds now (with
-        # prefetch, before that reference moves on; docs/control.md "Setpoint guard")
-        try:
-            guard_setpoints(self.robot, self._q_end, traj.q, self.dt)
-        except MotionRefused as exc:
-            self._event("error", f"{op} refused: {exc}")
-            self._tr(f"{op} refused: {exc}")
-            raise
         if self.check_only:
             n = self.robot.n
             self._x[:n] = traj.q[-1]

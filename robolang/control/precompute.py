@@ -404,6 +404,11 @@ class Precompute:
             got = self._verdicts[kind] = h.hexdigest()
         return got
 
+    def discard(self, request) -> None:
+        """Forget the cached trajectory of ``request`` (memory and file): one that a later
+        check refused (the setpoint guard) must not be served again."""
+        self.cache.reject(cache_key(self.robot, request, fingerprint=self.fingerprint))
+
     def _cache_hit(self, key: str, request, points: np.ndarray) -> Trajectory | None:
         """The cached trajectory of ``key`` if it may move the robot, else None.
 

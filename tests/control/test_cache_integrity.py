@@ -294,6 +294,9 @@ def test_atomic_write_without_linkat_uses_a_named_temporary_file(tmp_path, monke
 @pytest.mark.parametrize("header", [
     b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[-1],0]]}',
     b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[9e18],0]]}',
+    # beyond a C long: the size test must not overflow (it raised OverflowError)
+    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[18446744073709551616],0]]}',
+    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[4294967296,4294967296],0]]}',
     b'{"format":"robolang-cache-entry-v3","key":"K","verdict":7,"arrays":[]}',
     b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["x",[1],0]]}',
     b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":"t"}',
@@ -368,3 +371,25 @@ def test_no_false_alarm_on_any_valid_motion(robot, steps, times, tacc, dt, carte
         assume(False)
     points = np.stack([q0, traj.q[-1]]) if cartesian else req.points
     pre_mod.verify_sampled(robot, traj, req, points, _EverySample())
+
+
+def test_a_cached_entry_the_setpoint_guard_refuses_is_discarded_and_recomputed(
+        robot, server, tmp_path, sink):
+    """One spike of 0.2 rad in the middle of a cached waist trajectory (digest recomputed)
+    escapes the 16 random samples on most reads, but a step of 0.2 rad in 1 ms is 200 rad/s,
+    far past the waist's 95 °/s: the setpoint guard refuses it. The entry is then discarded
+    and the motion computed again, so the run goes on and the next run hits a good entry
+    (before, the same motion was refused on every run until the cache was cleared)."""
+    first, _ = _thesis(robot, server, tmp_path)
+    for f in _entry_files(tmp_path):
+        def spike(a):
+            q = a["q"]
+            q[len(q) // 2, 0] += 0.2
+            a["q"] = q
+        _rewrite(f, spike)
+    second, rep = _thesis(robot, server, tmp_path, sink)
+    assert sink.count("fails the setpoint guard") + sink.count("not valid for this motion") == 2
+    assert [m["source"] for m in rep["motions"]] == ["server", "server"]
+    np.testing.assert_array_equal(second.recording().q_ref, first.recording().q_ref)
+    _, rep = _thesis(robot, server, tmp_path)
+    assert [m["source"] for m in rep["motions"]] == ["cache", "cache"]
