@@ -49,6 +49,8 @@ def _array(x, name, shape):
 
 
 def _float(x, name, *, positive=True):
+    if isinstance(x, (bool, np.bool_)):     # JSON true is not the number 1
+        raise InputError(f"{name} must be a number, got {x!r}")
     try:
         v = float(x)
     except (TypeError, ValueError) as exc:
@@ -115,6 +117,8 @@ class CircularRequest:
 
 
 def _common(req):
+    if hasattr(req, "times") and req.times.size == 0:
+        raise InputError("times must hold at least one segment time, got none")
     for name in ("tacc", "dt", "tol"):
         if hasattr(req, name):
             object.__setattr__(req, name, _float(getattr(req, name), name))

@@ -191,3 +191,16 @@ def test_an_ik_step_longer_than_the_motion_is_the_motion(puma):
     for step in (5.0, 1e308):  # 1e308 / dt used to overflow in int(round(...))
         tr = compute(puma, CartesianRequest(np.array([T0, T1]), [1.0], PUMA_Q0, ik_step=step))
         np.testing.assert_array_equal(tr.q, ref.q)
+
+
+def test_a_request_needs_a_segment_and_numbers_not_booleans():
+    """One point and no segment time was an IndexError deep in the planner (a server's
+    'internal' error); JSON true was taken as tacc = 1 s."""
+    import numpy as np
+    import pytest
+    from robolang.errors import InputError
+    from robolang.motion import JointRequest
+    with pytest.raises(InputError, match="at least one segment"):
+        JointRequest(np.zeros((1, 5)), np.zeros(0))
+    with pytest.raises(InputError, match="tacc must be a number"):
+        JointRequest(np.zeros((2, 5)), [1.0], tacc=True)

@@ -195,6 +195,15 @@ def test_usage_errors_keep_the_connection(server, robots):
         c._sock.sendall(P.encode(unknown_kind))
         reply = read_one(c._sock)
         assert (reply.type, reply.params["code"]) == ("ERROR", "bad-request")
+        # a joint motion of one point and no segment, and a tacc of JSON true (they were
+        # an internal error and the number 1)
+        for params, arrays in (({"tacc": 0.2, "dt": 0.001},
+                                {"points": np.zeros((1, 5)), "times": np.zeros(0)}),
+                               ({"tacc": True, "dt": 0.001},
+                                {"points": np.zeros((2, 5)), "times": np.ones(1)})):
+            c._sock.sendall(P.encode(Message("COMPUTE", 7, params, arrays, "joint")))
+            reply = read_one(c._sock)
+            assert (reply.type, reply.params["code"]) == ("ERROR", "bad-request"), reply.params
         assert_same(c.compute(joint_request(robot)), compute(robot, joint_request(robot)))
 
 
