@@ -258,3 +258,14 @@ def test_an_unreadable_inputs_file_is_a_usage_error(what):
         p = robolang(cmd, "programs/thesis.rob", "--inputs", what, "--no-cache")
         assert p.returncode == 2, (cmd, p.stdout, p.stderr)
         assert f"cannot read {what}" in p.stderr and "internal error" not in p.stderr
+
+
+def test_a_refused_value_never_prints_as_its_limit(tmp_path):
+    """Just past a limit, the message shows the digits that make it past (it printed
+    'at most 3600 s, got 3600 s' and '172.5 deg is outside … 172.50')."""
+    prog = tmp_path / "edge.rob"
+    prog.write_text("10 WAIT 3600.001\n20 JANG 172.5000001 0 0 0 0 3\n")
+    p = robolang("check", str(prog), "--no-cache")
+    assert p.returncode == 1
+    assert "WAIT may last at most 3600 s, got 3600.001 s" in p.stdout
+    assert "joint 'waist' 172.5000001 deg is outside its limits -172.50 … 172.50 deg" in p.stdout

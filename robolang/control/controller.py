@@ -40,6 +40,15 @@ STOP_HOLD = 100
 JOG_SPEED = 0.25
 
 
+def _past(value: float, limit: float) -> str:
+    """``value`` to 6 significant digits, or as many more (up to 15) as it takes not to
+    print as ``limit``: a refused value never reads like the limit it broke."""
+    for digits in range(6, 16):
+        if f"{value:.{digits}g}" != f"{limit:.{digits}g}":
+            return f"{value:.{digits}g}"
+    return repr(float(value))
+
+
 def _fmt_target(tg, nd: int = 2) -> str:
     """Rounded to ``nd`` decimals of mm / °, without a sign on zero (deterministic trace text)."""
     return " ".join(f"{(round(float(v), nd) + 0.0):.{nd}f}" for v in tg)
@@ -241,8 +250,9 @@ class Controller:
         if out.size:  # refuse the target itself before planning a motion to it
             j = int(out[0])
             raise MotionRefused(
-                f"JANG target: joint '{self.robot.names[j]}' {a[j]:.6g} deg is outside its "
-                f"limits {lo[j]:.2f} … {hi[j]:.2f} deg",
+                f"JANG target: joint '{self.robot.names[j]}' "
+                f"{_past(a[j], lo[j] if a[j] < lo[j] else hi[j])} "
+                f"deg is outside its limits {lo[j]:.2f} … {hi[j]:.2f} deg",
                 kind="position", time=0.0, joint=self.robot.names[j],
                 value=float(np.radians(a[j])), limit=float(np.radians(lo[j] if a[j] < lo[j]
                                                                      else hi[j])))
@@ -338,7 +348,8 @@ class Controller:
         if not math.isfinite(t) or t < 0:
             raise InputError(f"WAIT needs a finite time >= 0 s, got {t}")
         if t > self.max_wait:
-            raise InputError(f"WAIT may last at most {self.max_wait:g} s, got {t:g} s")
+            raise InputError(f"WAIT may last at most {self.max_wait:g} s, got "
+                             f"{_past(t, self.max_wait)} s")
         m = int(round(t / self.dt))
         self._tr(f"WAIT {t:.3f}")
         if m == 0:
@@ -787,7 +798,8 @@ class Controller:
             raise InputError(f"{what} must be finite and > 0 s, got {t}")
         if t > self.max_time:
             raise InputError(f"{what} may be at most {self.max_time:g} s "
-                             f"({motion_limit_text(self.dt, self.robot.n)}), got {t:g} s")
+                             f"({motion_limit_text(self.dt, self.robot.n)}), got "
+                             f"{_past(t, self.max_time)} s")
         return t
 
     def _total_time(self, op, times) -> None:
