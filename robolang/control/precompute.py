@@ -860,8 +860,13 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
         h0 = (traj.t[inner] - traj.t[inner - 1])[:, None]
         h1 = (traj.t[inner + 1] - traj.t[inner])[:, None]
         h3 = ((traj.t[inner + 2] - traj.t[inner - 1]) / 3.0)[:, None]
-        for what, x, dx, lim in (("speeds", traj.q, traj.qd, robot.qd_max),
-                                 ("accelerations", traj.qd, traj.qdd, robot.qdd_max)):
+        rates = [("speeds", traj.q, traj.qd, robot.qd_max)]
+        # an acceleration is compared only where the blends span several samples: a blend
+        # of 2·tacc < 8·dt turns the acceleration on and off between two samples, where no
+        # difference quotient of the speed can bound it (docs/control.md)
+        if request.tacc >= 4.0 * dt:
+            rates.append(("accelerations", traj.qd, traj.qdd, robot.qdd_max))
+        for what, x, dx, lim in rates:
             back = (x[inner] - x[inner - 1]) / h0
             fwd = (x[inner + 1] - x[inner]) / h1
             lo, hi = np.minimum(back, fwd), np.maximum(back, fwd)

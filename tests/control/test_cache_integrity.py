@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import assume, example, given, settings, strategies as st
 
 from robolang.control import Controller
 from robolang.control import precompute as pre_mod
@@ -348,6 +348,9 @@ def test_truncated_or_flipped_entries_are_misses(tmp_path):
        st.lists(st.floats(0.3, 3.0), min_size=3, max_size=3),
        st.sampled_from([0.01, 0.05, 0.1, 0.2]), st.sampled_from([0.0005, 0.001, 0.002, 0.01]),
        st.booleans())
+# a blend of two samples (tacc = dt), once a false alarm on the accelerations
+@example(steps=[[0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0, 0.125]],
+         times=[1.0, 1.0, 1.0], tacc=0.01, dt=0.01, cartesian=False)
 def test_no_false_alarm_on_any_valid_motion(robot, steps, times, tacc, dt, cartesian):
     """Whatever the engine computes and checks passes the re-derivation at every sample:
     joint motions and lines, short blends, coarse servo periods."""
