@@ -93,7 +93,8 @@ class Cell:
         return f"FLOOR {'ON' if on else 'OFF'}"
 
     def drawing(self) -> dict:
-        """The scene for the viewer (JSON-able, SI): ``{"obstacles": [...], "floor": bool}``,
+        """The scene for the viewer (JSON-able, SI): ``{"obstacles": [...], "floor": bool,
+        "clearance": m}``,
         each obstacle ``{"name", "shape": "box"|"cylinder"|"sphere", "centre"}`` with
         ``size`` and ``yaw``, ``radius`` and ``height``, or ``radius``."""
         out = []
@@ -106,7 +107,8 @@ class Cell:
             else:
                 d.update(shape="sphere", radius=float(o.radius))
             out.append(d)
-        return {"obstacles": out, "floor": bool(self.scene.floor)}
+        return {"obstacles": out, "floor": bool(self.scene.floor),
+                "clearance": float(self.scene.clearance)}
 
     # ---------------------------------------------------------------- checks
     def world(self, grip: float) -> World:

@@ -179,7 +179,7 @@ class Controller:
         self.cell = Cell(robot, scene, seed=seed,
                          budget=PLAN_BUDGET if plan_budget is None else plan_budget)
         if scene is not None:           # the viewer draws the cell of --scene FILE
-            self.recorder.marker("scene", (0.0, 0.0, 0.0), -1, **self.cell.drawing())
+            self.recorder.marker("scene", (0.0, 0.0, 0.0), -1, t=0.0, **self.cell.drawing())
             self._tr(f"scene: {', '.join(scene.names) or 'no obstacles'}; floor "
                      f"{'on' if scene.floor else 'off'}; clearance "
                      f"{scene.clearance * 1000:.1f} mm")
@@ -437,7 +437,8 @@ class Controller:
     def _scene_call(self, what, *args) -> None:
         self._sync()                     # a motion still moving is checked in the old scene
         text = getattr(self.cell, what)(*args)
-        self.recorder.marker("scene", (0.0, 0.0, 0.0), self.line, **self.cell.drawing())
+        self.recorder.marker("scene", (0.0, 0.0, 0.0), self.line, t=self._step * self.dt,
+                             **self.cell.drawing())
         self._event("scene", text)
         self._tr(text)
 
@@ -457,6 +458,10 @@ class Controller:
             self._event("error", f"JPOS AVOID refused: {exc}")
             self._tr(f"JPOS AVOID refused: {exc}")
             raise
+        # the viewer draws the planned path: the waypoints' tool positions, base frame, m
+        tool = self.robot.fkine(np.asarray(p.waypoints, dtype=float))[:, :3, 3]
+        self.recorder.marker("plan", tool[0], self.line,
+                             waypoints=[[float(v) for v in w] for w in tool])
         from .precompute import Answer
         ans = Answer(traj, f"planned by the controller (RRT-Connect, seed {p.seed}, "
                            f"{len(p.waypoints)} waypoints)", None,

@@ -610,6 +610,39 @@ class World:
                               dtype=bool)
         return out
 
+    def violating_shapes(self, q) -> np.ndarray:
+        """Which robot shapes are in a pair that touches or comes closer than its margin.
+
+        Every pair is computed (no stop at the first hit): the viewer draws each
+        such shape's link red (docs/viewer.md).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (G,), bool
+            Per shape of ``collision.geometry``: in a robot–obstacle pair below its margin
+            (the clearance for moving shapes) or in a self pair that touches.
+        """
+        qm = self.collision.model_q(q)
+        model, data = self.collision.model, self._data_kin
+        out = np.zeros(self.collision.geometry.ngeoms, dtype=bool)
+        pin.forwardKinematics(model, data, qm)
+        for gm, gd, pairs in ((self._env, self._env_data, self.env_pairs),
+                              (self._self, self._self_data, self.collision.self_pairs)):
+            if not len(pairs):
+                continue
+            pin.updateGeometryPlacements(model, data, gm, gd)
+            pin.computeCollisions(gm, gd, False)
+            hit = np.fromiter((r.isCollision() for r in gd.collisionResults), bool, len(pairs))
+            P = np.asarray(pairs, dtype=int)[hit]
+            out[P[:, 0]] = True
+            if gm is self._self:
+                out[P[:, 1]] = True
+        return out
+
     def distances(self, q) -> tuple[float, int, float, int]:
         """Nearest robot–obstacle and robot–robot pairs of one joint vector.
 

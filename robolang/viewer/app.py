@@ -26,6 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from . import geometry as geo
+from .cellview import RED, CellView, scene_at, scene_markers
 from .scene import RobotView
 from .timeline import Samples, Timeline, decimate
 
@@ -33,6 +34,8 @@ log = logging.getLogger(__name__)
 
 TRACE_COLOR = (20, 60, 160)
 MARKER_COLORS = {"target": (30, 170, 70), "via": (190, 40, 190)}
+#: colour of a planned path (JPOS ... AVOID): its polyline and waypoint spheres
+PLAN_COLOR = (235, 140, 0)
 PLOT_POINTS = 1500
 TRACE_POINTS = 2000
 SPEEDS = (0.1, 10.0)
@@ -143,6 +146,10 @@ class Viewer:
         self._line_shown = None
         self._workspace = None
         self._markers_root = None
+        self._cell: CellView | None = None
+        self._scene_k = -1         # index among the scene markers of the cell drawn
+        self._red_shown = (None, None)
+        self.red_links: frozenset = frozenset()   # link names drawn red now
         self._logged: set[str] = set()
         self._build_static()
         if robot is not None:
@@ -164,6 +171,7 @@ class Viewer:
             self.time = 0.0
             self.playing = True
             self._tool_xyz = np.zeros((0, 3))
+            self._scene_k = -1
             self._dirty |= {"program", "markers", "events", "report", "plots", "trace"}
 
     def on_samples(self, t, q_ref, q, grip, line) -> None:
@@ -209,6 +217,7 @@ class Viewer:
             self.report = dict(recording.report)
             self.finished = True
             self._tool_xyz = np.zeros((0, 3))
+            self._scene_k = -1
             if restart:
                 self.time, self.playing = 0.0, True
             self._dirty |= {"program", "markers", "events", "report", "plots", "trace"}
@@ -375,6 +384,8 @@ class Viewer:
         q0 = robot.home() if hasattr(robot, "home") else np.zeros(robot.n)
         self.actual.set_state(q0)
         self.reference.set_state(q0)
+        self._cell = CellView(robot)
+        self._red_shown = (None, None)
         if self._workspace is not None:
             self._workspace.remove()
             self._workspace = None
@@ -434,6 +445,7 @@ class Viewer:
                 k = self.error_scale  # the ghost at q + k·(q_ref − q): k = 1 is the reference
                 self.reference.set_state(s.q[i] + k * (s.q_ref[i] - s.q[i]), s.grip[i])
             self._shown = (self.timeline.version, i)
+        self._update_cell(s, i)
         if self._status_shown != self._shown and (force or time.monotonic() - self._last_status > 0.1):
             self._update_status(s, i)
             self._status_shown = self._shown
@@ -441,6 +453,27 @@ class Viewer:
             self._update_trace(s, i)
             self._trace_shown = self._shown
         return i
+
+    def _update_cell(self, s: Samples, i: int) -> None:
+        """Draw the cell at sample ``i`` and the links of the actual robot that violate it
+        red (docs/viewer.md, *The cell*): one check of one configuration per new frame."""
+        scenes = scene_markers(self.markers)
+        k = scene_at(scenes, float(s.t[i]))
+        if k != self._scene_k:
+            self._scene_k = k
+            if k >= 0:
+                self._draw_markers()
+        key = (k, id(scenes[k]) if k >= 0 else None, self.timeline.version, i)
+        if key == self._red_shown:
+            return
+        self._red_shown = key
+        if k < 0:
+            parts, links = frozenset(), frozenset()
+        else:
+            parts = self._cell.red_parts(scenes[k], s.q[i], s.grip[i])
+            links = self._cell.links_of(parts)
+        self.actual.set_red(parts, RED)
+        self.red_links = links
 
     def _update_status(self, s: Samples, i: int) -> None:
         self._last_status = time.monotonic()
@@ -512,12 +545,16 @@ class Viewer:
         self._markers_root = sc.add_frame("/markers", show_axes=False,
                                           visible=self.cb_markers.value)
         r = 0.6 * geo.link_radius(self.robot)
-        scenes = [m for m in self.markers if m.get("kind") == "scene"]
-        if scenes:  # the cell as the last scene statement left it (docs/scene.md)
-            _draw_obstacles(sc, scenes[-1].get("obstacles", ()))
+        scenes = scene_markers(self.markers)
+        if scenes:  # the cell at the displayed time (docs/scene.md, *The viewer*)
+            k = self._scene_k if 0 <= self._scene_k < len(scenes) else len(scenes) - 1
+            _draw_obstacles(sc, scenes[k].get("obstacles", ()))
         for k, m in enumerate(self.markers):
             kind = m.get("kind", "target")
             if kind == "scene":
+                continue
+            if kind == "plan":
+                _draw_plan(sc, f"/markers/plan{k}", m.get("waypoints", ()), 0.5 * r)
                 continue
             sc.add_icosphere(f"/markers/{kind}{k}", radius=r if kind == "target" else 0.7 * r,
                              color=MARKER_COLORS.get(kind, (120, 120, 120)),
@@ -605,3 +642,15 @@ def _draw_obstacles(sc, obstacles) -> None:
         elif shape == "sphere":
             sc.add_icosphere(name, radius=float(o["radius"]), color=OBSTACLE_COLOR,
                              position=c, opacity=0.8)
+
+
+def _draw_plan(sc, name: str, waypoints, radius: float) -> None:
+    """A planned path: the polyline through its waypoints' tool positions ``(k, 3)`` m
+    and a small sphere at each waypoint."""
+    P = np.asarray(waypoints, dtype=float).reshape(-1, 3)
+    if len(P) >= 2:
+        seg = np.stack([P[:-1], P[1:]], axis=1).astype(np.float32)
+        sc.add_line_segments(name, seg, colors=PLAN_COLOR, thickness=0.006)
+    for j, p in enumerate(P):
+        sc.add_icosphere(f"{name}_wp{j}", radius=radius, color=PLAN_COLOR, position=p,
+                         cast_shadow=False)

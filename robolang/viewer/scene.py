@@ -65,7 +65,19 @@ class RobotView:
         self.linkage_nodes = {p.name: _add_part(scene, f"{prefix}/{p.name}", p, color(p),
                                                 opacity, shrink) for p in self.linkages}
         self._movable = [p for p in self.parts if np.any(p.open_shift)]
+        self._colors = {p.name: color(p) for p in self.parts + self.linkages}
+        self.red: frozenset = frozenset()
         self.q = None
+
+    def set_red(self, names, color) -> None:
+        """Draw the parts ``names`` (part or linkage names) in ``color``, the others in
+        their own colours; only the parts whose colour changes are sent."""
+        names = frozenset(names)
+        nodes = {**self.part_nodes, **self.linkage_nodes}
+        for name in names ^ self.red:
+            if name in nodes:
+                nodes[name].color = color if name in names else self._colors[name]
+        self.red = names
 
     @property
     def visible(self) -> bool:
