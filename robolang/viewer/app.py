@@ -147,7 +147,7 @@ class Viewer:
         self._workspace = None
         self._markers_root = None
         self._cell: CellView | None = None
-        self._scene_k = -1         # index among the scene markers of the cell drawn
+        self._scene_k = None       # index among the scene markers of the cell drawn (-1: none yet)
         self._red_shown = (None, None)
         self.red_links: frozenset = frozenset()   # link names drawn red now
         self._logged: set[str] = set()
@@ -171,7 +171,7 @@ class Viewer:
             self.time = 0.0
             self.playing = True
             self._tool_xyz = np.zeros((0, 3))
-            self._scene_k = -1
+            self._scene_k = None
             self._dirty |= {"program", "markers", "events", "report", "plots", "trace"}
 
     def on_samples(self, t, q_ref, q, grip, line) -> None:
@@ -217,7 +217,7 @@ class Viewer:
             self.report = dict(recording.report)
             self.finished = True
             self._tool_xyz = np.zeros((0, 3))
-            self._scene_k = -1
+            self._scene_k = None
             if restart:
                 self.time, self.playing = 0.0, True
             self._dirty |= {"program", "markers", "events", "report", "plots", "trace"}
@@ -461,8 +461,7 @@ class Viewer:
         k = scene_at(scenes, float(s.t[i]))
         if k != self._scene_k:
             self._scene_k = k
-            if k >= 0:
-                self._draw_markers()
+            self._draw_markers()
         key = (k, id(scenes[k]) if k >= 0 else None, self.timeline.version, i)
         if key == self._red_shown:
             return
@@ -547,8 +546,10 @@ class Viewer:
         r = 0.6 * geo.link_radius(self.robot)
         scenes = scene_markers(self.markers)
         if scenes:  # the cell at the displayed time (docs/scene.md, *The viewer*)
-            k = self._scene_k if 0 <= self._scene_k < len(scenes) else len(scenes) - 1
-            _draw_obstacles(sc, scenes[k].get("obstacles", ()))
+            # before the first frame is drawn: the cell as the last scene statement left it
+            k = len(scenes) - 1 if self._scene_k is None else self._scene_k
+            if 0 <= k < len(scenes):
+                _draw_obstacles(sc, scenes[k].get("obstacles", ()))
         for k, m in enumerate(self.markers):
             kind = m.get("kind", "target")
             if kind == "scene":
