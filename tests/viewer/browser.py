@@ -73,3 +73,13 @@ def orange_near(mask: np.ndarray, uv: np.ndarray, radius: int = 6) -> np.ndarray
         out.append(bool(mask[max(v - radius, 0): v + radius + 1,
                              max(u - radius, 0): u + radius + 1].any()))
     return np.array(out)
+
+
+def red_mask(img: np.ndarray) -> np.ndarray:
+    """Pixels of the viewer's red of a link in collision (``cellview.RED``, 230 20 20) under
+    the scene's lighting, (H, W) bool: red far above green and blue, green and blue alike
+    (ABB orange has green far above blue, the obstacles' brown has both high)."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    mask = (r > 110) & (g < 0.45 * r) & (b < 0.45 * r) & (np.abs(g - b) < 35)
+    mask[:170, :330] = False
+    return mask

@@ -18,7 +18,7 @@ from robolang.robot import load
 from robolang.viewer import Viewer
 from robolang.viewer import geometry as geo
 
-from .browser import CameraSpy, chromium, orange_mask, orange_near, project
+from .browser import CameraSpy, chromium, orange_mask, orange_near, project, red_mask
 from .synth import synth_recording
 
 #: In CI (``CI=true``, as .ci/run sets it) a missing Chromium fails these tests: they must run.
@@ -141,3 +141,39 @@ def test_running_program_in_the_browser_and_closing_it_does_not_stop_the_program
         viewer.show_time(rec.t[-1])
         np.testing.assert_allclose(viewer.actual.frames[-1].position,
                                    controller.robot.fkine(rec.q[-1])[:3, 3], atol=1e-6)
+
+
+def test_a_link_in_an_obstacle_is_red_in_the_browser(tmp_path):
+    """A cell run (tests/cell/test_cell_viewer.py's program): at 3.2 s the fingers stand
+    21 mm deep in a slab — red pixels where they project; at 3.7 s the slab is gone and
+    no pixel is red."""
+    from tests.cell.test_cell_viewer import _red_run
+
+    from .cdp import Browser
+
+    rec = _red_run()
+    with Viewer(port=0, verbose=False) as viewer:
+        spy = CameraSpy(viewer.server)
+        viewer.load(rec)
+        robot = viewer.robot
+        i = viewer.show_time(3.2)
+        assert "gripper" in viewer.red_links
+        F = robot.fkine_all(rec.q[i])
+        fingers = [p for p in geo.robot_parts(robot) if p.name.startswith("finger")]
+        # the finger boxes' centres (above the slab's top: 1.6 r below the flange)
+        pts = np.array([(F[p.frame] @ p.pose)[:3, 3] for p in fingers])
+        with Browser(chromium(), viewer.url) as tab:
+            assert _until(lambda: spy.camera is not None, 25), "no camera report"
+
+            def red_at_fingers():
+                img = _img(tab.screenshot(str(tmp_path / "red.png")))
+                with spy.lock:
+                    cam = dict(spy.camera)
+                return orange_near(red_mask(img), project(cam, pts), radius=10).all()
+            assert _until(red_at_fingers, 25, step=0.3), f"no red at the fingers ({tmp_path})"
+            viewer.show_time(3.7)
+            assert viewer.red_links == frozenset()
+
+            def no_red():
+                return not red_mask(_img(tab.screenshot(str(tmp_path / "clear.png")))).any()
+            assert _until(no_red, 25, step=0.3), f"red pixels after the slab left ({tmp_path})"
