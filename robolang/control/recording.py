@@ -42,7 +42,10 @@ class Recording:
 
     Units SI, DH joint angles in rad, torques N·m; ``grip`` 0 open / 1 closed; ``line`` the
     program line executing (−1 none). ``events``: dicts ``{"t", "kind", "text", "line"}``;
-    ``markers``: ``{"kind": "target"|"via", "position": [x, y, z] (m), "line"}``.
+    ``markers``: ``{"kind": "target"|"via", "position": [x, y, z] (m), "line"}``; a
+    ``"scene"`` marker adds the cell (``obstacles``, ``floor``, ``clearance``) and the time
+    ``t`` (s) it holds from, a ``"plan"`` marker the ``waypoints`` ``[[x, y, z], ...]`` (m)
+    of a planned path (docs/scene.md, *The viewer*).
     """
 
     name: str
