@@ -186,8 +186,8 @@ class Viewer:
         self._pending.append(("events", dict(event)))
 
     def on_marker(self, marker: dict) -> None:
-        """Show a ``{"kind": "target"|"via"|"scene"|"plan", "position": [x, y, z] m, "line", ...}``
-        marker (never blocks; the fields of each kind: Recording)."""
+        """Show a marker ``{"kind", "position": [x, y, z] m, "line", ...}`` (never blocks);
+        kinds ``target``, ``via``, ``scene``, ``plan``, their fields: Recording."""
         self._pending.append(("markers", dict(marker)))
 
     def _drain(self) -> None:
