@@ -39,6 +39,9 @@ from .values import Position, kind_of
 
 #: most nested GOSUBs before ?GOSUB TOO DEEP
 MAX_GOSUB = 1000
+#: trapped errors kept for ``trapped`` (the first ones, by line and code): a handler in an
+#: endless loop must not grow memory without bound; ``trapped_count`` counts them all
+MAX_TRAPPED = 50
 #: longest string a program may build
 MAX_STRING = 65535
 #: HERE rounds the position to this many decimals (mm, degrees)
@@ -156,6 +159,7 @@ class Interpreter:
         self.variables: dict = {}
         self.arrays: dict = {}  # name -> list of values (DIM)
         self.trapped: list = []  # errors ON ERROR trapped (check mode lists them)
+        self.trapped_count = 0   # every trap, also those not kept in ``trapped``
         self._handler: Optional[int] = None  # ON ERROR GOTO: the handler's line
         self._trap: Optional[tuple] = None  # (error, resume pc) while a handler runs
         self._err = (0, 0)  # ERR, ERL
@@ -186,7 +190,7 @@ class Interpreter:
         self._compile()
         self.variables = {}
         self.arrays = {}
-        self.trapped = []
+        self.trapped, self.trapped_count = [], 0
         self._handler, self._trap, self._err = None, None, (0, 0)
         if self._pending:
             self._drop_pending()
@@ -225,6 +229,7 @@ class Interpreter:
                 return self.cont()
             self._compile()
             self.variables, self.arrays, self.trapped = {}, {}, []
+            self.trapped_count = 0
             self._handler, self._trap, self._err = None, None, (0, 0)
             self._gosubs, self._fors = [], []
             self.executed = set()
@@ -585,7 +590,10 @@ class Interpreter:
             return False
         self._err = (ERROR_NUMBERS.get(err.code, 0), err.lineno or 0)
         self._trap = (err, here)
-        self.trapped.append(err)
+        self.trapped_count += 1
+        if (len(self.trapped) < MAX_TRAPPED
+                and not any((e.lineno, e.code) == (err.lineno, err.code) for e in self.trapped)):
+            self.trapped.append(err)    # one per line and code, as check lists problems
         if self.trace is not None:
             self.trace(TraceEvent("trap", err.lineno, f"{err.headline}; ERR {self._err[0]}, "
                                   f"ON ERROR GOTO {self._handler}"))

@@ -112,3 +112,20 @@ def test_err_and_erl_cannot_be_assigned():
 def test_every_runtime_code_has_a_number():
     assert set(ERROR_NUMBERS) == set(RUNTIME_CODES)
     assert len(set(ERROR_NUMBERS.values())) == len(ERROR_NUMBERS)
+
+
+def test_a_trapping_loop_keeps_a_bounded_list_of_trapped_errors():
+    """A handler that RESUMEs into the failing line forever must not grow memory: the
+    interpreter keeps one trapped error per line and code (at most MAX_TRAPPED) and counts
+    every trap (a run of programs/cell.rob without OMPL grew to 14 GB this way)."""
+    from robolang.lang import Interpreter, parse
+    from robolang.lang.interpreter import MAX_TRAPPED
+
+    prog = parse("10 ON ERROR GOTO 100\n20 X = 1 / 0\n30 END\n100 RESUME\n", "t.rob")
+    interp = Interpreter(prog, None, output=lambda s: None, max_steps=3000)
+    try:
+        interp.run()
+    except Exception:
+        pass
+    assert interp.trapped_count > 900
+    assert len(interp.trapped) == 1 <= MAX_TRAPPED
