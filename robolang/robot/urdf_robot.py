@@ -27,12 +27,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError, ModelError
+from ..errors import ModelError
 from ._arrays import batch_vectors, unbatch
 from .chain import SerialChain
 from .dynamics import Dynamics
 from .pose import XYZABC, TargetForm
-from .robot import GRAVITY, LimitCoordinates, Robot, _gravity, _limit, _transform
+from .robot import LimitCoordinates, Robot, _limit, _transform
 
 #: Time (s) in which a joint reaches its URDF speed limit when the URDF gives no acceleration
 #: limit (URDF has none): the language's default acceleration time (docs/robots.md, "Limits").
@@ -329,45 +329,13 @@ class URDFRobot:
     # ------------------------------------------------------------------ dynamics
     friction = Robot.friction
 
-    def rne(self, q, qd, qdd, *, armature=False, friction=False, gravity=GRAVITY) -> np.ndarray:
-        """Inverse dynamics ``τ = M(q)·q̈ + C(q,q̇)·q̇ + g(q) [+ armature·q̈] [+ F(q̇)]``.
-
-        Pinocchio's RNEA on the reduced model (locked joints' links are payload).
-        ``q, qd, qdd`` ``(n,)`` or ``(N, n)``; returns the same shape.
-        """
-        qb, single = batch_vectors(q, self.n, "q")
-        qdb, _ = batch_vectors(qd, self.n, "qd")
-        qddb, _ = batch_vectors(qdd, self.n, "qdd")
-        if not (qb.shape == qdb.shape == qddb.shape):
-            raise InputError(f"q, qd, qdd must have the same shape, got {qb.shape}, "
-                             f"{qdb.shape}, {qddb.shape}")
-        tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity))
-        if armature:
-            tau = tau + self.drive_terms.armature * qddb
-        if friction:
-            tau = tau + self.friction(qdb)
-        return unbatch(tau, single)
-
-    def gravload(self, q, *, gravity=GRAVITY) -> np.ndarray:
-        """Gravity torques ``g(q)``, shape (n,) or (N, n)."""
-        qb, single = batch_vectors(q, self.n)
-        z = np.zeros_like(qb)
-        return unbatch(self._dynamics.rnea(qb, z, z, gravity=_gravity(gravity)), single)
-
-    def inertia(self, q, *, armature=False) -> np.ndarray:
-        """Joint-space inertia ``M(q)`` (CRBA), ``(n, n)`` or ``(N, n, n)``."""
-        qb, single = batch_vectors(q, self.n)
-        return unbatch(self._dynamics.crba(qb, armature=armature), single)
-
-    def accel(self, q, qd, tau, *, armature=False, friction=False, gravity=GRAVITY) -> np.ndarray:
-        """Forward dynamics (ABA), the inverse of :meth:`rne` with the same flags."""
-        qb, single = batch_vectors(q, self.n, "q")
-        qdb, _ = batch_vectors(qd, self.n, "qd")
-        taub, _ = batch_vectors(tau, self.n, "tau")
-        if friction:
-            taub = taub - self.friction(qdb)
-        qdd = self._dynamics.aba(qb, qdb, taub, armature=armature, gravity=_gravity(gravity))
-        return unbatch(qdd, single)
+    # The dynamics are the DH robots' own (robot.Robot), on this robot's Pinocchio model
+    # (``_dynamics``: the reduced model, locked joints' links as payload) and drive terms
+    # (``G`` = 1 and ``Jm`` the URDF's armature, so ``G²·Jm`` is that armature).
+    rne = Robot.rne
+    gravload = Robot.gravload
+    inertia = Robot.inertia
+    accel = Robot.accel
 
     def to_urdf(self) -> str:
         """The URDF this robot was built from."""
