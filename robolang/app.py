@@ -81,6 +81,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="the cell around the robot: a TOML scene file (docs/scene.md)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the JPOS ... AVOID planner (default 0)")
+    p.add_argument("--robot", metavar="NAME",
+                   help="the robot: irb6 (default), ur3, ur5, ur10, panda, puma560, stanford "
+                        "or the path of a .urdf file (docs/robots.md)")
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
@@ -150,7 +153,8 @@ def _load(path: str, args=None, *, json_mode: bool = False):
     start = _prestart(args, text)
     from .lang import parse
     try:
-        return text, os.path.basename(path), parse(text, path), start
+        return (text, os.path.basename(path), parse(text, path, _robot_resolver(args)),
+                start)
     except RobolangError as exc:
         if start is not None:
             start.cancel()
@@ -158,6 +162,32 @@ def _load(path: str, args=None, *, json_mode: bool = False):
         if json_mode:
             _print_json(_syntax_json(path, exc))
         return EXIT_PROGRAM
+
+
+def _robot_resolver(args):
+    """The function :func:`robolang.lang.parse` chooses the program's robot with: the
+    program's ``ROBOT "NAME"`` or ``--robot NAME`` (both: the same robot), loaded once
+    and kept as ``args.robot_model`` for the controller (docs/robots.md)."""
+    chosen = getattr(args, "robot", None) if args is not None else None
+
+    def key(name: str) -> str:
+        return name.strip().lower().replace("-", "").replace("_", "").replace(" ", "")
+
+    def resolve(name):
+        from .errors import InputError
+        from .lang.machine import RobotForm
+        from .robot import load
+        if name is not None and chosen is not None and key(name) != key(chosen):
+            raise InputError(f'the program selects ROBOT "{name}", but --robot {chosen} '
+                             f"was given; give one robot")
+        pick = name if name is not None else chosen
+        if pick is None:
+            return None
+        robot = load(pick)
+        if args is not None:
+            args.robot_model = robot
+        return RobotForm.of(robot, pick)
+    return resolve
 
 
 def _inputs(args):
@@ -336,7 +366,8 @@ def run_command(args) -> int:
         viewer = Viewer(port=args.port)
         observers.append(viewer)
     stop = BreakRequest()
-    controller = Controller(server=args.server, cache_dir=_cache_dir(args),
+    controller = Controller(getattr(args, "robot_model", None), server=args.server,
+                            cache_dir=_cache_dir(args),
                             compute_timeout=getattr(args, "server_timeout", 10.0),
                             torque_ff=not args.no_torque_ff, realtime=args.realtime or args.view,
                             plant=args.plant, observers=observers, trace=trace_line,
@@ -387,16 +418,19 @@ def run_command(args) -> int:
     report = recording.report
     here = [round(v, 1) + 0.0 for v in controller.here()]
     if json_mode:
+        names = controller.robot.target_form.names
         doc = {"file": args.file, "ended": how, "exit": status, "output": out.getvalue(),
                "report": finite(report), "events": recording.events,
-               "robot_at": dict(zip(("x", "y", "z", "t4", "t5"), here))}
+               "robot_at": dict(zip(names, here))}
         if args.trace:
             doc["trace"] = trace_lines
     else:
         print(format_report(report, name=name, timing=not args.trace, ended=how["text"]),
               file=out)
-        x, y, z, t4, t5 = here
-        print(f"robot at x {x:.1f} y {y:.1f} z {z:.1f} mm, t4 {t4:.1f} t5 {t5:.1f} deg", file=out)
+        names = controller.robot.target_form.names
+        x, y, z = here[:3]
+        angles = " ".join(f"{n} {v:.1f}" for n, v in zip(names[3:], here[3:]))
+        print(f"robot at x {x:.1f} y {y:.1f} z {z:.1f} mm, {angles} deg", file=out)
     if args.save:
         try:
             recording.save(args.save)
@@ -459,7 +493,8 @@ def check_command(args) -> int:
     from .control import Controller
     from .lang import Interpreter
 
-    controller = Controller(server=args.server, cache_dir=_cache_dir(args), check_only=True,
+    controller = Controller(getattr(args, "robot_model", None), server=args.server,
+                            cache_dir=_cache_dir(args), check_only=True,
                             compute_timeout=getattr(args, "server_timeout", 10.0),
                             output=lambda s: None, name=name, program=text,
                             server_start=start, inputs=inputs, scene=cell,

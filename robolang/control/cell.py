@@ -118,8 +118,7 @@ class Cell:
         if w is None:
             model = self._models.get(float(grip))
             if model is None:
-                model = self._models[float(grip)] = robot_collision_model(self.robot,
-                                                                          grip=float(grip))
+                model = self._models[float(grip)] = _collision_model(self.robot, float(grip))
             if len(self._worlds) >= 8:
                 self._worlds.pop(next(iter(self._worlds)))
             w = self._worlds[key] = World(model, self.scene)
@@ -183,6 +182,18 @@ class Cell:
                                 f"{traj.duration:.3f} s with its stops)", kind="velocity",
                                 min_time=math.ceil(traj.duration * 1000.0) / 1000.0)
         return traj, p
+
+
+def _collision_model(robot, grip: float):
+    """The robot's collision model: a URDF robot's ``<collision>`` shapes
+    (:func:`robolang.scene.collision.from_pinocchio`; its gripper is part of the file and
+    does not move with GRIP), else the shapes of :func:`robot_collision_model`."""
+    geometry = getattr(robot, "collision_geometry", None)
+    if geometry is None:
+        return robot_collision_model(robot, grip=grip)
+    from ..scene.collision import from_pinocchio
+    model, geom = geometry()
+    return from_pinocchio(model, geom, q_ref=robot.home())
 
 
 def _mm(cell, values, what) -> np.ndarray:

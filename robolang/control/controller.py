@@ -1,8 +1,11 @@
-"""The Controller: the machine the interpreter drives, in language units (mm, ABB °, s).
+"""The Controller: the machine the interpreter drives, in language units (mm, °, s).
 
-It is the one place where language units become SI/DH (docs/architecture.md): targets
-``(x, y, z, t4, t5)`` in mm and ABB degrees go through ``robot.target_to_pose`` and the
-closed-form IK; ``jang`` angles through ``irb6.abb_to_dh``. Below it everything is SI.
+It is the one place where language units become SI (docs/architecture.md): a target of the
+robot's form (``robot.target_form``: ``x y z t4 t5`` on the IRB-6, ``x y z a b c`` on 6-axis
+robots; mm and degrees) goes through ``robot.target_pose`` and the robot's IK (closed form
+on the IRB-6, numerical along the path on the others); ``jang`` angles — the robot's limit
+coordinates, ABB angles on the IRB-6 — through ``robot.from_limit_coords``
+(docs/robots.md, "In the language"). Below it everything is SI.
 
 Data flow per motion (docs/control.md): a request → :class:`~robolang.control.precompute.Precompute`
 (cache → server → fallback, checked) → the setpoint streamer (1 kHz, simulated time, or
@@ -55,12 +58,14 @@ def _fmt_target(tg, nd: int = 2) -> str:
 
 
 class Controller:
-    """The simulated IRB-6 controller (see the module notes and docs/control.md).
+    """The simulated robot controller (see the module notes and docs/control.md).
 
     Parameters
     ----------
-    robot : IRB6, optional
-        The controller's model (default ``load("irb6")``).
+    robot : Robot, optional
+        The controller's model (default ``load("irb6")``): any robot of
+        :func:`robolang.robot.load` (its target form, joint angles, home, gains, limits and
+        margins are the robot's own).
     server : str, optional
         ``"HOST:PORT"`` of a running compute server; None starts an embedded server
         process at IPRETRAJ.
@@ -126,9 +131,10 @@ class Controller:
         if robot is None:
             from ..robot import load
             robot = load("irb6")
-        if getattr(robot, "kind", None) != "irb6" or not hasattr(robot, "target_to_pose"):
-            raise ModelError("the Controller drives an IRB-6 (targets x y z t4 t5 in ABB "
-                             "angles); got " + repr(robot))
+        if not all(hasattr(robot, a) for a in ("target_form", "target_pose", "target_of",
+                                                "from_limit_coords", "with_tool")):
+            raise ModelError("the Controller drives a robot of robolang.robot.load (with a "
+                             "target form, targets and joint angles); got " + repr(robot))
         dt = float(dt)
         if not (math.isfinite(dt) and 0 < dt <= 0.1):
             raise InputError(f"dt must be a servo period in (0, 0.1] s, got {dt}")
@@ -239,8 +245,8 @@ class Controller:
         self._joint_motion("JPOS", vias, q_end, t, tg)
 
     def jang(self, q_abb, t=None) -> None:
-        """Joint-space motion to the ABB angles ``q_abb`` (5, degrees) through pending JVIAs."""
-        from ..robot.irb6 import abb_to_dh
+        """Joint-space motion to the joint angles ``q_abb`` (n, degrees; the robot's limit
+        coordinates: ABB angles on the IRB-6) through pending JVIAs."""
         a = self._numbers(q_abb, self.robot.n, "JANG angles")
         t = self._time(t, optional=True)
         self._no_vias_of("C", "JANG")
@@ -256,7 +262,7 @@ class Controller:
                 kind="position", time=0.0, joint=self.robot.names[j],
                 value=float(np.radians(a[j])), limit=float(np.radians(lo[j] if a[j] < lo[j]
                                                                      else hi[j])))
-        q_end = abb_to_dh(np.radians(a))
+        q_end = self.robot.from_limit_coords(np.radians(a))
         self._joint_motion("JANG", vias, q_end, t, None)
 
     def home(self, t=None) -> None:
@@ -360,8 +366,9 @@ class Controller:
         self._hold(m, poll=True)
 
     def here(self) -> tuple:
-        """The robot's actual position ``(x, y, z, t4, t5)`` in mm (in the work frame,
-        BASE) and ABB degrees."""
+        """The robot's actual position as a target of its form (``x y z t4 t5`` on the
+        IRB-6, ``x y z a b c`` on 6-axis robots) in mm (in the work frame, BASE) and
+        degrees."""
         self._sync()
         return self._target_of(self._x[: self.robot.n])
 
@@ -369,7 +376,8 @@ class Controller:
         """Set the work frame (BASE): targets are given, and HERE answers, in a frame at
         ``(x, y, z)`` mm of the base frame, turned by ``a`` degrees about the base z axis.
         ``base(0, 0, 0, 0)`` restores the base frame. t4 and t5 do not change with it (the
-        elevation and roll do not depend on a turn about the vertical)."""
+        elevation and roll do not depend on a turn about the vertical); KUKA's ``a``, a turn
+        about the vertical, gains the frame's turn (``robot.target_form.azimuth``)."""
         self._sync()
         v = self._numbers((x, y, z, a), 4, "BASE x y z a")
         if np.any(np.abs(v[:3]) > 1e6) or abs(v[3]) > 3600.0:
@@ -385,27 +393,16 @@ class Controller:
         the viewer's markers are the TCP: the controller's model (and the compute server's,
         by a new INIT when the link is up) becomes the IRB-6 with that tool.
 
-        The IRB-6 has five axes: a tool centre point off the tool axis cannot keep the
-        tool in the arm's vertical plane, so only ``dx = dy = 0`` is taken.
-        ``tool(0, 0, 0)`` restores the flange.
+        The robot decides which offsets it takes (``robot.with_tool``): the IRB-6 has five
+        axes, so a tool centre point off the tool axis cannot keep the tool in the arm's
+        vertical plane and only ``dx = dy = 0`` is taken there; 6-axis robots take any
+        offset within 1000 mm. ``tool(0, 0, 0)`` restores the flange.
         """
-        from ..robot.dh import rotz, transl
-        from ..robot.irb6 import FLANGE
         self._sync()
         v = self._numbers((dx, dy, dz), 3, "TOOL dx dy dz")
-        if v[0] != 0 or v[1] != 0:
-            raise InputError(f"TOOL: the IRB-6 has five axes, so its tool centre point must "
-                             f"lie on the tool axis: TOOL 0 0 dz (got dx {v[0]:g}, dy {v[1]:g})")
-        if not -FLANGE * 1000.0 < v[2] <= 1000.0:
-            raise InputError(f"TOOL: dz must be more than {-FLANGE * 1000:g} mm and at most "
-                             f"1000 mm, got {v[2]:g}")
+        robot = self._flange.with_tool(v / 1000.0)   # refuses what the robot cannot take
         if self._pending:
             self._refuse_pending("TOOL")
-        meta, arrays = self._flange.to_arrays()
-        meta = dict(meta, tcp=float(self._flange.tcp + v[2] / 1000.0))
-        arrays = dict(arrays)
-        arrays["tool"] = transl(z=FLANGE + meta["tcp"]) @ rotz(self._flange.tool_roll)
-        robot = type(self._flange).from_arrays(meta, arrays)
         self.robot = robot
         self.recorder.robot = robot
         self.precompute.robot = robot
@@ -417,8 +414,8 @@ class Controller:
                 self.precompute.disconnect()
                 self._warn("TOOL: the compute server did not take the new tool; motions use "
                            "the controller's trapezoid profile until IPRETRAJ", str(exc))
-        self._event("frame", f"TOOL 0.00 0.00 {v[2]:.2f}")
-        self._tr(f"TOOL 0.00 0.00 {(round(float(v[2]), 2) + 0.0):.2f}")
+        self._event("frame", f"TOOL {_fmt_target(v)}")
+        self._tr(f"TOOL {_fmt_target(v)}")
 
     # -- the cell (docs/scene.md, *In the language*): mm and degrees in, SI in the scene
     def box(self, name, x, y, z, dx, dy, dz, a=0.0) -> None:
@@ -495,17 +492,18 @@ class Controller:
         return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
 
     def jhere(self) -> tuple:
-        """The robot's actual ABB joint angles ``(q1, ..., q5)`` in degrees (JHERE)."""
+        """The robot's actual joint angles ``(q1, ..., qn)`` in degrees (JHERE): its limit
+        coordinates (ABB angles on the IRB-6)."""
         self._sync()
-        from ..robot.irb6 import dh_to_abb
-        a = np.degrees(dh_to_abb(self._x[: self.robot.n]))
+        a = np.degrees(self.robot.limit_coords(self._x[: self.robot.n]))
         return tuple(float(v) for v in a)
 
     def reltool(self, target, d) -> tuple:
         """``target`` moved by ``d = (dx, dy, dz)`` mm in its own tool frame (RELTOOL,
-        APPRO, DEPART; z along the tool axis, towards the work), t4 t5 kept.
+        APPRO, DEPART; z along the tool axis, towards the work), the orientation
+        components (t4 t5, or a b c) kept.
 
-        The tool frame is the orientation of ``robot.target_to_pose`` at the target. An
+        The tool frame is the orientation of ``robot.target_pose`` at the target. An
         offset along z stays in the vertical plane through the base axis, so the new
         target has exactly the same tool orientation; a sideways offset moves the
         target out of that plane, and the IRB-6 (five axes) then turns its tool with it.
@@ -514,17 +512,17 @@ class Controller:
         dv = self._numbers(d, 3, "a tool-frame offset (dx dy dz)")
         T = self._pose(tg)
         p = self._to_work(T[:3, 3] * 1000.0 + T[:3, :3] @ dv)
-        return (float(p[0]), float(p[1]), float(p[2]), tg[3], tg[4])
+        return (float(p[0]), float(p[1]), float(p[2])) + tuple(tg[3:])
 
     def jog(self, axis: int, delta_deg: float, percent: float = 100.0) -> None:
-        """Move ABB axis ``axis`` (1–5) by ``delta_deg`` degrees alone, with the thesis'
+        """Move axis ``axis`` (1–n; an ABB axis on the IRB-6) by ``delta_deg`` degrees of
+        the robot's limit coordinates alone, with the thesis'
         rectangular velocity profile of manual jogging (docs/repl.md, JOG): constant
         speed ``JOG_SPEED · qd_max · percent / 100`` from the start, no compute server,
         no cache. A jog that would leave the joint's limits is refused before it moves.
         """
         from ..motion.profiles import rectangular
         from ..motion.trajectory import with_dynamics
-        from ..robot.irb6 import abb_to_dh, dh_to_abb
         if isinstance(axis, bool) or not isinstance(axis, (int, np.integer)) \
                 or not 1 <= axis <= self.robot.n:
             raise InputError(f"JOG: the axes are 1 to {self.robot.n}, got {axis!r}")
@@ -536,7 +534,7 @@ class Controller:
         if self._pending:
             self._refuse_pending("JOG")
         j = int(axis) - 1
-        a0 = dh_to_abb(self._q_end)
+        a0 = self.robot.limit_coords(self._q_end)
         a1 = a0.copy()
         a1[j] += math.radians(d[0])
         lo, hi = self.robot.qlim[:, j]
@@ -548,7 +546,7 @@ class Controller:
                 limit=float(lo if a1[j] < lo else hi))
         speed = JOG_SPEED * float(self.robot.qd_max[j]) * d[1] / 100.0
         duration = abs(a1[j] - a0[j]) / speed
-        q1 = abb_to_dh(a1)
+        q1 = self.robot.from_limit_coords(a1)
         # the time is the jog speed's; the profile's own speed bound is not the limit here
         traj = rectangular(self._q_end, q1, qd_max=np.full(self.robot.n, 1e9), dt=self.dt,
                            time=duration)
@@ -666,11 +664,12 @@ class Controller:
         return int(v)
 
     def status(self) -> dict:
-        """Pose (ABB and DH degrees), tool position (mm), gripper, link, cache, simulated time."""
+        """Pose (limit-coordinate — ABB on the IRB-6 — and joint degrees), tool position
+        (mm), gripper, link, cache, simulated time."""
         self._sync()
-        from ..robot.irb6 import dh_to_abb
         q = self._x[: self.robot.n]
-        return {"q_abb_deg": [round(float(v), 4) for v in np.degrees(dh_to_abb(q))],
+        return {"q_abb_deg": [round(float(v), 4) for v in
+                              np.degrees(self.robot.limit_coords(q))],
                 "q_dh_deg": [round(float(v), 4) for v in np.degrees(q)],
                 "tool_mm": [round(float(v) * 1000.0, 3) for v in self.robot.fkine(q)[:3, 3]],
                 "target": [round(v, 3) for v in self.here()],
@@ -781,15 +780,17 @@ class Controller:
         return a
 
     def _target(self, target) -> tuple:
-        a = self._numbers(target, 5, "a target (x y z t4 t5)")
-        # t4, t5 are the ABB angles of the wrist bend and roll: they must lie within those
-        # joints' limits (the pose would wrap t5 modulo 360°); docs/control.md
+        form = self.robot.target_form
+        a = self._numbers(target, len(form), f"a target ({' '.join(form.names)})")
+        # components that are joint angles (the IRB-6's t4 t5, ABB angles of the wrist
+        # bend and roll) must lie within those joints' limits (the pose would wrap t5
+        # modulo 360°); docs/control.md
         lo, hi = np.degrees(self.robot.qlim)
         tol = math.degrees(1e-9)
-        for k, name in ((3, "t4"), (4, "t5")):
-            if not (lo[k] - tol <= a[k] <= hi[k] + tol):
-                raise InputError(f"{name} = {a[k]:.6g} deg is outside the "
-                                 f"{self.robot.names[k]} limits {lo[k]:g} … {hi[k]:g} deg")
+        for k, j in self.robot.target_joint_limits:
+            if not (lo[j] - tol <= a[k] <= hi[j] + tol):
+                raise InputError(f"{form.names[k]} = {a[k]:.6g} deg is outside the "
+                                 f"{self.robot.names[j]} limits {lo[j]:g} … {hi[j]:g} deg")
         return tuple(float(v) for v in a)
 
     def _time(self, t, what="a segment time", *, optional=False):
@@ -816,8 +817,11 @@ class Controller:
 
     def _pose(self, tg) -> np.ndarray:
         """The base-frame pose (SI) of a language target given in the work frame (BASE)."""
-        return self.robot.target_to_pose(self._to_base(tg[:3]) / 1000.0, math.radians(tg[3]),
-                                         math.radians(tg[4]))
+        angles = np.radians(np.asarray(tg[3:], dtype=float))
+        k = self.robot.target_form.azimuth
+        if k is not None:               # a turn about the vertical: the frame's turn adds
+            angles[k - 3] += self._base[1]
+        return self.robot.target_pose(np.concatenate([self._to_base(tg[:3]) / 1000.0, angles]))
 
     def _ik(self, tg, q_prev) -> np.ndarray:
         return np.asarray(self.robot.ikine(self._pose(tg), q0=q_prev), dtype=float)
@@ -1021,11 +1025,18 @@ class Controller:
         self._tr(line)
 
     def _target_of(self, q) -> tuple:
-        """The language target (work frame, mm and ABB degrees) of joint angles ``q``."""
-        from ..robot.irb6 import dh_to_abb
-        p = self._to_work(self.robot.fkine(q)[:3, 3] * 1000.0)
-        a = np.degrees(dh_to_abb(q))
-        return (float(p[0]), float(p[1]), float(p[2]), float(a[3]), float(a[4]))
+        """The language target (work frame, mm and degrees) of joint angles ``q``."""
+        v = np.asarray(self.robot.target_of(q), dtype=float)
+        p = self._to_work(v[:3] * 1000.0)
+        angles = v[3:].copy()
+        k = self.robot.target_form.azimuth
+        if k is not None and self._base[1] != 0.0:   # back into the work frame, (−π, π]
+            angles[k - 3] = -math.remainder(-(angles[k - 3] - self._base[1]), 2 * math.pi)
+        deg = np.degrees(angles)
+        for i in self.robot.target_form.periodic:   # -179.999 shows as 180.001, never -180.00
+            if deg[i - 3] < -179.995:
+                deg[i - 3] += 360.0
+        return (float(p[0]), float(p[1]), float(p[2])) + tuple(float(a) for a in deg)
 
     def _stream(self, q_ref, qd_ref, tau_ff, *, poll: bool, line: int | None = None):
         """Stream setpoints to the servos (chunks in realtime mode) and record them

@@ -68,6 +68,11 @@ def plant_robot(model, plant="masses", *, payload: float = DEFAULT_PAYLOAD):
         raise InputError(f"unknown plant {plant!r}; choose one of {', '.join(PLANTS)}")
     if plant == "exact":
         return model
+    if not hasattr(model, "dyn"):   # a URDF robot: its Pinocchio model, scaled
+        if "payload" in plant and not (np.isfinite(float(payload)) and float(payload) >= 0):
+            raise InputError(f"payload must be a mass >= 0 kg, got {payload}")
+        return model.plant_copy(MASS_SCALE if "masses" in plant else 1.0,
+                                float(payload) if "payload" in plant else 0.0)
     dyn = model.dyn.copy()  # (n, 20): α a θ d σ m rx ry rz Ixx Iyy Izz Ixy Iyz Ixz Jm G B Tc+ Tc-
     if "masses" in plant:
         dyn[:, 5] *= MASS_SCALE

@@ -30,7 +30,8 @@ try:  # the clip ufunc itself: min(max(u, lo), hi) in one call, without np.clip'
 except ImportError:  # pragma: no cover - numpy 1.x
     from numpy.core.umath import clip as _clip
 
-#: Closed-loop natural frequencies (Hz) of the default tuning: arm joints, wrist joints.
+#: Closed-loop natural frequencies (Hz) of a robot without its own ``servo_bandwidth_hz``:
+#: arm joints, wrist joints.
 DEFAULT_BANDWIDTH_HZ = (15.0, 15.0, 15.0, 20.0, 20.0)
 DEFAULT_DAMPING = 1.0
 
@@ -67,13 +68,11 @@ def workspace_samples(robot, count: int = 7) -> np.ndarray:
     axes = [np.array([0.5 * (lo[j] + hi[j])]) if j in (0, robot.n - 1)
             else np.linspace(lo[j], hi[j], count) for j in range(robot.n)]
     L = np.array(np.meshgrid(*axes, indexing="ij")).reshape(robot.n, -1).T
-    if getattr(robot, "kind", "") == "irb6":   # its limits are a box in ABB angles
-        from ..robot.irb6 import abb_to_dh
-        return abb_to_dh(L)
-    return L
+    # the limits are a box in the robot's limit coordinates (the IRB-6's ABB angles)
+    return np.asarray(robot.from_limit_coords(L), dtype=float)
 
 
-def tune_gains(robot, *, bandwidth_hz=DEFAULT_BANDWIDTH_HZ, damping=DEFAULT_DAMPING,
+def tune_gains(robot, *, bandwidth_hz=None, damping=DEFAULT_DAMPING,
                dt: float = 0.001, samples=None) -> Gains:
     """Gains from the reflected inertia and a bandwidth target (see the module notes).
 
@@ -81,8 +80,9 @@ def tune_gains(robot, *, bandwidth_hz=DEFAULT_BANDWIDTH_HZ, damping=DEFAULT_DAMP
     ----------
     robot : Robot
         The controller's model.
-    bandwidth_hz : float or (n,) array_like
-        Closed-loop natural frequency per joint, Hz.
+    bandwidth_hz : float or (n,) array_like, optional
+        Closed-loop natural frequency per joint, Hz (default the robot's
+        ``servo_bandwidth_hz``, else :data:`DEFAULT_BANDWIDTH_HZ`).
     damping : float
         Damping ratio ζ.
     dt : float
@@ -95,6 +95,8 @@ def tune_gains(robot, *, bandwidth_hz=DEFAULT_BANDWIDTH_HZ, damping=DEFAULT_DAMP
     -------
     Gains
     """
+    if bandwidth_hz is None:
+        bandwidth_hz = getattr(robot, "servo_bandwidth_hz", DEFAULT_BANDWIDTH_HZ)
     f = np.broadcast_to(np.asarray(bandwidth_hz, dtype=float), (robot.n,)).copy()
     if np.any(~np.isfinite(f)) or np.any(f <= 0):
         raise InputError("bandwidths must be positive frequencies in Hz")

@@ -230,6 +230,15 @@ class Simple:
 
 
 @dataclass(frozen=True)
+class RobotStmt:
+    """``ROBOT "NAME"``: the robot the program drives (before its first motion;
+    docs/language.md, *Robots*)."""
+
+    name: str
+    col: int = field(default=0, compare=False)
+
+
+@dataclass(frozen=True)
 class Motion:
     """A statement with arguments: JPOS JVIA CPOS CVIA CCIRC JANG HOME TACC WAIT SPEED
     (the target arguments may be positions: ``JPOS P1 2``)."""
@@ -414,6 +423,8 @@ def format_stmt(s: Stmt) -> str:
         return "REM" + s.text
     if isinstance(s, Simple):
         return s.op
+    if isinstance(s, RobotStmt):
+        return 'ROBOT "' + s.name.replace('"', '""') + '"'
     if isinstance(s, Motion):
         return " ".join([s.op] + [_format_arg(a) for a in s.args])
     if isinstance(s, Grip):

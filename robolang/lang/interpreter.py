@@ -2,8 +2,9 @@
 
 The machine (``robolang.control.Controller`` or a test double) is driven only through
 the interface :class:`robolang.lang.machine.Machine` and, if it has one,
-``notice(text)``; targets are ``(x, y, z, t4, t5)`` tuples of floats in mm and ABB
-degrees, times in seconds (``None``: the shortest feasible time, docs/language.md).
+``notice(text)``; targets are tuples of floats of the robot's form (``program.form``:
+``x y z t4 t5`` in mm and ABB degrees on the IRB-6, ``x y z a b c`` in mm and degrees on
+6-axis robots), times in seconds (``None``: the shortest feasible time, docs/language.md).
 A machine without a method a statement needs gives ``?MACHINE ERROR``.
 
 The language rules that every machine must see the same way are enforced here (via
@@ -459,7 +460,7 @@ class Interpreter:
             "JPOS": self._motion, "JVIA": self._motion, "CPOS": self._motion,
             "CVIA": self._motion, "CCIRC": self._motion, "JANG": self._motion,
             "HOME": self._motion, "TACC": self._motion, "WAIT": self._motion,
-            "GRIP": self._grip, "HERE": self._here,
+            "GRIP": self._grip, "HERE": self._here, "ROBOT": self._robot,
             **{op: self._scene for op in SCENE_OPS},
         }
 
@@ -911,13 +912,14 @@ class Interpreter:
             vals = tuple(round(float(v), RELTOOL_DECIMALS) + 0.0 for v in moved)
         except (TypeError, ValueError):
             vals = ()
-        if len(vals) != 5 or not all(math.isfinite(v) for v in vals):
+        if len(vals) != self.program.form.width or not all(math.isfinite(v) for v in vals):
             raise self._error(ins, "MACHINE ERROR", f"reltool() returned {moved!r}")
         return vals
 
     def _operands(self, ins, form) -> tuple:
-        """``([target, ...], t)`` of a motion: each target five numbers or one position
-        of the statement's kind, then the optional time (None without it)."""
+        """``([target, ...], t)`` of a motion: each target the robot's number of values
+        (``program.form``) or one position of the statement's kind, then the optional time
+        (None without it)."""
         s = ins.stmt
         vals = []
         for k, a in enumerate(s.args):
@@ -938,11 +940,12 @@ class Interpreter:
                 targets.append(tuple(v.values))
                 i += 1
                 continue
-            chunk = vals[i:i + 5]
-            if len(chunk) < 5 or any(isinstance(c, Position) for c in chunk):
+            k = form.width(self.program.form)
+            chunk = vals[i:i + k]
+            if len(chunk) < k or any(isinstance(c, Position) for c in chunk):
                 raise self._arg_error(ins, form, vals)
             targets.append(tuple(chunk))
-            i += 5
+            i += k
         rest = vals[i:]
         if (not form.extra <= len(rest) <= form.extra + 1
                 or any(isinstance(v, Position) for v in rest)):
@@ -955,8 +958,10 @@ class Interpreter:
         got = f"{len(vals) - n_pos} number{'s' if len(vals) - n_pos != 1 else ''}"
         if n_pos:
             got += f" and {n_pos} position{'s' if n_pos > 1 else ''}"
-        return self._error(ins, "TYPE MISMATCH", f"{form.op} takes {form.names}, a position "
-                           f"standing for each target's five values; got {got}")
+        k = form.width(self.program.form)
+        return self._error(ins, "TYPE MISMATCH", f"{form.op} takes "
+                           f"{form.signature(self.program.form)[0]}, a position standing "
+                           f"for each target's {'five' if k == 5 else k} values; got {got}")
 
     #: the motions that consume pending via points of each kind
     _CONSUMERS = {"J": ("JVIA", "JPOS", "JANG", "HOME"), "C": ("CVIA", "CPOS")}
@@ -983,6 +988,19 @@ class Interpreter:
         discard = getattr(self.machine, "discard_vias", None)
         if discard is not None:
             discard()
+
+    def _robot(self, ins):
+        """ROBOT "NAME": the program's robot was chosen when it was read (docs/language.md,
+        *Robots*); here it must be the one this run drives."""
+        name = ins.stmt.name
+        form = self.program.form
+        key = name.strip().lower().replace("-", "").replace("_", "").replace(" ", "")
+        if key != form.key.replace("-", "").replace("_", "").replace(" ", "") \
+                and name.strip() != form.key:
+            raise self._error(ins, "ILLEGAL QUANTITY",
+                              f'ROBOT "{name}": this run drives the {form.label or "IRB-6"}; '
+                              f"choose the robot before the program starts (ROBOT before the "
+                              f"first motion of a program file, or --robot NAME)")
 
     def _grip(self, ins):
         self._check_pending(ins, "GRIP")
@@ -1027,7 +1045,9 @@ class Interpreter:
             vals = tuple(round(float(v), HERE_DECIMALS) + 0.0 for v in pos)
         except (TypeError, ValueError):
             vals = ()
-        if len(vals) != 5 or not all(math.isfinite(v) for v in vals):
+        form = self.program.form
+        if len(vals) != (form.joints if joints else form.width) or \
+                not all(math.isfinite(v) for v in vals):
             raise self._error(ins, "MACHINE ERROR", f"{'jhere' if joints else 'here'}() "
                               f"returned {pos!r}")
         return Position(vals, joints)
@@ -1294,6 +1314,8 @@ def _opname(s) -> str:
         return "REM"
     if isinstance(s, (ast.Simple, ast.Motion, ast.SceneStmt, ast.Avoid)):
         return s.op
+    if isinstance(s, ast.RobotStmt):
+        return "ROBOT"
     if isinstance(s, ast.Grip):
         return "GRIP"
     if isinstance(s, ast.Here):

@@ -8,15 +8,48 @@ machine calls with it, and the REPL and ``robolang check`` count motions with it
 :class:`Machine` is the interface the interpreter drives (a ``typing.Protocol``): the
 controller (``robolang.control.Controller``), the REPL's stand-in
 (``robolang.repl.machine.NoMachine``) and the tests' recording machine implement it.
-Targets are ``(x, y, z, t4, t5)`` tuples in mm and ABB degrees, joint positions
-``(q1, ..., q5)`` in ABB degrees, times in seconds; ``t=None`` asks for the shortest
-feasible time scaled by 100/SPEED (docs/language.md, *SPEED*).
+Targets are tuples of the robot's form (:class:`RobotForm`): ``(x, y, z, t4, t5)`` in mm
+and ABB degrees on the IRB-6, ``(x, y, z, a, b, c)`` in mm and degrees on 6-axis robots;
+joint positions ``(q1, ..., qn)`` in degrees (ABB angles on the IRB-6), times in seconds;
+``t=None`` asks for the shortest feasible time scaled by 100/SPEED (docs/language.md,
+*SPEED*).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Optional, Protocol, Sequence, runtime_checkable
+
+
+@dataclass(frozen=True)
+class RobotForm:
+    """The language's forms on one robot (docs/language.md, *Robots*): the components of a
+    Cartesian target (upper case, in order) and the number of joint angles.
+
+    ``label`` names the robot in messages; it is None when no robot was chosen (``--robot``
+    or ``ROBOT``): the IRB-6 of the thesis, whose messages stay as they were. ``key`` is the
+    name the robot was chosen by (lower case).
+    """
+
+    target: tuple = ("X", "Y", "Z", "T4", "T5")
+    joints: int = 5
+    label: Optional[str] = None
+    key: str = "irb6"
+
+    @classmethod
+    def of(cls, robot, key: str) -> "RobotForm":
+        """The form of a robot of ``robolang.robot`` (its ``target_form``, ``n``, ``label``)."""
+        return cls(tuple(str(n).upper() for n in robot.target_form.names), int(robot.n),
+                   str(robot.label), str(key).lower())
+
+    @property
+    def width(self) -> int:
+        """Numbers in one Cartesian target."""
+        return len(self.target)
+
+
+#: the form when no robot is chosen: the IRB-6's x y z t4 t5 and five ABB angles
+DEFAULT_FORM = RobotForm()
 
 
 @dataclass(frozen=True)
@@ -38,9 +71,29 @@ class MotionForm:
 
     @property
     def counts(self) -> tuple:
-        """Allowed numbers of arguments when every argument is a number."""
-        n = 5 * self.targets + self.extra
-        return (n, n + 1)
+        """Allowed numbers of arguments when every argument is a number (the IRB-6)."""
+        return self.signature(DEFAULT_FORM)[1]
+
+    def width(self, form: RobotForm) -> int:
+        """Numbers in one target of this statement on ``form``'s robot."""
+        return form.joints if self.kind == "J" else form.width
+
+    def signature(self, form: RobotForm) -> tuple:
+        """``(names, counts)`` on ``form``'s robot: the argument list shown in messages
+        and the allowed numbers of arguments when every argument is a number."""
+        if form == DEFAULT_FORM:
+            names = self.names
+        else:
+            if self.kind == "J":
+                parts = [f"q{k + 1}" for k in range(form.joints)]
+            else:
+                one = [c.lower() for c in form.target]
+                parts = ([c + "v" for c in one] + one) if self.targets == 2 else \
+                    one * self.targets
+            parts += ["d"] * self.extra + ["[t]"]
+            names = " ".join(parts)
+        n = self.width(form) * self.targets + self.extra
+        return names, (n, n + 1)
 
     @property
     def method(self) -> str:

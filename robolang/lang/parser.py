@@ -25,9 +25,9 @@ from lark.exceptions import (UnexpectedCharacters, UnexpectedInput, UnexpectedTo
                              VisitError)
 
 from . import ast
-from ..errors import ProgramError
+from ..errors import ProgramError, RobolangError
 from .errors import ProgramSyntaxError, ProgramSyntaxErrors
-from .machine import MOTIONS, SETTINGS
+from .machine import DEFAULT_FORM, MOTION_OPS, MOTIONS, SETTINGS, RobotForm
 
 #: statements whose arguments may be separated by white space (the argument-sign rule)
 ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT", "SPEED", "APPRO", "DEPART",
@@ -41,7 +41,7 @@ SIGNATURES = {**{op: (f.names, f.counts) for op, f in MOTIONS.items()}, **SETTIN
 KEYWORDS = ("IF THEN GOTO GOSUB RETURN FOR TO STEP NEXT END STOP LET PRINT REM IPRETRAJ "
             "QPRETRAJ HOME TACC WAIT GRIP OPEN CLOSE HERE AND OR NOT JPOS JVIA CPOS CVIA "
             "CCIRC JANG ELSE ENDIF WHILE WEND DIM ON ERROR RESUME SPEED APPRO DEPART DOUT WAITDI BASE TOOL JHERE "
-            "BOX CYLINDER SPHERE REMOVE CLEARANCE FLOOR OFF AVOID").split()
+            "BOX CYLINDER SPHERE REMOVE CLEARANCE FLOOR OFF AVOID ROBOT").split()
 FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG POS OFFSET RELTOOL DIN".split()
 STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN", "CLOSE",
                                                     "AND", "OR", "NOT", "ERROR", "JHERE",
@@ -333,6 +333,9 @@ class _Build(Transformer):
     def depart_stmt(self, kw, args):
         return ast.Motion("DEPART", args, col=kw.column)
 
+    def robot_stmt(self, kw, name):
+        return ast.RobotStmt(name.value[1:-1].replace('""', '"'), col=kw.column)
+
     # the cell (docs/language.md, *Scene and collisions*)
     def box_stmt(self, kw, name, args):
         return ast.SceneStmt("BOX", name.value, args, col=kw.column)
@@ -447,8 +450,13 @@ def decode_program(data: bytes, filename: str = "<input>") -> str:
     return text[1:] if text.startswith("\ufeff") else text
 
 
-def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.Line:
+def parse_line(text: str, *, file: str = "<input>", file_line: int = 1,
+               form: Optional[RobotForm] = DEFAULT_FORM) -> ast.Line:
     """Parse one physical line (numbered or not) into an :class:`ast.Line`.
+
+    ``form`` is the robot's (:class:`~robolang.lang.machine.RobotForm`; default the
+    IRB-6's): the number of values of targets, joint positions, ``POS`` and ``HERE``
+    depends on it. None leaves those counts unchecked (:func:`check_targets` does them).
 
     Raises :class:`ProgramSyntaxError` with file, line, column, caret and hint.
     A line holding only a number (``"30"``) gives a Line with no statements — the REPL
@@ -483,26 +491,49 @@ def parse_line(text: str, *, file: str = "<input>", file_line: int = 1) -> ast.L
                                  column=exc.tok.column, source=text) from None
     line = ast.Line(lineno, stmts, comment, source=text, file_line=file_line)
     _validate(line, text, file, file_line)
+    if form is not None:
+        check_targets(line, form, file)
     return line
 
 
+def check_targets(line: ast.Line, form: RobotForm, file: str = "<input>") -> None:
+    """The counts that depend on the robot (docs/language.md, *Robots*): the values of each
+    motion's targets (``form.width`` numbers, or one position), JANG's angles
+    (``form.joints``), ``POS``'s arguments and HERE's variables.
+
+    Raises :class:`ProgramSyntaxError` naming the form the robot expects.
+    """
+    text, file_line = line.source, line.file_line
+    for s in _walk_stmts(line.stmts):
+        if isinstance(s, ast.Motion) and s.op in MOTIONS:
+            _check_count(s, text, file, file_line, form)
+        elif isinstance(s, ast.Avoid):
+            _check_count(s.motion, text, file, file_line, form)
+        elif isinstance(s, ast.Here):
+            k = form.width
+            if not 1 <= len(s.names) <= k:
+                names = " ".join(c.lower() for c in form.target)
+                raise ProgramSyntaxError(
+                    f"HERE takes 1 to {k} variables ({names}), got {len(s.names)}",
+                    file=file, line=file_line, column=s.col, source=text,
+                    hint="HERE X Y Z A B reads the position (mm) and t4 t5 (degrees)"
+                    if form == DEFAULT_FORM else
+                    f"HERE {' '.join(c for c in form.target)} reads the position "
+                    f"(mm, then degrees)")
+        for e in _exprs_of(s):
+            _check_calls(e, text, file, file_line, form)
+
+
 def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
-    """Checks the grammar cannot express: nesting depth, argument counts and HERE's
-    variables."""
+    """Checks the grammar cannot express: nesting depth, argument counts (those that do not
+    depend on the robot; :func:`check_targets` does the others) and HERE's variables."""
     _check_depth(line, text, file, file_line)
     for s in _walk_stmts(line.stmts):
-        if isinstance(s, ast.Motion):
+        if isinstance(s, ast.Motion) and s.op not in MOTIONS:
             _check_count(s, text, file, file_line)
-        elif isinstance(s, ast.Avoid):
-            _check_count(s.motion, text, file, file_line)
         elif isinstance(s, ast.SceneStmt) and s.op in SIGNATURES:
             _check_count(s, text, file, file_line)
         elif isinstance(s, ast.Here):
-            if not 1 <= len(s.names) <= 5:
-                raise ProgramSyntaxError(
-                    f"HERE takes 1 to 5 variables (x y z t4 t5), got {len(s.names)}",
-                    file=file, line=file_line, column=s.col, source=text,
-                    hint="HERE X Y Z A B reads the position (mm) and t4 t5 (degrees)")
             for nm in s.names:
                 if nm.endswith("$"):
                     raise ProgramSyntaxError(
@@ -528,7 +559,7 @@ def _validate(line: ast.Line, text: str, file: str, file_line: int) -> None:
                                              f"an array", file=file, line=file_line,
                                              column=s.col, source=text)
         for e in _exprs_of(s):
-            _check_calls(e, text, file, file_line)
+            _check_calls(e, text, file, file_line, None)
 
 
 def _is_block_word(s) -> bool:
@@ -555,10 +586,10 @@ def _may_be_position(e) -> bool:
     return isinstance(e, ast.Call) and e.name in POSITION_FUNCTIONS
 
 
-def _check_count(s: ast.Motion, text, file, file_line) -> None:
-    names, counts = SIGNATURES[s.op]
-    n = len(s.args)
+def _check_count(s: ast.Motion, text, file, file_line, robot: RobotForm = DEFAULT_FORM) -> None:
     form = MOTIONS.get(s.op)
+    names, counts = form.signature(robot) if form is not None else SIGNATURES[s.op]
+    n = len(s.args)
     if form is not None and form.targets and any(_may_be_position(a) for a in s.args):
         # each target is one position or five numbers: only the bounds are known now
         if form.targets + form.extra <= n <= max(counts):
@@ -569,14 +600,21 @@ def _check_count(s: ast.Motion, text, file, file_line) -> None:
         return
     want = " or ".join(str(c) for c in counts)
     plural = "value" if counts == (1,) else "values"
+    k = form.width(robot) if form is not None else 0
     if counts == (0, 1):
         msg = f"HOME takes an optional time t (0 or 1 values), got {n}"
+    elif robot.label is not None and form.targets == 1 and not form.extra and n < k:
+        # too few for the target: name the robot's form (docs/language.md, *Robots*)
+        what = ("one angle per joint " + " ".join(names.split()[:-1]) if form.kind == "J"
+                else "a target " + " ".join(c.lower() for c in robot.target))
+        msg = f"the {robot.label} takes {what} ({k} values), got {n}"
     else:
         msg = f"{s.op} takes {names} ({want} {plural}), got {n}"
     col = s.col if n < max(counts) else _col(s.args[max(counts)])
     hint = _count_hint(s, n, max(counts), text)
     if hint is None and form is not None and form.targets:
-        hint = (f"a position may stand for a target's five values: {s.op} "
+        word = "five" if k == 5 else str(k)
+        hint = (f"a position may stand for a target's {word} values: {s.op} "
                 f"{' '.join(['P1'] * form.targets)} 2")
     raise ProgramSyntaxError(msg, file=file, line=file_line, column=col,
                              source=text, hint=hint)
@@ -593,18 +631,21 @@ def _exprs_of(s) -> Iterator:
     return iter(c for c in _children(s) if not isinstance(c, tuple))
 
 
-def _check_calls(e, text, file, file_line) -> None:
-    """Every function call has its number of arguments (explicit stack, no recursion)."""
+def _check_calls(e, text, file, file_line, form: Optional[RobotForm] = DEFAULT_FORM) -> None:
+    """Every function call has its number of arguments (explicit stack, no recursion);
+    ``POS`` takes one Cartesian target of the robot's form (``form`` None: ``POS`` only,
+    unchecked; :func:`check_targets` checks it)."""
     stack = [e]
     while stack:
         n = stack.pop()
-        if isinstance(n, ast.Call):
-            want = FUNCTION_ARITY.get(n.name, 1)
+        if isinstance(n, ast.Call) and (form is not None or n.name != "POS"):
+            want = form.width if n.name == "POS" else FUNCTION_ARITY.get(n.name, 1)
             if len(n.args) != want:
                 raise ProgramSyntaxError(
                     f"{n.name} takes {want} value{'s' if want > 1 else ''}, got {len(n.args)}",
                     file=file, line=file_line, column=n.col, source=text,
-                    hint=_FUNCTION_HINTS.get(n.name))
+                    hint=_FUNCTION_HINTS.get(n.name) if n.name != "POS" or form == DEFAULT_FORM
+                    else f"POS({', '.join(c.lower() for c in form.target)}): mm and degrees")
         stack.extend(_children(n))
 
 
@@ -867,8 +908,14 @@ def _safe_tokens(text: str) -> list:
 # files
 
 
-def parse_lines(text: str, filename: str = "<input>") -> list:
+def parse_lines(text: str, filename: str = "<input>", robot=None) -> list:
     """Parse a whole program file into its numbered :class:`~robolang.lang.ast.Line` s.
+
+    ``robot`` gives the robot's form (docs/language.md, *Robots*): a
+    :class:`~robolang.lang.machine.RobotForm`, or a function of the program's ``ROBOT``
+    name (None when it has none) returning one (None: the IRB-6's); default the IRB-6's.
+    The counts that depend on the robot (:func:`check_targets`) are checked once the form
+    is known; the form is ``parse_lines.form`` of the returned list.
 
     :func:`robolang.lang.parse` makes the :class:`~robolang.lang.program.Program` of them.
 
@@ -886,7 +933,7 @@ def parse_lines(text: str, filename: str = "<input>") -> list:
         if not raw.strip():
             continue
         try:
-            parsed.append(parse_line(raw, file=filename, file_line=i))
+            parsed.append(parse_line(raw, file=filename, file_line=i, form=None))
         except ProgramSyntaxError as exc:
             errors.append(exc)
     numbered = [ln for ln in parsed if ln.number is not None]
@@ -923,10 +970,78 @@ def parse_lines(text: str, filename: str = "<input>") -> list:
             errors.append(ProgramSyntaxError(
                 f"too many lines to number automatically ({len(lines)})", file=filename,
                 line=lines[-1].file_line, column=1, source=lines[-1].source))
+    form = _robot_form(lines, filename, robot, errors)
+    for ln in lines:
+        try:
+            check_targets(ln, form, filename)
+        except ProgramSyntaxError as exc:
+            errors.append(exc)
     if errors:
         errors.sort(key=lambda e: (e.line or 0, e.column or 0))
         raise errors[0] if len(errors) == 1 else ProgramSyntaxErrors(errors)
-    return lines
+    return ProgramLines(lines, form)
+
+
+def robot_form(name: Optional[str]) -> Optional[RobotForm]:
+    """The form of the robot ``name`` (any name of :func:`robolang.robot.load`, or a
+    ``.urdf`` path); None for None (the IRB-6 of old)."""
+    if name is None:
+        return None
+    from ..robot import load
+    return RobotForm.of(load(name), name)
+
+
+class ProgramLines(list):
+    """The lines of :func:`parse_lines`, with the robot's form (``form``)."""
+
+    def __init__(self, lines, form: RobotForm):
+        super().__init__(lines)
+        self.form = form
+
+
+def _robot_form(lines: list, filename: str, robot, errors: list) -> RobotForm:
+    """The program's robot form: the ``ROBOT "NAME"`` statement (one, on its own, before
+    the first motion in line order) resolved by ``robot``; its errors go to ``errors``."""
+    if isinstance(robot, RobotForm):
+        fixed, robot = robot, None
+    else:
+        fixed = None
+    found, first_motion = None, None
+    for ln in sorted(lines, key=lambda x: x.number):
+        for s in _walk_stmts(ln.stmts):
+            if isinstance(s, ast.RobotStmt):
+                err = None
+                if s not in ln.stmts:
+                    err = "ROBOT cannot be part of an IF: it selects the robot of the whole program"
+                elif found is not None:
+                    err = (f"a program selects its robot once; ROBOT at line "
+                           f"{found[0].number} did already")
+                elif first_motion is not None:
+                    err = (f"ROBOT at line {ln.number} comes after the motion at line "
+                           f"{first_motion.number}; ROBOT must come before the first motion")
+                if err is not None:
+                    errors.append(ProgramSyntaxError(err, file=filename, line=ln.file_line,
+                                                     column=s.col, source=ln.source,
+                                                     lineno=ln.number))
+                else:
+                    found = (ln, s)
+            elif first_motion is None and (isinstance(s, ast.Avoid) or (
+                    isinstance(s, ast.Motion) and s.op in MOTION_OPS)):
+                first_motion = ln
+    if fixed is not None:
+        return fixed
+    if robot is None:
+        robot = robot_form
+    try:
+        form = robot(found[1].name if found is not None else None)
+    except RobolangError as exc:
+        if found is None:
+            raise
+        ln, s = found
+        errors.append(ProgramSyntaxError(str(exc), file=filename, line=ln.file_line,
+                                         column=s.col, source=ln.source, lineno=ln.number))
+        return DEFAULT_FORM
+    return DEFAULT_FORM if form is None else form
 
 
 # ---------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ from .blocks import check_blocks
 from .parser import MAX_LINE_NUMBER, parse_line, parse_lines
 
 
-def parse(text: str, filename: str = "<input>") -> "Program":
+def parse(text: str, filename: str = "<input>", robot=None) -> "Program":
     """Parse a whole program file into a :class:`Program` (docs/language.md, "Lines").
 
     Numbered lines may come in any order (they are sorted); a file in which no line
@@ -22,8 +22,12 @@ def parse(text: str, filename: str = "<input>") -> "Program":
     the program). Every syntax error of the file is reported, in a
     :class:`~robolang.lang.errors.ProgramSyntaxErrors` (one error: a
     :class:`~robolang.lang.errors.ProgramSyntaxError`).
+
+    ``robot`` chooses the robot's form (:func:`~robolang.lang.parser.parse_lines`): the
+    counts of targets and joint angles depend on it (docs/language.md, *Robots*).
     """
-    program = Program(parse_lines(text, filename), filename=filename)
+    lines = parse_lines(text, filename, robot)
+    program = Program(lines, filename=filename, form=lines.form)
     check_blocks(program.lines, filename)      # IF/ELSE/ENDIF and WHILE/WEND pair up
     return program
 
@@ -42,8 +46,11 @@ class Program:
     program was changed (CONT is then refused, as in classic BASIC).
     """
 
-    def __init__(self, lines=(), filename: str = "<input>"):
+    def __init__(self, lines=(), filename: str = "<input>", form=None):
+        from .machine import DEFAULT_FORM
         self.filename = filename
+        #: the robot's form (:class:`~robolang.lang.machine.RobotForm`) lines are read with
+        self.form = DEFAULT_FORM if form is None else form
         self._lines: dict = {}
         self._numbers: list = []
         self.version = 0
@@ -107,7 +114,7 @@ class Program:
 
     def enter(self, text: str) -> ast.Line:
         """Parse a typed numbered line and store it (or delete it: ``"30"``)."""
-        line = parse_line(text, file=self.filename)
+        line = parse_line(text, file=self.filename, form=self.form)
         if line.number is None:
             raise ProgramSyntaxError("a program line needs a line number", file=self.filename,
                                      line=1, column=1, source=text)

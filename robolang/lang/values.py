@@ -1,9 +1,10 @@
 """Position values: what ``POS(...)``, ``HERE`` and ``JHERE`` give (docs/language.md,
 *Positions*).
 
-A variable holds a number (float), a string (str) or a :class:`Position`. A position is
-five numbers in language units: a Cartesian target ``x y z t4 t5`` (mm, ABB degrees) or,
-with ``joints=True``, the ABB joint angles ``q1 ... q5`` (degrees).
+A variable holds a number (float), a string (str) or a :class:`Position`. A position holds
+the robot's form in language units: a Cartesian target — ``x y z t4 t5`` (mm, ABB degrees)
+on the IRB-6, ``x y z a b c`` (mm, degrees) on 6-axis robots — or, with ``joints=True``,
+the robot's joint angles ``q1 ... qn`` (degrees; ABB angles on the IRB-6).
 """
 
 from __future__ import annotations
@@ -13,18 +14,25 @@ from dataclasses import dataclass
 #: component names of a Cartesian position and of a joint position, in order
 CARTESIAN_FIELDS = ("X", "Y", "Z", "T4", "T5")
 JOINT_FIELDS = ("Q1", "Q2", "Q3", "Q4", "Q5")
+#: the components of a 6-axis robot's Cartesian position (docs/robots.md)
+XYZABC_FIELDS = ("X", "Y", "Z", "A", "B", "C")
+#: most joints a joint position may have (Q1 ... Q9)
+MAX_JOINTS = 9
 
 
 @dataclass(frozen=True)
 class Position:
-    """Five values, shape (5,): a Cartesian target or (``joints``) joint angles."""
+    """A Cartesian target (5 values ``x y z t4 t5``, or 6 ``x y z a b c``) or
+    (``joints``) joint angles, one per joint."""
 
     values: tuple
     joints: bool = False
 
     @property
     def fields(self) -> tuple:
-        return JOINT_FIELDS if self.joints else CARTESIAN_FIELDS
+        if self.joints:
+            return tuple(f"Q{k + 1}" for k in range(len(self.values)))
+        return CARTESIAN_FIELDS if len(self.values) == 5 else XYZABC_FIELDS
 
     @property
     def kind(self) -> str:

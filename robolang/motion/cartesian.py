@@ -147,8 +147,9 @@ def arc_poses(start, via, end, time, tacc, dt):
     return t, out
 
 
-def _ik(robot, poses, q0):
-    return np.asarray(robot.ikine(poses, q0=q0), dtype=np.float64).reshape(poses.shape[0], -1)
+def _ik(robot, poses, q0, **kwargs):
+    return np.asarray(robot.ikine(poses, q0=q0, **kwargs),
+                      dtype=np.float64).reshape(poses.shape[0], -1)
 
 
 def _first_unreachable(robot, poses, q0):
@@ -192,7 +193,9 @@ def _probe_reach(robot, poses, q0, t):
     for c0 in range(0, knots.size, _CHUNK):
         chunk = knots[c0:c0 + _CHUNK]
         try:
-            start = _ik(robot, poses[chunk], start)[-1]
+            # probe poses lie _PROBE samples apart: the joint-step bound between
+            # neighbouring samples does not apply (the full solve checks continuity)
+            start = _ik(robot, poses[chunk], start, max_step=np.inf)[-1]
             continue
         except UnreachableError as exc:
             j = _failed_index(exc, chunk.size)

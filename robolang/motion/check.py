@@ -20,10 +20,7 @@ from robolang.errors import InputError, MotionRefused
 __all__ = ["check", "first_violation", "rest_violation", "default_singular_margin",
            "DEFAULT_MANIPULABILITY", "POS_TOL", "RATE_RTOL"]
 
-#: Default singularity margins of the IRB-6 (``robot.singularity_margins``): wrist centre
-#: 50 mm from the shoulder (base) axis, elbow 5° from stretched.
-IRB6_MARGINS = {"shoulder axis": 0.05, "elbow": math.radians(5.0)}
-#: Default Yoshikawa manipulability threshold for robots without named margins.
+#: Yoshikawa manipulability threshold for a robot that names no margins of its own.
 DEFAULT_MANIPULABILITY = 1e-3
 
 _ORDER = ("reach", "position", "velocity", "acceleration", "torque", "singularity")
@@ -35,10 +32,11 @@ RATE_RTOL = 1e-9
 
 
 def default_singular_margin(robot) -> dict[str, float]:
-    """The singularity margins :func:`compute` uses for Cartesian motions on ``robot``."""
-    if hasattr(robot, "singularity_margins"):
-        return dict(IRB6_MARGINS)
-    return {"manipulability": DEFAULT_MANIPULABILITY}
+    """The singularity margins :func:`compute` uses for Cartesian motions on ``robot``: the
+    robot's own (``robot.singular_margin``: names of ``robot.singularity_margins`` or
+    ``"manipulability"`` → threshold), else the manipulability threshold."""
+    return dict(getattr(robot, "singular_margin", None)
+                or {"manipulability": DEFAULT_MANIPULABILITY})
 
 
 def _units(robot):

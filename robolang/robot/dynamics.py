@@ -69,6 +69,8 @@ def build_model(robot, *, armature: bool, gravity=GRAVITY) -> pin.Model:
     gravity : (3,) array_like
         Gravity in the world frame; it is rotated into the robot's base frame.
     """
+    if hasattr(robot, "pinocchio_model"):      # a URDF robot has its own model
+        return robot.pinocchio_model(armature=armature, gravity=gravity)
     placements, body = link_fixed_transforms(robot.dh, robot.convention)
     model = pin.Model()
     model.name = robot.name

@@ -37,6 +37,8 @@ roll ``t5 = a5``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..errors import InputError, ModelError, UnreachableError
@@ -142,6 +144,15 @@ class IRB6(Robot):
     qlim_on_joints = False
     #: The IRB-6's target: TCP position and the ABB wrist angles (docs/irb6.md).
     target_form = TargetForm(("x", "y", "z", "t4", "t5"), ("m", "m", "m", "rad", "rad"))
+    #: t4 and t5 are the ABB angles of the wrist bend and roll: within those joints' limits
+    #: (a pose would wrap t5 modulo 360°; docs/control.md).
+    target_joint_limits = ((3, 3), (4, 4))
+    #: Singularity margins of the check (docs/motion.md): the wrist centre 50 mm from the
+    #: shoulder (base) axis, the elbow 5° from stretched.
+    singular_margin = {"shoulder axis": 0.05, "elbow": math.radians(5.0)}
+    #: Servo bandwidths (Hz): arm joints, wrist joints (docs/control.md).
+    servo_bandwidth_hz = np.array([15.0, 15.0, 15.0, 20.0, 20.0])
+    label = "IRB-6"
 
     def __init__(self, *, tcp=0.0, tool_roll=0.0, lengths=(L1, L2, L3), convention="standard",
                  dynamics=None, qlim=None, qd_max=None, qdd_max=None, tau_max=None, name="irb6"):
@@ -171,6 +182,38 @@ class IRB6(Robot):
     def limit_coords(self, q) -> np.ndarray:
         """DH angles → ABB angles, the coordinates of :attr:`qlim`."""
         return dh_to_abb(q)
+
+    def from_limit_coords(self, L) -> np.ndarray:
+        """ABB angles → DH angles: the language's joint angles (JANG, JHERE) are ABB's."""
+        return abb_to_dh(L)
+
+    def target_pose(self, v) -> np.ndarray:
+        """Pose ``(4, 4)`` of a target ``x y z t4 t5`` (m, ABB rad): :meth:`target_to_pose`."""
+        v = np.asarray(v, dtype=float)
+        return self.target_to_pose(v[:3], v[3], v[4])
+
+    def target_of(self, q) -> np.ndarray:
+        """The target ``x y z t4 t5`` ``(5,)`` (m, ABB rad) of DH angles ``q (5,)``."""
+        a = dh_to_abb(q)
+        return np.concatenate([self.fkine(q)[:3, 3], a[3:5]])
+
+    def with_tool(self, d) -> "IRB6":
+        """The IRB-6 with its tool centre point ``d = (0, 0, dz)`` m beyond the flange
+        (TOOL 0 0 dz); five axes cannot keep a TCP off the tool axis in the arm plane."""
+        from .dh import rotz, transl
+        d = np.asarray(d, dtype=float).reshape(3)
+        mm = d * 1000.0
+        if d[0] != 0 or d[1] != 0:
+            raise InputError(f"TOOL: the IRB-6 has five axes, so its tool centre point must "
+                             f"lie on the tool axis: TOOL 0 0 dz (got dx {mm[0]:g}, dy {mm[1]:g})")
+        if not -FLANGE < d[2] <= 1.0:
+            raise InputError(f"TOOL: dz must be more than {-FLANGE * 1000:g} mm and at most "
+                             f"1000 mm, got {mm[2]:g}")
+        meta, arrays = self.to_arrays()
+        meta = dict(meta, tcp=float(self.tcp + d[2]))
+        arrays = dict(arrays)
+        arrays["tool"] = transl(z=FLANGE + meta["tcp"]) @ rotz(self.tool_roll)
+        return type(self).from_arrays(meta, arrays)
 
     def dh_bounds(self) -> np.ndarray:
         """Interval bounds ``(2, 5)`` on the DH angles over the ABB limit box.

@@ -31,13 +31,21 @@ class TargetForm:
 
     names: tuple[str, ...]
     units: tuple[str, ...]
+    #: Index of the component that is a turn about the base's vertical (KUKA's ``a``), or
+    #: None: a work frame turned by φ about z (BASE) adds φ to it (docs/robots.md).
+    azimuth: int | None = None
+    #: Indices of the components that are angles of a full turn (KUKA's ``a`` and ``c``):
+    #: the language shows them in (−180°, 180°], a value within 0.005° above −180° as
+    #: its equal near +180° (docs/robots.md), so that rounding never flips the sign.
+    periodic: tuple = ()
 
     def __len__(self) -> int:
         return len(self.names)
 
 
 #: The target of a 6-axis robot: position and KUKA angles.
-XYZABC = TargetForm(("x", "y", "z", "a", "b", "c"), ("m", "m", "m", "rad", "rad", "rad"))
+XYZABC = TargetForm(("x", "y", "z", "a", "b", "c"), ("m", "m", "m", "rad", "rad", "rad"),
+                    azimuth=3, periodic=(3, 5))
 
 
 def pose_from_xyzabc(v) -> np.ndarray:

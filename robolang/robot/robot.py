@@ -18,12 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import InputError, ModelError
 from ._arrays import batch_poses, batch_vectors, unbatch
 from .constants import GRAVITY
 from .dh import chain, dh_modified, dh_standard
 from .dynamics import Dynamics
-from .pose import XYZABC
+from .pose import XYZABC, pose_from_xyzabc, xyzabc_from_pose
 
 #: Column names of the 20-column robot matrix (docs/architecture.md, "robolang.robot").
 DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
@@ -72,6 +72,12 @@ class Robot:
     qlim_on_joints = True
     #: Names and SI units of a target's components (docs/robots.md, "Pose convention").
     target_form = XYZABC
+    #: Target components bounded by a joint's limits: ``(component, limit coordinate)``
+    #: pairs (none for x y z a b c; the IRB-6's t4 t5 are its wrist angles).
+    target_joint_limits: tuple = ()
+    #: Singularity margins of the check of Cartesian motions (docs/motion.md, "Checks"):
+    #: Yoshikawa's manipulability, for robots without named margins.
+    singular_margin = {"manipulability": 1e-3}
 
     def __init__(self, dh, *, name="robot", convention="standard", sigma=None, dynamics=None,
                  qlim=None, qd_max=None, qdd_max=None, tau_max=None, tool=None, base=None,
@@ -173,6 +179,49 @@ class Robot:
     def dh_bounds(self) -> np.ndarray:
         """Bounds ``(2, n)`` on each DH joint value implied by :attr:`qlim` (for URDF)."""
         return self.qlim.copy()
+
+    # ------------------------------------------------------------------ the language's forms
+    # (docs/robots.md, "In the language"): shared by the DH and URDF robots; the IRB-6
+    # overrides them with its x y z t4 t5 targets and ABB angles.
+    @property
+    def label(self) -> str:
+        """The robot's name in messages (``"UR5"``, ``"PANDA"``)."""
+        return str(getattr(self, "model_key", None) or self.name).upper()
+
+    def from_limit_coords(self, L) -> np.ndarray:
+        """Inverse of :meth:`limit_coords`: joint values of limit coordinates ``(..., n)``.
+
+        The limit coordinates are also the language's joint angles (JANG, JHERE).
+        """
+        return np.array(L, dtype=float)
+
+    def target_pose(self, v) -> np.ndarray:
+        """Pose ``(4, 4)`` of a target of :attr:`target_form` (base frame, SI, rad)."""
+        return pose_from_xyzabc(v)
+
+    def target_of(self, q) -> np.ndarray:
+        """The target ``(k,)`` of :attr:`target_form` of joint values ``q (n,)``."""
+        return xyzabc_from_pose(self.fkine(q))
+
+    @property
+    def servo_bandwidth_hz(self) -> np.ndarray:
+        """Default closed-loop bandwidths of the joint servos ``(n,)``, Hz: 15 on the
+        first three (the arm's heavy joints), 20 on the others (docs/control.md)."""
+        return np.where(np.arange(self.n) < 3, 15.0, 20.0)
+
+    def with_tool(self, d) -> "Robot":
+        """This robot (taken as the bare flange) with its tool centre point at ``d``
+        ``(3,)`` m in the flange frame (TOOL dx dy dz); a new robot."""
+        from .dh import transl
+        from . import from_arrays
+        d = np.asarray(d, dtype=float).reshape(3)
+        if not np.all(np.isfinite(d)) or np.any(np.abs(d) > 1.0):
+            raise InputError(f"TOOL: each offset must be within 1000 mm, got "
+                             f"{' '.join(f'{v * 1000.0:g}' for v in d)}")
+        meta, arrays = self.to_arrays()
+        arrays = dict(arrays)
+        arrays["tool"] = np.asarray(self.tool, dtype=float) @ transl(*d)
+        return from_arrays(meta, arrays)
 
     @classmethod
     def from_dyn(cls, dyn, **kwargs) -> "Robot":

@@ -126,12 +126,14 @@ class URDFRobot:
 
     def __init__(self, urdf: str, *, name=None, tool_frame=None, locked=None, qlim=None,
                  qd_max=None, qdd_max=None, tau_max=None, tool=None, base=None, home=None,
-                 model_key=None):
+                 model_key=None, package_dirs=()):
         if not isinstance(urdf, str):
             raise ModelError(f"a URDF must be text, got {type(urdf).__name__}")
         if len(urdf.encode()) > MAX_URDF_BYTES:
             raise ModelError(f"the URDF is larger than {MAX_URDF_BYTES} bytes")
         self.urdf = urdf
+        #: Directories ``package://`` mesh references are looked up in (collision shapes)
+        self.package_dirs = tuple(str(d) for d in package_dirs)
         try:
             root = ET.fromstring(urdf)
         except ET.ParseError as exc:
@@ -221,6 +223,7 @@ class URDFRobot:
             text = p.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ModelError(f"cannot read the URDF {str(p)!r}: {exc}") from exc
+        kwargs.setdefault("package_dirs", _package_dirs(p))
         return cls(text, **kwargs)
 
     target_form: TargetForm = XYZABC
@@ -269,24 +272,93 @@ class URDFRobot:
 
     def to_arrays(self) -> tuple[dict, dict[str, np.ndarray]]:
         """The robot as JSON-able metadata (with the URDF text) and float64 arrays."""
-        meta = {"kind": self.kind, "name": self.name, "urdf": self.urdf,
-                "tool_frame": self.tool_frame, "locked": self.locked,
+        meta = {"kind": self.kind, "name": self.name,
+                "tool_frame": self.tool_frame, "locked_names": list(self.locked),
                 "model_key": self.model_key, "names": list(self.names)}
+        # the locked joints as a list of names and an array of values: a message's
+        # parameters are scalars and lists of scalars (docs/protocol.md)
         arrays = {"qlim": self.qlim, "qd_max": self.qd_max, "qdd_max": self.qdd_max,
                   "tau_max": self.tau_max, "tool": self.tool, "base": self.base,
-                  "home": self._home}
+                  "home": self._home,
+                  "locked": np.array([self.locked[k] for k in self.locked], dtype=float),
+                  # the URDF text as its UTF-8 bytes (a parameter string is short)
+                  "urdf": np.frombuffer(self.urdf.encode("utf-8"), dtype=np.uint8)}
         return meta, {k: np.ascontiguousarray(v, dtype="<f8") for k, v in arrays.items()}
 
     @classmethod
     def from_arrays(cls, meta: dict, arrays: dict) -> "URDFRobot":
         """Inverse of :meth:`to_arrays`."""
-        return cls(meta["urdf"], name=meta.get("name"), tool_frame=meta.get("tool_frame"),
-                   locked=meta.get("locked"), model_key=meta.get("model_key"),
+        return cls(_urdf_text(meta, arrays), name=meta.get("name"), tool_frame=meta.get("tool_frame"),
+                   locked=_locked(meta, arrays), model_key=meta.get("model_key"),
                    qlim=arrays.get("qlim"), qd_max=arrays.get("qd_max"),
                    qdd_max=arrays.get("qdd_max"), tau_max=arrays.get("tau_max"),
                    tool=arrays.get("tool"), base=arrays.get("base"), home=arrays.get("home"))
 
     fingerprint = Robot.fingerprint
+    # the language's forms: x y z a b c targets, the joint values as JANG angles
+    label = Robot.label
+    target_joint_limits = Robot.target_joint_limits
+    singular_margin = Robot.singular_margin
+    from_limit_coords = Robot.from_limit_coords
+    target_pose = Robot.target_pose
+    target_of = Robot.target_of
+    servo_bandwidth_hz = Robot.servo_bandwidth_hz
+
+    def with_tool(self, d) -> "URDFRobot":
+        """:meth:`Robot.with_tool`; the copy keeps :attr:`package_dirs` (not part of the
+        description: no file paths on the wire or in the cache key)."""
+        robot = Robot.with_tool(self, d)
+        robot.package_dirs = self.package_dirs
+        return robot
+
+    def plant_copy(self, mass_scale: float = 1.0, payload: float = 0.0) -> "URDFRobot":
+        """A copy whose Pinocchio model (:meth:`pinocchio_model`, the simulated plant's)
+        has every link's mass and inertia × ``mass_scale`` and a point mass ``payload``
+        (kg) at the tool centre point (docs/control.md, "The plant")."""
+        import copy
+        robot = copy.copy(self)
+        robot._plant = (float(mass_scale), float(payload))
+        robot.name = f"{self.name} plant"
+        return robot
+
+    def pinocchio_model(self, *, armature: bool, gravity) -> pin.Model:
+        """A copy of the robot's (reduced) Pinocchio model with the armature (zero from a
+        URDF) and gravity (world frame, rotated into the base frame); with a plant copy's
+        scaled masses and payload."""
+        model = self._model.copy()
+        scale, payload = getattr(self, "_plant", (1.0, 0.0))
+        for j in range(1, model.njoints):
+            I = model.inertias[j]
+            model.inertias[j] = pin.Inertia(I.mass * scale, I.lever.copy(), I.inertia * scale)
+        if payload > 0:
+            fid = model.getFrameId(self.tool_frame)
+            frame = model.frames[fid]
+            tcp = frame.placement.homogeneous @ self.tool
+            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + pin.Inertia(
+                payload, tcp[:3, 3].copy(), np.zeros((3, 3)))
+        model.armature = self.drive_terms.armature if armature else np.zeros(model.nv)
+        g_base = self.base[:3, :3].T @ np.asarray(gravity, dtype=float)
+        model.gravity = pin.Motion(g_base, np.zeros(3))
+        return model
+
+    def collision_geometry(self) -> tuple[pin.Model, pin.GeometryModel]:
+        """The arm's Pinocchio model and the URDF's ``<collision>`` shapes (meshes from
+        :attr:`package_dirs`), reduced as the arm (locked joints' links ride along)."""
+        full = pin.buildModelFromXML(self.urdf)
+        try:
+            geom = pin.buildGeomFromUrdfString(full, self.urdf, pin.GeometryType.COLLISION,
+                                               package_dirs=[str(d) for d in self.package_dirs])
+        except (RuntimeError, ValueError) as exc:
+            raise ModelError(f"cannot load the collision shapes of {self.name!r}: {exc}") from exc
+        lock = [j for j in range(1, full.njoints) if full.names[j] not in self.names]
+        q_ref = pin.neutral(full)
+        for name, v in self.locked.items():
+            q_ref[full.joints[full.getJointId(name)].idx_q] = v
+        if lock:
+            model, geom = pin.buildReducedModel(full, geom, lock, q_ref)
+        else:
+            model = full
+        return model, geom
 
     def __repr__(self) -> str:
         joints = "".join("P" if s else "R" for s in self.sigma)
@@ -340,6 +412,41 @@ class URDFRobot:
     def to_urdf(self) -> str:
         """The URDF this robot was built from."""
         return self.urdf
+
+
+def _urdf_text(meta: dict, arrays: dict) -> str:
+    """The URDF of :meth:`URDFRobot.to_arrays`: UTF-8 bytes in the array ``urdf`` (or the
+    text in the metadata)."""
+    if isinstance(meta.get("urdf"), str):
+        return meta["urdf"]
+    b = np.asarray(arrays["urdf"]).reshape(-1)
+    if b.size > MAX_URDF_BYTES:
+        raise ModelError(f"the URDF is larger than {MAX_URDF_BYTES} bytes")
+    if b.dtype.kind not in "iuf" or np.any((b < 0) | (b > 255) | (b != np.round(b))):
+        raise ModelError("the URDF array must hold bytes (whole numbers 0 to 255)")
+    try:
+        return b.astype(np.uint8).tobytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"the URDF is not UTF-8 text: {exc}") from None
+
+
+def _locked(meta: dict, arrays: dict) -> dict:
+    """The locked joints of :meth:`URDFRobot.to_arrays` (names in the metadata, values in
+    an array; an older description's dict)."""
+    if isinstance(meta.get("locked"), dict):
+        return meta["locked"]
+    names = [str(n) for n in meta.get("locked_names") or ()]
+    values = np.asarray(arrays.get("locked", np.zeros(0)), dtype=float).reshape(-1)
+    if len(names) != values.size:
+        raise ModelError(f"{len(names)} locked joint names but {values.size} values")
+    return dict(zip(names, (float(v) for v in values)))
+
+
+def _package_dirs(path: Path) -> tuple[str, ...]:
+    """Where ``package://NAME/...`` references of the URDF at ``path`` resolve: the
+    directories above the file (a ROS package's parent holds ``NAME/``)."""
+    p = path.resolve().parent
+    return tuple(str(d) for d in (p, *list(p.parents)[:5]))
 
 
 def _tool_frame(model: pin.Model, name) -> str:
