@@ -193,7 +193,8 @@ def _collision_model(robot, grip: float):
         return robot_collision_model(robot, grip=grip)
     from ..scene.collision import from_pinocchio
     model, geom = geometry()
-    return from_pinocchio(model, geom, q_ref=robot.home())
+    links = [model.frames[g.parentFrame].name for g in geom.geometryObjects]  # URDF links
+    return from_pinocchio(model, geom, links=links, q_ref=robot.home())
 
 
 def _mm(cell, values, what) -> np.ndarray:

@@ -1033,8 +1033,8 @@ class Controller:
         if k is not None and self._base[1] != 0.0:   # back into the work frame, (−π, π]
             angles[k - 3] = -math.remainder(-(angles[k - 3] - self._base[1]), 2 * math.pi)
         deg = np.degrees(angles)
-        for i in self.robot.target_form.periodic:   # -179.999 shows as 180.001, never -180.00
-            if deg[i - 3] < -179.995:
+        for i in self.robot.target_form.periodic:   # -179.96 shows as 180.04, never as -180.0
+            if deg[i - 3] < -179.95:
                 deg[i - 3] += 360.0
         return (float(p[0]), float(p[1]), float(p[2])) + tuple(float(a) for a in deg)
 

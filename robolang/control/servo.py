@@ -106,7 +106,12 @@ def tune_gains(robot, *, bandwidth_hz=None, damping=DEFAULT_DAMPING,
                          f"{dt * 1000:g} ms (2π·f·dt must be <= 0.15)")
     Q = workspace_samples(robot) if samples is None else np.asarray(samples, dtype=float)
     Mq = np.asarray(robot.inertia(Q, armature=True)).reshape(-1, robot.n, robot.n)
-    m = np.diagonal(Mq, axis1=1, axis2=2).max(axis=0)
+    if getattr(robot, "servo_inertia", "diagonal") == "effective":
+        # the smallest inertia a joint meets with the others free, 1/(M⁻¹)_jj: coupled
+        # joints (the Panda's axes 1 and 3 near-parallel) stay stable (docs/control.md)
+        m = (1.0 / np.diagonal(np.linalg.inv(Mq), axis1=1, axis2=2)).min(axis=0)
+    else:
+        m = np.diagonal(Mq, axis1=1, axis2=2).max(axis=0)
     m = np.maximum(m, 1e-6)
     Kp = m * w * w
     Kd = 2.0 * float(damping) * m * w

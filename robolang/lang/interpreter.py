@@ -1163,7 +1163,7 @@ class Interpreter:
                 raise self._error(ins, "OVERFLOW", f"{name} of {format_number(v)}",
                                   col=e.col)
             args.append(v)
-        want = FUNCTION_ARITY.get(name, 1)
+        want = self.program.form.width if name == "POS" else FUNCTION_ARITY.get(name, 1)
         if len(args) != want:
             raise self._error(ins, "ILLEGAL QUANTITY",
                               f"{name} takes {want} value{'s' if want > 1 else ''}, got "

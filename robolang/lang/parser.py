@@ -982,6 +982,11 @@ def parse_lines(text: str, filename: str = "<input>", robot=None) -> list:
     return ProgramLines(lines, form)
 
 
+def _robot_key(name: str) -> str:
+    """A robot name compared without case, spaces, ``-`` and ``_`` (``"IRB-6"`` is irb6)."""
+    return name.strip().lower().replace("-", "").replace("_", "").replace(" ", "")
+
+
 def robot_form(name: Optional[str]) -> Optional[RobotForm]:
     """The form of the robot ``name`` (any name of :func:`robolang.robot.load`, or a
     ``.urdf`` path); None for None (the IRB-6 of old)."""
@@ -1029,6 +1034,13 @@ def _robot_form(lines: list, filename: str, robot, errors: list) -> RobotForm:
                     isinstance(s, ast.Motion) and s.op in MOTION_OPS)):
                 first_motion = ln
     if fixed is not None:
+        if found is not None and _robot_key(found[1].name) != _robot_key(fixed.key):
+            ln, s = found
+            errors.append(ProgramSyntaxError(
+                f'ROBOT "{s.name}": this program is read for the '
+                f'{fixed.label or "IRB-6"}; choose its robot with --robot NAME or its ROBOT '
+                f'statement alone', file=filename, line=ln.file_line, column=s.col,
+                source=ln.source, lineno=ln.number))
         return fixed
     if robot is None:
         robot = robot_form

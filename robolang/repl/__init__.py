@@ -28,6 +28,9 @@ def add_repl_arguments(parser) -> None:
     parser.add_argument("--plant", choices=_plants(), default=_default_plant(),
                         help="the simulated robot vs the controller's model (default: "
                              "masses, as robolang run)")
+    parser.add_argument("--robot", metavar="NAME", default=None,
+                        help="the robot: irb6 (default), ur3, ur5, ur10, panda, puma560, "
+                             "stanford or the path of a .urdf file (docs/robots.md)")
     parser.add_argument("--history", metavar="FILE", default=None,
                         help="history file (default: 'history' in the user's data directory)")
     parser.add_argument("--no-color", action="store_true",
@@ -60,7 +63,7 @@ def _address(text: str) -> str:
 
 def _machine_options(args) -> dict:
     return dict(server=args.server, realtime=args.realtime, cache=not args.no_cache,
-                plant=args.plant)
+                plant=args.plant, robot=getattr(args, "robot", None))
 
 
 def run_repl(args) -> int:

@@ -38,8 +38,9 @@ del _name
 def build_controller(*, server: Optional[str] = None, realtime: bool = False,
                      cache: bool = True, plant: str = "masses",
                      should_stop: Optional[Callable] = None,
-                     output: Optional[Callable] = None, observers=()):
-    """The simulated IRB-6's :class:`~robolang.control.Controller`, or a
+                     output: Optional[Callable] = None, observers=(), robot=None):
+    """The simulated robot's :class:`~robolang.control.Controller` (``robot``, default
+    the IRB-6), or a
     :class:`NoMachine` that carries the reason it could not be built.
 
     Parameters
@@ -66,7 +67,7 @@ def build_controller(*, server: Optional[str] = None, realtime: bool = False,
     except ImportError as exc:
         return NoMachine(f"robolang.control.Controller is missing ({exc})")
     try:
-        return Controller(server=server, realtime=realtime, plant=plant,
+        return Controller(robot, server=server, realtime=realtime, plant=plant,
                           cache_dir=default_cache_dir() if cache else None,
                           should_stop=should_stop, output=output,
                           observers=list(observers), name="repl")

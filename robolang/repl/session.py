@@ -59,16 +59,23 @@ class Repl:
     def __init__(self, machine=None, *, write: Optional[Callable] = None,
                  server: Optional[str] = None, realtime: bool = False,
                  cache: bool = True, plant: str = "masses",
-                 viewer_factory: Optional[Callable] = None):
+                 viewer_factory: Optional[Callable] = None, robot: Optional[str] = None):
         self._write = write if write is not None else _stdout_write
+        # the robot (``--robot NAME``): its target form is the language's (docs/robots.md)
+        model, form = None, None
+        if robot is not None:
+            from ..lang.machine import RobotForm
+            from ..robot import load
+            model = load(robot)
+            form = RobotForm.of(model, robot)
         self._break = False  # a plain flag: set from a signal handler, so no lock
         self._column = 0
         if machine is None:
             machine = build_controller(server=server, realtime=realtime, cache=cache,
                                        plant=plant, should_stop=self.break_requested,
-                                       output=self._note)
+                                       output=self._note, robot=model)
         self.machine = machine
-        self.program = Program(filename="<input>")
+        self.program = Program(filename="<input>", form=form)
         self.interp = self._interpreter()
         # immediate lines while a program is stopped run here, so that CONT survives them
         self._side = self._interpreter()
@@ -186,20 +193,20 @@ class Repl:
         self._immediate(text)
 
     def _store(self, text: str) -> None:
-        line = parse_line(text)
+        line = parse_line(text, form=self.program.form)
         if line.number is None:  # e.g. ".5 ..." — a number that is no line number
             self._immediate(text)
             return
         self.program.set_line(line)
 
     def _immediate(self, text: str) -> None:
-        line = parse_line(text)
+        line = parse_line(text, form=self.program.form)
         stmts = line.stmts
         if len(stmts) == 1 and isinstance(stmts[0], A.Here) and len(stmts[0].names) == 1:
             # teaching: HERE P1 typed at the prompt stores the whole pose (a program's
             # HERE X still reads x alone, docs/repl.md)
             name = stmts[0].names[0]
-            line = parse_line(f"{name} = HERE")
+            line = parse_line(f"{name} = HERE", form=self.program.form)
         if self.interp.can_continue and not _jumps(line.stmts):
             side = self._side
             side.variables = self.interp.variables
@@ -273,7 +280,7 @@ class Repl:
 
     def cmd_load(self, arg: str) -> None:
         path = program_path(_filename(arg, "LOAD"))
-        loaded = parse(read_program(path), filename=str(path))
+        loaded = parse(read_program(path), filename=str(path), robot=self.program.form)
         self.program.clear()
         for line in loaded.lines:
             self.program.set_line(line)

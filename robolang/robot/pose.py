@@ -35,7 +35,7 @@ class TargetForm:
     #: None: a work frame turned by φ about z (BASE) adds φ to it (docs/robots.md).
     azimuth: int | None = None
     #: Indices of the components that are angles of a full turn (KUKA's ``a`` and ``c``):
-    #: the language shows them in (−180°, 180°], a value within 0.005° above −180° as
+    #: the language shows them in (−180°, 180°], a value within 0.05° above −180° as
     #: its equal near +180° (docs/robots.md), so that rounding never flips the sign.
     periodic: tuple = ()
 

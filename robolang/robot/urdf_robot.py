@@ -121,6 +121,10 @@ class URDFRobot:
 
     kind = "urdf"
     convention = "urdf"
+    #: Servo tuning (robolang.control.servo.tune_gains): the smallest effective inertia
+    #: ``1/(M⁻¹)_jj`` over the workspace, not the largest diagonal one — an arm's coupled
+    #: joints (the Panda's axes 1 and 3) are unstable under gains from the diagonal.
+    servo_inertia = "effective"
     #: :attr:`qlim` is a box on the joint values (numerical IK clamps to it).
     qlim_on_joints = True
 

@@ -54,7 +54,7 @@ class RecordingMachine:
 
     def _target(self, target):
         target = tuple(float(v) for v in target)
-        assert len(target) == 5
+        assert len(target) in (5, 6)    # the IRB-6's x y z t4 t5, a 6-axis x y z a b c
         x, y, z = target[:3]
         r = math.hypot(x, y)
         if math.hypot(r, z - 700.0) > self.reach:

@@ -1,0 +1,148 @@
+"""The controller and the language on robots other than the IRB-6 (docs/robots.md,
+"In the language"): 6-axis targets x y z a b c, JANG in the robot's own joint angles, TOOL
+with any offset, the servo gains and the collision shapes of URDF robots.
+
+Expected values come from Pinocchio's own model built directly from the URDF file and
+from Pinocchio's roll-pitch-yaw matrices, never from robolang's kinematics."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from robolang.control import Controller
+from robolang.control.cell import Cell
+from robolang.errors import RobolangError
+from robolang.lang import Interpreter, parse
+from robolang.robot import load
+from robolang.robot.descriptions import urdf_path
+from robolang.scene import CollisionRefused
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def kuka(a, b, c):
+    """Rz(a)·Ry(b)·Rx(c) (rad), by Pinocchio: rpyToMatrix(r, p, y) = Rz(y)·Ry(p)·Rx(r)."""
+    return pin.rpy.rpyToMatrix(c, b, a)
+
+
+def pinocchio_tool(name, frame, q):
+    """The pose of ``frame`` at ``q`` in Pinocchio's model of the robot's URDF file."""
+    model = pin.buildModelFromUrdf(str(urdf_path(name)))
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
+    return data.oMf[model.getFrameId(frame)]
+
+
+TARGETS = [(400, 200, 400, 0, 0, 180), (350, -250, 300, 30, 20, 170),
+           (450, 100, 250, -60, -15, -160)]
+
+
+@pytest.fixture(scope="module")
+def ur5_run():
+    """Each JPOS of TARGETS run (checked, with the compute server) on the UR5, and the
+    joint angles the controller ends each at (JHERE, degrees, unrounded)."""
+    robot = load("ur5")
+    ends = []
+    with Controller(robot, check_only=True) as c:
+        for k, tg in enumerate(TARGETS):
+            text = ('10 ROBOT "UR5"\n' + ("20 IPRETRAJ\n" if k == 0 else "")
+                    + f"30 JPOS {' '.join(str(v) for v in tg)} 2\n")
+            Interpreter(parse(text), c, output=lambda s: None).run()
+            ends.append(np.radians(c.jhere()))
+        sources = [m["source"] for m in c.report()["motions"]]
+    return ends, sources
+
+
+@pytest.mark.parametrize("k", range(len(TARGETS)))
+def test_jpos_xyzabc_ends_at_that_pose_on_the_ur5(ur5_run, k):
+    ends, sources = ur5_run
+    assert sources[k] == "server"            # the compute server took the URDF robot
+    x, y, z, a, b, c = TARGETS[k]
+    M = pinocchio_tool("ur5", "tool0", ends[k])
+    assert np.linalg.norm(M.translation - np.array([x, y, z]) / 1000.0) < 1e-6
+    R = kuka(*np.radians([a, b, c]))
+    assert np.linalg.norm(pin.log3(R.T @ M.rotation)) < 1e-6
+
+
+def test_zero_zero_180_points_the_tool_straight_down(ur5_run):
+    ends, _ = ur5_run
+    M = pinocchio_tool("ur5", "tool0", ends[0])
+    assert np.allclose(M.rotation[:, 2], [0.0, 0.0, -1.0], atol=1e-6)
+
+
+def test_jang_takes_the_urdf_joint_angles_and_jhere_gives_them_back():
+    robot = load("panda")
+    q = (10.0, -40.0, 5.0, -130.0, 3.0, 95.0, 40.0)
+    with Controller(robot, check_only=True) as c:
+        c.jang(q, 2.0)
+        assert np.allclose(c.jhere(), q, atol=1e-9)
+        here = c.here()
+    M = pinocchio_tool("panda", "panda_hand_tcp", np.radians(q + (0.0, 0.0)))
+    assert np.allclose(np.array(here[:3]) / 1000.0, M.translation, atol=1e-9)
+    assert np.linalg.norm(pin.log3(kuka(*np.radians(here[3:])).T @ M.rotation)) < 1e-9
+
+
+def test_tool_offset_moves_the_tcp_in_the_flange_frame():
+    robot = load("ur5")
+    d = np.array([10.0, -20.0, 150.0])
+    with Controller(robot, check_only=True) as c:
+        c.tool(*d)
+        here = c.here()
+    M = pinocchio_tool("ur5", "tool0", robot.home())
+    assert np.allclose(np.array(here[:3]) / 1000.0, M.act(d / 1000.0), atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_a_motion_into_the_floor_is_refused_by_the_urdf_collision_shapes(name):
+    robot = load(name)
+    cell = Cell(robot)
+    home = robot.home()
+    cell.check(np.array([home, home]), np.array([0.0, 0.001]), 0.0)   # at rest: clean
+    low = robot.ikine(robot.target_pose([0.45, 0.0, -0.05, 0.0, 0.0, np.pi]), q0=home)
+    with pytest.raises(CollisionRefused, match="FLOOR"):
+        cell.check(np.array([home, low]), np.array([0.0, 1.0]), 0.0)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_servo_on_urdf_robots_tracks_without_saturation(name):
+    """The default gains (the smallest effective inertia, docs/control.md) keep the Panda's
+    coupled axes 1 and 3 stable: from the largest diagonal inertia they saturate."""
+    robot = load(name)
+    with Controller(robot) as c:
+        c.jpos((450, -150, 350, 0, 0, 180), 1.5)
+        c.jpos((450, 150, 300, 0, 0, 180), 1.5)
+        p = c.report()["program"]
+    assert p["clean"], p
+    assert p["max_tool_error_mm"] < 5.0
+
+
+def test_check_refuses_a_wrong_count_naming_the_robots_form(tmp_path):
+    prog = tmp_path / "five.rob"
+    prog.write_text("10 JPOS 400 200 400 0 180\n20 JPOS 400 200 400 0 0 180\n")
+    for cmd in ("check", "run"):
+        p = subprocess.run([sys.executable, "-m", "robolang", cmd, "--robot", "ur5",
+                            str(prog), "--no-cache"], cwd=ROOT, capture_output=True,
+                           text=True, timeout=300)
+        assert p.returncode == 1
+        assert "the UR5 takes a target x y z a b c (6 values), got 5" in p.stderr
+        assert "Traceback" not in p.stderr and "motion" not in p.stdout
+
+
+def test_robot_statement_and_a_different_robot_option_are_refused(tmp_path):
+    prog = tmp_path / "ur5.rob"
+    prog.write_text('10 ROBOT "UR5"\n20 JPOS 400 200 400 0 0 180 2\n')
+    p = subprocess.run([sys.executable, "-m", "robolang", "check", "--robot", "panda",
+                        str(prog), "--no-cache"], cwd=ROOT, capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 1
+    assert 'the program selects ROBOT "UR5", but --robot panda was given' in p.stderr
+
+
+def test_irb6_targets_are_refused_on_a_6_axis_controller():
+    with Controller(load("ur5"), check_only=True) as c:
+        with pytest.raises(RobolangError, match=r"a target \(x y z a b c\) must be 6 numbers"):
+            c.jpos((400, 200, 400, 0, 180), 2.0)
