@@ -995,10 +995,13 @@ class Interpreter:
         name = ins.stmt.name
         form = self.program.form
         key = name.strip().lower().replace("-", "").replace("_", "").replace(" ", "")
-        if key != form.key.replace("-", "").replace("_", "").replace(" ", "") \
-                and name.strip() != form.key:
+        driven = getattr(getattr(self.machine, "robot", None), "label", None)
+        if (key != form.key.replace("-", "").replace("_", "").replace(" ", "")
+                and name.strip() != form.key) or (driven is not None and form.label is not None
+                                                  and driven != form.label):
             raise self._error(ins, "ILLEGAL QUANTITY",
-                              f'ROBOT "{name}": this run drives the {form.label or "IRB-6"}; '
+                              f'ROBOT "{name}": this run drives the '
+                              f'{driven or form.label or "IRB-6"}; '
                               f"choose the robot before the program starts (ROBOT before the "
                               f"first motion of a program file, or --robot NAME)")
 

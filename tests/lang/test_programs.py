@@ -13,7 +13,9 @@ from tests.lang.recording import RecordingMachine
 from tests.lang.test_parser import THESIS
 
 DIR = Path(__file__).parents[2] / "programs"
-PROGRAMS = sorted(DIR.glob("*.rob"))
+#: the IRB-6's programs (the recording machine is an IRB-6 double; the programs of other
+#: robots, ROBOT "UR5" ..., run on their own controller in test_programs_controller.py)
+PROGRAMS = sorted(p for p in DIR.glob("*.rob") if 'ROBOT "' not in p.read_text())
 FAILING = {"fails_check.rob"}
 #: programs that send unreachable targets on purpose and recover with ON ERROR: they run
 #: on a machine that refuses what the IRB-6 refuses (closed-form IK and joint limits)

@@ -9,6 +9,7 @@ import pytest
 from robolang.control.controller import Controller
 from robolang.control.inputs import parse_inputs
 from robolang.lang import Interpreter, parse
+from robolang.robot import load
 
 DIR = Path(__file__).parents[2] / "programs"
 PROGRAMS = sorted(DIR.glob("*.rob"))
@@ -17,10 +18,11 @@ PROGRAMS = sorted(DIR.glob("*.rob"))
 
 def check(path):
     inputs = path.with_suffix(".inputs")
-    c = Controller(check_only=True, output=lambda s: None,
-                           inputs=parse_inputs(inputs.read_text()) if inputs.exists() else ())
+    program = parse(path.read_text(), path.name)
+    c = Controller(load(program.form.key), check_only=True, output=lambda s: None,
+                   inputs=parse_inputs(inputs.read_text()) if inputs.exists() else ())
     try:
-        interp = Interpreter(parse(path.read_text(), path.name), c, output=lambda s: None,
+        interp = Interpreter(program, c, output=lambda s: None,
                              collect_errors=True, max_steps=100_000)
         return interp.run()
     finally:
