@@ -673,6 +673,8 @@ class Controller:
                 "q_dh_deg": [round(float(v), 4) for v in np.degrees(q)],
                 "tool_mm": [round(float(v) * 1000.0, 3) for v in self.robot.fkine(q)[:3, 3]],
                 "target": [round(v, 3) for v in self.here()],
+                "target_names": list(self.robot.target_form.names),
+                "joint_values": bool(getattr(self.robot, "qlim_on_joints", True)),
                 "gripper": "closed" if self._grip else "open",
                 "server": self.precompute.link,
                 "cache_entries": len(self.cache),

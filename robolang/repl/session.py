@@ -510,16 +510,22 @@ def format_status(s: dict, repl: Optional[Repl] = None) -> str:
     if "controller" in s:
         return f"controller  {s['controller']}"
     out = []
-    names = ("q1", "q2", "q3", "q4", "q5")
+    form = tuple(s.get("target_names") or ("x", "y", "z", "t4", "t5"))
+    # the language's joint angles are the joint values themselves (URDF robots), or not
+    # (the IRB-6's ABB angles beside its DH angles)
+    irb6 = not s.get("joint_values", False)
 
     def joints(v):
-        return "  ".join(f"{n} {x:9.3f}" for n, x in zip(names, v))
+        return "  ".join(f"q{k + 1} {x:9.3f}" for k, x in enumerate(v))
 
-    shown = set()
+    shown = {"target_names", "joint_values"}
     if "q_abb_deg" in s:
-        out.append("joints ABB  " + joints(s["q_abb_deg"]) + "  deg")
+        out.append(("joints ABB  " if irb6 else "joints      ") + joints(s["q_abb_deg"])
+                   + "  deg")
         shown.add("q_abb_deg")
-    if "q_dh_deg" in s:
+    if "q_dh_deg" in s and not irb6:
+        shown.add("q_dh_deg")
+    if "q_dh_deg" in s and irb6:
         out.append("joints DH   " + joints(s["q_dh_deg"]) + "  deg")
         shown.add("q_dh_deg")
     if "tool_mm" in s:
@@ -527,8 +533,8 @@ def format_status(s: dict, repl: Optional[Repl] = None) -> str:
         shown.add("tool_mm")
     if "target" in s:
         t = s["target"]
-        out.append("target      " + " ".join(f"{v:.2f}" for v in t) + "  (x y z mm, t4 t5 deg; "
-                   "HERE reads it)")
+        out.append("target      " + " ".join(f"{v:.2f}" for v in t)
+                   + f"  (x y z mm, {' '.join(form[3:])} deg; HERE reads it)")
         shown.add("target")
     labels = [("gripper", "gripper", ""), ("server", "server", ""),
               ("cache_entries", "cache", " entries"), ("cache_disk_entries", "cache disk", " entries"),
