@@ -164,6 +164,21 @@ def _load(path: str, args=None, *, json_mode: bool = False):
         return EXIT_PROGRAM
 
 
+def _robot_option(args) -> int | None:
+    """Load ``--robot NAME`` (kept as ``args.robot_model``); the exit code after a message
+    when it names no robot, else None."""
+    name = getattr(args, "robot", None)
+    if name is None:
+        return None
+    from .robot import load
+    try:
+        args.robot_model = load(name)
+    except RobolangError as exc:
+        print(f"robolang: --robot {name}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    return None
+
+
 def _robot_resolver(args):
     """The function :func:`robolang.lang.parse` chooses the program's robot with: the
     program's ``ROBOT "NAME"`` or ``--robot NAME`` (both: the same robot), loaded once
@@ -183,7 +198,9 @@ def _robot_resolver(args):
         pick = name if name is not None else chosen
         if pick is None:
             return None
-        robot = load(pick)
+        robot = getattr(args, "robot_model", None) if chosen is not None else None
+        if robot is None:
+            robot = load(pick)
         if args is not None:
             args.robot_model = robot
         return RobotForm.of(robot, pick)
@@ -341,6 +358,9 @@ def run_command(args) -> int:
     cell = _scene(args)
     if isinstance(cell, int):
         return cell
+    bad = _robot_option(args)
+    if bad is not None:
+        return bad
     loaded = _load(args.file, args, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
@@ -485,6 +505,9 @@ def check_command(args) -> int:
     cell = _scene(args)
     if isinstance(cell, int):
         return cell
+    bad = _robot_option(args)
+    if bad is not None:
+        return bad
     loaded = _load(args.file, args, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded

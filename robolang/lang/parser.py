@@ -971,7 +971,7 @@ def parse_lines(text: str, filename: str = "<input>", robot=None) -> list:
                 f"too many lines to number automatically ({len(lines)})", file=filename,
                 line=lines[-1].file_line, column=1, source=lines[-1].source))
     form = _robot_form(lines, filename, robot, errors)
-    for ln in lines:
+    for ln in lines if form is not None else ():   # None: the ROBOT named no robot
         try:
             check_targets(ln, form, filename)
         except ProgramSyntaxError as exc:
@@ -979,7 +979,7 @@ def parse_lines(text: str, filename: str = "<input>", robot=None) -> list:
     if errors:
         errors.sort(key=lambda e: (e.line or 0, e.column or 0))
         raise errors[0] if len(errors) == 1 else ProgramSyntaxErrors(errors)
-    return ProgramLines(lines, form)
+    return ProgramLines(lines, form or DEFAULT_FORM)
 
 
 def _robot_key(name: str) -> str:
@@ -1004,9 +1004,10 @@ class ProgramLines(list):
         self.form = form
 
 
-def _robot_form(lines: list, filename: str, robot, errors: list) -> RobotForm:
+def _robot_form(lines: list, filename: str, robot, errors: list) -> Optional[RobotForm]:
     """The program's robot form: the ``ROBOT "NAME"`` statement (one, on its own, before
-    the first motion in line order) resolved by ``robot``; its errors go to ``errors``."""
+    the first motion in line order) resolved by ``robot``; its errors go to ``errors``
+    (None: the statement names no robot, so the counts cannot be checked)."""
     if isinstance(robot, RobotForm):
         fixed, robot = robot, None
     else:
@@ -1052,7 +1053,7 @@ def _robot_form(lines: list, filename: str, robot, errors: list) -> RobotForm:
         ln, s = found
         errors.append(ProgramSyntaxError(str(exc), file=filename, line=ln.file_line,
                                          column=s.col, source=ln.source, lineno=ln.number))
-        return DEFAULT_FORM
+        return None
     return DEFAULT_FORM if form is None else form
 
 
