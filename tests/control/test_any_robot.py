@@ -146,3 +146,23 @@ def test_irb6_targets_are_refused_on_a_6_axis_controller():
     with Controller(load("ur5"), check_only=True) as c:
         with pytest.raises(RobolangError, match=r"a target \(x y z a b c\) must be 6 numbers"):
             c.jpos((400, 200, 400, 0, 180), 2.0)
+
+
+def test_base_turn_adds_to_a_and_here_answers_in_the_work_frame():
+    """BASE x y z φ: a target's a is taken in the work frame (a + φ in the base frame);
+    HERE gives the work-frame target back."""
+    robot = load("ur5")
+    with Controller(robot, check_only=True) as c:
+        c.base(50.0, -30.0, 20.0, 30.0)
+        c.jpos((400.0, 100.0, 380.0, 20.0, 10.0, 170.0), 2.0)
+        here = c.here()
+        q = np.radians(c.jhere())
+    M = pinocchio_tool("ur5", "tool0", q)
+    # the work-frame point turned by 30° about z and moved by the frame's origin
+    c30, s30 = np.cos(np.pi / 6), np.sin(np.pi / 6)
+    p = np.array([50.0 + c30 * 400.0 - s30 * 100.0, -30.0 + s30 * 400.0 + c30 * 100.0,
+                  20.0 + 380.0])
+    assert np.allclose(M.translation, p / 1000.0, atol=1e-9)
+    R = kuka(*np.radians([20.0 + 30.0, 10.0, 170.0]))
+    assert np.linalg.norm(pin.log3(R.T @ M.rotation)) < 1e-9
+    assert np.allclose(here, (400.0, 100.0, 380.0, 20.0, 10.0, 170.0), atol=1e-6)
