@@ -35,6 +35,8 @@ CHECK_MAX_STEPS = 200_000
 CHECK_MAX_MOTIONS = 2_000
 #: Distinct problems `robolang check` lists before it stops looking for more.
 CHECK_MAX_PROBLEMS = 50
+#: Wall-clock seconds `robolang check` explores before it gives up (docs/language.md).
+CHECK_MAX_SECONDS = 120.0
 
 
 def _server_arg(text: str) -> str:
@@ -108,7 +110,21 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 def add_check_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``robolang check``."""
     _common(p)
+    p.add_argument("--max-rounds", type=_rounds, default=None, metavar="N",
+                   help="without --inputs: rounds of a loop on an unknown input the check "
+                        "explores on one path (default 10; docs/language.md, Check mode)")
     p.set_defaults(func=check_command)
+
+
+def _rounds(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"expected a whole number of rounds 1 to 1000, "
+                                         f"got {text!r}")
+    return value
 
 
 def _read(path: str) -> str | int:
@@ -439,7 +455,8 @@ def problem_json(problem, robot) -> dict:
             "time_s": getattr(cause, "time", None),
             "min_time_s": getattr(cause, "min_time", None),
             "repeats": getattr(problem, "repeats", 0),
-            "message": getattr(problem, "headline", str(problem))}
+            "message": getattr(problem, "headline", str(problem)),
+            **({"when": list(problem.when)} if getattr(problem, "when", ()) else {})}
 
 
 def check_command(args) -> int:
@@ -475,14 +492,21 @@ def check_command(args) -> int:
         if event.kind == "machine" and event.text.split(" ", 1)[0] in MOTION_OPS:
             tried[0] += 1
 
+    import time
+    deadline = time.monotonic() + CHECK_MAX_SECONDS
+
     def enough() -> bool:
-        return tried[0] >= CHECK_MAX_MOTIONS or len(interp.problems) >= CHECK_MAX_PROBLEMS
+        return (tried[0] >= CHECK_MAX_MOTIONS or len(interp.problems) >= CHECK_MAX_PROBLEMS
+                or time.monotonic() > deadline)
 
     result = None
     try:
+        # without --inputs the inputs are unknown: the check explores both values of each
+        # (docs/language.md, Check mode); with them it follows that schedule, as the run
         interp = Interpreter(program, controller, output=lambda s: None, collect_errors=True,
                              max_steps=CHECK_MAX_STEPS, trace=count_motions,
-                             should_stop=enough)
+                             should_stop=enough, explore=not inputs,
+                             max_rounds=getattr(args, "max_rounds", None))
         result = interp.run()
         problems = list(result.problems)
     except RobolangError as exc:
@@ -500,15 +524,23 @@ def check_command(args) -> int:
     lines += [p.summary() if hasattr(p, "summary") else str(p) for p in problems]
     trapped = list(interp.trapped) if interp is not None else []
     # an error the program handles itself (ON ERROR): shown, not a problem
-    lines += [f"trapped by ON ERROR: {p.headline}" for p in trapped]
+    lines += [f"trapped by ON ERROR: {p.path_headline()}" for p in trapped]
+    ex = interp.exploration if interp is not None else None
+    cuts = list(ex.cuts.values()) if ex is not None else []
+    # a bound of the exploration: those paths were not followed to their end
+    lines += [f"{name}: {c.text()}" for c in cuts]
     unreached = interp.unreached_motions() if interp is not None and result is not None else []
     if unreached and not stopped:
         # a branch the run did not take (an IF, or inputs: --inputs): not checked
         which = ", ".join(str(k) for k in unreached)
-        lines.append(f"{name}: not reached, so not checked: the motion"
+        how = ("not reached" if ex is None else "not reached on any path" if not cuts
+               else "not reached within the check's bounds")
+        lines.append(f"{name}: {how}, so not checked: the motion"
                      f"{'s' if len(unreached) > 1 else ''} of line"
                      f"{'s' if len(unreached) > 1 else ''} {which}")
     why = None
+    incomplete = stopped or bool(cuts)
+    on = f" on {ex.paths} paths" if ex is not None and ex.paths > 1 else ""
     if stopped:
         if len(problems) >= CHECK_MAX_PROBLEMS:
             why = f"{len(problems)} problems"
@@ -516,23 +548,29 @@ def check_command(args) -> int:
             why = f"{tried[0]:,} motions (an endless loop?)"
         lines.append(f"{name}: the check stopped at line {result.lineno} after {why}; "
                      f"the rest of the program was not checked")
-    if stopped and not problems:
+    if incomplete and not problems:
         lines.append(f"{name}: no problem in the part checked, but the check is incomplete; "
-                     f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
+                     f"{n} motion{'s' if n != 1 else ''} passed the check{on}; nothing moved")
     elif problems:
         lines.append(f"{name}: {len(problems)} problem{'s' if len(problems) != 1 else ''}; "
-                     f"{n} motion{'s' if n != 1 else ''} passed the check; nothing moved")
+                     f"{n} motion{'s' if n != 1 else ''} passed the check{on}; nothing moved")
     else:
-        lines.append(f"{name}: OK, {n} motion{'s' if n != 1 else ''} checked, nothing moved")
-    status = EXIT_PROGRAM if problems or stopped else EXIT_OK
+        lines.append(f"{name}: OK, {n} motion{'s' if n != 1 else ''} checked{on}, "
+                     f"nothing moved")
+    status = EXIT_PROGRAM if problems or incomplete else EXIT_OK
     if json_mode:
-        _print_json({"file": args.file, "ok": status == EXIT_OK, "complete": not stopped,
-                     "motions_checked": n, "exit": status,
-                     "stopped": ({"line": result.lineno, "after": why} if stopped else None),
-                     "problems": [problem_json(p, controller.robot) for p in problems],
-                     "trapped": [problem_json(p, controller.robot) for p in trapped],
-                     "unreached_lines": unreached if not stopped else [],
-                     "fallback_note": note})
+        doc = {"file": args.file, "ok": status == EXIT_OK, "complete": not incomplete,
+               "motions_checked": n, "exit": status,
+               "stopped": ({"line": result.lineno, "after": why} if stopped else None),
+               "problems": [problem_json(p, controller.robot) for p in problems],
+               "trapped": [problem_json(p, controller.robot) for p in trapped],
+               "unreached_lines": unreached if not stopped else [],
+               "fallback_note": note}
+        if ex is not None:          # the program reads inputs: how they were explored
+            doc["explored"] = {"paths": ex.paths, "forks": ex.forked, "merged": ex.merges,
+                               "cuts": [{"kind": c.kind, "line": c.line, "bound": c.bound,
+                                         "count": c.count, "text": c.text()} for c in cuts]}
+        _print_json(doc)
     else:
         print("\n".join(lines))
     return status

@@ -213,7 +213,10 @@ class Controller:
             k = len(self._pending)
             self._pending = []
             self._warn(f"QPRETRAJ drops {k} pending via point{'s' if k > 1 else ''}")
-        self.precompute.disconnect()
+        if self.check_only:     # the link stays for the check's other paths (restore_state)
+            self.precompute.state = "off"
+        else:
+            self.precompute.disconnect()
         self._event("server", "QPRETRAJ: generator shut down")
         self._tr("QPRETRAJ generator shut down")
 
@@ -763,6 +766,52 @@ class Controller:
         k = len(self._pending)
         self._pending = []
         return k
+
+    # -- check mode's exploration of unknown inputs (robolang.lang.explore) -------------
+    def fork_state(self) -> tuple:
+        """A copy of everything the rest of a check depends on — the pose, pending vias,
+        TACC, SPEED, gripper, simulated time and I/O, work frame, tool (the model) and
+        the cell — for :meth:`restore_state` (docs/language.md, *Check mode*)."""
+        self._sync()
+        return (self._x.copy(), self._q_end.copy(), self._tacc, self._speed,
+                list(self._pending), self._grip, self._step, list(self._din),
+                list(self._dout), self._next_input, (self._base[0].copy(), self._base[1]),
+                self.robot, self.precompute.fingerprint, self.cell.scene,
+                self.precompute.state)
+
+    def restore_state(self, st) -> None:
+        """Put the controller back into a state of :meth:`fork_state`."""
+        (x, q_end, self._tacc, self._speed, pending, self._grip, self._step, din, dout,
+         self._next_input, base, robot, fingerprint, self.cell.scene, link) = st
+        self._x, self._q_end = x.copy(), q_end.copy()
+        self._pending, self._din, self._dout = list(pending), list(din), list(dout)
+        self._base = (base[0].copy(), base[1])
+        if robot is not self.robot:      # another TOOL on that path: its model
+            self.robot = self.recorder.robot = self.precompute.robot = robot
+            self.precompute.fingerprint = fingerprint
+            if self.precompute.state == "up" and self.precompute.client is not None:
+                try:
+                    self.precompute.client.init(robot)
+                except RobolangError:
+                    self.precompute.disconnect()
+        if link != self.precompute.state:   # IPRETRAJ / QPRETRAJ on the other path
+            if link == "off" or self.precompute.client is not None:
+                self.precompute.state = link    # check mode's QPRETRAJ keeps the link
+            elif self.precompute.state == "off":
+                self.precompute.connect()
+
+    def state_key(self) -> tuple:
+        """What a later check depends on, hashable (simulated time and the inputs
+        aside: without a schedule nothing depends on them)."""
+        scene = self.cell.scene
+        try:
+            hash(scene)
+        except TypeError:
+            scene = id(scene)
+        return (self._q_end.tobytes(), self._x.tobytes(), self._tacc, self._speed,
+                tuple((v["kind"], v["target"], v["t"], v["line"]) for v in self._pending),
+                self._grip, tuple(self._dout), self._base[0].tobytes(), self._base[1],
+                self.precompute.fingerprint, scene)
 
     def clear_cache(self) -> int:
         """Empty the trajectory cache (memory and directory); returns files removed."""

@@ -168,6 +168,9 @@ class ProgramRuntimeError(ProgramError):
         #: further occurrences of this problem (same code, line and statement) that a
         #: check run counted instead of listing (see :meth:`summary`)
         self.repeats = 0
+        #: check mode, exploring: the conditions of the path it was found on
+        #: (``("DIN(1) = 0 at line 40",)``; docs/language.md, *Check mode*)
+        self.when = ()
         head = f"?{code}" + (f" IN {lineno}" if lineno is not None else "")
         self.headline = head + (f": {detail}" if detail else "")
         self.text = self.headline + (f"\n    {shorten(source)}" if source else "")
@@ -195,13 +198,26 @@ class ProgramRuntimeError(ProgramError):
     def limit(self):
         return getattr(self.cause, "limit", None)
 
+    def path_headline(self) -> str:
+        """The headline with the conditions of the path it was found on, if any:
+        ``?OUT OF REACH IN 70 (when DIN(1) = 0 at line 40): ...``."""
+        if not self.when:
+            return self.headline
+        from .explore import format_when
+        head = f"?{self.code}" + (f" IN {self.lineno}" if self.lineno is not None else "")
+        head += f" (when {format_when(self.when)})"
+        return head + (f": {self.detail}" if self.detail else "")
+
     def summary(self) -> str:
-        """The message with the number of repeats: ``?OUT OF REACH IN 40: ... (and
-        65,984 more times)`` and the line (``str(error)`` when there were none)."""
-        if not self.repeats:
+        """The message with the path's conditions (:meth:`path_headline`) and the number
+        of repeats: ``?OUT OF REACH IN 40: ... (and 65,984 more times)`` and the line
+        (``str(error)`` when there were neither)."""
+        if not self.repeats and not self.when:
             return self.text
-        times = "time" if self.repeats == 1 else "times"
-        text = f"{self.headline} (and {self.repeats:,} more {times})"
+        text = self.path_headline()
+        if self.repeats:
+            times = "time" if self.repeats == 1 else "times"
+            text += f" (and {self.repeats:,} more {times})"
         return text + (f"\n    {shorten(self.source)}" if self.source else "")
 
 

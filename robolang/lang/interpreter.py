@@ -139,12 +139,20 @@ class Interpreter:
         Without it every runtime error is raised as :class:`ProgramRuntimeError`.
     max_steps : int, optional
         Statements one run/CONT may execute; beyond it ``?TOO MANY STEPS``.
+    explore : bool
+        Check mode (with ``collect_errors``) on a machine that can copy its state
+        (``fork_state``): a program that reads digital inputs is explored over both values
+        of each unknown (:mod:`robolang.lang.explore`, docs/language.md *Check mode*);
+        ``exploration`` is then the :class:`~robolang.lang.explore.Explorer` of the run.
+    max_rounds : int
+        With ``explore``: rounds of a loop on an unknown condition explored on one path.
     """
 
     def __init__(self, program: Program, machine, *, output: Optional[Callable] = None,
                  notice: Optional[Callable] = None, trace: Optional[Callable] = None,
                  should_stop: Optional[Callable] = None, collect_errors: bool = False,
-                 max_steps: Optional[int] = None, max_gosub: int = MAX_GOSUB):
+                 max_steps: Optional[int] = None, max_gosub: int = MAX_GOSUB,
+                 explore: bool = False, max_rounds: Optional[int] = None):
         self.program = program
         self.machine = machine
         self.output = output if output is not None else sys.stdout.write
@@ -156,6 +164,10 @@ class Interpreter:
         self.collect_errors = collect_errors
         self.max_steps = max_steps
         self.max_gosub = max_gosub
+        self.explore = explore
+        self.max_rounds = max_rounds
+        self.exploration = None  # the Explorer of the last run (explore mode)
+        self._explorer = None    # while a run explores
         self.variables: dict = {}
         self.arrays: dict = {}  # name -> list of values (DIM)
         self.trapped: list = []  # errors ON ERROR trapped (check mode lists them)
@@ -377,7 +389,8 @@ class Interpreter:
         self.steps = 0
         self._ran_program = False
         code = self._code
-        handlers = self._handlers()
+        self._dispatch_table = self._handlers()
+        explorer = self._explorer = self._new_explorer()
         status = "end"
         while True:
             ins = code[self._pc]
@@ -390,7 +403,9 @@ class Interpreter:
                         if not self.collect_errors:
                             self.status = "error"
                             raise
-                        self.problems.append(err)
+                        self._record(err)
+                if explorer is not None and explorer.next_path():
+                    continue
                 break
             self.lineno = ins.line.number
             if self.should_stop is not None and self.should_stop():
@@ -401,13 +416,17 @@ class Interpreter:
                 status = "step"
                 self._resumable = True
                 break
+            if explorer is not None and self._pc in explorer.joins and explorer.merged():
+                if explorer.next_path():    # this state was met before: checked already
+                    continue
+                break
             if self.max_steps is not None and self.steps >= self.max_steps:
                 err = self._error(ins, "TOO MANY STEPS",
                                   f"stopped after {self.steps} statements (an endless loop?)")
                 if not self.collect_errors:
                     self.status = "error"
                     raise err
-                self.problems.append(err)
+                self._record(err)
                 status = "error"
                 break
             self.steps += 1
@@ -419,29 +438,91 @@ class Interpreter:
                                       if ins.stmt is not None else ""))
             here = self._pc
             self._pc += 1
-            try:
-                handlers[ins.op](ins)
-            except _Halt as h:
-                status = h.status
-                self._resumable = status in ("stop", "break")
-                if status == "break":  # a motion was interrupted: CONT runs it again
-                    self._pc = here
+            if explorer is not None and here in explorer.forks:
+                ended = explorer.fork(ins, here, self._dispatch)
+            else:
+                ended = self._dispatch(ins, here)
+            if ended is not None:
+                if explorer is not None and ended != "break":
+                    if explorer.next_path():     # this path ended: explore the next
+                        continue
+                    ended = "end"
+                status = ended
                 break
-            except ProgramRuntimeError as err:
-                if self._trapped(err, here):
-                    continue
-                if not self.collect_errors:
-                    self.status = "error"
-                    self._pc = here
-                    raise
-                self.problems.append(err)
-                if not getattr(err, "_recoverable", False):
-                    status = "error"
-                    break
+        self._explorer = None
         self.status = status
         if self.trace is not None:
             self.trace(TraceEvent("end", self.lineno, status))
         return RunResult(status, self.lineno, self.steps, list(self.problems))
+
+    def _dispatch(self, ins, here) -> Optional[str]:
+        """Run instruction ``ins`` (at ``here``; ``_pc`` already after it). None: the run
+        goes on; else how it ends: ``"end"``, ``"stop"``, ``"break"``, ``"error"``."""
+        try:
+            self._dispatch_table[ins.op](ins)
+        except _Halt as h:
+            self._resumable = h.status in ("stop", "break")
+            if h.status == "break":  # a motion was interrupted: CONT runs it again
+                self._pc = here
+            return h.status
+        except ProgramRuntimeError as err:
+            if self._trapped(err, here):
+                return None
+            if not self.collect_errors:
+                self.status = "error"
+                self._pc = here
+                raise
+            self._record(err)
+            if not getattr(err, "_recoverable", False):
+                return "error"
+        return None
+
+    def _record(self, err) -> None:
+        """A problem of a check run (with the conditions of its path, exploring)."""
+        if self._explorer is not None:
+            err.when = self._explorer.when()
+        self.problems.append(err)
+
+    # -- exploration (check mode; robolang.lang.explore) ------------------------------------
+    def _new_explorer(self):
+        """The run's Explorer: in explore mode, for a program that reads inputs, on a
+        machine that can copy its state; else None (the run follows one path)."""
+        self.exploration = None
+        if not (self.explore and self.collect_errors
+                and hasattr(self.machine, "fork_state")):
+            return None
+        from .explore import MAX_ROUNDS, Explorer
+        ex = Explorer(self, max_rounds=self.max_rounds or MAX_ROUNDS)
+        if not ex.forks:
+            return None
+        self.exploration = ex
+        return ex
+
+    def _fork_state(self) -> tuple:
+        """A copy of the interpreter's state for :meth:`_restore_state` (exploration)."""
+        return (self._pc, dict(self.variables), {k: list(v) for k, v in self.arrays.items()},
+                list(self._fors), list(self._gosubs), list(self._pending), self._handler,
+                self._trap, self._err, self.generator, self.speed, self._column)
+
+    def _restore_state(self, st) -> None:
+        (self._pc, variables, arrays, fors, gosubs, pending, self._handler, self._trap,
+         self._err, self.generator, self.speed, self._column) = st
+        self.variables = dict(variables)
+        self.arrays = {k: list(v) for k, v in arrays.items()}
+        self._fors, self._gosubs, self._pending = list(fors), list(gosubs), list(pending)
+
+    def _state_key(self) -> tuple:
+        """Everything of the interpreter the rest of a run depends on, hashable: two
+        paths with equal keys (and equal machine keys) run the same from here."""
+        trap = None
+        if self._trap is not None:
+            err, at = self._trap
+            trap = (err.code, err.lineno, err.column, err.detail, at)
+        return (self._pc, tuple(sorted(self.variables.items())),
+                tuple((k, tuple(v)) for k, v in sorted(self.arrays.items())),
+                tuple((f.name, f.end, f.step, f.body) for f in self._fors),
+                tuple(self._gosubs), tuple(self._pending), self._handler, trap, self._err,
+                self.generator, self.speed)
 
     def _handlers(self) -> dict:
         return {
@@ -590,6 +671,8 @@ class Interpreter:
             return False
         self._err = (ERROR_NUMBERS.get(err.code, 0), err.lineno or 0)
         self._trap = (err, here)
+        if self._explorer is not None:
+            err.when = self._explorer.when()
         self.trapped_count += 1
         if (len(self.trapped) < MAX_TRAPPED
                 and not any((e.lineno, e.code) == (err.lineno, err.code) for e in self.trapped)):
@@ -895,7 +978,13 @@ class Interpreter:
         if timeout is not None and timeout < 0:
             raise self._error(ins, "ILLEGAL QUANTITY", f"WAITDI needs a timeout >= 0 s, got "
                               f"{format_number(timeout)}")
-        if not self._call(ins, "waitdi", int(n), int(v), timeout):
+        came = bool(self._call(ins, "waitdi", int(n), int(v), timeout))
+        if self._explorer is not None:      # check mode: the input may come or not
+            line = ins.line.number
+            came = self._explorer.choose(came, not came, lambda c: (
+                f"input {int(n)} = {int(v)} at line {line}" if c
+                else f"WAITDI timeout at line {line}"))
+        if not came:
             if timeout is None:
                 detail = (f"input {int(n)} never becomes {int(v)}: no later change of it is "
                           f"coming")
@@ -1184,8 +1273,12 @@ class Interpreter:
         if n != int(n) or not 1 <= n <= IO_CHANNELS:
             raise self._error(ins, "ILLEGAL QUANTITY", f"DIN({format_number(n)}): the "
                               f"channels are 1 to {IO_CHANNELS}", col=e.col)
-        v = self._call(ins, "din", int(n))
-        return 1.0 if v else 0.0
+        v = 1.0 if self._call(ins, "din", int(n)) else 0.0
+        if self._explorer is not None:      # check mode: an input is unknown, 0 or 1
+            line = ins.line.number
+            v = self._explorer.choose(v, 1.0 - v, lambda x: f"DIN({int(n)}) = {x:.0f} at "
+                                                            f"line {line}")
+        return v
 
 
 # ---------------------------------------------------------------------------------------
