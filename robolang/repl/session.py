@@ -84,6 +84,8 @@ class Repl:
         self.running = False
         #: the text EDIT n puts in the next input line (the terminal front end reads it)
         self.edit_buffer = ""
+        #: the JOG mode that ``JOG`` alone asked for (the terminal front end runs its keys)
+        self.jog_mode = None
         self.refresh_status()
 
     def _interpreter(self) -> Interpreter:
@@ -369,6 +371,14 @@ class Repl:
             self.message(f"STEP: the program ended in {result.lineno}", "break")
 
     def cmd_jog(self, arg: str) -> None:
+        if not arg:     # JOG alone: the key mode (the terminal front end runs it)
+            if not all(hasattr(self.machine, a) for a in ("jog", "jref", "jhere", "robot")):
+                raise InputError("JOG: this machine cannot jog")
+            if not self.interp.can_continue:
+                self._discard_vias()
+            from .jog import JogMode
+            self.jog_mode = JogMode(self)
+            return
         parts = [p for p in re.split(r"[\s,]+", arg) if p]
         try:
             axis, degrees = int(parts[0]), float(parts[1])

@@ -23,7 +23,7 @@ from prompt_toolkit.lexers import Lexer
 from prompt_toolkit.output import ColorDepth
 from prompt_toolkit.styles import Style
 
-from ..errors import ProgramError
+from ..errors import InputError, ProgramError
 from ..lang import format_line, parse_line, tokenize
 from ..lang.parser import FUNCTIONS, STATEMENT_WORDS
 from .help import COMMANDS
@@ -317,13 +317,37 @@ def interactive(repl: Repl, session: PromptSession) -> int:
         except EOFError:
             break
         repl.handle(text)
+        if repl.jog_mode is not None:
+            jog_keys(repl, session)
     return 0
+
+
+def jog_keys(repl: Repl, session: PromptSession) -> None:
+    """JOG mode in the terminal (robolang.repl.jog) until a key leaves it; then where the
+    robot is, and how to teach it (HERE P1)."""
+    from .jog import run_jog_keys
+
+    mode, repl.jog_mode = repl.jog_mode, None
+    repl.running = True
+    try:
+        with repl.sigint_breaks():
+            run_jog_keys(mode, input=session.input, output=session.output)
+    except Exception as exc:      # the terminal went away: the session goes on
+        repl.error(exc)
+    finally:
+        repl.running = False
+    repl.message(mode.leave(), "info")
+    repl.refresh_status()
 
 
 def piped(repl: Repl, stream) -> int:
     """Statements from ``stream`` line by line, no prompt; 1 if any line failed."""
     for raw in stream:
         repl.handle(raw)
+        if repl.jog_mode is not None:     # keys need a terminal
+            repl.jog_mode = None
+            repl.error(InputError("JOG alone is a key mode and needs a terminal; without "
+                                  "one, JOG axis, degrees moves an axis (JOG 2, -5)"))
         if repl.done:
             break
     return 1 if repl.errors else 0

@@ -132,3 +132,88 @@ def test_piped_stdin_reads_lines_without_prompt(tmp_path):
                         '    PRINT 1 / 0\n')
     assert r.returncode == 1  # a line failed
     assert "Traceback" not in r.stderr
+
+
+class Screen:
+    """A terminal screen (pyte's emulator) over the child's output: what the user sees,
+    after prompt-toolkit's redraws (which rewrite only the characters that changed)."""
+
+    def __init__(self, child):
+        import pyte
+        self.child = child
+        self.screen = pyte.Screen(120, 30)
+        self.stream = pyte.Stream(self.screen)
+
+    def text(self) -> str:
+        return "\n".join(line.rstrip() for line in self.screen.display)
+
+    def wait(self, pattern: str, timeout: float = 30.0):
+        rx = re.compile(pattern)
+        end = time.monotonic() + timeout
+        while True:
+            m = rx.search(self.text())
+            if m:
+                return m
+            if time.monotonic() > end:
+                raise AssertionError(f"no {pattern!r} on the screen:\n{self.text()}")
+            try:
+                chunk = self.child.read_nonblocking(4096, timeout=0.1)
+            except pexpect.TIMEOUT:
+                continue
+            if "\x1b[6n" in chunk:
+                row, col = self.screen.cursor.y + 1, self.screen.cursor.x + 1
+                self.child.send(f"\x1b[{row};{col}R")
+            self.stream.feed(chunk)
+
+
+def test_jog_mode_moves_one_axis_per_key_and_here_teaches_the_pose(tmp_path):
+    # JOG alone: 2 selects the shoulder, three presses of + (1° each) then ← (-1°) leave
+    # it at +2°; ] makes the step 10°: the fourth + would pass the limit of 40°, so it
+    # stops 0.01° inside it and the next + only says so (docs/repl.md, JOG mode)
+    pytest.importorskip("pyte")
+    env = clean_env(tmp_path, TERM="xterm")
+    child = pexpect.spawn(sys.executable, ["-m", "robolang", "repl", "--no-cache", "--history",
+                                           str(tmp_path / "h")], cwd=str(tmp_path), env=env,
+                          encoding="utf-8", timeout=30, dimensions=(30, 120))
+    screen = Screen(child)
+    try:
+        screen.wait(r"BYE or Ctrl-D leaves")
+        child.sendline("JOG")
+        screen.wait(r"JOG axis 1 \(waist\)  step 1°  SPEED 100 %")
+        child.send("2")
+        screen.wait(r"JOG axis 2 \(shoulder\)")
+        for k in "+++":
+            child.send(k)
+        screen.wait(r"q2 +3\.00")
+        child.send("\x1b[D")                             # ←
+        screen.wait(r"q2 +2\.00")
+        child.send("]")
+        screen.wait(r"step 10°")
+        for _ in range(4):
+            child.send("+")
+        screen.wait(r"axis 2 \(shoulder\) stopped at its limit 40\.00 deg")
+        screen.wait(r"q2 +39\.99")
+        child.send("+")
+        screen.wait(r"axis 2 \(shoulder\) is at its limit 40\.00 deg")
+        child.send("q")
+        screen.wait(r"left JOG mode after 8 moves: joints 0\.00 39\.99 0\.00 0\.00 0\.00 "
+                    r"deg; HERE P1 teaches this pose")
+        child.sendline("HERE P1")
+        # the shoulder alone tilted forward: the tool left home (765, 0, 1150) outwards in
+        # the arm's plane (y = 0), and the settled shoulder reads 39.99
+        child.sendline('J1 = JHERE : PRINT J1.Q2; " "; P1.Y; " "; P1.X > 765')
+        screen.wait(r"\n39\.99 0 1\n")
+        child.sendline("BYE")
+        child.expect(pexpect.EOF, timeout=30)
+    finally:
+        child.close()
+    assert child.exitstatus == 0
+
+
+def test_jog_alone_without_a_terminal_says_it_needs_one(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "robolang"], input="JOG\nPRINT 1\n", text=True,
+                       capture_output=True, cwd=str(tmp_path), env=clean_env(tmp_path),
+                       timeout=60)
+    assert r.stdout == ("?JOG alone is a key mode and needs a terminal; without one, JOG "
+                        "axis, degrees moves an axis (JOG 2, -5)\n1\n")
+    assert r.returncode == 1
