@@ -40,7 +40,12 @@ WORDS = ["10", "20", "30", " ", " ", "  ", "\n", "JPOS", "JVIA", "CPOS", "CVIA",
          "JPOS P1", "A(2) = P1", "P1.Y = 5", "IF 1 THEN X = 1 ELSE X = 2",
          "WHILE 1 : " * 20, "ELSE IF 1 THEN " * 20, "FOR I = 1 TO 3", "I = HERE",
          "NEXT I", "I = POS(1, 2, 3, 4, 5)", "DOUT 1, 1", "WAITDI 1, 1, 1", "TOOL 0 0 50",
-         "BASE 0 0 0 0", "APPRO P1, 10", "DEPART 10"]
+         "BASE 0 0 0 0", "APPRO P1, 10", "DEPART 10",
+         # the rest of the structured language's forms, and check mode's unknown inputs
+         "JPOS P1, 2", "CCIRC P1 P(1) 3", "J1 = JHERE", "JANG J1 2", "PRINT P1",
+         "ON ERROR GOTO 0", "RESUME", "RESUME 20", "IF DIN(1) = 1 THEN",
+         "WHILE DIN(2) = 0", "WAITDI 2, 0", "SPEED 50", "JPOS 800 0 1000 5 -78",
+         "IF DIN(3) THEN 10 ELSE 20", "X = DIN(1) + DIN(2)", "HERE X Y"]
 
 #: the limits, spelled out (tests/lang/test_limits.py has their exact messages)
 EDGES = ["10 PRINT 1E400", "10 PRINT -1E400", "10 PRINT INT(1E400)", "10 PRINT 1E300*1E300",
@@ -49,18 +54,34 @@ EDGES = ["10 PRINT 1E400", "10 PRINT -1E400", "10 PRINT INT(1E400)", "10 PRINT 1
          "10 PRINT " + "+".join(["1"] * 500_000), "10 X = 1E308 : Y = X * X : PRINT Y"]
 
 
+class ForkingMachine(TimelessMachine):
+    """A machine check mode can explore (robolang.lang.explore): its state is the position
+    and SPEED."""
+
+    def fork_state(self):
+        return (self.pos, self.speed_percent)
+
+    def restore_state(self, state):
+        self.pos, self.speed_percent = state
+
+    def state_key(self):
+        return (self.pos, self.speed_percent)
+
+
 def run_safely(text):
-    """Parse and run; only robolang errors may escape."""
+    """Parse and run — as a run, as a check, and as a check exploring the inputs; only
+    robolang errors may escape."""
     try:
         prog = parse(text, "fuzz.rob")
     except RobolangError:
         return
     out = []
-    for collect in (False, True):
+    for collect, explore in ((False, False), (True, False), (True, True)):
         # trace: every statement is formatted, as `robolang run` does
-        interp = Interpreter(prog, TimelessMachine(), output=out.append, max_steps=300,
+        interp = Interpreter(prog, ForkingMachine(), output=out.append, max_steps=300,
                              collect_errors=collect, max_gosub=50,
-                             trace=(lambda e: str(e)) if collect else None)
+                             trace=(lambda e: str(e)) if collect else None,
+                             explore=explore, max_rounds=3)
         try:
             interp.run()
         except RobolangError:
