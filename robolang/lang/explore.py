@@ -245,8 +245,9 @@ class Explorer:
             paths.append((key, state, status, self.conditions + conds))
         key0, state0, status0, conds0 = paths[0]
         for key, state, status, conds in reversed(paths[1:]):
-            if status is not None:
-                continue                 # a path that ended in the statement itself
+            if status is not None:       # a path that ended in the statement itself
+                self.paths += 1
+                continue
             if key in self.seen:
                 self.merges += 1
                 continue
