@@ -82,3 +82,36 @@ def test_jog_command():
         assert "?JOG: the axes are 1 to 5, got 9" in text
     finally:
         c.close()
+
+
+def test_jog_mode_keys_steps_and_the_lower_limit():
+    # the shoulder's limits are ±40° (docs/language.md, joint limits): 10° steps down
+    # from 0 reach -30°, the fourth stops 0.01° inside -40°, the fifth only says so
+    import pytest
+    import robolang.control as control
+    out = []
+    c = control.Controller(check_only=True, output=lambda s: None)
+    repl = Repl(c, write=lambda t, s="": out.append(t))
+    try:
+        repl.handle("SPEED 50")
+        repl.handle("JOG")
+        mode = repl.jog_mode
+        assert mode is not None and "".join(out) == ""
+        assert mode.key("9") and mode.message == "the axes are 1 to 5"
+        for k in ("2", "]", "-", "-", "-"):
+            assert mode.key(k)
+        assert c.jref()[1] == pytest.approx(-30.0)
+        mode.key("down")
+        assert c.jref()[1] == pytest.approx(-39.99)
+        assert mode.message == "axis 2 (shoulder) stopped at its limit -40.00 deg"
+        mode.key("-")
+        assert mode.message == "axis 2 (shoulder) is at its limit -40.00 deg"
+        for k in ("[", "[", "[", "+"):     # the step bottoms out at 0.1°
+            mode.key(k)
+        assert c.jref()[1] == pytest.approx(-39.89)
+        assert mode.status().startswith("JOG axis 2 (shoulder)  step 0.1°  SPEED 50 %")
+        assert mode.moves == 5 and not mode.key("escape")
+        assert mode.leave() == ("left JOG mode after 5 moves: joints 0.00 -39.89 0.00 0.00 "
+                                "0.00 deg; HERE P1 teaches this pose")
+    finally:
+        c.close()
