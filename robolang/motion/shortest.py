@@ -106,9 +106,10 @@ def _rate_map(robot, x):
     return limit_rates(robot, np.atleast_2d(np.asarray(x, dtype=float)))
 
 
-def joint_peaks(robot, points, times, tacc):
+def joint_peaks(robot, points, times, tacc, *, limit_coords=True):
     """Exact peak speed of every line and peak acceleration of every blend of Paul's joint
-    via motion, in the robot's limit coordinates.
+    via motion, in the robot's limit coordinates (in joint coordinates with
+    ``limit_coords=False``).
 
     Parameters
     ----------
@@ -133,7 +134,9 @@ def joint_peaks(robot, points, times, tacc):
         ``kind='tacc'`` when the blends do not fit (:func:`corner_times`).
     """
     s = corner_times(np.asarray(times, dtype=float), float(tacc))
-    D = _rate_map(robot, np.diff(np.asarray(points, dtype=float), axis=0))
+    D = np.diff(np.asarray(points, dtype=float), axis=0)
+    if limit_coords:
+        D = _rate_map(robot, D)
     W = D / np.diff(s)[:, None]
     Wz = np.concatenate([np.zeros((1, W.shape[1])), W, np.zeros((1, W.shape[1]))])
     return s, W, 0.75 * np.abs(np.diff(Wz, axis=0)) / tacc
@@ -350,6 +353,8 @@ class _Search:
             return False
         if np.all(np.isinf(self.robot.tau_max)):
             return True                    # no torque limit: nothing to sample
+        if self.torque_bounded(req, times):
+            return True                    # torque cannot decide: nothing to sample
         if windows is None:
             windows = [(0.0, float(times.sum()))]
         parts = [_joint_window(req, times, t0, t1) for t0, t1 in windows if t1 >= t0]
@@ -357,6 +362,17 @@ class _Search:
             return True
         q, qd, qdd = (np.concatenate(c) for c in zip(*parts))
         return _torque_ok(self.robot, q, qd, qdd)
+
+    def torque_bounded(self, req, times) -> bool:
+        """Whether the robot's configuration-free torque bound (``robot.torque_bound``) at
+        the motion's closed-form joint peaks stays within ``tau_max``: then no sample of
+        the motion can exceed a torque limit, and none needs sampling."""
+        bound = getattr(self.robot, "torque_bound", None)
+        if bound is None:
+            return False
+        _, W, A = joint_peaks(self.robot, req.points, times, req.tacc, limit_coords=False)
+        b = bound(np.abs(W).max(axis=0), A.max(axis=0))
+        return bool(np.all(b <= np.asarray(self.robot.tau_max, dtype=float)))
 
     def planned_ok(self, times) -> bool:
         """Full re-plan (Cartesian, circular): timing rules and sampled speed, acceleration and

@@ -144,6 +144,158 @@ class Dynamics:
         return out.T
 
 
+    def torque_bound(self, qd_abs, qdd_abs, *, gravity) -> np.ndarray:
+        """Upper bound ``(n,)`` on ``|rnea(q, qd, qdd)|`` (no drive terms) over every
+        configuration q and every ``|qd| ≤ qd_abs``, ``|qdd| ≤ qdd_abs`` (elementwise).
+
+        Rotations keep lengths, so the Newton–Euler equations bound term by term (triangle
+        inequality) without knowing q (docs/motion.md, "Shortest feasible time"). Forward,
+        with ``W, A, V`` bounds on a joint frame's angular velocity, angular acceleration
+        and origin acceleration: ``W_i = W_p + |q̇_i|``, ``A_i = A_p + |q̈_i| + W_p·|q̇_i|``,
+        ``V_i = V_p + (A_p + W_p²)·|p_i|`` (``p_i`` the joint's offset in its parent frame;
+        only its part off the parent's axis when the parent is on the base, whose motion
+        is a pure turn about that fixed axis). A link of mass m, centre offset c and
+        largest principal inertia λ has a net force ``|F| ≤ m·(V_i + (A_i + W_i²)·|c|)`` and
+        moment ``|N| ≤ λ·(A_i + W_i²)``. The torque of joint j is the axis component of
+        the moment of its subtree's forces about its origin, ``τ_j = a_j·Σ_i (N_i +
+        d_ij × F_i)``, so ``|τ_j| ≤ Σ_i (|N_i| + ρ_ij·|F_i|)`` with ρ_ij a bound on the
+        distance of link i's centre from the axis: the first offset's part off the axis
+        plus the norms of the later offsets and of c. Gravity enters linearly (``rnea =
+        rnea|_{g=0} + g(q)``) and is bounded apart the same way, ``|g_j| ≤ |g|·s_j·Σ_i
+        m_i·ρ_ij``, with ``s_j = |ĝ × a_j|`` for a joint on the base (its axis fixed in the
+        world: 0 for a vertical axis) and 1 otherwise. Conservative, never tight; ``inf``
+        for a joint type other than revolute.
+
+        Parameters
+        ----------
+        qd_abs, qdd_abs : (n,) arrays
+            Largest joint speed and acceleration magnitudes.
+        gravity : (3,) tuple
+            Gravity in the world frame.
+
+        Returns
+        -------
+        (n,) array
+        """
+        geo = self._bound_geometry(gravity)
+        nj, par, iv = geo["nj"], geo["parents"], geo["iv"]
+        qd_abs = np.abs(np.asarray(qd_abs, dtype=float))
+        qdd_abs = np.abs(np.asarray(qdd_abs, dtype=float))
+        qd = [0.0] + [float(qd_abs[iv[i]]) for i in range(1, nj)]
+        qdd = [0.0] + [float(qdd_abs[iv[i]]) for i in range(1, nj)]
+        lever, off, c = geo["lever"], geo["off"], geo["c"]
+        W, A, V = [0.0] * nj, [0.0] * nj, [0.0] * nj
+        F, Nn = np.zeros(nj), np.zeros(nj)
+        for i in range(1, nj):
+            p = par[i]
+            V[i] = V[p] + (A[p] + W[p] * W[p]) * lever[i]
+            W[i] = W[p] + qd[i]
+            A[i] = A[p] + qdd[i] + W[p] * qd[i]
+            F[i] = geo["mass"][i] * (V[i] + (A[i] + W[i] * W[i]) * c[i])
+            Nn[i] = geo["lam"][i] * (A[i] + W[i] * W[i])
+        dyn = geo["sub"] @ Nn + geo["rho"] @ F           # (nv,)
+        for j in geo["base_joints"]:                     # joints on the base: tighter
+            w1, a1 = qd[j], qdd[j]
+            Wr, Ar, Ur, Vr = [0.0] * nj, [0.0] * nj, [0.0] * nj, [0.0] * nj
+            total = 0.0
+            for i in range(j, nj):
+                if not geo["sub"][iv[j], i]:
+                    continue
+                if i > j:
+                    p = par[i]
+                    Ur[i] = Ur[p] + Wr[p] * off[i]
+                    Vr[i] = Vr[p] + (Ar[p] + Wr[p] * Wr[p]) * off[i]
+                    Wr[i] = Wr[p] + qd[i]
+                    Ar[i] = Ar[p] + qdd[i] + Wr[p] * qd[i]
+                rho = geo["rho"][iv[j], i]
+                vrel = Ur[i] + Wr[i] * c[i]
+                arel = Vr[i] + (Ar[i] + Wr[i] * Wr[i]) * c[i]
+                total += (geo["mass"][i] * rho * (a1 * rho + 2.0 * w1 * vrel + arel)
+                          + geo["lam"][i] * (a1 + 3.0 * w1 * Wr[i] + Ar[i] + Wr[i] * Wr[i]))
+            dyn[iv[j]] = min(dyn[iv[j]], total)
+        out = dyn + geo["grav"]
+        out[~geo["revolute"]] = np.inf
+        return out
+
+    def _bound_geometry(self, gravity) -> dict:
+        """The configuration-free constants of :meth:`torque_bound`, computed once per model:
+        offsets (``lever``: off the parent's axis for a child of a base joint), centre
+        offsets ``c``, masses, largest principal inertias ``lam``, the subtree mask
+        ``sub (nv, nj)``, the axis-distance bounds ``rho (nv, nj)`` (first offset off the
+        axis, later offsets and c whole) and the gravity bound ``grav (nv,)``."""
+        key = ("bound", tuple(float(g) for g in gravity))
+        if key in self._cache:
+            return self._cache[key]
+        model = self._get(False, gravity)[0]
+        nj, nv = model.njoints, model.nv
+        par = list(model.parents)
+        kinds = [model.joints[i].shortname() for i in range(nj)]
+        iv = [model.joints[i].idx_v for i in range(nj)]
+        trans = [np.asarray(model.jointPlacements[i].translation, dtype=float) for i in range(nj)]
+        off = [float(np.linalg.norm(t)) for t in trans]
+        axes = [_axis(k) for k in kinds]
+
+        def off_axis(v, j):
+            """|v| without its part along joint j's axis (|v| when the axis is unknown)."""
+            a = axes[j] if j > 0 else None
+            return float(np.linalg.norm(v - (v @ a) * a if a is not None else v))
+
+        lever_c = [np.asarray(model.inertias[i].lever, dtype=float) for i in range(nj)]
+        c = [float(np.linalg.norm(x)) for x in lever_c]
+        mass = np.array([model.inertias[i].mass for i in range(nj)])
+        lam = np.array([0.0] + [float(np.linalg.eigvalsh(model.inertias[i].inertia)[-1])
+                                for i in range(1, nj)])
+        lever = [off[i] if i == 0 or par[i] == 0 or par[par[i]] != 0
+                 else off_axis(trans[i], par[i]) for i in range(nj)]
+        sub = np.zeros((nv, nj))
+        rho = np.zeros((nv, nj))
+        for j in range(1, nj):
+            for i in range(j, nj):
+                path, k = [], i
+                while k > j:
+                    path.append(k)
+                    k = par[k]
+                if k != j:
+                    continue
+                sub[iv[j], i] = 1.0
+                rho[iv[j], i] = off_axis(lever_c[j], j) if not path else (
+                    off_axis(trans[path[-1]], j) + sum(off[k] for k in path[:-1]) + c[i])
+        g = np.asarray(model.gravity.linear, dtype=float)
+        gn = float(np.linalg.norm(g))
+        s = np.ones(nv)
+        base_joints = []
+        for j in range(1, nj):
+            if par[j] == 0 and axes[j] is not None:
+                base_joints.append(j)
+                if gn > 0:
+                    a = model.jointPlacements[j].rotation @ axes[j]
+                    s[iv[j]] = float(np.linalg.norm(np.cross(g / gn, a)))
+        revolute = np.zeros(nv, dtype=bool)
+        for j in range(1, nj):
+            revolute[iv[j]] = _revolute(kinds[j])
+        geo = {"nj": nj, "parents": par, "iv": iv, "off": off, "lever": lever, "c": c,
+               "mass": mass, "lam": lam, "sub": sub, "rho": rho,
+               "grav": gn * s * (rho @ mass), "base_joints": base_joints,
+               "revolute": revolute}
+        self._cache[key] = geo
+        return geo
+
+
+#: Axes of Pinocchio's axis-aligned revolute joints (``shortname``), in the joint frame.
+_AXES = {f"JointModelR{u}{k}": np.eye(3)[j] for j, k in enumerate("XYZ") for u in ("", "UB")}
+
+
+def _revolute(kind: str) -> bool:
+    """Whether a Pinocchio joint (by ``shortname``) turns about one fixed axis."""
+    return kind in _AXES or kind in ("JointModelRevoluteUnaligned",
+                                     "JointModelRevoluteUnboundedUnaligned")
+
+
+def _axis(kind: str):
+    """The joint's axis in its own frame for an axis-aligned revolute joint, else None."""
+    return _AXES.get(kind)
+
+
 def _f(x: np.ndarray) -> np.ndarray:
     """``(N, n)`` C-order → ``(n, N)`` Fortran-order view, as Pinocchio's batch calls want."""
     return np.asfortranarray(x.T)

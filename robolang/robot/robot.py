@@ -343,6 +343,31 @@ class Robot:
             tau += self.friction(qdb)
         return unbatch(tau, single)
 
+    def torque_bound(self, qd_abs, qdd_abs, *, gravity=GRAVITY) -> np.ndarray:
+        """Upper bound ``(n,)`` on ``|rne(q, qd, qdd, armature=True, friction=True)|`` over
+        every configuration and every ``|qd| ≤ qd_abs``, ``|qdd| ≤ qdd_abs``.
+
+        The rigid-body part from :meth:`Dynamics.torque_bound` (Newton–Euler bounded term
+        by term), plus ``|G²·Jm|·qdd_abs + G²·B·qd_abs + |G|·max|Tc±|``. Conservative: a
+        motion whose peaks give a bound within :attr:`tau_max` cannot exceed it anywhere
+        (the shortest-time search then skips sampling torques, docs/motion.md).
+
+        Parameters
+        ----------
+        qd_abs, qdd_abs : (n,) array_like
+
+        Returns
+        -------
+        (n,) array (``inf`` for joints it cannot bound)
+        """
+        qd_abs = np.abs(np.asarray(qd_abs, dtype=float).reshape(self.n))
+        qdd_abs = np.abs(np.asarray(qdd_abs, dtype=float).reshape(self.n))
+        rigid = self._dynamics.torque_bound(qd_abs, qdd_abs, gravity=_gravity(gravity))
+        G = self.G
+        drive = (np.abs(G ** 2 * self.Jm) * qdd_abs + np.abs(G ** 2 * self.B) * qd_abs
+                 + np.abs(G) * np.abs(self.Tc).max(axis=1))
+        return rigid + drive
+
     def gravload(self, q, *, gravity=GRAVITY) -> np.ndarray:
         """Gravity torques ``g(q)``, shape (n,) or (N, n)."""
         qb, single = batch_vectors(q, self.n)

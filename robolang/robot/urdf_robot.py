@@ -333,6 +333,7 @@ class URDFRobot:
     # (``_dynamics``: the reduced model, locked joints' links as payload) and drive terms
     # (``G`` = 1 and ``Jm`` the URDF's armature, so ``G²·Jm`` is that armature).
     rne = Robot.rne
+    torque_bound = Robot.torque_bound
     gravload = Robot.gravload
     inertia = Robot.inertia
     accel = Robot.accel
