@@ -163,8 +163,8 @@ class Dynamics:
         plus the norms of the later offsets and of c. Gravity enters linearly (``rnea =
         rnea|_{g=0} + g(q)``) and is bounded apart the same way, ``|g_j| ≤ |g|·s_j·Σ_i
         m_i·ρ_ij``, with ``s_j = |ĝ × a_j|`` for a joint on the base (its axis fixed in the
-        world: 0 for a vertical axis) and 1 otherwise. Conservative, never tight; ``inf``
-        for a joint type other than revolute.
+        world: 0 for a vertical axis) and 1 otherwise. Conservative, never tight; all
+        ``inf`` when a joint is not revolute (a slide changes the levers).
 
         Parameters
         ----------
@@ -214,7 +214,8 @@ class Dynamics:
                           + geo["lam"][i] * (a1 + 3.0 * w1 * Wr[i] + Ar[i] + Wr[i] * Wr[i]))
             dyn[iv[j]] = min(dyn[iv[j]], total)
         out = dyn + geo["grav"]
-        out[~geo["revolute"]] = np.inf
+        if not geo["revolute"].all():      # a slide changes the levers: no bound at all
+            out[:] = np.inf
         return out
 
     def _bound_geometry(self, gravity) -> dict:

@@ -146,3 +146,37 @@ def test_closed_form_refusal_agrees_with_a_fine_sampling(irb6, seed):
         assert abs(c.value) >= abs(s.value) * (1 - 1e-9)
         assert abs(c.value) == pytest.approx(abs(s.value), rel=1e-3)
         assert abs(c.time - s.time) <= 1.5e-4
+
+
+def test_torque_bound_skips_sampling_torques_when_they_cannot_decide(irb6, monkeypatch):
+    # the four-segment waist motion above: peaks 95 deg/s and 300 deg/s² on the waist alone,
+    # whose torque bound (robot.torque_bound) stays within every tau_max, so the search
+    # answers without one rne call and with the time the kinematic bound gives
+    pts = np.array([abb(a, 0, 0, 0, 0) for a in (-90, -42, 6, 36, 84)])
+    req = JointRequest(pts, [0.95, 0.8, 0.1, 0.95], tacc=0.15)
+
+    def no_rne(*args, **kwargs):
+        raise AssertionError("rne called")
+    monkeypatch.setattr(irb6, "rne", no_rne)
+    times, _ = shortest_time(irb6, req, 2)
+    assert times[2] == pytest.approx(ms_up(30 / 95))
+
+
+def test_torque_bound_does_not_change_the_answer(irb6):
+    # the same searches with the bound hidden (every torque sampled) find the same times
+    class Sampled:
+        def __init__(self, robot):
+            self._r = robot
+
+        def __getattr__(self, name):
+            if name == "torque_bound":
+                raise AttributeError(name)
+            return getattr(self._r, name)
+    rng = np.random.default_rng(7)
+    lo, hi = np.degrees(irb6.qlim) * 0.8
+    for _ in range(4):
+        A, B = rng.uniform(lo, hi), rng.uniform(lo, hi)
+        req = JointRequest(np.stack([abb(*A), abb(*B)]), [1.0], tacc=0.2)
+        a, _ = shortest_time(irb6, req, 0)
+        b, _ = shortest_time(Sampled(irb6), req, 0)
+        assert a[0] == b[0]
