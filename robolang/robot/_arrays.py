@@ -63,12 +63,19 @@ def batch_poses(T, name: str = "T") -> tuple[np.ndarray, bool]:
         raise InputError(f"{name} must have shape (4, 4) or (N, 4, 4), got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise InputError(f"{name} contains a non-finite value")
-    R = a[:, :3, :3]
-    ortho = np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max(axis=(1, 2))
+    # entries as contiguous (N,) rows: R[i, j] is E[i, j] (no batched 3×3 products)
+    E = np.ascontiguousarray(a[:, :3, :3].transpose(1, 2, 0))
+    ortho = np.zeros(a.shape[0])
+    for i in range(3):                  # max |R·Rᵀ − I| over the six distinct entries
+        for j in range(i, 3):
+            g = E[i, 0] * E[j, 0] + E[i, 1] * E[j, 1] + E[i, 2] * E[j, 2]
+            if i == j:
+                g -= 1.0
+            np.maximum(ortho, np.abs(g), out=ortho)
     # the 3×3 determinant written out (np.linalg.det is a LAPACK call per matrix)
-    det = (R[:, 0, 0] * (R[:, 1, 1] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 1])
-           - R[:, 0, 1] * (R[:, 1, 0] * R[:, 2, 2] - R[:, 1, 2] * R[:, 2, 0])
-           + R[:, 0, 2] * (R[:, 1, 0] * R[:, 2, 1] - R[:, 1, 1] * R[:, 2, 0]))
+    det = (E[0, 0] * (E[1, 1] * E[2, 2] - E[1, 2] * E[2, 1])
+           - E[0, 1] * (E[1, 0] * E[2, 2] - E[1, 2] * E[2, 0])
+           + E[0, 2] * (E[1, 0] * E[2, 1] - E[1, 1] * E[2, 0]))
     bottom = np.abs(a[:, 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
     bad = (ortho > 1e-6) | (np.abs(det - 1.0) > 1e-6) | (bottom > 1e-12)
     if np.any(bad):

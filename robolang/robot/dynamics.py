@@ -19,8 +19,10 @@ import pinocchio as pin
 from .constants import GRAVITY
 from .dh import rotx, rotz, transl
 
-# Batches at least this long are split over two threads.
-_PARALLEL_MIN = 2000
+# Batches at least this long are split over two threads. A second thread pays for its
+# wake-up only on long batches: with the other core busy, a 2,000-sample batch took 10 µs
+# per sample on two threads against 0.6 µs on one (docs/performance.md, trajectory engine).
+_PARALLEL_MIN = 8192
 
 
 def link_fixed_transforms(dh: np.ndarray, convention: str) -> tuple[np.ndarray, np.ndarray]:

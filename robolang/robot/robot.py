@@ -337,10 +337,19 @@ class Robot:
         tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity))
         if (armature or friction) and not tau.flags.writeable:
             tau = tau.copy()                # the drive terms are added in place below
+        # the drive terms in place, with the same operations (and roundings) as
+        # ``tau += G²·Jm·q̈`` and ``tau += friction(q̇)``, into one reused temporary
+        tmp = np.empty_like(tau) if armature or friction else None
+        G = self.G
         if armature:
-            tau += self.G ** 2 * self.Jm * qddb
+            tau += np.multiply(G ** 2 * self.Jm, qddb, out=tmp)
         if friction:
-            tau += self.friction(qdb)
+            up = np.greater(qdb, STANDSTILL)
+            down = np.less(qdb, -STANDSTILL)
+            Gabs = np.abs(G)
+            coulomb = np.multiply(up, Gabs * self.Tc[:, 0], out=tmp)
+            coulomb += down * (Gabs * self.Tc[:, 1])      # |G|·Tc± (or 0 at standstill)
+            tau += np.multiply(G ** 2 * self.B, qdb) + coulomb
         return unbatch(tau, single)
 
     def torque_bound(self, qd_abs, qdd_abs, *, gravity=GRAVITY) -> np.ndarray:
