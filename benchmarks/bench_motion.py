@@ -62,6 +62,18 @@ def best_of(fn, repeats):
     return best, out
 
 
+def timed(fn, repeats):
+    """Best, median and worst wall time and best CPU time of this process (``process_time``:
+    what the other sessions take of the machine left out; both of our rne threads counted)."""
+    wall, cpu, out = [], [], None
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - t0)
+    return np.min(wall), np.median(wall), np.max(wall), np.min(cpu), out
+
+
 def jpos_case(robot):
     deg = np.radians
     pts = abb_to_dh(deg(np.array([[0, 0, 0, 0, 0], [40, 10, 10, 20, 30], [-30, 20, -10, 40, -60],
@@ -77,8 +89,8 @@ def cpos_case(robot):
     return T0, T1, 4.0
 
 
-def ours_jpos(robot, pts, times, dt):
-    return with_dynamics(robot, joint_via(pts, times, tacc=0.2, dt=dt))
+def ours_jpos(robot, pts, times, dt, poses=True):
+    return with_dynamics(robot, joint_via(pts, times, tacc=0.2, dt=dt), poses=poses)
 
 
 def tb_jpos(tb, pts, times, dt):
@@ -87,10 +99,30 @@ def tb_jpos(tb, pts, times, dt):
     return tr, tb.rne(tr.q, tr.qd, tr.qdd)
 
 
-def ours_cpos(robot, T0, T1, T, dt):
+def ours_cpos(robot, T0, T1, T, dt, poses=True):
     q0 = robot.ikine(T0)
     return with_dynamics(robot, cartesian_via(robot, np.array([T0, T1]), [T], q0=q0, tacc=0.2,
-                                              dt=dt))
+                                              dt=dt), poses=poses)
+
+
+def headline(label, cases, repeats):
+    """Interleaved rounds of every case (name, fn); best/median/worst wall and best CPU, and
+    the ratios of the peer (the last case) to each of ours."""
+    res = {name: ([], []) for name, _ in cases}
+    for _ in range(repeats):
+        for name, fn in cases:
+            w, _, _, c, _ = timed(fn, 1)
+            res[name][0].append(w)
+            res[name][1].append(c)
+    peer = cases[-1][0]
+    pw, pc = min(res[peer][0]), min(res[peer][1])
+    print(f"{label} (best of {repeats}, interleaved; ms wall best [median, worst], CPU best):")
+    for name, _ in cases:
+        w, c = np.array(res[name][0]), np.array(res[name][1])
+        ratio = "" if name == peer else (f"  -> {pw / w.min():5.1f}x wall, "
+                                         f"{pc / c.min():5.1f}x CPU")
+        print(f"  {name:<34} {w.min() * 1e3:8.2f} [{np.median(w) * 1e3:8.2f}, "
+              f"{w.max() * 1e3:8.2f}]  CPU {c.min() * 1e3:8.2f}{ratio}")
 
 
 def tb_cpos(tb, T0, T1, T, dt, q0, ets=None):
@@ -208,7 +240,17 @@ def main():
               + f"; ours CPOS {tc / N * 1e6:.2f} us"
               + (f", Toolbox CPOS {tbc / N * 1e6:.1f} us" if tbc else ""))
 
-    # the two headline cases at 1 kHz
+    # the two headline cases at 1 kHz, the peer's output (q, qd, qdd, tau) and ours with poses
+    print()
+    headline("JPOS-like 10 s at 1 kHz", [
+        ("ours joint_via + rne", lambda: ours_jpos(robot, pts, times, 0.001, poses=False)),
+        ("ours joint_via + rne + fkine", lambda: ours_jpos(robot, pts, times, 0.001)),
+        ("Toolbox mstraj + rne", lambda: tb_jpos(tb, pts, times, 0.001))], max(args.repeats, 5))
+    headline("CPOS-like 4 s at 1 kHz", [
+        ("ours cartesian_via + rne", lambda: ours_cpos(robot, T0, T1, Tc, 0.001, poses=False)),
+        ("ours cartesian_via + rne + fkine", lambda: ours_cpos(robot, T0, T1, Tc, 0.001)),
+        ("Toolbox ctraj + ETS.ik_LM + rne", lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0, ets))],
+        max(args.repeats, 5))
     tj, _ = best_of(lambda: ours_jpos(robot, pts, times, 0.001), args.repeats)
     tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, 0.001), args.repeats)
     tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, 0.001), args.repeats)

@@ -304,10 +304,18 @@ def _joint_window(request, times, t0, t1):
 
 
 def _torque_ok(robot, q, qd, qdd) -> bool:
+    return _torque_margin(robot, q, qd, qdd)[0]
+
+
+def _torque_margin(robot, q, qd, qdd) -> tuple[bool, float]:
+    """Whether every sampled torque is within ``tau_max`` (tolerance :data:`RATE_RTOL`), and
+    the largest ``|τ|/τmax`` (a guide for the search's next guess, never its decision)."""
     if np.all(np.isinf(robot.tau_max)):
-        return True
-    tau = np.asarray(robot.rne(q, qd, qdd, armature=True, friction=True))
-    return bool(np.all(np.abs(tau) <= np.asarray(robot.tau_max) * (1.0 + RATE_RTOL)))
+        return True, 0.0
+    tau = np.abs(np.asarray(robot.rne(q, qd, qdd, armature=True, friction=True)))
+    tau_max = np.asarray(robot.tau_max, dtype=float)
+    ok = bool(np.all(tau <= tau_max * (1.0 + RATE_RTOL)))
+    return ok, float(np.max(tau.max(axis=0) / tau_max))
 
 
 def _segment_window(request, times, i):
@@ -345,23 +353,28 @@ class _Search:
     def joint_ok(self, times, windows=None, *, kinematic=True) -> bool:
         """Timing rules and closed-form peaks (unless ``kinematic=False``), and torques on
         the samples in ``windows`` (a list of ``(t0, t1)``; None: all samples)."""
+        return self.joint_margin(times, windows, kinematic=kinematic)[0]
+
+    def joint_margin(self, times, windows=None, *, kinematic=True) -> tuple[bool, float]:
+        """:meth:`joint_ok` and the largest sampled ``|τ|/τmax`` (0 when no torque was
+        sampled, ``inf`` when a kinematic check failed)."""
         self.tick()
         if not self.fits(times):
             raise InputError("slower than the sample limit allows")
         req = _with_times(self.req, times)
         if kinematic and kinematic_violation(self.robot, req) is not None:
-            return False
+            return False, math.inf
         if np.all(np.isinf(self.robot.tau_max)):
-            return True                    # no torque limit: nothing to sample
+            return True, 0.0               # no torque limit: nothing to sample
         if self.torque_bounded(req, times):
-            return True                    # torque cannot decide: nothing to sample
+            return True, 0.0               # torque cannot decide: nothing to sample
         if windows is None:
             windows = [(0.0, float(times.sum()))]
         parts = [_joint_window(req, times, t0, t1) for t0, t1 in windows if t1 >= t0]
         if not parts:
-            return True
+            return True, 0.0
         q, qd, qdd = (np.concatenate(c) for c in zip(*parts))
-        return _torque_ok(self.robot, q, qd, qdd)
+        return _torque_margin(self.robot, q, qd, qdd)
 
     def torque_bounded(self, req, times) -> bool:
         """Whether the robot's configuration-free torque bound (``robot.torque_bound``) at
@@ -420,6 +433,61 @@ def _bracket(ok, lo: float, hi: float | None = None, *, grow: float = 1.5, cap: 
     while b - a > 1:
         mid = (a + b) // 2
         a, b = (a, mid) if ok(mid * GRID) else (mid, b)
+    return b * GRID
+
+
+def _bracket_guided(ok, lo: float, *, grow: float = 1.5, cap: float = 64.0):
+    """:func:`_bracket` for a check that also reports a margin ``r`` (pass: ``r ≤ 1``, by
+    the check's own test; ``inf``: no guide): the same answer — the smallest time on the
+    1 ms grid in ``[lo, cap·lo]`` that passes, ``ok`` assumed monotone — with the next guess
+    from ``r ≈ α + β/x²`` (torque ≈ a static part plus a part with the accelerations, which
+    scale as 1/x²) through the two nearest evaluations, bisection when the guess does not
+    halve the bracket."""
+    lo = _ms_up(lo)
+    passed, r_lo = ok(lo)
+    if passed:
+        return lo
+    top = cap * max(lo, GRID)
+
+    def guess(x0, r0, x1, r1):
+        """The x where the fit through (x0, r0), (x1, r1) reaches 1, or None."""
+        if not (math.isfinite(r0) and math.isfinite(r1)) or x0 == x1:
+            return None
+        u0, u1 = 1.0 / (x0 * x0), 1.0 / (x1 * x1)
+        beta = (r0 - r1) / (u0 - u1)
+        alpha = r0 - beta * u0
+        if beta <= 0 or alpha >= 1.0:
+            return None
+        return math.sqrt(beta / (1.0 - alpha))
+
+    # a first passing time: the fit through (lo, r_lo) with α = 0, else growth
+    x = (_ms_up(min(lo * math.sqrt(r_lo) * 1.02, top)) if math.isfinite(r_lo) and r_lo > 1.0
+         else lo * grow)
+    x = max(x, lo + GRID)
+    xa, ra = lo, r_lo
+    while True:
+        passed, r = ok(x)
+        if passed:
+            break
+        g = guess(xa, ra, x, r)
+        xa, ra = x, r
+        if x >= top:
+            return None
+        x = _ms_up(min(max(g * 1.02 if g else x * grow, x * 1.05, x + GRID), top))
+    xb, rb = x, r
+    a, b = round(xa / GRID), round(xb / GRID)          # ok(a·GRID) fails, ok(b·GRID) passes
+    poor = 0
+    while b - a > 1:
+        g = guess(xa, ra, xb, rb) if poor < 2 else None
+        m = (a + b) // 2 if g is None else min(max(round(g / GRID), a + 1), b - 1)
+        width = b - a
+        passed, r = ok(m * GRID)
+        if passed:
+            b, xb, rb = m, m * GRID, r
+        else:
+            a, xa, ra = m, m * GRID, r
+        # two guesses in a row that did not halve the bracket: bisect once
+        poor = 0 if g is None or 2 * (b - a) <= width else poor + 1
     return b * GRID
 
 
@@ -523,9 +591,9 @@ def _one_segment(robot, request, times, i, search):
             tt = times.copy()
             tt[i] = x
             if x > top * (1.0 + 1e-12):
-                return False
-            return search.joint_ok(tt, [_segment_window(request, tt, i)])
-        best = _bracket(ok, lo)
+                return False, math.inf
+            return search.joint_margin(tt, [_segment_window(request, tt, i)])
+        best = _bracket_guided(ok, lo)
         if best is None:
             return None
         # the search saw only the samples segment i moves; the others once, at the end

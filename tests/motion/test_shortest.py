@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings, strategies as st
 
 from robolang.errors import MotionRefused
 from robolang.motion import JointRequest, check, compute, joint_via, shortest_time, with_dynamics
@@ -180,3 +181,50 @@ def test_torque_bound_does_not_change_the_answer(irb6):
         a, _ = shortest_time(irb6, req, 0)
         b, _ = shortest_time(Sampled(irb6), req, 0)
         assert a[0] == b[0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(lo=st.integers(1, 2000), step=st.integers(0, 5000), alpha=st.floats(-1.0, 3.0),
+       beta=st.floats(-5.0, 50.0), noise=st.floats(0.0, 1.0), seed=st.integers(0, 1000))
+def test_guided_bracket_finds_what_bisection_finds(lo, step, alpha, beta, noise, seed):
+    # any monotone pass/fail rule on the 1 ms grid, margins that are only a guide (here a
+    # noisy α + β/x² fit, sometimes useless): the guided search returns the bisection's time
+    from robolang.motion.shortest import _bracket, _bracket_guided
+    first = lo + step                         # the first passing grid point, in ms
+    rng = np.random.default_rng(seed)
+
+    def passes(x):
+        return round(x * 1000) >= first
+
+    def with_margin(x):
+        r = alpha + beta / (x * x) + noise * rng.standard_normal()
+        return passes(x), (math.inf if rng.random() < 0.05 else r)
+    assume(first <= 64 * lo)
+    assert _bracket_guided(with_margin, lo / 1000) == pytest.approx(_bracket(passes, lo / 1000))
+
+
+def test_torque_decided_time_takes_few_torque_evaluations(irb6, monkeypatch):
+    # drives at 30 %: torque decides segment 3. Bisection after 1.5x growth needed 12
+    # evaluations of the segment's samples here; the margin-guided search needs at most 8,
+    # and finds the same time (0.476 s, the first on the grid whose torques pass)
+    from dataclasses import replace
+    from robolang.motion import shortest as S
+    from robolang.robot.irb6 import IRB6
+    meta, arrays = irb6.to_arrays()
+    weak = IRB6.from_arrays(meta, dict(arrays, tau_max=np.asarray(arrays["tau_max"]) * 0.3))
+    pts = np.array([abb(a, 0, 0, 0, 0) for a in (-90, -42, 6, 36, 84)])
+    req = JointRequest(pts, [2.0, 2.0, 0.1, 2.0], tacc=0.15)
+    calls = []
+    real = S._torque_margin
+
+    def counted(*args):
+        calls.append(1)
+        return real(*args)
+    monkeypatch.setattr(S, "_torque_margin", counted)
+    times, _ = shortest_time(weak, req, 2)
+    assert len(calls) <= 8
+    t2 = times.copy()
+    t2[2] -= 0.001
+    compute(weak, replace(req, times=times))
+    with pytest.raises(MotionRefused):
+        compute(weak, replace(req, times=t2))
