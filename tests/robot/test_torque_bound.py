@@ -51,3 +51,22 @@ def test_waist_turn_bound_is_the_inertia_bound_times_the_acceleration():
 def test_prismatic_joint_gives_no_bound():
     robot = load("stanford")
     assert np.all(np.isinf(robot.torque_bound(np.ones(robot.n), np.ones(robot.n))))
+
+
+def test_bound_holds_for_urdf_robots():
+    # the URDF robots' reduced Pinocchio models (revolute joints of any axis, placements
+    # with rotations): the same inequality at the box's corners
+    import pytest
+    pytest.importorskip("example_robot_data")
+    for name in ("ur5", "panda"):
+        robot = load(name)
+        rng = np.random.default_rng(5)
+        for _ in range(10):
+            qd_abs = rng.uniform(0.0, 3.0, robot.n)
+            qdd_abs = rng.uniform(0.0, 15.0, robot.n)
+            bound = robot.torque_bound(qd_abs, qdd_abs)
+            q = rng.uniform(-np.pi, np.pi, (1000, robot.n))
+            qd = np.sign(rng.uniform(-1, 1, (1000, robot.n))) * qd_abs
+            qdd = np.sign(rng.uniform(-1, 1, (1000, robot.n))) * qdd_abs
+            tau = np.abs(robot.rne(q, qd, qdd, armature=True, friction=True))
+            assert np.all(tau <= bound), (name, tau.max(axis=0), bound)
