@@ -56,8 +56,13 @@ def test_prismatic_joint_gives_no_bound():
 def test_bound_holds_for_urdf_robots():
     # the URDF robots' reduced Pinocchio models (revolute joints of any axis, placements
     # with rotations): the same inequality at the box's corners
+    from importlib import metadata
+
     import pytest
-    pytest.importorskip("example_robot_data")
+    try:
+        metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        pytest.skip("pip install -e '.[robots]'")
     for name in ("ur5", "panda"):
         robot = load(name)
         rng = np.random.default_rng(5)
