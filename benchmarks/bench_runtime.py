@@ -1,6 +1,6 @@
 """Runtime benchmark (docs/control.md; not a test): simulation speed, cache-hit latency, server trips.
 
-    python benchmarks/bench_runtime.py [--repeat N]
+    python benchmarks/bench_runtime.py [--repeat N] [--against REV]
 
 Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 
@@ -11,7 +11,10 @@ Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 * cache-hit latency: a hit in memory and a hit from the disk directory (fresh cache object);
 * server round trip: the two thesis motions computed by a real server process.
 
-Prints a Markdown table (best of ``--repeat`` runs).
+Prints a Markdown table (best of ``--repeat`` runs) and the cost of one servo step statement
+by statement. ``--against REV`` also times the servo loop of ``robolang/control/servo.py`` at
+the git revision ``REV`` side by side with this one (and checks that both give the same
+numbers).
 """
 
 from __future__ import annotations
@@ -82,9 +85,28 @@ def bench_cache(robot, server, repeat):
     return min(mem_t), min(disk_t), min(key_t)
 
 
-def bench_servo_step(robot, repeat, m=5000):
+def servo_module_at(rev):
+    """``robolang/control/servo.py`` as it is at git revision ``rev``, loaded as a module."""
+    import importlib.util
+    import subprocess
+    root = Path(__file__).resolve().parents[1]
+    text = subprocess.run(["git", "show", f"{rev}:robolang/control/servo.py"], cwd=root,
+                          check=True, capture_output=True, text=True, timeout=30).stdout
+    path = Path(tempfile.mkdtemp()) / "servo_at_rev.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("robolang.control._servo_at_rev", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def bench_servo_step(robot, repeat, m=5000, against=None):
     """Servo + plant per step against two ``pin.aba`` calls (the floor with 2 substeps),
-    interleaved, best of ``repeat``: (servo µs, floor µs, spread text)."""
+    interleaved, best of ``repeat``, in wall time and in the thread's CPU time (which does
+    not count waiting for a core on a shared machine).
+
+    Returns ``{"wall": (servo µs, floor µs, spread), "cpu": (…)}``, spread a text."""
     import pinocchio as pin
 
     from robolang.control.plant import Plant, plant_robot
@@ -100,6 +122,16 @@ def bench_servo_step(robot, repeat, m=5000):
     def servo():
         loop.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
 
+    fns = [("servo", servo)]
+    if against is not None:
+        other = servo_module_at(against).ServoLoop(plant, loop.gains, robot.tau_max)
+        a = other.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
+        b = loop.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
+        same = np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+        print(f"servo loop at {against}: q and tau {'bit-identical' if same else 'DIFFER'}")
+        fns.append(("against", lambda: other.run(np.concatenate([q0, np.zeros(robot.n)]),
+                                                  q_ref, qd_ref, tau)))
+
     def floor():
         x = np.concatenate([q0, np.zeros(robot.n)])
         q, qd, f = x[:robot.n], x[robot.n:], np.zeros(robot.n)
@@ -108,15 +140,68 @@ def bench_servo_step(robot, repeat, m=5000):
             aba(model, data, q, qd, f)
             aba(model, data, q, qd, f)
 
-    ts, tf = [], []
+    fns.append(("floor", floor))
+    times = {(clock, name): [] for clock in ("wall", "cpu") for name, _ in fns}
     for _ in range(repeat):
-        for fn, out in ((servo, ts), (floor, tf)):
-            t0 = time.perf_counter()
+        for name, fn in fns:
+            t0, c0 = time.perf_counter(), time.thread_time()
             fn()
-            out.append((time.perf_counter() - t0) / m * 1e6)
-    return min(ts), min(tf), (f"servo median {statistics.median(ts):.2f} µs, worst "
-                              f"{max(ts):.2f}; two aba median {statistics.median(tf):.2f}, "
-                              f"worst {max(tf):.2f}")
+            t1, c1 = time.perf_counter(), time.thread_time()
+            times["wall", name].append((t1 - t0) / m * 1e6)
+            times["cpu", name].append((c1 - c0) / m * 1e6)
+    out = {}
+    for clock in ("wall", "cpu"):
+        ts, tf = times[clock, "servo"], times[clock, "floor"]
+        out[clock] = (min(ts), min(tf),
+                      f"servo median {statistics.median(ts):.2f} µs, worst {max(ts):.2f}; "
+                      f"two aba median {statistics.median(tf):.2f}, worst {max(tf):.2f}")
+        if against is not None:
+            ta = times[clock, "against"]
+            out[clock + " against"] = (min(ta), min(tf),
+                                       f"median {statistics.median(ta):.2f} µs, worst "
+                                       f"{max(ta):.2f}")
+    return out
+
+
+def bench_step_lines(robot, number=20000, repeat=7):
+    """Per-statement cost of one servo step (2 substeps), µs: each statement of the loop of
+    :meth:`ServoLoop.run` timed on its own (``timeit``, best of ``repeat``, thread CPU time)
+    on the loop's own buffers. Returns ``[(statement, calls per step, µs per call)]``."""
+    import timeit
+
+    import pinocchio as pin
+
+    from robolang.control.plant import Plant, plant_robot
+    from robolang.control.servo import ServoLoop, _clip, tune_gains
+    plant = Plant(plant_robot(robot, "masses"), substeps=2)
+    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    n, m = robot.n, 2000
+    X = np.zeros((m + 1, 2 * n))
+    X[:, :n] = robot.home()
+    c, T = np.zeros((m, n)), np.zeros((m, n))
+    XQ, XD = X[:, :n], X[:, n:]
+    y = np.empty(3 * n)
+    g = dict(X=X, XQ=XQ, XD=XD, c=c, T=T, D=loop._D, y=y, kx=y[:n], vq=y[n:2 * n],
+             th=y[2 * n:], f=np.zeros(n), tmp=np.empty(n), cth=np.empty(n), sq=np.empty(n),
+             dot=np.dot, subtract=np.subtract, clip=_clip, tanh=np.tanh, mul=np.multiply,
+             add=np.add, lo=loop.lo, hi=loop.hi, cmean=plant.coulomb_mean,
+             h=np.full(n, plant.h), aba=pin.aba, model=plant.model, data=plant.data,
+             xk=X[0], q=XQ[0], qd=XD[0], ck=c[0], u=T[0], should_stop=None)
+    skeleton = ("for k, (xk, q, qd, qn, qdn, ck, u) in enumerate(zip(X, XQ, XD, XQ[1:], "
+                "XD[1:], c, T)):\n    if should_stop is not None and should_stop(): break")
+    rows = [("loop: iteration, 7 row views, stop check", 1, skeleton, m)]
+    for stmt, calls in (("dot(D, xk, y)", 1), ("subtract(ck, kx, u)", 1),
+                        ("clip(u, lo, hi, u)", 1), ("tanh(th, th)", 1),
+                        ("mul(cmean, th, cth)", 1), ("add(vq, cth, f)", 1),
+                        ("subtract(u, f, f)", 1), ("aba(model, data, q, qd, f)", 2),
+                        ("mul(f, h, tmp)", 4), ("add(q, tmp, sq)", 4)):
+        rows.append((stmt, calls, stmt, 1))
+    out = []
+    for label, calls, stmt, per in rows:
+        t = min(timeit.repeat(stmt, globals=g, number=max(1, number // per), repeat=repeat,
+                              timer=time.thread_time))
+        out.append((label, calls, t / (max(1, number // per) * per) * 1e6))
+    return out
 
 
 def bench_prefetch(robot, server):
@@ -136,6 +221,8 @@ def bench_prefetch(robot, server):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--against", metavar="REV", help="also time the servo loop at this git "
+                    "revision (e.g. 3cfc51e), side by side")
     args = ap.parse_args(argv)
     import os
     load0 = os.getloadavg()
@@ -162,11 +249,17 @@ def main(argv=None) -> int:
             rows.append((f"plant with {sub} substep{'s' if sub > 1 else ''} vs 8",
                          f"{paths[sub][1]:.0f}× real time",
                          f"tool path differs by at most {diff:.4f} mm"))
-        servo_us, floor_us, spread = bench_servo_step(robot, max(args.repeat, 5))
-        rows.append(("servo + plant per step vs two pin.aba (the floor)",
-                     f"{servo_us / floor_us:.2f}× the floor",
-                     f"{servo_us:.2f} µs vs {floor_us:.2f} µs (best of "
-                     f"{max(args.repeat, 5)}); {spread}"))
+        steps = bench_servo_step(robot, max(args.repeat, 5), against=args.against)
+        for clock, what in (("wall", "wall time"), ("cpu", "thread CPU time"),
+                            ("wall against", f"wall time, loop at {args.against}"),
+                            ("cpu against", f"thread CPU time, loop at {args.against}")):
+            if clock not in steps:
+                continue
+            servo_us, floor_us, spread = steps[clock]
+            rows.append((f"servo + plant per step vs two pin.aba (the floor), {what}",
+                         f"{servo_us / floor_us:.2f}× the floor",
+                         f"{servo_us:.2f} µs vs {floor_us:.2f} µs (best of "
+                         f"{max(args.repeat, 5)}); {spread}"))
         total, waits, computes, durations = bench_prefetch(robot, server)
         rows.append(("--realtime with prefetch, thesis program, cold cache",
                      f"robot waited {total:.3f} s",
@@ -202,6 +295,13 @@ def main(argv=None) -> int:
     print("|---|---|---|")
     for r in rows:
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
+    lines = bench_step_lines(robot)
+    print("\nOne servo step, statement by statement (thread CPU time, best of 7):\n")
+    print("| statement | per step | µs per call | µs per step |")
+    print("|---|---:|---:|---:|")
+    for label, calls, us in lines:
+        print(f"| `{label}` | {calls} | {us:.3f} | {calls * us:.2f} |")
+    print(f"| total | | | {sum(calls * us for _, calls, us in lines):.2f} |")
     return 0
 
 
