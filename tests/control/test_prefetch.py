@@ -93,3 +93,25 @@ def test_without_realtime_prefetch_is_off(robot, server):
         assert c.report()["program"]["generator_wait_s"] is None
     finally:
         c.close()
+
+
+def test_the_report_gives_the_total_time_the_robot_waited(robot, server):
+    """The program's generator_wait_s is the sum of the motions' waits, and the text report
+    of ``robolang run`` prints it (docs/control.md, prefetch)."""
+    from robolang.app import format_report
+    c = Controller(robot, server=server, realtime=True, prefetch=True)
+    try:
+        c.ipretraj()
+        c.jpos(A, 1.5)
+        c.jpos(B, 1.5)
+        c.qpretraj()
+        rep = c.report()
+    finally:
+        c.close()
+    waits = [m["generator_wait_s"] for m in rep["motions"]]
+    total = rep["program"]["generator_wait_s"]
+    assert len(waits) == 2 and waits[0] > 0.0        # the first motion waits for its own
+    assert abs(total - sum(waits)) <= 1e-3             # each rounded to 0.1 ms
+    assert (f"robot waited {total:.3f} s for the generator (motions computed while the "
+            f"previous one moved)") in format_report(rep).splitlines()
+    assert "robot waited" not in format_report(rep, timing=False)
