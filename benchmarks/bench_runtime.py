@@ -14,7 +14,8 @@ Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 Prints a Markdown table (best of ``--repeat`` runs) and the cost of one servo step statement
 by statement. ``--against REV`` also times the servo loop of ``robolang/control/servo.py`` at
 the git revision ``REV`` side by side with this one (and checks that both give the same
-numbers).
+numbers); ``--scaled-time`` times a study of the loop with time in substep units
+(fewer calls, different roundings; not used).
 """
 
 from __future__ import annotations
@@ -163,6 +164,95 @@ def bench_servo_step(robot, repeat, m=5000, against=None):
     return out
 
 
+def scaled_time_run(loop, x, q_ref, qd_ref, tau_ff):
+    """The servo loop with time in units of the substep ``h`` (a study, not used): state
+    ``[q; w]`` with ``w = h·q̇``, so that ABA on a model whose gravity is ``h²·g``, given
+    ``h²·τ``, returns ``h²·q̈`` and each Euler substep is two additions (no products by
+    ``h``). The same dynamics; the roundings differ. 2 substeps only.
+
+    Returns ``(q (m, n), tau (m, n))``; ``x`` changed in place.
+    """
+    import pinocchio as pin
+
+    from robolang.control.servo import _clip
+    plant, g = loop.plant, loop.gains
+    assert plant.substeps == 2
+    n, h = loop.n, plant.h
+    h2 = h * h
+    model = pin.Model(plant.model)
+    model.gravity.linear = plant.model.gravity.linear * h2
+    data = model.createData()
+    c = (q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau_ff) * h2
+    m = len(c)
+    zero = np.zeros((n, n))
+    D = np.vstack([np.hstack([np.diag(g.Kp * h2), np.diag(g.Kd * h)]),
+                   np.hstack([zero, np.diag(plant.viscous * h)]),
+                   np.hstack([zero, np.diag(np.full(n, plant.inv_eps / h))])])
+    lo, hi, cmean = loop.lo * h2, loop.hi * h2, plant.coulomb_mean * h2
+    X = np.empty((m + 1, 2 * n))
+    X[0, :n], X[0, n:] = x[:n], x[n:] * h
+    T = np.empty((m, n))
+    y = np.empty(3 * n)
+    kx, vq, th = y[:n], y[n:2 * n], y[2 * n:]
+    f, cth, s = np.empty(n), np.empty(n), np.empty(2 * n)
+    sq, sw = s[:n], s[n:]
+    XQ, XW = X[:, :n], X[:, n:]
+    dot, subtract, clip, tanh, mul, add, aba = (np.dot, np.subtract, _clip, np.tanh,
+                                                np.multiply, np.add, pin.aba)
+    for xk, q, w, qn, wn, ck, u in zip(X, XQ, XW, XQ[1:], XW[1:], c, T):
+        dot(D, xk, y)
+        subtract(ck, kx, u)
+        clip(u, lo, hi, u)
+        tanh(th, th)
+        mul(cmean, th, cth)
+        add(vq, cth, f)
+        subtract(u, f, f)
+        add(w, aba(model, data, q, w, f), sw)
+        add(q, sw, sq)
+        add(sw, aba(model, data, sq, sw, f), wn)
+        add(sq, wn, qn)
+    x[:n], x[n:] = X[m, :n], X[m, n:] / h
+    return X[:m, :n].copy(), T / h2
+
+
+def bench_scaled_time(robot, repeat, m=5000):
+    """:func:`scaled_time_run` against ``ServoLoop.run`` and the floor (thread CPU time,
+    interleaved, best of ``repeat``): (loop µs, scaled µs, floor µs, max |Δq| rad,
+    max |Δτ| N·m)."""
+    import pinocchio as pin
+
+    from robolang.control.plant import Plant, plant_robot
+    from robolang.control.servo import ServoLoop, tune_gains
+    plant = Plant(plant_robot(robot, "masses"), substeps=2)
+    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    q0 = np.asarray(robot.home(), dtype=float)
+    t = np.arange(m) * 1e-3
+    q_ref = q0 + 0.3 * np.sin(t)[:, None]
+    qd_ref = 0.3 * np.cos(t)[:, None] * np.ones(robot.n)
+    tau = robot.rne(q_ref, qd_ref, 0 * q_ref, armature=True, friction=True)
+    x0 = np.concatenate([q0, np.zeros(robot.n)])
+    ref = loop.run(x0.copy(), q_ref, qd_ref, tau)
+    q, tq = scaled_time_run(loop, x0.copy(), q_ref, qd_ref, tau)
+    dq, dt = float(np.abs(q - ref.q).max()), float(np.abs(tq - ref.tau).max())
+
+    def floor():
+        x = x0.copy()
+        qq, qd, f = x[:robot.n], x[robot.n:], np.zeros(robot.n)
+        for _ in range(m):
+            pin.aba(plant.model, plant.data, qq, qd, f)
+            pin.aba(plant.model, plant.data, qq, qd, f)
+
+    fns = (lambda: loop.run(x0.copy(), q_ref, qd_ref, tau),
+           lambda: scaled_time_run(loop, x0.copy(), q_ref, qd_ref, tau), floor)
+    best = [float("inf")] * 3
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            c0 = time.thread_time()
+            fn()
+            best[i] = min(best[i], (time.thread_time() - c0) / m * 1e6)
+    return (*best, dq, dt)
+
+
 def bench_step_lines(robot, number=20000, repeat=7):
     """Per-statement cost of one servo step (2 substeps), µs: each statement of the loop of
     :meth:`ServoLoop.run` timed on its own (``timeit``, best of ``repeat``, thread CPU time)
@@ -221,6 +311,8 @@ def bench_prefetch(robot, server):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--scaled-time", action="store_true", help="also time the servo loop "
+                    "with time in substep units (a study; it rounds differently)")
     ap.add_argument("--against", metavar="REV", help="also time the servo loop at this git "
                     "revision (e.g. 3cfc51e), side by side")
     args = ap.parse_args(argv)
@@ -260,6 +352,12 @@ def main(argv=None) -> int:
                          f"{servo_us / floor_us:.2f}× the floor",
                          f"{servo_us:.2f} µs vs {floor_us:.2f} µs (best of "
                          f"{max(args.repeat, 5)}); {spread}"))
+        if args.scaled_time:
+            lp, sc, fl, dq, dtau = bench_scaled_time(robot, max(args.repeat, 5))
+            rows.append(("study: time in substep units (not used), thread CPU time",
+                         f"{sc / fl:.2f}× the floor",
+                         f"{sc:.2f} µs vs ServoLoop {lp:.2f} µs ({lp / fl:.2f}×), floor "
+                         f"{fl:.2f} µs; differs by {dq:.1e} rad in q, {dtau:.1e} N·m in τ"))
         total, waits, computes, durations = bench_prefetch(robot, server)
         rows.append(("--realtime with prefetch, thesis program, cold cache",
                      f"robot waited {total:.3f} s",
