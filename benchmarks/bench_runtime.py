@@ -266,25 +266,24 @@ def bench_step_lines(robot, number=20000, repeat=7):
     plant = Plant(plant_robot(robot, "masses"), substeps=2)
     loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
     n, m = robot.n, 2000
-    X = np.zeros((m + 1, 2 * n))
-    X[:, :n] = robot.home()
-    c, T = np.zeros((m, n)), np.zeros((m, n))
-    XQ, XD = X[:, :n], X[:, n:]
-    y = np.empty(3 * n)
-    g = dict(X=X, XQ=XQ, XD=XD, c=c, T=T, D=loop._D, y=y, kx=y[:n], vq=y[n:2 * n],
-             th=y[2 * n:], f=np.zeros(n), tmp=np.empty(n), cth=np.empty(n), sq=np.empty(n),
+    x = np.concatenate([robot.home(), np.zeros(n)])
+    c, T, Q = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
+    y = np.zeros(3 * n)                 # zeros, not np.empty: no subnormal garbage
+    g = dict(x=x, Q=Q, c=c, T=T, m=m, D=loop._D, y=y, kx=y[:n], vq=y[n:2 * n],
+             th=y[2 * n:], f=np.zeros(n), tmp=np.zeros(n), cth=np.zeros(n),
              dot=np.dot, subtract=np.subtract, clip=_clip, tanh=np.tanh, mul=np.multiply,
-             add=np.add, lo=loop.lo, hi=loop.hi, cmean=plant.coulomb_mean,
+             add=np.add, copyto=np.copyto, lo=loop.lo, hi=loop.hi, cmean=plant.coulomb_mean,
              h=np.full(n, plant.h), aba=pin.aba, model=plant.model, data=plant.data,
-             xk=X[0], q=XQ[0], qd=XD[0], ck=c[0], u=T[0], should_stop=None)
-    skeleton = ("for k, (xk, q, qd, qn, qdn, ck, u) in enumerate(zip(X, XQ, XD, XQ[1:], "
-                "XD[1:], c, T)):\n    if should_stop is not None and should_stop(): break")
-    rows = [("loop: iteration, 7 row views, stop check", 1, skeleton, m)]
-    for stmt, calls in (("dot(D, xk, y)", 1), ("subtract(ck, kx, u)", 1),
-                        ("clip(u, lo, hi, u)", 1), ("tanh(th, th)", 1),
+             q=x[:n], qd=x[n:], ck=c[0], u=T[0], qk=Q[0], should_stop=None, sub=range(2))
+    skeleton = ("for k, ck, u, qk in zip(range(m), c, T, Q):\n"
+                "    if should_stop is not None and should_stop(): break\n"
+                "    for _ in sub: pass")
+    rows = [("loop: iteration, 3 row views, stop check, substep loop", 1, skeleton, m)]
+    for stmt, calls in (("dot(D, x, y)", 1), ("subtract(ck, kx, u)", 1),
+                        ("clip(u, lo, hi, u)", 1), ("copyto(qk, q)", 1), ("tanh(th, th)", 1),
                         ("mul(cmean, th, cth)", 1), ("add(vq, cth, f)", 1),
                         ("subtract(u, f, f)", 1), ("aba(model, data, q, qd, f)", 2),
-                        ("mul(f, h, tmp)", 4), ("add(q, tmp, sq)", 4)):
+                        ("mul(f, h, tmp)", 4), ("add(q, tmp, q)", 4)):
         rows.append((stmt, calls, stmt, 1))
     out = []
     for label, calls, stmt, per in rows:

@@ -167,57 +167,46 @@ class ServoLoop:
         g = self.gains
         c = q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau_ff          # (m, n)
         m, n = c.shape
-        X = np.empty((m + 1, 2 * n))            # the state [q; q̇] at every sample, and after
-        X[0] = x
+        Q = np.empty((m, n))
         T = np.empty((m, n))
         D, lo, hi = self._D, self.lo, self.hi
         plant = self.plant
         model, data, aba = plant.model, plant.data, pin.aba
-        inner = range(plant.substeps - 1)       # substeps before the last one
+        sub = range(plant.substeps)
         h = np.full(n, plant.h)                 # array × array beats array × float
         cmean = plant.coulomb_mean
         skew = None if plant.symmetric else plant.coulomb_skew
-        tanh, clip, dot = np.tanh, _clip, np.dot
+        tanh, clip, dot, copyto = np.tanh, _clip, np.dot, np.copyto
         mul, add, subtract, absolute = np.multiply, np.add, np.subtract, np.abs
+        q, qd = x[:n], x[n:]
         y = np.empty(3 * n)
         kx, vq, th = y[:n], y[n:2 * n], y[2 * n:]
         f, tmp, cth = np.empty(n), np.empty(n), np.empty(n)
-        s = np.empty(2 * n)                     # the state between substeps
-        sq, sqd = s[:n], s[n:]
-        XQ, XD = X[:, :n], X[:, n:]
         stopped = None
         # the per-sample loop (docs/control.md, "The servo loop"): preallocated buffers, no
-        # temporaries, out= given positionally (cheaper than as a keyword); every row view
-        # comes from iteration (cheaper than slicing); the last substep writes the next
-        # sample's state in place, which is the recording of q
-        for k, (xk, q, qd, qn, qdn, ck, u) in enumerate(zip(X, XQ, XD, XQ[1:], XD[1:], c, T)):
+        # temporaries, out= given positionally (cheaper than as a keyword), rows taken by
+        # iteration (cheaper than indexing)
+        for k, ck, u, qk in zip(range(m), c, T, Q):
             if should_stop is not None and should_stop():
                 stopped = k
                 break
-            dot(D, xk, y)                       # u = c_k − [Kp Kd]·x, saturated
+            dot(D, x, y)                        # u = c_k − [Kp Kd]·x, saturated
             subtract(ck, kx, u)
             clip(u, lo, hi, u)
+            copyto(qk, q)
             tanh(th, th)                        # friction G²B·q̇ + Tc·tanh(q̇/ε), held
             mul(cmean, th, cth)
             add(vq, cth, f)
             if skew is not None:
                 add(f, skew * absolute(th), f)
             subtract(u, f, f)
-            for _ in inner:                     # semi-implicit Euler substeps
+            for _ in sub:                       # semi-implicit Euler substeps
                 a = aba(model, data, q, qd, f)
                 mul(a, h, tmp)
-                add(qd, tmp, sqd)
-                mul(sqd, h, tmp)
-                add(q, tmp, sq)
-                q, qd = sq, sqd
-            a = aba(model, data, q, qd, f)
-            mul(a, h, tmp)
-            add(qd, tmp, qdn)
-            mul(qdn, h, tmp)
-            add(q, tmp, qn)
-        done = m if stopped is None else stopped
-        x[:] = X[done]
-        Q = X[:done, :n].copy()
-        T = T[:done]
+                add(qd, tmp, qd)
+                mul(qd, h, tmp)
+                add(q, tmp, q)
+        if stopped is not None:
+            Q, T = Q[:stopped], T[:stopped]
         sat = np.abs(T) >= self.hi * (1.0 - 1e-12)
         return ServoRun(Q, T, sat, stopped)

@@ -1,8 +1,8 @@
 """The servo loop's numbers are those of the straightforward loop, bit for bit.
 
 ``ServoLoop.run`` is written for speed (docs/control.md, "The servo loop"): one matrix-vector
-product for the feedback and the friction's products of q̇, the state recorded in place by
-the last substep. :func:`reference_run` is the loop it replaced, one elementwise operation
+product for the feedback and the friction's products of q̇, preallocated buffers.
+:func:`reference_run` is the loop it replaced, one elementwise operation
 after another, kept here as the second implementation: both must give the same ``q``,
 ``tau``, saturation flags, stop sample and final state exactly.
 """
