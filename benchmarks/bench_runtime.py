@@ -283,7 +283,7 @@ def bench_step_lines(robot, number=20000, repeat=7):
                         ("clip(u, lo, hi, u)", 1), ("copyto(qk, q)", 1), ("tanh(th, th)", 1),
                         ("mul(cmean, th, cth)", 1), ("add(vq, cth, f)", 1),
                         ("subtract(u, f, f)", 1), ("aba(model, data, q, qd, f)", 2),
-                        ("mul(f, h, tmp)", 4), ("add(q, tmp, q)", 4)):
+                        ("mul(qd, h, tmp)", 4), ("add(qd, tmp, qd)", 4)):
         rows.append((stmt, calls, stmt, 1))
     out = []
     for label, calls, stmt, per in rows:
