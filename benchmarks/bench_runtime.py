@@ -1,6 +1,6 @@
 """Runtime benchmark (docs/control.md; not a test): simulation speed, cache-hit latency, server trips.
 
-    python benchmarks/bench_runtime.py [--repeat N] [--against REV]
+    python benchmarks/bench_runtime.py [--repeat N] [--against REV] [--scaled-time] [--c-loop]
 
 Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 
@@ -15,7 +15,9 @@ Prints a Markdown table (best of ``--repeat`` runs) and the cost of one servo st
 by statement. ``--against REV`` also times the servo loop of ``robolang/control/servo.py`` at
 the git revision ``REV`` side by side with this one (and checks that both give the same
 numbers); ``--scaled-time`` times a study of the loop with time in substep units
-(fewer calls, different roundings; not used).
+(fewer calls, different roundings; not used); ``--c-loop`` compiles and times
+benchmarks/servo_loop_study.c, the same loop in C around ``pin.aba`` (a study: robolang has
+no compiled code).
 """
 
 from __future__ import annotations
@@ -253,6 +255,83 @@ def bench_scaled_time(robot, repeat, m=5000):
     return (*best, dq, dt)
 
 
+def build_c_loop():
+    """Compile benchmarks/servo_loop_study.c with the system's C compiler (a study only:
+    robolang has no compiled code); the module, or None with the reason printed."""
+    import importlib.util
+    import shutil
+    import subprocess
+    import sysconfig
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        print("--c-loop: no C compiler found")
+        return None
+    src = Path(__file__).resolve().parent / "servo_loop_study.c"
+    out = Path(tempfile.mkdtemp()) / ("servo_loop_study" + sysconfig.get_config_var("EXT_SUFFIX"))
+    cmd = [cc, "-O2", "-ffp-contract=off", "-fPIC", "-shared",
+           f"-I{sysconfig.get_paths()['include']}", str(src), "-o", str(out)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    if p.returncode != 0:
+        print(f"--c-loop: compiling failed:\n{p.stderr}")
+        return None
+    spec = importlib.util.spec_from_file_location("servo_loop_study", out)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def bench_c_loop(robot, repeat, m=5000):
+    """The C study of the loop against ``ServoLoop.run`` and the floor (thread CPU time,
+    interleaved, best of ``repeat``): (loop µs, C µs, floor µs, bit-identical) or None."""
+    import pinocchio as pin
+
+    from robolang.control.plant import Plant, plant_robot
+    from robolang.control.servo import ServoLoop, tune_gains
+    mod = build_c_loop()
+    if mod is None:
+        return None
+    plant = Plant(plant_robot(robot, "masses"), substeps=2)
+    g = tune_gains(robot)
+    loop = ServoLoop(plant, g, robot.tau_max)
+    n = robot.n
+    q0 = np.asarray(robot.home(), dtype=float)
+    t = np.arange(m) * 1e-3
+    q_ref = q0 + 0.3 * np.sin(t)[:, None]
+    qd_ref = 0.3 * np.cos(t)[:, None] * np.ones(n)
+    tau = robot.rne(q_ref, qd_ref, 0 * q_ref, armature=True, friction=True)
+    x0 = np.concatenate([q0, np.zeros(n)])
+    consts = [np.ascontiguousarray(a, dtype=float) for a in
+              (g.Kp, g.Kd, plant.viscous, plant.coulomb_mean, np.full(n, plant.inv_eps),
+               np.full(n, plant.h), loop.lo, loop.hi)]
+
+    def c_run(x):
+        c = q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau
+        T, Q = np.empty((m, n)), np.empty((m, n))
+        mod.run(np.tanh, pin.aba, plant.model, plant.data, x, c, T, Q, *consts,
+                plant.substeps, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
+        return Q, T
+
+    ref = loop.run(x0.copy(), q_ref, qd_ref, tau)
+    Q, T = c_run(x0.copy())
+    same = bool(np.array_equal(Q, ref.q) and np.array_equal(T, ref.tau))
+
+    def floor():
+        x = x0.copy()
+        q, qd, f = x[:n], x[n:], np.zeros(n)
+        for _ in range(m):
+            pin.aba(plant.model, plant.data, q, qd, f)
+            pin.aba(plant.model, plant.data, q, qd, f)
+
+    fns = (lambda: loop.run(x0.copy(), q_ref, qd_ref, tau), lambda: c_run(x0.copy()), floor)
+    best = [float("inf")] * 3
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            c0 = time.thread_time()
+            fn()
+            best[i] = min(best[i], (time.thread_time() - c0) / m * 1e6)
+    return (*best, same)
+
+
 def bench_step_lines(robot, number=20000, repeat=7):
     """Per-statement cost of one servo step (2 substeps), µs: each statement of the loop of
     :meth:`ServoLoop.run` timed on its own (``timeit``, best of ``repeat``, thread CPU time)
@@ -312,6 +391,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--scaled-time", action="store_true", help="also time the servo loop "
                     "with time in substep units (a study; it rounds differently)")
+    ap.add_argument("--c-loop", action="store_true", help="also compile (cc) and time "
+                    "benchmarks/servo_loop_study.c, the loop in C (a study)")
     ap.add_argument("--against", metavar="REV", help="also time the servo loop at this git "
                     "revision (e.g. 3cfc51e), side by side")
     args = ap.parse_args(argv)
@@ -357,6 +438,15 @@ def main(argv=None) -> int:
                          f"{sc / fl:.2f}× the floor",
                          f"{sc:.2f} µs vs ServoLoop {lp:.2f} µs ({lp / fl:.2f}×), floor "
                          f"{fl:.2f} µs; differs by {dq:.1e} rad in q, {dtau:.1e} N·m in τ"))
+        if args.c_loop:
+            got = bench_c_loop(robot, max(args.repeat, 5))
+            if got is not None:
+                lp, cl, fl, same = got
+                rows.append(("study: the loop in C calling pin.aba and np.tanh (not used), "
+                             "thread CPU time", f"{cl / fl:.2f}× the floor",
+                             f"{cl:.2f} µs vs ServoLoop {lp:.2f} µs ({lp / fl:.2f}×), floor "
+                             f"{fl:.2f} µs; q and τ "
+                             f"{'bit-identical' if same else 'DIFFER'} to ServoLoop's"))
         total, waits, computes, durations = bench_prefetch(robot, server)
         rows.append(("--realtime with prefetch, thesis program, cold cache",
                      f"robot waited {total:.3f} s",
