@@ -1,6 +1,6 @@
 """Runtime benchmark (docs/control.md; not a test): simulation speed, cache-hit latency, server trips.
 
-    python benchmarks/bench_runtime.py [--repeat N]
+    python benchmarks/bench_runtime.py [--repeat N] [--against REV] [--scaled-time] [--c-loop]
 
 Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 
@@ -11,7 +11,13 @@ Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 * cache-hit latency: a hit in memory and a hit from the disk directory (fresh cache object);
 * server round trip: the two thesis motions computed by a real server process.
 
-Prints a Markdown table (best of ``--repeat`` runs).
+Prints a Markdown table (best of ``--repeat`` runs) and the cost of one servo step statement
+by statement. ``--against REV`` also times the servo loop of ``robolang/control/servo.py`` at
+the git revision ``REV`` side by side with this one (and checks that both give the same
+numbers); ``--scaled-time`` times a study of the loop with time in substep units
+(fewer calls, different roundings; not used); ``--c-loop`` compiles and times
+benchmarks/servo_loop_study.c, the same loop in C around ``pin.aba`` (a study: robolang has
+no compiled code).
 """
 
 from __future__ import annotations
@@ -82,9 +88,28 @@ def bench_cache(robot, server, repeat):
     return min(mem_t), min(disk_t), min(key_t)
 
 
-def bench_servo_step(robot, repeat, m=5000):
+def servo_module_at(rev):
+    """``robolang/control/servo.py`` as it is at git revision ``rev``, loaded as a module."""
+    import importlib.util
+    import subprocess
+    root = Path(__file__).resolve().parents[1]
+    text = subprocess.run(["git", "show", f"{rev}:robolang/control/servo.py"], cwd=root,
+                          check=True, capture_output=True, text=True, timeout=30).stdout
+    path = Path(tempfile.mkdtemp()) / "servo_at_rev.py"
+    path.write_text(text)
+    spec = importlib.util.spec_from_file_location("robolang.control._servo_at_rev", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def bench_servo_step(robot, repeat, m=5000, against=None):
     """Servo + plant per step against two ``pin.aba`` calls (the floor with 2 substeps),
-    interleaved, best of ``repeat``: (servo µs, floor µs, spread text)."""
+    interleaved, best of ``repeat``, in wall time and in the thread's CPU time (which does
+    not count waiting for a core on a shared machine).
+
+    Returns ``{"wall": (servo µs, floor µs, spread), "cpu": (…)}``, spread a text."""
     import pinocchio as pin
 
     from robolang.control.plant import Plant, plant_robot
@@ -100,6 +125,16 @@ def bench_servo_step(robot, repeat, m=5000):
     def servo():
         loop.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
 
+    fns = [("servo", servo)]
+    if against is not None:
+        other = servo_module_at(against).ServoLoop(plant, loop.gains, robot.tau_max)
+        a = other.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
+        b = loop.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
+        same = np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+        print(f"servo loop at {against}: q and tau {'bit-identical' if same else 'DIFFER'}")
+        fns.append(("against", lambda: other.run(np.concatenate([q0, np.zeros(robot.n)]),
+                                                  q_ref, qd_ref, tau)))
+
     def floor():
         x = np.concatenate([q0, np.zeros(robot.n)])
         q, qd, f = x[:robot.n], x[robot.n:], np.zeros(robot.n)
@@ -108,15 +143,233 @@ def bench_servo_step(robot, repeat, m=5000):
             aba(model, data, q, qd, f)
             aba(model, data, q, qd, f)
 
-    ts, tf = [], []
+    fns.append(("floor", floor))
+    times = {(clock, name): [] for clock in ("wall", "cpu") for name, _ in fns}
     for _ in range(repeat):
-        for fn, out in ((servo, ts), (floor, tf)):
-            t0 = time.perf_counter()
+        for name, fn in fns:
+            t0, c0 = time.perf_counter(), time.thread_time()
             fn()
-            out.append((time.perf_counter() - t0) / m * 1e6)
-    return min(ts), min(tf), (f"servo median {statistics.median(ts):.2f} µs, worst "
-                              f"{max(ts):.2f}; two aba median {statistics.median(tf):.2f}, "
-                              f"worst {max(tf):.2f}")
+            t1, c1 = time.perf_counter(), time.thread_time()
+            times["wall", name].append((t1 - t0) / m * 1e6)
+            times["cpu", name].append((c1 - c0) / m * 1e6)
+    out = {}
+    for clock in ("wall", "cpu"):
+        ts, tf = times[clock, "servo"], times[clock, "floor"]
+        out[clock] = (min(ts), min(tf),
+                      f"servo median {statistics.median(ts):.2f} µs, worst {max(ts):.2f}; "
+                      f"two aba median {statistics.median(tf):.2f}, worst {max(tf):.2f}")
+        if against is not None:
+            ta = times[clock, "against"]
+            out[clock + " against"] = (min(ta), min(tf),
+                                       f"median {statistics.median(ta):.2f} µs, worst "
+                                       f"{max(ta):.2f}")
+    return out
+
+
+def scaled_time_run(loop, x, q_ref, qd_ref, tau_ff):
+    """The servo loop with time in units of the substep ``h`` (a study, not used): state
+    ``[q; w]`` with ``w = h·q̇``, so that ABA on a model whose gravity is ``h²·g``, given
+    ``h²·τ``, returns ``h²·q̈`` and each Euler substep is two additions (no products by
+    ``h``). The same dynamics; the roundings differ. 2 substeps only.
+
+    Returns ``(q (m, n), tau (m, n))``; ``x`` changed in place.
+    """
+    import pinocchio as pin
+
+    from robolang.control.servo import _clip
+    plant, g = loop.plant, loop.gains
+    assert plant.substeps == 2
+    n, h = loop.n, plant.h
+    h2 = h * h
+    model = pin.Model(plant.model)
+    model.gravity.linear = plant.model.gravity.linear * h2
+    data = model.createData()
+    c = (q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau_ff) * h2
+    m = len(c)
+    zero = np.zeros((n, n))
+    D = np.vstack([np.hstack([np.diag(g.Kp * h2), np.diag(g.Kd * h)]),
+                   np.hstack([zero, np.diag(plant.viscous * h)]),
+                   np.hstack([zero, np.diag(np.full(n, plant.inv_eps / h))])])
+    lo, hi, cmean = loop.lo * h2, loop.hi * h2, plant.coulomb_mean * h2
+    X = np.empty((m + 1, 2 * n))
+    X[0, :n], X[0, n:] = x[:n], x[n:] * h
+    T = np.empty((m, n))
+    y = np.empty(3 * n)
+    kx, vq, th = y[:n], y[n:2 * n], y[2 * n:]
+    f, cth, s = np.empty(n), np.empty(n), np.empty(2 * n)
+    sq, sw = s[:n], s[n:]
+    XQ, XW = X[:, :n], X[:, n:]
+    dot, subtract, clip, tanh, mul, add, aba = (np.dot, np.subtract, _clip, np.tanh,
+                                                np.multiply, np.add, pin.aba)
+    for xk, q, w, qn, wn, ck, u in zip(X, XQ, XW, XQ[1:], XW[1:], c, T):
+        dot(D, xk, y)
+        subtract(ck, kx, u)
+        clip(u, lo, hi, u)
+        tanh(th, th)
+        mul(cmean, th, cth)
+        add(vq, cth, f)
+        subtract(u, f, f)
+        add(w, aba(model, data, q, w, f), sw)
+        add(q, sw, sq)
+        add(sw, aba(model, data, sq, sw, f), wn)
+        add(sq, wn, qn)
+    x[:n], x[n:] = X[m, :n], X[m, n:] / h
+    return X[:m, :n].copy(), T / h2
+
+
+def bench_scaled_time(robot, repeat, m=5000):
+    """:func:`scaled_time_run` against ``ServoLoop.run`` and the floor (thread CPU time,
+    interleaved, best of ``repeat``): (loop µs, scaled µs, floor µs, max |Δq| rad,
+    max |Δτ| N·m)."""
+    import pinocchio as pin
+
+    from robolang.control.plant import Plant, plant_robot
+    from robolang.control.servo import ServoLoop, tune_gains
+    plant = Plant(plant_robot(robot, "masses"), substeps=2)
+    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    q0 = np.asarray(robot.home(), dtype=float)
+    t = np.arange(m) * 1e-3
+    q_ref = q0 + 0.3 * np.sin(t)[:, None]
+    qd_ref = 0.3 * np.cos(t)[:, None] * np.ones(robot.n)
+    tau = robot.rne(q_ref, qd_ref, 0 * q_ref, armature=True, friction=True)
+    x0 = np.concatenate([q0, np.zeros(robot.n)])
+    ref = loop.run(x0.copy(), q_ref, qd_ref, tau)
+    q, tq = scaled_time_run(loop, x0.copy(), q_ref, qd_ref, tau)
+    dq, dt = float(np.abs(q - ref.q).max()), float(np.abs(tq - ref.tau).max())
+
+    def floor():
+        x = x0.copy()
+        qq, qd, f = x[:robot.n], x[robot.n:], np.zeros(robot.n)
+        for _ in range(m):
+            pin.aba(plant.model, plant.data, qq, qd, f)
+            pin.aba(plant.model, plant.data, qq, qd, f)
+
+    fns = (lambda: loop.run(x0.copy(), q_ref, qd_ref, tau),
+           lambda: scaled_time_run(loop, x0.copy(), q_ref, qd_ref, tau), floor)
+    best = [float("inf")] * 3
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            c0 = time.thread_time()
+            fn()
+            best[i] = min(best[i], (time.thread_time() - c0) / m * 1e6)
+    return (*best, dq, dt)
+
+
+def build_c_loop():
+    """Compile benchmarks/servo_loop_study.c with the system's C compiler (a study only:
+    robolang has no compiled code); the module, or None with the reason printed."""
+    import importlib.util
+    import shutil
+    import subprocess
+    import sysconfig
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        print("--c-loop: no C compiler found")
+        return None
+    src = Path(__file__).resolve().parent / "servo_loop_study.c"
+    out = Path(tempfile.mkdtemp()) / ("servo_loop_study" + sysconfig.get_config_var("EXT_SUFFIX"))
+    cmd = [cc, "-O2", "-ffp-contract=off", "-fPIC", "-shared",
+           f"-I{sysconfig.get_paths()['include']}", str(src), "-o", str(out)]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    if p.returncode != 0:
+        print(f"--c-loop: compiling failed:\n{p.stderr}")
+        return None
+    spec = importlib.util.spec_from_file_location("servo_loop_study", out)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def bench_c_loop(robot, repeat, m=5000):
+    """The C study of the loop against ``ServoLoop.run`` and the floor (thread CPU time,
+    interleaved, best of ``repeat``): (loop µs, C µs, floor µs, bit-identical) or None."""
+    import pinocchio as pin
+
+    from robolang.control.plant import Plant, plant_robot
+    from robolang.control.servo import ServoLoop, tune_gains
+    mod = build_c_loop()
+    if mod is None:
+        return None
+    plant = Plant(plant_robot(robot, "masses"), substeps=2)
+    g = tune_gains(robot)
+    loop = ServoLoop(plant, g, robot.tau_max)
+    n = robot.n
+    q0 = np.asarray(robot.home(), dtype=float)
+    t = np.arange(m) * 1e-3
+    q_ref = q0 + 0.3 * np.sin(t)[:, None]
+    qd_ref = 0.3 * np.cos(t)[:, None] * np.ones(n)
+    tau = robot.rne(q_ref, qd_ref, 0 * q_ref, armature=True, friction=True)
+    x0 = np.concatenate([q0, np.zeros(n)])
+    consts = [np.ascontiguousarray(a, dtype=float) for a in
+              (g.Kp, g.Kd, plant.viscous, plant.coulomb_mean, np.full(n, plant.inv_eps),
+               np.full(n, plant.h), loop.lo, loop.hi)]
+
+    def c_run(x):
+        c = q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau
+        T, Q = np.empty((m, n)), np.empty((m, n))
+        mod.run(np.tanh, pin.aba, plant.model, plant.data, x, c, T, Q, *consts,
+                plant.substeps, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
+        return Q, T
+
+    ref = loop.run(x0.copy(), q_ref, qd_ref, tau)
+    Q, T = c_run(x0.copy())
+    same = bool(np.array_equal(Q, ref.q) and np.array_equal(T, ref.tau))
+
+    def floor():
+        x = x0.copy()
+        q, qd, f = x[:n], x[n:], np.zeros(n)
+        for _ in range(m):
+            pin.aba(plant.model, plant.data, q, qd, f)
+            pin.aba(plant.model, plant.data, q, qd, f)
+
+    fns = (lambda: loop.run(x0.copy(), q_ref, qd_ref, tau), lambda: c_run(x0.copy()), floor)
+    best = [float("inf")] * 3
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            c0 = time.thread_time()
+            fn()
+            best[i] = min(best[i], (time.thread_time() - c0) / m * 1e6)
+    return (*best, same)
+
+
+def bench_step_lines(robot, number=20000, repeat=7):
+    """Per-statement cost of one servo step (2 substeps), µs: each statement of the loop of
+    :meth:`ServoLoop.run` timed on its own (``timeit``, best of ``repeat``, thread CPU time)
+    on the loop's own buffers. Returns ``[(statement, calls per step, µs per call)]``."""
+    import timeit
+
+    import pinocchio as pin
+
+    from robolang.control.plant import Plant, plant_robot
+    from robolang.control.servo import ServoLoop, _clip, tune_gains
+    plant = Plant(plant_robot(robot, "masses"), substeps=2)
+    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    n, m = robot.n, 2000
+    x = np.concatenate([robot.home(), np.zeros(n)])
+    c, T, Q = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
+    y = np.zeros(3 * n)                 # zeros, not np.empty: no subnormal garbage
+    g = dict(x=x, Q=Q, c=c, T=T, m=m, D=loop._D, y=y, kx=y[:n], vq=y[n:2 * n],
+             th=y[2 * n:], f=np.zeros(n), tmp=np.zeros(n), cth=np.zeros(n),
+             dot=np.dot, subtract=np.subtract, clip=_clip, tanh=np.tanh, mul=np.multiply,
+             add=np.add, copyto=np.copyto, lo=loop.lo, hi=loop.hi, cmean=plant.coulomb_mean,
+             h=np.full(n, plant.h), aba=pin.aba, model=plant.model, data=plant.data,
+             q=x[:n], qd=x[n:], ck=c[0], u=T[0], qk=Q[0], should_stop=None, sub=range(2))
+    skeleton = ("for k, ck, u, qk in zip(range(m), c, T, Q):\n"
+                "    if should_stop is not None and should_stop(): break\n"
+                "    for _ in sub: pass")
+    rows = [("loop: iteration, 3 row views, stop check, substep loop", 1, skeleton, m)]
+    for stmt, calls in (("dot(D, x, y)", 1), ("subtract(ck, kx, u)", 1),
+                        ("clip(u, lo, hi, u)", 1), ("copyto(qk, q)", 1), ("tanh(th, th)", 1),
+                        ("mul(cmean, th, cth)", 1), ("add(vq, cth, f)", 1),
+                        ("subtract(u, f, f)", 1), ("aba(model, data, q, qd, f)", 2),
+                        ("mul(qd, h, tmp)", 4), ("add(qd, tmp, qd)", 4)):
+        rows.append((stmt, calls, stmt, 1))
+    out = []
+    for label, calls, stmt, per in rows:
+        t = min(timeit.repeat(stmt, globals=g, number=max(1, number // per), repeat=repeat,
+                              timer=time.thread_time))
+        out.append((label, calls, t / (max(1, number // per) * per) * 1e6))
+    return out
 
 
 def bench_prefetch(robot, server):
@@ -136,6 +389,12 @@ def bench_prefetch(robot, server):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--scaled-time", action="store_true", help="also time the servo loop "
+                    "with time in substep units (a study; it rounds differently)")
+    ap.add_argument("--c-loop", action="store_true", help="also compile (cc) and time "
+                    "benchmarks/servo_loop_study.c, the loop in C (a study)")
+    ap.add_argument("--against", metavar="REV", help="also time the servo loop at this git "
+                    "revision (e.g. 3cfc51e), side by side")
     args = ap.parse_args(argv)
     import os
     load0 = os.getloadavg()
@@ -162,11 +421,32 @@ def main(argv=None) -> int:
             rows.append((f"plant with {sub} substep{'s' if sub > 1 else ''} vs 8",
                          f"{paths[sub][1]:.0f}× real time",
                          f"tool path differs by at most {diff:.4f} mm"))
-        servo_us, floor_us, spread = bench_servo_step(robot, max(args.repeat, 5))
-        rows.append(("servo + plant per step vs two pin.aba (the floor)",
-                     f"{servo_us / floor_us:.2f}× the floor",
-                     f"{servo_us:.2f} µs vs {floor_us:.2f} µs (best of "
-                     f"{max(args.repeat, 5)}); {spread}"))
+        steps = bench_servo_step(robot, max(args.repeat, 5), against=args.against)
+        for clock, what in (("wall", "wall time"), ("cpu", "thread CPU time"),
+                            ("wall against", f"wall time, loop at {args.against}"),
+                            ("cpu against", f"thread CPU time, loop at {args.against}")):
+            if clock not in steps:
+                continue
+            servo_us, floor_us, spread = steps[clock]
+            rows.append((f"servo + plant per step vs two pin.aba (the floor), {what}",
+                         f"{servo_us / floor_us:.2f}× the floor",
+                         f"{servo_us:.2f} µs vs {floor_us:.2f} µs (best of "
+                         f"{max(args.repeat, 5)}); {spread}"))
+        if args.scaled_time:
+            lp, sc, fl, dq, dtau = bench_scaled_time(robot, max(args.repeat, 5))
+            rows.append(("study: time in substep units (not used), thread CPU time",
+                         f"{sc / fl:.2f}× the floor",
+                         f"{sc:.2f} µs vs ServoLoop {lp:.2f} µs ({lp / fl:.2f}×), floor "
+                         f"{fl:.2f} µs; differs by {dq:.1e} rad in q, {dtau:.1e} N·m in τ"))
+        if args.c_loop:
+            got = bench_c_loop(robot, max(args.repeat, 5))
+            if got is not None:
+                lp, cl, fl, same = got
+                rows.append(("study: the loop in C calling pin.aba and np.tanh (not used), "
+                             "thread CPU time", f"{cl / fl:.2f}× the floor",
+                             f"{cl:.2f} µs vs ServoLoop {lp:.2f} µs ({lp / fl:.2f}×), floor "
+                             f"{fl:.2f} µs; q and τ "
+                             f"{'bit-identical' if same else 'DIFFER'} to ServoLoop's"))
         total, waits, computes, durations = bench_prefetch(robot, server)
         rows.append(("--realtime with prefetch, thesis program, cold cache",
                      f"robot waited {total:.3f} s",
@@ -202,6 +482,13 @@ def main(argv=None) -> int:
     print("|---|---|---|")
     for r in rows:
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
+    lines = bench_step_lines(robot)
+    print("\nOne servo step, statement by statement (thread CPU time, best of 7):\n")
+    print("| statement | per step | µs per call | µs per step |")
+    print("|---|---:|---:|---:|")
+    for label, calls, us in lines:
+        print(f"| `{label}` | {calls} | {us:.3f} | {calls * us:.2f} |")
+    print(f"| total | | | {sum(calls * us for _, calls, us in lines):.2f} |")
     return 0
 
 

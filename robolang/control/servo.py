@@ -148,6 +148,13 @@ class ServoLoop:
         n = plant.robot.n
         self.n = n
         self.K = np.hstack([np.diag(gains.Kp), np.diag(gains.Kd)])   # (n, 2n)
+        # D·x = [Kp·q + Kd·q̇; G²B·q̇; q̇/ε] (3n,): the servo's feedback and the two products
+        # of q̇ the friction needs, in one matrix-vector product. A row with one nonzero
+        # entry gives exactly the elementwise product (sums of exact zeros), so the loop's
+        # numbers are those of separate multiplications (docs/control.md, "The servo loop").
+        zero = np.zeros((n, n))
+        self._D = np.vstack([self.K, np.hstack([zero, np.diag(plant.viscous)]),
+                             np.hstack([zero, np.diag(np.full(n, plant.inv_eps))])])
         tm = np.asarray(tau_max, dtype=float)
         self.hi = np.where(np.isfinite(tm), tm, 1e300)
         self.lo = -self.hi
@@ -169,34 +176,34 @@ class ServoLoop:
         m, n = c.shape
         Q = np.empty((m, n))
         T = np.empty((m, n))
-        K, lo, hi = self.K, self.lo, self.hi
+        D, lo, hi = self._D, self.lo, self.hi
         plant = self.plant
         model, data, aba = plant.model, plant.data, pin.aba
         sub = range(plant.substeps)
         h = np.full(n, plant.h)                 # array × array beats array × float
-        ieps = np.full(n, plant.inv_eps)
-        visc, cmean = plant.viscous, plant.coulomb_mean
+        cmean = plant.coulomb_mean
         skew = None if plant.symmetric else plant.coulomb_skew
         tanh, clip, dot, copyto = np.tanh, _clip, np.dot, np.copyto
         mul, add, subtract, absolute = np.multiply, np.add, np.subtract, np.abs
         q, qd = x[:n], x[n:]
-        kx, th, f, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        y = np.empty(3 * n)
+        kx, vq, th = y[:n], y[n:2 * n], y[2 * n:]
+        f, tmp, cth = np.empty(n), np.empty(n), np.empty(n)
         stopped = None
-        # the per-sample loop: preallocated buffers, no temporaries, out= given positionally
-        # (cheaper than as a keyword), rows taken by iteration (docs/control.md)
+        # the per-sample loop (docs/control.md, "The servo loop"): preallocated buffers, no
+        # temporaries, out= given positionally (cheaper than as a keyword), rows taken by
+        # iteration (cheaper than indexing)
         for k, ck, u, qk in zip(range(m), c, T, Q):
             if should_stop is not None and should_stop():
                 stopped = k
                 break
-            dot(K, x, kx)                       # u = c_k − [Kp Kd]·x, saturated
+            dot(D, x, y)                        # u = c_k − [Kp Kd]·x, saturated
             subtract(ck, kx, u)
             clip(u, lo, hi, u)
             copyto(qk, q)
-            mul(qd, ieps, th)                   # friction, held over the period
-            tanh(th, th)
-            mul(visc, qd, f)
-            mul(cmean, th, tmp)
-            add(f, tmp, f)
+            tanh(th, th)                        # friction G²B·q̇ + Tc·tanh(q̇/ε), held
+            mul(cmean, th, cth)
+            add(vq, cth, f)
             if skew is not None:
                 add(f, skew * absolute(th), f)
             subtract(u, f, f)
