@@ -502,12 +502,12 @@ class Controller:
         return tuple(float(v) for v in a)
 
     def jref(self) -> tuple:
-        """The ABB joint angles ``(q1, ..., q5)`` in degrees of the reference the servos
-        hold (the end of the last motion or jog; JHERE reads the servos' actual angles,
-        which settle on it). The REPL's JOG mode shows and jogs from it."""
+        """The joint angles ``(q1, ..., qn)`` in degrees of the reference the servos hold
+        (the end of the last motion or jog), in the robot's limit coordinates (ABB angles
+        on the IRB-6). JHERE reads the servos' actual angles, which settle on it; the
+        REPL's JOG mode shows and jogs from it."""
         self._sync()
-        from ..robot.irb6 import dh_to_abb
-        return tuple(float(v) for v in np.degrees(dh_to_abb(self._q_end)))
+        return tuple(float(v) for v in np.degrees(self.robot.limit_coords(self._q_end)))
 
     def reltool(self, target, d) -> tuple:
         """``target`` moved by ``d = (dx, dy, dz)`` mm in its own tool frame (RELTOOL,
