@@ -25,7 +25,8 @@ import numpy as np
 
 from robolang.errors import InputError, MotionRefused, UnreachableError
 from robolang.motion.drive import check_pose, drive_matrix, drive_params
-from robolang.motion.paul import check_timing, corner_times, joint_via, nearest_corner, quartic
+from robolang.motion.paul import (check_blends, check_timing, corner_tacc, corner_times,
+                                  joint_via, nearest_corner, quartic)
 from robolang.motion.trajectory import Trajectory, differentiate, sample_times
 
 __all__ = ["cartesian_via", "circular", "via_poses", "arc_poses", "solve_path"]
@@ -73,7 +74,7 @@ def _corner_rates(P, prm, d):
     return Vin, Vout, psiA, psiC
 
 
-def via_poses(poses, times, tacc, t):
+def via_poses(poses, times, tacc, t, blends=None):
     """Tool poses of a Cartesian via motion at the sample times.
 
     Parameters
@@ -84,20 +85,24 @@ def via_poses(poses, times, tacc, t):
         Segment times, s (timing rule of :mod:`robolang.motion.paul`).
     t : (m,) array
         Sample times.
+    blends : (k-1,) array, optional
+        Half-width of the transition at every via, s (None: tacc).
 
     Returns
     -------
     (m, 4, 4) array, exactly ``poses[0]`` and ``poses[-1]`` at the ends.
     """
     k = times.size
-    s = corner_times(times, tacc)
+    tc = corner_tacc(tacc, blends, k)
+    s = corner_times(times, tc)
     d = np.diff(s)
     prm = np.array([drive_params(poses[i], poses[i + 1]) for i in range(k)])
     Vin, Vout, psiA, psiC = _corner_rates(poses, prm, d)
-    c = nearest_corner(t, s)
+    c = nearest_corner(t, s, tc)
     tau = t - s[c]
-    off, _, _ = quartic(tau, Vin[c], Vout[c], tacc)
-    h = np.clip((tau + tacc) / (2.0 * tacc), 0.0, 1.0)
+    ts = tc[c] if np.ndim(tc) else tc
+    off, _, _ = quartic(tau, Vin[c], Vout[c], ts)
+    h = np.clip((tau + ts) / (2.0 * ts), 0.0, 1.0)
     psi = psiA[c] + (psiC[c] - psiA[c]) * _smoothstep5(h)
     out = poses[c] @ drive_matrix(off, psi)
     out[0], out[-1] = poses[0], poses[-1]
@@ -341,7 +346,7 @@ def _finish(robot, t, poses, q0, ik_step, tol):
 
 
 def cartesian_via(robot, poses, times, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
-                  ik_step=None) -> Trajectory:
+                  ik_step=None, blends=None) -> Trajectory:
     """Straight lines in space between tool poses, blended at the vias (docs/motion.md).
 
     Parameters
@@ -359,6 +364,9 @@ def cartesian_via(robot, poses, times, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
         Tool-position error allowed by sparse IK, m (only with ``ik_step``).
     ik_step : float or None
         Sparse IK step, s (None: IK at every sample).
+    blends : (k-1,) array, optional
+        Half-width of the transition at every via, s (None: tacc at every via; the start
+        and the stop keep tacc).
 
     Returns
     -------
@@ -373,8 +381,9 @@ def cartesian_via(robot, poses, times, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
                          f"got {P.shape[0]}")
     q0 = _check_q0(robot, q0)
     _check_ik_opts(tol, ik_step)
+    blends = check_blends(blends, times.size)
     t = sample_times(float(times.sum()), dt)
-    return _finish(robot, t, via_poses(P, times, tacc, t), q0, ik_step, tol)
+    return _finish(robot, t, via_poses(P, times, tacc, t, blends), q0, ik_step, tol)
 
 
 def circular(robot, start, via, end, time, *, q0, tacc=0.2, dt=0.001, tol=1e-4,

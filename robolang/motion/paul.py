@@ -17,6 +17,9 @@ polynomial is
 which is the thesis' ``((ΔC·tacc/T1 + ΔB)(2 − h)h² − 2ΔB)h + B + ΔB`` with ``ΔB = −v_in·tacc``
 and ``ΔC/T1 = v_out``. At ``t = s_i`` it passes ``3/16·tacc·Δv`` from ``P_i``; it meets the lines
 with equal position, velocity and zero acceleration at ``h = 0`` and ``h = 1``.
+
+The half-width may differ per via (``blends``, docs/motion.md "Blends per via"): corner i
+then has its own ``τ_i`` in the formulas above, the start and the stop keep tacc.
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ import numpy as np
 from robolang.errors import InputError, MotionRefused
 from robolang.motion.trajectory import Trajectory, sample_times
 
-__all__ = ["joint_via", "corner_times", "quartic", "check_timing"]
+__all__ = ["joint_via", "corner_times", "corner_tacc", "quartic", "check_timing",
+           "check_blends", "segment_need"]
 
 
 def check_timing(times, tacc, dt, *, name="times"):
@@ -48,12 +52,54 @@ def check_timing(times, tacc, dt, *, name="times"):
     return times, tacc, dt
 
 
+def check_blends(blends, k, *, name="blends"):
+    """Validate per-via blend half-widths: None, or ``(k − 1,)`` finite positive seconds.
+
+    Returns None (every via blends with tacc; also for an empty array) or a float64
+    ``(k − 1,)`` array.
+    """
+    if blends is None:
+        return None
+    try:
+        b = np.array(blends, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be numbers") from exc
+    if b.size != k - 1:
+        raise InputError(f"{name} must hold one half-width per via point ({k - 1}), "
+                         f"got {b.size}")
+    if not np.all(np.isfinite(b)) or np.any(b <= 0):
+        raise InputError(f"{name} must be finite and positive, got {b.tolist()}")
+    return b if b.size else None
+
+
+def corner_tacc(tacc, blends, k):
+    """The half-width of every corner: the scalar ``tacc`` when ``blends`` is None, else
+    the ``(k+1,)`` array ``[tacc, blends…, tacc]`` (the motion's start and end keep tacc,
+    via i blends with ``blends[i − 1]``; docs/motion.md, "Blends per via")."""
+    if blends is None:
+        return tacc
+    return np.concatenate([[float(tacc)], np.asarray(blends, dtype=float), [float(tacc)]])
+
+
+def segment_need(tacc, k):
+    """Least time ``(k,)`` of every segment for its blends not to overlap: the half-widths
+    of its two corners plus tacc per motion end it holds (``T_1 ≥ 2·τ_0 + τ_1``, between
+    vias ``τ_{i−1} + τ_i``, one segment ``4·tacc``); ``tacc`` scalar or per corner."""
+    tc = np.broadcast_to(np.asarray(tacc, dtype=float), (k + 1,))
+    need = tc[:-1] + tc[1:]
+    need = need.copy()
+    need[0] += tc[0]
+    need[-1] += tc[-1]
+    return need
+
+
 def corner_times(times, tacc):
     """Corner times ``s (k+1,)`` of the timing rule; refuse a tacc that does not fit.
 
     Every line must be at least ``2·tacc`` long so that the transitions do not overlap:
     ``T_1 ≥ 3·tacc`` and ``T_k ≥ 3·tacc`` (``T_1 ≥ 4·tacc`` for one segment), ``T_i ≥ 2·tacc``
-    for the others.
+    for the others. ``tacc`` may also be one half-width per corner ``(k+1,)``
+    (:func:`corner_tacc`): then line i must be at least ``τ_{i−1} + τ_i`` long.
 
     Raises
     ------
@@ -62,6 +108,8 @@ def corner_times(times, tacc):
         shortest time of the offending segment for this tacc.
     """
     k = times.size
+    if np.ndim(tacc):
+        return _corner_times_per_via(times, np.asarray(tacc, dtype=float))
     s = np.concatenate([[0.0], np.cumsum(times)])
     s[0] = tacc
     s[-1] -= tacc
@@ -82,6 +130,26 @@ def corner_times(times, tacc):
     return s
 
 
+def _corner_times_per_via(times, tc):
+    """:func:`corner_times` with one half-width per corner ``tc (k+1,)``."""
+    k = times.size
+    if tc.shape != (k + 1,):
+        raise InputError(f"need {k + 1} corner half-widths for {k} segments, got {tc.shape}")
+    s = np.concatenate([[0.0], np.cumsum(times)])
+    s[0] = tc[0]
+    s[-1] -= tc[-1]
+    bad = np.nonzero(np.diff(s) < (tc[:-1] + tc[1:]) * (1.0 - 1e-12))[0]
+    if bad.size:
+        i = int(bad[0])
+        need = segment_need(tc, k)
+        raise MotionRefused(
+            f"the blends of segment {i + 1} of {times[i]:.3f} s need {need[i]:.3f} s "
+            f"(half-widths {tc[i]:.3f} s and {tc[i + 1]:.3f} s at its ends)",
+            kind="tacc", time=float(s[i] - tc[i] if i else 0.0), joint=None,
+            value=float(tc[0]), limit=None, min_time=float(need[i]))
+    return s
+
+
 def quartic(tau, vin, vout, tacc):
     """Offset, velocity and acceleration of Paul's transition about a corner.
 
@@ -91,6 +159,8 @@ def quartic(tau, vin, vout, tacc):
         Time from the corner; outside ``|tau| ≤ tacc`` the result is the straight line.
     vin, vout : (m, d) arrays
         Line velocities before and after the corner.
+    tacc : float or (m,) array
+        Half-width of the transition (per sample when the corners differ).
 
     Returns
     -------
@@ -100,20 +170,26 @@ def quartic(tau, vin, vout, tacc):
     """
     h = np.clip((tau + tacc) / (2.0 * tacc), 0.0, 1.0)[:, None]
     tcol = tau[:, None]
+    tc = tacc[:, None] if np.ndim(tacc) else tacc
     dv = vout - vin
-    off = vin * tcol + dv * (tacc * (2.0 - h) * h ** 3 + np.maximum(tcol - tacc, 0.0))
+    off = vin * tcol + dv * (tc * (2.0 - h) * h ** 3 + np.maximum(tcol - tc, 0.0))
     vel = vin + dv * (h * h * (3.0 - 2.0 * h))
-    acc = dv * (3.0 * h * (1.0 - h) / tacc)
+    acc = dv * (3.0 * h * (1.0 - h) / tc)
     return off, vel, acc
 
 
-def nearest_corner(t, s):
-    """Index ``(m,)`` of the corner nearest to every sample time."""
+def nearest_corner(t, s, tacc=None):
+    """Index ``(m,)`` of the corner whose transition (or half of the line next to it)
+    holds every sample time: the boundaries are the midpoints of the lines between the
+    transitions, ``(s_{i−1} + s_i)/2 + (τ_{i−1} − τ_i)/2`` (the midpoints of the corner
+    times when the half-widths are equal)."""
     mids = 0.5 * (s[:-1] + s[1:])
+    if np.ndim(tacc):
+        mids = mids + 0.5 * (tacc[:-1] - tacc[1:])
     return np.searchsorted(mids, t, side="right")
 
 
-def joint_via(points, times, *, tacc=0.2, dt=0.001) -> Trajectory:
+def joint_via(points, times, *, tacc=0.2, dt=0.001, blends=None) -> Trajectory:
     """Paul's joint-space via motion, timed by docs/motion.md's rule.
 
     Parameters
@@ -123,9 +199,13 @@ def joint_via(points, times, *, tacc=0.2, dt=0.001) -> Trajectory:
     times : (k,) array
         Segment times, s.
     tacc : float
-        Half-width of every transition, s.
+        Half-width of every transition, s (of the start and the stop only when
+        ``blends`` is given).
     dt : float
         Sample time, s.
+    blends : (k-1,) array, optional
+        Half-width of the transition at every via point, s (docs/motion.md, "Blends per
+        via"); None: tacc at every via.
 
     Returns
     -------
@@ -151,13 +231,14 @@ def joint_via(points, times, *, tacc=0.2, dt=0.001) -> Trajectory:
                          f"got {P.shape}")
     if not np.all(np.isfinite(P)):
         raise InputError("points contain NaN or infinite values")
-    s = corner_times(times, tacc)
+    tc = corner_tacc(tacc, check_blends(blends, k), k)
+    s = corner_times(times, tc)
     n = P.shape[1]
     V = np.zeros((k + 2, n))
     V[1:-1] = np.diff(P, axis=0) / np.diff(s)[:, None]
     t = sample_times(float(times.sum()), dt)
-    c = nearest_corner(t, s)
-    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tacc)
+    c = nearest_corner(t, s, tc)
+    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tc[c] if np.ndim(tc) else tc)
     q = P[c] + off
     q[0], qd[0], qdd[0] = P[0], 0.0, 0.0
     q[-1], qd[-1], qdd[-1] = P[-1], 0.0, 0.0

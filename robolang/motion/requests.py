@@ -62,12 +62,14 @@ def _float(x, name, *, positive=True):
 
 @dataclass(frozen=True, eq=False)
 class JointRequest:
-    """A joint-space via motion: ``points (k+1, n)`` (start first), ``times (k,)``."""
+    """A joint-space via motion: ``points (k+1, n)`` (start first), ``times (k,)``;
+    ``blends (k-1,)`` the half-width of the transition at every via (None: tacc)."""
 
     points: np.ndarray
     times: np.ndarray
     tacc: float = 0.2
     dt: float = 0.001
+    blends: np.ndarray | None = None
 
     def __post_init__(self):
         t = _array(self.times, "times", (None,))
@@ -79,7 +81,8 @@ class JointRequest:
 @dataclass(frozen=True, eq=False)
 class CartesianRequest:
     """A Cartesian via motion: ``poses (k+1, 4, 4)`` (start first), ``times (k,)``,
-    start joints ``q0 (n,)``; ``ik_step`` 0 means IK at every sample."""
+    start joints ``q0 (n,)``; ``ik_step`` 0 means IK at every sample; ``blends (k-1,)``
+    the half-width of the transition at every via (None: tacc)."""
 
     poses: np.ndarray
     times: np.ndarray
@@ -88,6 +91,7 @@ class CartesianRequest:
     dt: float = 0.001
     tol: float = 1e-4
     ik_step: float = 0.0
+    blends: np.ndarray | None = None
 
     def __post_init__(self):
         t = _array(self.times, "times", (None,))
@@ -119,6 +123,13 @@ class CircularRequest:
 def _common(req):
     if hasattr(req, "times") and req.times.size == 0:
         raise InputError("times must hold at least one segment time, got none")
+    if getattr(req, "blends", None) is not None:
+        # one half-width per via; an empty array (no vias) is the same as None, so that a
+        # request has one canonical form (docs/motion.md, "Blends per via")
+        b = _array(req.blends, "blends", (req.times.size - 1,))
+        if np.any(b <= 0):
+            raise InputError(f"blends must be positive, got {b.tolist()}")
+        object.__setattr__(req, "blends", b if b.size else None)
     for name in ("tacc", "dt", "tol"):
         if hasattr(req, name):
             object.__setattr__(req, name, _float(getattr(req, name), name))
@@ -153,6 +164,8 @@ def request_to_arrays(req):
     params, arrays = {}, {}
     for f in sorted(fields(req), key=lambda f: f.name):
         v = getattr(req, f.name)
+        if v is None:                   # an optional array left out (blends)
+            continue
         if isinstance(v, np.ndarray):
             arrays[f.name] = np.ascontiguousarray(v, dtype=np.float64)
         else:
@@ -235,13 +248,13 @@ def _plan(robot, req) -> Trajectory:
     if isinstance(req, JointRequest):
         if req.points.shape[1] != robot.n:
             raise InputError(f"points have {req.points.shape[1]} joints, the robot {robot.n}")
-        return joint_via(req.points, req.times, tacc=req.tacc, dt=req.dt)
+        return joint_via(req.points, req.times, tacc=req.tacc, dt=req.dt, blends=req.blends)
     # an IK step longer than the motion solves the two ends only, exactly as the motion's
     # length does (and keeps ik_step / dt finite)
     step = min(req.ik_step, request_duration(req)) or None
     if isinstance(req, CartesianRequest):
         return cartesian_via(robot, req.poses, req.times, q0=req.q0, tacc=req.tacc,
-                             dt=req.dt, tol=req.tol, ik_step=step)
+                             dt=req.dt, tol=req.tol, ik_step=step, blends=req.blends)
     if isinstance(req, CircularRequest):
         return circular(robot, req.poses[0], req.poses[1], req.poses[2], req.time,
                         q0=req.q0, tacc=req.tacc, dt=req.dt, tol=req.tol, ik_step=step)
@@ -353,14 +366,17 @@ def check_request(robot, request, traj, *, max_samples=None, kinematic=True) -> 
 
 
 def _segments_at(request, t) -> tuple:
-    """The segment holding time t and, within tacc of a via, the one on the other side."""
+    """The segment holding time t and, within its blend of a via, the one on the other
+    side."""
     times = _times(request)
     cum = np.cumsum(times)
     seg = int(np.clip(np.searchsorted(cum, t, side="left"), 0, cum.size - 1))
     out = [seg]
-    if seg > 0 and t - cum[seg - 1] <= request.tacc:
+    b = getattr(request, "blends", None)
+    half = (lambda via: request.tacc) if b is None else (lambda via: float(b[via]))
+    if seg > 0 and t - cum[seg - 1] <= half(seg - 1):
         out.append(seg - 1)
-    if seg < times.size - 1 and cum[seg] - t <= request.tacc:
+    if seg < times.size - 1 and cum[seg] - t <= half(seg):
         out.append(seg + 1)
     return tuple(out)
 

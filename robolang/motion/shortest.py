@@ -27,7 +27,7 @@ import time as _time
 import numpy as np
 
 from robolang.errors import InputError, MotionRefused
-from robolang.motion.paul import corner_times, nearest_corner, quartic
+from robolang.motion.paul import corner_tacc, corner_times, nearest_corner, quartic, segment_need
 
 __all__ = ["shortest_time", "timing_violation", "joint_peaks", "kinematic_violation",
            "MIN_SEGMENT_PERIODS", "CPU_BUDGET_S", "RATE_RTOL"]
@@ -56,6 +56,16 @@ def _times(req) -> np.ndarray:
     return np.array([req.time]) if hasattr(req, "time") else np.array(req.times, dtype=float)
 
 
+def _corners(request, k: int) -> np.ndarray:
+    """Half-width of every corner ``(k+1,)``: tacc at the motion's ends, the request's
+    per-via ``blends`` (tacc without them) at the vias."""
+    b = getattr(request, "blends", None)
+    out = np.full(k + 1, float(request.tacc))
+    if b is not None:
+        out[1:-1] = b
+    return out
+
+
 def _ends(k: int) -> np.ndarray:
     """Per segment, how many motion ends (each shortens its line by tacc) it holds."""
     c = np.zeros(k)
@@ -64,12 +74,14 @@ def _ends(k: int) -> np.ndarray:
     return c
 
 
-def timing_violation(times, tacc: float, dt: float):
+def timing_violation(times, tacc: float, dt: float, blends=None):
     """The first segment that breaks a timing rule, or None.
 
     Rules: ``tacc ≥ dt``; every segment time ``≥ MIN_SEGMENT_PERIODS·dt``; every line of
     Paul's timing rule at least ``2·tacc`` (:func:`robolang.motion.paul.corner_times`:
-    ``T_1, T_k ≥ 3·tacc``, ``≥ 4·tacc`` for one segment, ``2·tacc`` between).
+    ``T_1, T_k ≥ 3·tacc``, ``≥ 4·tacc`` for one segment, ``2·tacc`` between). With
+    per-via ``blends (k-1,)`` every blend is at least ``dt`` too and a segment needs the
+    half-widths of its two corners (plus tacc per motion end it holds).
 
     Returns
     -------
@@ -81,7 +93,14 @@ def timing_violation(times, tacc: float, dt: float):
     if tacc < dt * (1.0 - 1e-9):
         return (None, "tacc", f"tacc {tacc:.6g} s is shorter than one servo period; the "
                 f"smallest tacc that passes is {dt:.6g} s", None)
+    if blends is not None and np.any(np.asarray(blends) < dt * (1.0 - 1e-9)):
+        j = int(np.argmax(np.asarray(blends) < dt * (1.0 - 1e-9)))
+        return (None, "tacc", f"the blend of via {j + 1} ({float(blends[j]):.6g} s) is "
+                f"shorter than one servo period; the smallest blend that passes is "
+                f"{dt:.6g} s", None)
     short = np.nonzero(times < MIN_SEGMENT_PERIODS * dt * (1.0 - 1e-9))[0]
+    if blends is not None:
+        return _via_timing(times, corner_tacc(tacc, blends, times.size), dt, short)
     need = tacc * (2.0 + _ends(times.size))
     if times.size == 1:
         need[0] = 4.0 * tacc
@@ -101,12 +120,30 @@ def timing_violation(times, tacc: float, dt: float):
     return min(cands, key=lambda c: c[0]) if cands else None
 
 
+def _via_timing(times, tc, dt, short):
+    """:func:`timing_violation` with one half-width per corner ``tc (k+1,)``."""
+    need = segment_need(tc, times.size)
+    rule = np.nonzero(times < need * (1.0 - 1e-12))[0]
+    cands = []
+    if short.size:
+        i = int(short[0])
+        cands.append((i, "tacc", f"segment {i + 1} of {times[i]:.6g} s is shorter than "
+                      f"{MIN_SEGMENT_PERIODS} servo periods ({MIN_SEGMENT_PERIODS * dt:.6g} s)",
+                      MIN_SEGMENT_PERIODS * dt))
+    if rule.size:
+        i = int(rule[0])
+        cands.append((i, "tacc", f"the blends of segment {i + 1} of {times[i]:.3f} s need "
+                      f"{need[i]:.3f} s (half-widths {tc[i]:.3f} s and {tc[i + 1]:.3f} s at "
+                      f"its ends, TACC {tc[0]:.3f} s at the motion's ends)", float(need[i])))
+    return min(cands, key=lambda c: c[0]) if cands else None
+
+
 def _rate_map(robot, x):
     from robolang.motion.check import limit_rates
     return limit_rates(robot, np.atleast_2d(np.asarray(x, dtype=float)))
 
 
-def joint_peaks(robot, points, times, tacc):
+def joint_peaks(robot, points, times, tacc, blends=None):
     """Exact peak speed of every line and peak acceleration of every blend of Paul's joint
     via motion, in the robot's limit coordinates.
 
@@ -116,6 +153,8 @@ def joint_peaks(robot, points, times, tacc):
         Joint points (DH), start first.
     times : (k,) array
     tacc : float
+    blends : (k-1,) array, optional
+        Per-via half-widths (None: tacc at every via).
 
     Returns
     -------
@@ -124,19 +163,21 @@ def joint_peaks(robot, points, times, tacc):
     W : (k, n) array
         Line velocities in limit coordinates (the peak speed of line i is ``|W[i]|``).
     A : (k+1, n) array
-        Peak acceleration ``¾·|W[c] − W[c−1]|/tacc`` of every blend (``W`` is 0 before the
-        start and after the end).
+        Peak acceleration ``¾·|W[c] − W[c−1]|/τ_c`` of every blend (``W`` is 0 before the
+        start and after the end; ``τ_c`` the corner's half-width).
 
     Raises
     ------
     MotionRefused
         ``kind='tacc'`` when the blends do not fit (:func:`corner_times`).
     """
-    s = corner_times(np.asarray(times, dtype=float), float(tacc))
+    times = np.asarray(times, dtype=float)
+    tc = corner_tacc(float(tacc), blends, times.size)
+    s = corner_times(times, tc)
     D = _rate_map(robot, np.diff(np.asarray(points, dtype=float), axis=0))
     W = D / np.diff(s)[:, None]
     Wz = np.concatenate([np.zeros((1, W.shape[1])), W, np.zeros((1, W.shape[1]))])
-    return s, W, 0.75 * np.abs(np.diff(Wz, axis=0)) / tacc
+    return s, W, 0.75 * np.abs(np.diff(Wz, axis=0)) / (tc[:, None] if np.ndim(tc) else tc)
 
 
 def kinematic_violation(robot, request):
@@ -156,7 +197,8 @@ def kinematic_violation(robot, request):
         ``limit``, ``message`` (for "tacc") and ``rule_time`` (for "tacc": the rule's minimum).
     """
     times = _times(request)
-    tv = timing_violation(times, request.tacc, request.dt)
+    blends = getattr(request, "blends", None)
+    tv = timing_violation(times, request.tacc, request.dt, blends)
     if tv is not None:
         i, kind, msg, need = tv
         if need is None:          # tacc below one period: no segment time helps
@@ -168,8 +210,8 @@ def kinematic_violation(robot, request):
                 "value": float(times[i]), "limit": need, "message": msg, "rule_time": need}
     if not hasattr(request, "points"):
         return None
-    tacc = request.tacc
-    s, W, A = joint_peaks(robot, request.points, times, tacc)
+    tacc = request.tacc if blends is None else _corners(request, times.size)
+    s, W, A = joint_peaks(robot, request.points, times, request.tacc, blends)
     vmax = np.asarray(robot.qd_max, dtype=float) * (1.0 + RATE_RTOL)
     amax = np.asarray(robot.qdd_max, dtype=float) * (1.0 + RATE_RTOL)
     found = []
@@ -181,7 +223,8 @@ def kinematic_violation(robot, request):
         ii, jj = np.nonzero(over_v)
         Wp = np.concatenate([np.zeros((1, W.shape[1])), W[:-1]])
         h = _crossing(Wp[ii, jj], W[ii, jj], np.asarray(robot.qd_max, float)[jj])
-        t0 = s[ii] - tacc + 2.0 * tacc * h
+        ti = tacc[ii] if np.ndim(tacc) else tacc
+        t0 = s[ii] - ti + 2.0 * ti * h
         b = int(np.lexsort((jj, t0))[0])
         i, j = int(ii[b]), int(jj[b])
         found.append((float(t0[b]), 0, {"kind": "velocity", "segment": i,
@@ -195,7 +238,8 @@ def kinematic_violation(robot, request):
         cc, jj = np.nonzero(over_a)
         ratio = 0.25 * np.asarray(robot.qdd_max, float)[jj] / A[cc, jj]
         h = 0.5 * (1.0 - np.sqrt(np.maximum(1.0 - 4.0 * ratio, 0.0)))
-        t0 = s[cc] - tacc + 2.0 * tacc * h
+        tcc = tacc[cc] if np.ndim(tacc) else tacc
+        t0 = s[cc] - tcc + 2.0 * tcc * h
         b = int(np.lexsort((jj, t0))[0])
         c, j = int(cc[b]), int(jj[b])
         Wz = np.concatenate([np.zeros((1, W.shape[1])), W, np.zeros((1, W.shape[1]))])
@@ -225,10 +269,11 @@ def _crossing(vin, vout, vmax):
 
 
 # ---------------------------------------------------------------- joint motions, closed form
-def _line_interval(D, w_prev, w_next, vmax, amax, tacc):
+def _line_interval(D, w_prev, w_next, vmax, amax, tacc, tacc_next=None):
     """Feasible interval ``(u_lo, u_hi)`` of ``u = 1/L`` (L the line length of one segment)
     for the speed ``|D·u| ≤ vmax`` and both neighbouring blends
-    ``¾·|D·u − w|/tacc ≤ amax``, with the other lines fixed; also ``L ≥ 2·tacc``.
+    ``¾·|D·u − w|/τ ≤ amax``, with the other lines fixed; also ``L ≥ 2·tacc``
+    (``L ≥ τ_prev + τ_next`` when the corners' half-widths ``tacc``, ``tacc_next`` differ).
 
     Parameters
     ----------
@@ -237,12 +282,13 @@ def _line_interval(D, w_prev, w_next, vmax, amax, tacc):
     w_prev, w_next : (n,) arrays
         Line velocities before and after (0 at a motion end).
     """
-    u_lo, u_hi = 0.0, 1.0 / (2.0 * tacc)
+    tn = tacc if tacc_next is None else tacc_next
+    u_lo, u_hi = 0.0, 1.0 / (2.0 * tacc) if tacc_next is None else 1.0 / (tacc + tn)
     moving = np.abs(D) > 0
     if moving.any():
         u_hi = min(u_hi, float(np.min(vmax[moving] / np.abs(D[moving]))))
-    b = (4.0 / 3.0) * tacc * amax
-    for w in (w_prev, w_next):
+    for w, tw in ((w_prev, tacc), (w_next, tn)):
+        b = (4.0 / 3.0) * tw * amax
         if np.any(np.abs(w[~moving]) > b[~moving]):
             return 1.0, 0.0                          # the fixed neighbour alone breaks it
         if moving.any():
@@ -267,8 +313,13 @@ def _joint_kinematic_min(robot, request, times, i):
     zero = np.zeros(P.shape[1])
     w_prev = W[i - 1] if i > 0 else zero
     w_next = W[i + 1] if i < k - 1 else zero
-    u_lo, u_hi = _line_interval(D[i], w_prev, w_next, np.asarray(robot.qd_max, float),
-                                np.asarray(robot.qdd_max, float), tacc)
+    if getattr(request, "blends", None) is None:
+        u_lo, u_hi = _line_interval(D[i], w_prev, w_next, np.asarray(robot.qd_max, float),
+                                    np.asarray(robot.qdd_max, float), tacc)
+    else:
+        tc = _corners(request, k)
+        u_lo, u_hi = _line_interval(D[i], w_prev, w_next, np.asarray(robot.qd_max, float),
+                                    np.asarray(robot.qdd_max, float), tc[i], tc[i + 1])
     if u_hi <= 0 or u_lo > u_hi * (1.0 + 1e-12):
         return None
     T = 1.0 / u_hi + tacc * ends[i]
@@ -279,7 +330,8 @@ def _joint_window(request, times, t0, t1):
     """Samples of Paul's joint motion with ``times`` in ``[t0, t1]`` — exactly the samples
     :func:`robolang.motion.joint_via` would give there (same grid, same formula)."""
     P = np.asarray(request.points, dtype=float)
-    tacc, dt = request.tacc, request.dt
+    dt = request.dt
+    tacc = corner_tacc(request.tacc, getattr(request, "blends", None), times.size)
     s = corner_times(times, tacc)
     V = np.zeros((times.size + 2, P.shape[1]))
     V[1:-1] = np.diff(P, axis=0) / np.diff(s)[:, None]
@@ -290,8 +342,8 @@ def _joint_window(request, times, t0, t1):
     t = np.arange(i0, i1 + 1, dtype=float) * dt
     if i1 == m:
         t[-1] = T
-    c = nearest_corner(t, s)
-    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tacc)
+    c = nearest_corner(t, s, tacc)
+    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tacc[c] if np.ndim(tacc) else tacc)
     q = P[c] + off
     if i0 == 0:
         q[0], qd[0], qdd[0] = P[0], 0.0, 0.0
@@ -310,8 +362,12 @@ def _torque_ok(robot, q, qd, qdd) -> bool:
 def _segment_window(request, times, i):
     """Time window ``[t0, t1]`` whose samples depend on segment i's time: its line and the
     blends at both of its corners."""
-    s = corner_times(times, request.tacc)
-    return max(s[i] - request.tacc, 0.0), min(s[i + 1] + request.tacc, float(times.sum()))
+    if getattr(request, "blends", None) is None:
+        s = corner_times(times, request.tacc)
+        return max(s[i] - request.tacc, 0.0), min(s[i + 1] + request.tacc, float(times.sum()))
+    tc = _corners(request, times.size)
+    s = corner_times(times, tc)
+    return max(s[i] - tc[i], 0.0), min(s[i + 1] + tc[i + 1], float(times.sum()))
 
 
 # ---------------------------------------------------------------- the search
@@ -563,6 +619,8 @@ def _one_planned(robot, request, times, i, search):
 
 
 def _rule_min(request, times, i) -> float:
+    if getattr(request, "blends", None) is not None:
+        return float(segment_need(_corners(request, times.size), times.size)[i])
     need = request.tacc * (2.0 + _ends(times.size))
     if times.size == 1:
         need[0] = 4.0 * request.tacc
