@@ -55,6 +55,7 @@ class RefusalKind(StrEnum):
     SERVER = "server"
     COLLISION = "collision"
     PLANNING = "planning"
+    ZONE = "zone"
     OTHER = "other"
 
     @property
@@ -77,7 +78,9 @@ _REFUSAL_CODES = {RefusalKind.POSITION: "LIMIT", RefusalKind.LIMIT: "LIMIT",
                   RefusalKind.WORKSPACE: "OUT OF REACH", RefusalKind.SINGULARITY: "SINGULAR",
                   RefusalKind.TACC: "TIME TOO SHORT", RefusalKind.COLLISION: "COLLISION",
                   # no collision-free path within the planning budget (docs/scene.md)
-                  RefusalKind.PLANNING: "COLLISION"}
+                  RefusalKind.PLANNING: "COLLISION",
+                  # ZONE d: two blends overlap on a segment (docs/language.md, *ZONE*)
+                  RefusalKind.ZONE: "ZONE OVERLAP"}
 
 
 class MotionRefused(RobolangError):

@@ -38,6 +38,8 @@ REALTIME_CHUNK = 50
 STOP_HOLD = 100
 #: Jog speed at SPEED 100: this fraction of the axis' speed limit (docs/repl.md, JOG).
 JOG_SPEED = 0.25
+#: Largest ZONE radius, mm (docs/language.md, *ZONE*).
+MAX_ZONE_MM = 10000.0
 
 
 def _past(value: float, limit: float) -> str:
@@ -157,6 +159,7 @@ class Controller:
         self.max_wait = max_wait_time(dt)
         self.line = -1
         self._tacc = 0.2
+        self._zone = 0.0                   # ZONE radius, m (0: time blends, TACC)
         self._speed = 100.0
         self._held_violations = 0          # limit violations / saturation while holding
         self._held_saturated_s = 0.0
@@ -289,8 +292,10 @@ class Controller:
         T_end = self._pose(tg)
         q_end = self._ik(tg, q_prev)
         poses = np.stack([self.robot.fkine(self._q_end)] + [v["pose"] for v in vias] + [T_end])
-        make = lambda tt: CartesianRequest(poses, tt, self._q_end, tacc=self._tacc, dt=self.dt)
-        req, chosen = self._timed("CPOS", make, [v["t"] for v in vias] + [t])
+        make = lambda tt, b=None: CartesianRequest(poses, tt, self._q_end, tacc=self._tacc,
+                                                   dt=self.dt, blends=b)
+        req, chosen = self._timed("CPOS", make, [v["t"] for v in vias] + [t], vias=vias,
+                                  tcp=poses[:, :3, 3])
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
         self._run_motion("CPOS", req, points, vias, tg, chosen)
 
@@ -317,6 +322,19 @@ class Controller:
                              f"{v:g} s; the smallest TACC that passes is {self.dt:g} s")
         self._tacc = v
         self._tr(f"TACC {self._tacc:.3f}")
+
+    def zone(self, d) -> None:
+        """Set the zone (ZONE d, mm) of the via points that follow: a via with a zone is
+        blended by distance, its transition starting ``d`` from the via (docs/language.md,
+        *ZONE*); ``zone(0)`` restores the time blends of TACC."""
+        try:
+            v = float(d)
+        except (TypeError, ValueError):
+            raise InputError(f"ZONE must be a distance in mm, got {d!r}") from None
+        if not (math.isfinite(v) and 0.0 <= v <= MAX_ZONE_MM):
+            raise InputError(f"ZONE must be between 0 and {MAX_ZONE_MM:g} mm, got {v:g}")
+        self._zone = v / 1000.0
+        self._tr(f"ZONE {v:.2f} mm" if v > 0 else "ZONE 0: time blends (TACC)")
 
     def speed(self, percent) -> None:
         """Set SPEED (percent, 1–100): a motion without a time runs at its shortest feasible
@@ -830,10 +848,12 @@ class Controller:
         q_prev = self._pending[-1]["q"] if self._pending else self._q_end
         q = self._ik(tg, q_prev)
         self._pending.append({"kind": kind, "target": tg, "t": t, "q": q,
-                              "pose": self._pose(tg), "line": self.line})
+                              "pose": self._pose(tg), "line": self.line, "zone": self._zone})
         self.recorder.marker("via", self._pending[-1]["pose"][:3, 3], self.line)
         shown = "shortest" if t is None else f"{t:.3f}"
-        self._tr(f"{kind}VIA {_fmt_target(tg)} {shown}: via point {len(self._pending)} pending")
+        zone = f", zone {self._zone * 1000:.2f} mm" if self._zone > 0 else ""
+        self._tr(f"{kind}VIA {_fmt_target(tg)} {shown}: via point {len(self._pending)} "
+                 f"pending{zone}")
 
     def _no_vias_of(self, kind, op) -> None:
         if self._pending and self._pending[0]["kind"] == kind:
@@ -854,18 +874,106 @@ class Controller:
 
     def _joint_motion(self, op, vias, q_end, t, tg, *, floor=None) -> None:
         points = np.stack([self._q_end] + [v["q"] for v in vias] + [q_end])
-        make = lambda tt: JointRequest(points, tt, tacc=self._tacc, dt=self.dt)
-        req, chosen = self._timed(op, make, [v["t"] for v in vias] + [t], floor=floor)
+        make = lambda tt, b=None: JointRequest(points, tt, tacc=self._tacc, dt=self.dt,
+                                               blends=b)
+        tcp = None
+        if any(v["zone"] > 0 for v in vias):     # the TCP of every point, for the zones
+            tcp = np.asarray(self.robot.fkine(points))[:, :3, 3]
+        req, chosen = self._timed(op, make, [v["t"] for v in vias] + [t], floor=floor,
+                                  vias=vias, tcp=tcp)
         self._run_motion(op, req, points, vias, tg, chosen)
 
-    def _timed(self, op, make, times, *, floor=None):
+    def _timed(self, op, make, times, *, floor=None, vias=(), tcp=None):
         """The request of a motion whose segment ``times`` may hold None (no time given).
 
         Segments without a time take :func:`robolang.motion.shortest_time` (every check)
         scaled by 100/SPEED, rounded up to 1 ms; ``floor`` (HOME's historic default) is a
         lower bound for them. Returns the request and a trace suffix naming the chosen
         time(s) ("" when every segment had its time).
+
+        Vias with a ZONE (``vias[i]["zone"] > 0``; ``tcp (k+1, 3)`` the TCP positions of
+        the points, m) get their blend half-widths from the times (:meth:`_zoned`).
         """
+        req, chosen = self._timed_tacc(op, make, times, floor=floor)
+        if tcp is None or not any(v["zone"] > 0 for v in vias):
+            return req, chosen
+        return self._zoned(op, make, req, vias, tcp, [i for i, t in enumerate(times)
+                                                       if t is None], chosen)
+
+    def _zoned(self, op, make, req, vias, tcp, free, chosen):
+        """The request with the vias' distance blends (docs/language.md, *ZONE*).
+
+        The zones must fit their segments (else ``?ZONE OVERLAP``, naming both corners and
+        the largest zone that fits); each via's half-width is then
+        :func:`robolang.motion.zones.zone_blends` of the times. Segments without a time
+        were timed with TACC's blends; when the zones' sharper corners are then too fast,
+        they are slowed together by the smallest factor (0.1 %, each time up to 1 ms) with
+        which the motion, its blends derived again, passes the timing checks.
+        """
+        from ..motion.zones import passes_timing, zone_blends, zone_overlap
+        zones = np.array([v["zone"] for v in vias], dtype=float)
+        tt = np.array(req.times, dtype=float)
+        bad = zone_overlap(tcp, tt, self._tacc, zones)
+        if bad is not None:
+            raise self._zone_refusal(bad, vias)
+        blends = lambda x: zone_blends(tcp, x, self._tacc, zones, self.dt)
+        out = make(tt, blends(tt))
+        if not free or passes_timing(self.robot, out):
+            return out, chosen
+        base = tt.copy()
+
+        def at(lam):
+            x = base.copy()
+            x[free] = np.ceil(base[free] * lam * 1000.0 - 1e-6) / 1000.0
+            return x
+
+        def ok(lam):
+            return passes_timing(self.robot, make(at(lam), blends(at(lam))))
+        lo, hi = 1.0, 1.25
+        while not ok(hi):
+            lo, hi = hi, hi * 1.25
+            if hi > 64.0:
+                raise MotionRefused(f"{op}: slowing the motion 64 times does not make its "
+                                    f"zones' blends pass the checks", kind="timing")
+        while hi - lo > 1e-3 * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+        tt = at(hi)
+        self._total_time(op, tt)
+        shown = " ".join(f"{tt[i]:.3f}" for i in free)
+        word = "time" if len(free) == 1 else "times"
+        return (make(tt, blends(tt)),
+                f" ({word} {shown} s, shortest with the zones at SPEED {self._speed:g})")
+
+    def _zone_refusal(self, bad, vias) -> MotionRefused:
+        """``?ZONE OVERLAP``: the two corners of the segment, its length and the largest
+        zone that fits (mm, rounded down to 0.1 mm so that it passes)."""
+        def corner(idx, zone, length):
+            if idx < 0:
+                return f"the start of the motion (its TACC blend covers {length * 1000:.1f} mm)"
+            if idx >= len(vias):
+                return f"the end of the motion (its TACC blend covers {length * 1000:.1f} mm)"
+            line = vias[idx]["line"]
+            if zone:
+                return f"the zone of the via in line {line} ({length * 1000:.1f} mm)"
+            return f"the TACC blend of the via in line {line} ({length * 1000:.1f} mm)"
+        left = corner(bad["left"], bad["left_zone"], bad["left_length"])
+        right = corner(bad["right"], bad["right_zone"], bad["right_length"])
+        largest = math.floor(bad["largest"] * 1e4 + 1e-6) / 10.0
+        if bad["left_zone"] and bad["right_zone"]:
+            lines = (vias[bad["left"]]["line"], vias[bad["right"]]["line"])
+            head = (f"the zones of the vias in lines {lines[0]} and {lines[1]} "
+                    f"({bad['left_length'] * 1000:.1f} and {bad['right_length'] * 1000:.1f} mm)")
+        else:
+            head = f"{left} and {right}"
+        over = bad["left_length"] + bad["right_length"] - bad["length"]
+        return MotionRefused(
+            f"{head} overlap on a {bad['length'] * 1000:.1f} mm segment by "
+            f"{over * 1000:.1f} mm (largest zone that fits: {largest:g} mm)",
+            kind="zone", joint=None, value=float(over), limit=largest / 1000.0)
+
+    def _timed_tacc(self, op, make, times, *, floor=None):
+        """:meth:`_timed` with TACC's time blends at every via."""
         free = [i for i, t in enumerate(times) if t is None]
         if not free:
             tt = np.array(times, dtype=float)
@@ -931,9 +1039,12 @@ class Controller:
         self.recorder.marker("target", end_T[:3, 3], self.line)
         source = ans.source + (f" (cache {ans.cache})" if ans.cache else "")
         segs = len(vias) + 1
+        blends = getattr(request, "blends", None)
+        blended = "" if blends is None else \
+            ", blends " + " ".join(f"{b:.3f}" for b in blends) + " s"
         # every answer (cache, server, fallback, trapezoid) has passed the check by now
         self._tr(f"{op} {_fmt_target(shown)}: {segs} segment{'s' if segs > 1 else ''}, "
-                 f"{traj.duration:.3f} s, {source}, checked{chosen}")
+                 f"{traj.duration:.3f} s{blended}, {source}, checked{chosen}")
         if chosen and self._output is not None:
             self._output(f"note: {op} at line {self.line} runs{chosen}")
         if ans.cache is not None:

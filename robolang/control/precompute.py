@@ -864,7 +864,8 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
         # an acceleration is compared only where the blends span several samples: a blend
         # of 2·tacc < 8·dt turns the acceleration on and off between two samples, where no
         # difference quotient of the speed can bound it (docs/control.md)
-        if request.tacc >= 4.0 * dt:
+        blends = getattr(request, "blends", None)
+        if min(request.tacc, np.inf if blends is None else float(np.min(blends))) >= 4.0 * dt:
             rates.append(("accelerations", traj.qd, traj.qdd, robot.qdd_max))
         for what, x, dx, lim in rates:
             back = (x[inner] - x[inner - 1]) / h0

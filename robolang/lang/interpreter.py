@@ -459,6 +459,7 @@ class Interpreter:
             "JPOS": self._motion, "JVIA": self._motion, "CPOS": self._motion,
             "CVIA": self._motion, "CCIRC": self._motion, "JANG": self._motion,
             "HOME": self._motion, "TACC": self._motion, "WAIT": self._motion,
+            "ZONE": self._motion,
             "GRIP": self._grip, "HERE": self._here,
             **{op: self._scene for op in SCENE_OPS},
         }
@@ -805,7 +806,7 @@ class Interpreter:
             self._check_pending(ins, op)  # via points keep the frame they were given in
             self._call(ins, op.lower(), *vals)
             return
-        if op in ("WAIT", "TACC", "SPEED"):
+        if op in ("WAIT", "TACC", "SPEED", "ZONE"):
             v = self._number(ins, s.args[0], f"{op} argument 1")
             if op == "WAIT":
                 self._check_pending(ins, "WAIT")
@@ -818,6 +819,11 @@ class Interpreter:
                     raise self._error(ins, "ILLEGAL QUANTITY",
                                       f"TACC needs a time > 0 s, got {format_number(v)}")
                 self._call(ins, "tacc", v)
+            elif op == "ZONE":
+                if v < 0:
+                    raise self._error(ins, "ILLEGAL QUANTITY",
+                                      f"ZONE needs a distance >= 0 mm, got {format_number(v)}")
+                self._call(ins, "zone", v)
             else:
                 if not 1 <= v <= 100:
                     raise self._error(ins, "ILLEGAL QUANTITY",

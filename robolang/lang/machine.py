@@ -66,6 +66,7 @@ MOVES_AS = {"APPRO": "JPOS", "DEPART": "CPOS"}
 
 #: the statements with numeric arguments that are not motions: op -> (names, counts)
 SETTINGS = {"TACC": ("t", (1,)), "WAIT": ("t", (1,)), "SPEED": ("percent", (1,)),
+            "ZONE": ("d", (1,)),
             "DOUT": ("n v", (2,)), "WAITDI": ("n v [timeout]", (2, 3)),
             "BASE": ("x y z a", (4,)), "TOOL": ("dx dy dz", (3,)),
             # the cell (docs/language.md, *Scene and collisions*); the name comes first
@@ -118,6 +119,8 @@ class Machine(Protocol):
 
     def speed(self, percent: float) -> None: ...
 
+    def zone(self, d: float) -> None: ...
+
     def grip(self, closed: bool) -> None: ...
 
     def wait(self, t: float) -> None: ...
@@ -158,6 +161,6 @@ class Machine(Protocol):
 
 #: the method names of :class:`Machine`
 MACHINE_CALLS = ("ipretraj", "qpretraj", "jvia", "jpos", "cvia", "cpos", "ccirc", "jang",
-                 "home", "tacc", "speed", "grip", "wait", "here", "jhere", "reltool", "base",
+                 "home", "tacc", "zone", "speed", "grip", "wait", "here", "jhere", "reltool", "base",
                  "tool", "dout", "din", "waitdi", "box", "cylinder", "sphere", "remove",
                  "clearance", "floor", "jpos_avoid")

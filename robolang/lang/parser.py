@@ -30,7 +30,7 @@ from .errors import ProgramSyntaxError, ProgramSyntaxErrors
 from .machine import MOTIONS, SETTINGS
 
 #: statements whose arguments may be separated by white space (the argument-sign rule)
-ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "WAIT", "SPEED", "APPRO", "DEPART",
+ARG_STATEMENTS = frozenset({"MOTION", "HOME", "TACC", "ZONE", "WAIT", "SPEED", "APPRO", "DEPART",
                             "DOUT", "WAITDI", "BASE", "TOOL", "BOX", "CYLINDER", "SPHERE",
                             "CLEARANCE"})
 
@@ -41,7 +41,7 @@ SIGNATURES = {**{op: (f.names, f.counts) for op, f in MOTIONS.items()}, **SETTIN
 KEYWORDS = ("IF THEN GOTO GOSUB RETURN FOR TO STEP NEXT END STOP LET PRINT REM IPRETRAJ "
             "QPRETRAJ HOME TACC WAIT GRIP OPEN CLOSE HERE AND OR NOT JPOS JVIA CPOS CVIA "
             "CCIRC JANG ELSE ENDIF WHILE WEND DIM ON ERROR RESUME SPEED APPRO DEPART DOUT WAITDI BASE TOOL JHERE "
-            "BOX CYLINDER SPHERE REMOVE CLEARANCE FLOOR OFF AVOID").split()
+            "BOX CYLINDER SPHERE REMOVE CLEARANCE FLOOR OFF AVOID ZONE").split()
 FUNCTIONS = "SIN COS TAN ATN ATN2 SQR ABS INT SGN EXP LOG POS OFFSET RELTOOL DIN".split()
 STATEMENT_WORDS = [k for k in KEYWORDS if k not in ("THEN", "TO", "STEP", "OPEN", "CLOSE",
                                                     "AND", "OR", "NOT", "ERROR", "JHERE",
@@ -314,6 +314,9 @@ class _Build(Transformer):
 
     def speed_stmt(self, kw, args):
         return ast.Motion("SPEED", args, col=kw.column)
+
+    def zone_stmt(self, kw, args):
+        return ast.Motion("ZONE", args, col=kw.column)
 
     def tool_stmt(self, kw, args):
         return ast.Motion("TOOL", args, col=kw.column)

@@ -146,6 +146,9 @@ class RecordingMachine:
     def tool(self, dx, dy, dz):
         self.calls.append(("tool", dx, dy, dz))
 
+    def zone(self, d):
+        self.calls.append(("zone", d))
+
     # the cell: recorded as called (language units, names as written)
     def box(self, name, x, y, z, dx, dy, dz, a=0.0):
         self.calls.append(("box", name, x, y, z, dx, dy, dz, a))
