@@ -892,10 +892,13 @@ class Controller:
         time(s) ("" when every segment had its time).
 
         Vias with a ZONE (``vias[i]["zone"] > 0``; ``tcp (k+1, 3)`` the TCP positions of
-        the points, m) get their blend half-widths from the times (:meth:`_zoned`).
+        the points, m) get their blend half-widths from the times (:meth:`_zoned`), unless
+        the controller's trapezoid moves (before IPRETRAJ), which does not blend.
         """
         req, chosen = self._timed_tacc(op, make, times, floor=floor)
-        if tcp is None or not any(v["zone"] > 0 for v in vias):
+        # the trapezoid (before IPRETRAJ) stops at every via: nothing to blend
+        if tcp is None or self.precompute.state == "off" or not any(v["zone"] > 0
+                                                                     for v in vias):
             return req, chosen
         return self._zoned(op, make, req, vias, tcp, [i for i, t in enumerate(times)
                                                        if t is None], chosen)
