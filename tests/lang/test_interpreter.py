@@ -361,3 +361,12 @@ def test_program_editing():
 
 def test_home_position_of_double():
     assert HOME[0] == 700.0 and math.isfinite(HOME[2])
+
+
+def test_zone_calls_the_machine_and_refuses_a_negative_distance():
+    res, m, _, _ = run("10 ZONE 25\n20 JVIA 700 0 1000 0 0 1\n30 ZONE 0\n"
+                       "40 JPOS 800 0 1000 0 0 1\n")
+    assert ("zone", 25.0) in m.calls and ("zone", 0.0) in m.calls
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 ZONE -5\n")
+    assert e.value.code == "ILLEGAL QUANTITY" and "ZONE needs a distance >= 0 mm" in str(e.value)

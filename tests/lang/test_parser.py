@@ -228,3 +228,11 @@ def test_the_parser_does_not_import_the_program_module():
     tree = pyast.parse(Path(parser_mod.__file__).read_text(encoding="utf-8"))
     imported = {node.module for node in pyast.walk(tree) if isinstance(node, pyast.ImportFrom)}
     assert "program" not in imported and "robolang.lang.program" not in imported
+
+
+def test_zone_statement_parses_like_tacc():
+    from robolang.lang import parse
+    prog = parse("10 ZONE 50\n20 zone 2*10 : ZONE 0\n")
+    assert prog.get(10).stmts[0] == ast.Motion("ZONE", (n("50"),))
+    assert prog.get(20).stmts[0].op == "ZONE" and prog.get(20).stmts[1].op == "ZONE"
+    assert "ZONE 50" in prog.list()
