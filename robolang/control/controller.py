@@ -403,17 +403,19 @@ class Controller:
         the viewer's markers are the TCP: the controller's model (and the compute server's,
         by a new INIT when the link is up) becomes the IRB-6 with that tool.
 
-        The IRB-6 has five axes: a tool centre point off the tool axis cannot keep the
-        tool in the arm's vertical plane, so only ``dx = dy = 0`` is taken.
-        ``tool(0, 0, 0)`` restores the flange.
+        A tool centre point off the tool axis (``dx``, ``dy`` ≠ 0) lies off the arm's
+        vertical plane: the IRB-6's closed-form IK turns the waist to make up for it
+        (docs/irb6.md, "A tool centre point off the tool axis"). ``tool(0, 0, 0)`` restores
+        the flange.
         """
         from ..robot.dh import rotz, transl
         from ..robot.irb6 import FLANGE
         self._sync()
         v = self._numbers((dx, dy, dz), 3, "TOOL dx dy dz")
-        if v[0] != 0 or v[1] != 0:
-            raise InputError(f"TOOL: the IRB-6 has five axes, so its tool centre point must "
-                             f"lie on the tool axis: TOOL 0 0 dz (got dx {v[0]:g}, dy {v[1]:g})")
+        if math.hypot(v[0], v[1]) > 1000.0:
+            raise InputError(f"TOOL: the tool centre point may lie at most 1000 mm from the "
+                             f"tool axis, got dx {v[0]:g}, dy {v[1]:g} "
+                             f"({_past(math.hypot(v[0], v[1]), 1000.0)} mm)")
         if not -FLANGE * 1000.0 < v[2] <= 1000.0:
             raise InputError(f"TOOL: dz must be more than {-FLANGE * 1000:g} mm and at most "
                              f"1000 mm, got {v[2]:g}")
@@ -422,7 +424,11 @@ class Controller:
         meta, arrays = self._flange.to_arrays()
         meta = dict(meta, tcp=float(self._flange.tcp + v[2] / 1000.0))
         arrays = dict(arrays)
-        arrays["tool"] = transl(z=FLANGE + meta["tcp"]) @ rotz(self._flange.tool_roll)
+        xy = [float(a + b / 1000.0) for a, b in zip(getattr(self._flange, "tcp_xy", (0, 0)), v)]
+        if xy == [0.0, 0.0]:
+            arrays["tool"] = transl(z=FLANGE + meta["tcp"]) @ rotz(self._flange.tool_roll)
+        else:           # the TCP off the tool axis: the tool's x, y translation
+            arrays["tool"] = transl(*xy, FLANGE + meta["tcp"]) @ rotz(self._flange.tool_roll)
         robot = type(self._flange).from_arrays(meta, arrays)
         self.robot = robot
         self.recorder.robot = robot
@@ -435,8 +441,8 @@ class Controller:
                 self.precompute.disconnect()
                 self._warn("TOOL: the compute server did not take the new tool; motions use "
                            "the controller's trapezoid profile until IPRETRAJ", str(exc))
-        self._event("frame", f"TOOL 0.00 0.00 {v[2]:.2f}")
-        self._tr(f"TOOL 0.00 0.00 {(round(float(v[2]), 2) + 0.0):.2f}")
+        self._event("frame", f"TOOL {_fmt_target(v)}")
+        self._tr(f"TOOL {_fmt_target(v)}")
 
     # -- the cell (docs/scene.md, *In the language*): mm and degrees in, SI in the scene
     def box(self, name, x, y, z, dx, dy, dz, a=0.0) -> None:

@@ -13,7 +13,8 @@ wrist roll). Standard DH table (docs/irb6.md)::
 with l1 = 0.700 m (base to shoulder), l2 = 0.450 m (lower arm), l3 = 0.670 m
 (upper arm) and the flange 0.095 m past the wrist centre along z5 (Kosicki
 2018; docs/irb6.md). The flange offset and any gripper are the tool transform
-``Tz(0.095 + tcp)``.
+``Tr(dx, dy, 0.095 + tcp)·Rz(tool_roll)``; ``dx, dy`` (``tcp_xy``) put the tool centre point
+off the tool axis (docs/irb6.md, "A tool centre point off the tool axis").
 
 **ABB angles** are absolute (the parallelogram linkage drives the upper arm and
 the wrist relative to the world, not to the previous link)::
@@ -124,6 +125,10 @@ class IRB6(Robot):
     tcp : float
         Distance of the tool centre point beyond the flange along the approach
         axis (m); 0 (the default) makes the TCP the flange centre.
+    tcp_xy : (dx, dy)
+        Offset of the tool centre point from the tool axis, along x5 and y5 of the wrist
+        (m); (0, 0) by default. The TCP then lies ``p⊥ = dx·sin q5 + dy·cos q5`` from the
+        arm's vertical plane (docs/irb6.md).
     tool_roll : float
         Rotation of the tool about the approach axis (rad).
     lengths : (l1, l2, l3)
@@ -144,14 +149,21 @@ class IRB6(Robot):
     target_form = TargetForm(("x", "y", "z", "t4", "t5"), ("m", "m", "m", "rad", "rad"))
 
     def __init__(self, *, tcp=0.0, tool_roll=0.0, lengths=(L1, L2, L3), convention="standard",
-                 dynamics=None, qlim=None, qd_max=None, qdd_max=None, tau_max=None, name="irb6"):
+                 dynamics=None, qlim=None, qd_max=None, qdd_max=None, tau_max=None, name="irb6",
+                 tcp_xy=(0.0, 0.0)):
         self.lengths = tuple(float(v) for v in lengths)
         if any(v <= 0 for v in self.lengths):
             raise ModelError("IRB-6 link lengths must be positive")
         self.tcp = float(tcp)
         self.tool_roll = float(tool_roll)
         self.tool_length = FLANGE + self.tcp
-        tool = transl(z=self.tool_length) @ rotz(self.tool_roll)
+        self.tcp_xy = (float(tcp_xy[0]), float(tcp_xy[1]))
+        if not all(np.isfinite(self.tcp_xy)):
+            raise ModelError("IRB-6 tcp_xy must be finite")
+        if self.tcp_xy == (0.0, 0.0):
+            tool = transl(z=self.tool_length) @ rotz(self.tool_roll)
+        else:
+            tool = transl(*self.tcp_xy, self.tool_length) @ rotz(self.tool_roll)
         if dynamics is None:  # the fitted link data are given in the standard DH frames
             dynamics = _default_dynamics() if convention == "standard" else np.zeros((5, 15))
         if qlim is None:
@@ -208,12 +220,18 @@ class IRB6(Robot):
         if not np.allclose(dyn[:, :5], np.column_stack(
                 [dh_table(*lengths, convention=conv), np.zeros(5)]), atol=1e-12):
             raise ModelError("robot matrix does not have the IRB-6's kinematic structure")
+        tool = np.asarray(arrays["tool"], dtype=float)
+        if tool.shape != (4, 4) or not np.all(np.isfinite(tool)):
+            raise ModelError("IRB-6 tool must be a finite 4x4 transform")
+        # the TCP's offset from the tool axis travels as the tool's x, y translation
         robot = cls(tcp=float(meta.get("tcp", 0.0)), tool_roll=float(meta.get("tool_roll", 0.0)),
                     lengths=lengths, convention=conv, dynamics=dyn[:, 5:],
                     qlim=arrays["qlim"], qd_max=arrays["qd_max"], qdd_max=arrays["qdd_max"],
-                    tau_max=arrays["tau_max"], name=meta.get("name", "irb6"))
-        if not np.allclose(robot.tool, arrays["tool"], atol=1e-12):
-            raise ModelError("IRB-6 tool must be Tz(d)·Rz(φ) as given by tcp and tool_roll")
+                    tau_max=arrays["tau_max"], name=meta.get("name", "irb6"),
+                    tcp_xy=(float(tool[0, 3]), float(tool[1, 3])))
+        if not np.allclose(robot.tool, tool, atol=1e-12):
+            raise ModelError("IRB-6 tool must be Tr(dx, dy, d)·Rz(φ) as given by tcp and "
+                             "tool_roll")
         return robot
 
     def home(self) -> np.ndarray:
@@ -227,9 +245,17 @@ class IRB6(Robot):
     def target_to_pose(self, p, t4, t5) -> np.ndarray:
         """Pose of a robolang target: TCP position ``p (..., 3)`` (m), ABB ``t4 t5`` (rad).
 
-        The tool lies in the vertical plane through the base axis and ``p``,
-        elevated by ``t4`` above the horizontal, rolled by ``t5``.
+        The tool lies in the arm's vertical plane, elevated by ``t4`` above the
+        horizontal, rolled by ``t5``. With the TCP on the tool axis that plane passes
+        through the base axis and ``p``; a TCP off the axis (``tcp_xy``) lies
+        ``p⊥ = dx·sin t5 + dy·cos t5`` from the plane, whose angle is then
+        ``atan2(y, x) − asin(p⊥/√(x² + y²))`` (docs/irb6.md).
         Returns ``(..., 4, 4)``.
+
+        Raises
+        ------
+        UnreachableError
+            The target is closer to the base axis than ``|p⊥|``: no arm plane puts it there.
         """
         p = np.asarray(p, dtype=float)
         t4, t5 = np.asarray(t4, dtype=float), np.asarray(t5, dtype=float)
@@ -238,9 +264,29 @@ class IRB6(Robot):
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(t4)) and np.all(np.isfinite(t5))):
             raise InputError("target contains a non-finite value")
         q1 = np.arctan2(p[..., 1], p[..., 0])
+        if self.tcp_xy != (0.0, 0.0):
+            q1 = q1 - self._plane_offset_angle(p, t5)
         T = rotz(q1) @ rotx(_H) @ rotz(t4 - _H) @ rotx(-_H) @ rotz(t5) @ rotz(self.tool_roll)
         T[..., :3, 3] = p
         return T
+
+    def _plane_offset_angle(self, p, t5) -> np.ndarray:
+        """``asin(p⊥/r)``: how far the arm plane turns back from the target's azimuth for
+        a TCP ``p⊥ = dx·sin t5 + dy·cos t5`` off the plane, ``r = √(x² + y²)``."""
+        dx, dy = self.tcp_xy
+        perp = dx * np.sin(t5) + dy * np.cos(t5)
+        r = np.hypot(p[..., 0], p[..., 1])
+        bad = np.abs(perp) > r
+        if np.any(bad):
+            i = np.unravel_index(int(np.argmax(bad)), np.shape(bad)) if np.ndim(bad) else ()
+            ri = float(np.asarray(r)[i]) if np.ndim(r) else float(r)
+            pi_ = float(np.broadcast_to(perp, np.shape(bad))[i]) if np.ndim(bad) else float(perp)
+            raise UnreachableError(
+                f"the target is {ri * 1000:.1f} mm from the base axis, closer than its tool "
+                f"centre point's offset from the arm plane ({abs(pi_) * 1000:.1f} mm, "
+                f"dx·sin t5 + dy·cos t5): no waist angle puts the TCP there")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.arcsin(np.where(r > 0, perp / np.where(r > 0, r, 1.0), 0.0))
 
     def pose_to_target(self, T, q0=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Inverse of :meth:`target_to_pose`: ``(p (..., 3), t4, t5)``; poses are projected into the arm plane."""
@@ -304,22 +350,14 @@ class IRB6(Robot):
         p = Tb[:, :3, 3]
         R = Tb[:, :3, :3]
         Z = R[:, :, 2]
-        r_p = np.hypot(p[:, 0], p[:, 1])
-        on_axis = r_p < 1e-9
-        q1 = np.where(on_axis, q0[0], np.arctan2(p[:, 1], p[:, 0]))
-        er = np.stack([np.cos(q1), np.sin(q1), np.zeros(N)], axis=1)
-        M = np.stack([-np.sin(q1), np.cos(q1), np.zeros(N)], axis=1)
-        # project the approach into the arm plane, rotate the frame with it
-        Zp = Z - np.einsum("ij,ij->i", Z, M)[:, None] * M
-        nz = np.linalg.norm(Zp, axis=1)
-        if np.any(nz < 1e-9):
-            i = int(np.argmax(nz < 1e-9))
-            raise UnreachableError(_where(i, N, single) + " has its tool axis perpendicular "
-                                   "to the arm plane; a 5-axis IRB-6 cannot point it there",
-                                   index=None if single else i)
-        Zp /= nz[:, None]
-        Rp = _rotate_onto(R, Z, Zp)
-        W = p - self.tool_length * Zp
+        if self.tcp_xy != (0.0, 0.0):
+            q1, er, Zp, Rp, W = self._off_axis_plane(p, R, Z, q0, N, single)
+        else:
+            r_p = np.hypot(p[:, 0], p[:, 1])
+            on_axis = r_p < 1e-9
+            q1 = np.where(on_axis, q0[0], np.arctan2(p[:, 1], p[:, 0]))
+            er, Zp, Rp = self._project(q1, R, Z, N, single)
+            W = p - self.tool_length * Zp
         r = np.einsum("ij,ij->i", W, er)
         h = W[:, 2] - l1
         with np.errstate(over="ignore", invalid="ignore"):  # huge targets: D is inf, refused
@@ -347,6 +385,74 @@ class IRB6(Robot):
         path = np.vstack([q0[None], q])
         path = np.unwrap(path, axis=0)
         return unbatch(path[1:], single)
+
+    def _project(self, q1, R, Z, N, single):
+        """The arm plane at waist angle ``q1 (N,)``: its radial unit vector ``er (N, 3)``, the
+        approach projected into it ``Zp (N, 3)`` and the frames rotated with it
+        ``Rp (N, 3, 3)`` (Rodrigues, the smallest rotation taking Z to Zp)."""
+        er = np.stack([np.cos(q1), np.sin(q1), np.zeros(N)], axis=1)
+        M = np.stack([-np.sin(q1), np.cos(q1), np.zeros(N)], axis=1)
+        # project the approach into the arm plane, rotate the frame with it
+        Zp = Z - np.einsum("ij,ij->i", Z, M)[:, None] * M
+        nz = np.linalg.norm(Zp, axis=1)
+        if np.any(nz < 1e-9):
+            i = int(np.argmax(nz < 1e-9))
+            raise UnreachableError(_where(i, N, single) + " has its tool axis perpendicular "
+                                   "to the arm plane; a 5-axis IRB-6 cannot point it there",
+                                   index=None if single else i)
+        Zp /= nz[:, None]
+        return er, Zp, _rotate_onto(R, Z, Zp)
+
+    def _off_axis_plane(self, p, R, Z, q0, N, single):
+        """Waist angle, arm plane and wrist centre for a TCP off the tool axis.
+
+        The wrist centre is ``W = p − R5·o`` with ``o = (dx, dy, 0.095 + tcp)`` the TCP in
+        the wrist frame and ``R5 = R·Rz(−tool_roll)``; it lies in the arm plane, so
+        ``q1 = atan2(W_y, W_x)``, turned by π when the TCP would then lie behind the base
+        axis (the plane of :meth:`target_to_pose` has the TCP in front, as on the axis) —
+        in closed form and exactly for every pose the arm can take (the approach is then
+        in that plane). Another orientation is projected into
+        the plane of ``q1`` (as for a TCP on the axis), which moves the wrist frame and
+        with it W; the plane is then taken through the new W, until it moves less than
+        :data:`_PLANE_TOL` rad, at most :data:`_PLANE_ITERATIONS` times (each step
+        changes it by about ``|(dx, dy)|/r_W`` times the last, so this converges where the
+        wrist centre is further from the base axis than the offset), keeping per pose the
+        plane that moved least, so that the TCP stays on ``p`` (to that tolerance).
+        """
+        o = np.array([self.tcp_xy[0], self.tcp_xy[1], self.tool_length])
+        unroll = rotz(-self.tool_roll)[:3, :3]
+        def plane(W, fallback):
+            a = np.arctan2(W[:, 1], W[:, 0])
+            behind = p[:, 0] * np.cos(a) + p[:, 1] * np.sin(a) < 0.0
+            a = np.where(behind, a + np.pi, a)
+            return np.where(np.hypot(W[:, 0], W[:, 1]) < 1e-9, fallback, a)
+
+        W = p - (R @ unroll) @ o
+        on_axis = np.hypot(p[:, 0], p[:, 1]) < 1e-9
+        q1 = plane(W, np.where(on_axis, q0[0], np.arctan2(p[:, 1], p[:, 0])))
+        best = None                 # per pose, the plane whose re-projection moved it least
+        for _ in range(_PLANE_ITERATIONS):
+            er, Zp, Rp = self._project(q1, R, Z, N, single)
+            W = p - (Rp @ unroll) @ o
+            q1n = plane(W, q1)
+            step = np.abs((q1n - q1 + np.pi) % (2.0 * np.pi) - np.pi)
+            if best is None:
+                best = [step, q1, er, Zp, Rp, W]
+            else:
+                take = step < best[0]
+                best = [np.where(take, step, best[0]), np.where(take, q1, best[1])] + [
+                    np.where(take.reshape((-1,) + (1,) * (v.ndim - 1)), v, b)
+                    for v, b in zip((er, Zp, Rp, W), best[2:])]
+            if float(np.max(best[0], initial=0.0)) <= _PLANE_TOL:
+                break
+            q1 = q1n
+        return tuple(best[1:])
+
+
+#: Most re-projections of an orientation outside the arm plane for a TCP off the tool axis.
+_PLANE_ITERATIONS = 50
+#: The arm plane of a TCP off the tool axis is taken as found when it moves less (rad).
+_PLANE_TOL = 1e-12
 
 
 def _where(i: int, N: int, single: bool) -> str:

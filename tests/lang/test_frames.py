@@ -89,7 +89,24 @@ def test_tool_makes_targets_and_here_the_tool_centre(controller):
     assert c.here()[:3] == pytest.approx((800.0, 0.0, 800.0), abs=1e-6)  # the flange
 
 
-def test_tool_off_the_tool_axis_is_refused(controller):
+def test_tool_off_the_tool_axis_turns_the_waist(controller):
+    # at t5 = 0 the wrist's y axis is the arm plane's normal M = (−sin q1, cos q1, 0)
+    # (docs/irb6.md): TOOL 0 50 0 puts the TCP 50 mm along M from the flange, so at the
+    # flange pose (800, 0, 900, −85, 0) HERE is (800, 50, 900)
+    import math
+    import numpy as np
+    c = controller
+    c.jpos((800, 0, 900, -85, 0), 2)
+    c.tool(0, 50, 0)
+    assert c.here() == pytest.approx((800.0, 50.0, 900.0, -85.0, 0.0), abs=1e-6)
+    # a target 150 mm to the side: the waist turns to atan2(150, 800) − asin(50/√(800² + 150²))
+    c.jpos((800, 150, 900, -85, 0), 2)
+    assert c.here() == pytest.approx((800.0, 150.0, 900.0, -85.0, 0.0), abs=1e-6)
+    q1 = math.atan2(150, 800) - math.asin(50 / math.hypot(800, 150))
+    assert c.jhere()[0] == pytest.approx(math.degrees(q1), abs=1e-6)
+    flange = np.asarray(c._flange.fkine(np.asarray(c._q_end)))[:3, 3] * 1000.0
+    M = np.array([-math.sin(q1), math.cos(q1), 0.0])
+    assert np.allclose(np.array([800.0, 150.0, 900.0]) - flange, 50.0 * M, atol=1e-6)
     with pytest.raises(InputError) as e:
-        controller.tool(10, 0, 100)
-    assert "TOOL 0 0 dz" in str(e.value)
+        controller.tool(800, 800, 0)
+    assert "at most 1000 mm from the tool axis" in str(e.value)
