@@ -231,3 +231,15 @@ def test_a_zoned_cartesian_request_is_computed_and_checked(irb6):
     q0 = irb6.ikine(poses[0])
     tr = compute(irb6, CartesianRequest(poses, [2.0, 2.0], q0, blends=[0.18]))
     assert tr.duration == pytest.approx(4.0)
+
+
+def test_cache_key_tells_blends_apart(irb6):
+    from robolang.control.cache import cache_key
+    P = np.stack([abb(0, 0, 0, 0, 0), abb(10, 0, 0, 0, 0), abb(30, 0, 0, 0, 0)])
+    plain = cache_key(irb6, JointRequest(P, [1.2, 1.2]))
+    # a motion without vias: an empty blends array is the same request as none
+    one = cache_key(irb6, JointRequest(P[:2], [1.2]))
+    assert one == cache_key(irb6, JointRequest(P[:2], [1.2], blends=np.zeros(0)))
+    a = cache_key(irb6, JointRequest(P, [1.2, 1.2], blends=[0.05]))
+    b = cache_key(irb6, JointRequest(P, [1.2, 1.2], blends=[0.06]))
+    assert len({plain, a, b}) == 3
