@@ -108,7 +108,7 @@ def corner_times(times, tacc):
         shortest time of the offending segment for this tacc.
     """
     k = times.size
-    if np.ndim(tacc):
+    if isinstance(tacc, np.ndarray):
         return _corner_times_per_via(times, np.asarray(tacc, dtype=float))
     s = np.concatenate([[0.0], np.cumsum(times)])
     s[0] = tacc
@@ -170,7 +170,7 @@ def quartic(tau, vin, vout, tacc):
     """
     h = np.clip((tau + tacc) / (2.0 * tacc), 0.0, 1.0)[:, None]
     tcol = tau[:, None]
-    tc = tacc[:, None] if np.ndim(tacc) else tacc
+    tc = tacc[:, None] if isinstance(tacc, np.ndarray) else tacc
     dv = vout - vin
     off = vin * tcol + dv * (tc * (2.0 - h) * h ** 3 + np.maximum(tcol - tc, 0.0))
     vel = vin + dv * (h * h * (3.0 - 2.0 * h))
@@ -184,7 +184,7 @@ def nearest_corner(t, s, tacc=None):
     transitions, ``(s_{i−1} + s_i)/2 + (τ_{i−1} − τ_i)/2`` (the midpoints of the corner
     times when the half-widths are equal)."""
     mids = 0.5 * (s[:-1] + s[1:])
-    if np.ndim(tacc):
+    if isinstance(tacc, np.ndarray):
         mids = mids + 0.5 * (tacc[:-1] - tacc[1:])
     return np.searchsorted(mids, t, side="right")
 
@@ -238,7 +238,8 @@ def joint_via(points, times, *, tacc=0.2, dt=0.001, blends=None) -> Trajectory:
     V[1:-1] = np.diff(P, axis=0) / np.diff(s)[:, None]
     t = sample_times(float(times.sum()), dt)
     c = nearest_corner(t, s, tc)
-    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tc[c] if np.ndim(tc) else tc)
+    tcs = tc[c] if isinstance(tc, np.ndarray) else tc
+    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tcs)
     q = P[c] + off
     q[0], qd[0], qdd[0] = P[0], 0.0, 0.0
     q[-1], qd[-1], qdd[-1] = P[-1], 0.0, 0.0

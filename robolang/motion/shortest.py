@@ -172,12 +172,12 @@ def joint_peaks(robot, points, times, tacc, blends=None):
         ``kind='tacc'`` when the blends do not fit (:func:`corner_times`).
     """
     times = np.asarray(times, dtype=float)
-    tc = corner_tacc(float(tacc), blends, times.size)
-    s = corner_times(times, tc)
+    tc = float(tacc) if blends is None else corner_tacc(float(tacc), blends, times.size)[:, None]
+    s = corner_times(times, tc if blends is None else tc[:, 0])
     D = _rate_map(robot, np.diff(np.asarray(points, dtype=float), axis=0))
     W = D / np.diff(s)[:, None]
     Wz = np.concatenate([np.zeros((1, W.shape[1])), W, np.zeros((1, W.shape[1]))])
-    return s, W, 0.75 * np.abs(np.diff(Wz, axis=0)) / (tc[:, None] if np.ndim(tc) else tc)
+    return s, W, 0.75 * np.abs(np.diff(Wz, axis=0)) / tc
 
 
 def kinematic_violation(robot, request):
@@ -223,7 +223,7 @@ def kinematic_violation(robot, request):
         ii, jj = np.nonzero(over_v)
         Wp = np.concatenate([np.zeros((1, W.shape[1])), W[:-1]])
         h = _crossing(Wp[ii, jj], W[ii, jj], np.asarray(robot.qd_max, float)[jj])
-        ti = tacc[ii] if np.ndim(tacc) else tacc
+        ti = tacc[ii] if isinstance(tacc, np.ndarray) else tacc
         t0 = s[ii] - ti + 2.0 * ti * h
         b = int(np.lexsort((jj, t0))[0])
         i, j = int(ii[b]), int(jj[b])
@@ -238,7 +238,7 @@ def kinematic_violation(robot, request):
         cc, jj = np.nonzero(over_a)
         ratio = 0.25 * np.asarray(robot.qdd_max, float)[jj] / A[cc, jj]
         h = 0.5 * (1.0 - np.sqrt(np.maximum(1.0 - 4.0 * ratio, 0.0)))
-        tcc = tacc[cc] if np.ndim(tacc) else tacc
+        tcc = tacc[cc] if isinstance(tacc, np.ndarray) else tacc
         t0 = s[cc] - tcc + 2.0 * tcc * h
         b = int(np.lexsort((jj, t0))[0])
         c, j = int(cc[b]), int(jj[b])
@@ -287,8 +287,10 @@ def _line_interval(D, w_prev, w_next, vmax, amax, tacc, tacc_next=None):
     moving = np.abs(D) > 0
     if moving.any():
         u_hi = min(u_hi, float(np.min(vmax[moving] / np.abs(D[moving]))))
+    b = (4.0 / 3.0) * tacc * amax
     for w, tw in ((w_prev, tacc), (w_next, tn)):
-        b = (4.0 / 3.0) * tw * amax
+        if tw is not tacc:
+            b = (4.0 / 3.0) * tw * amax
         if np.any(np.abs(w[~moving]) > b[~moving]):
             return 1.0, 0.0                          # the fixed neighbour alone breaks it
         if moving.any():
@@ -343,7 +345,8 @@ def _joint_window(request, times, t0, t1):
     if i1 == m:
         t[-1] = T
     c = nearest_corner(t, s, tacc)
-    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tacc[c] if np.ndim(tacc) else tacc)
+    tcs = tacc[c] if isinstance(tacc, np.ndarray) else tacc
+    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tcs)
     q = P[c] + off
     if i0 == 0:
         q[0], qd[0], qdd[0] = P[0], 0.0, 0.0
