@@ -110,7 +110,9 @@ def test_cache_clear_deletes_only_the_caches_files(robot, server, tmp_path):
         rec.recording().save(sub / "myrun.npz")              # --save d/ab/myrun.npz
     finally:
         rec.close()
-    lookalike = sub / (entries[0].stem[:-1] + "0" + entries[0].suffix)   # a key's name
+    # a key's name that is not the entry's (the last digit changed; a key may end in 0)
+    last = "0" if entries[0].stem[-1] != "0" else "1"
+    lookalike = sub / (entries[0].stem[:-1] + last + entries[0].suffix)
     lookalike.write_bytes(b"my own notes")
     old_key = "ee" + "7" * 62                                # the format before digests
     (tmp_path / "ee").mkdir()
