@@ -216,6 +216,12 @@ class IRB6(Robot):
             raise ModelError("IRB-6 tool must be Tz(d)·Rz(φ) as given by tcp and tool_roll")
         return robot
 
+    def shapes(self):
+        """Column, arms, motors, parallelogram and gripper
+        (:func:`robolang.robot.shapes.irb6_shapes`)."""
+        from .shapes import irb6_shapes
+        return irb6_shapes(self)
+
     def home(self) -> np.ndarray:
         """Home (synchronisation) position: all ABB angles zero, as DH angles ``(5,)``.
 

@@ -371,6 +371,12 @@ class Robot:
         return unbatch(qdd, single)
 
     # ------------------------------------------------------------------ export
+    def shapes(self):
+        """The primitive parts the robot is drawn and collision-checked with
+        (:func:`robolang.robot.shapes.dh_shapes`)."""
+        from .shapes import dh_shapes
+        return dh_shapes(self)
+
     def to_urdf(self) -> str:
         """The robot as a URDF document (see :mod:`robolang.robot.urdf`)."""
         from .urdf import robot_to_urdf

@@ -337,6 +337,12 @@ class URDFRobot:
     inertia = Robot.inertia
     accel = Robot.accel
 
+    def shapes(self):
+        """Cylinders along the joint chain (:func:`robolang.robot.shapes.chain_shapes`); the
+        viewer draws the URDF's own visual meshes instead."""
+        from .shapes import chain_shapes
+        return chain_shapes(self)
+
     def to_urdf(self) -> str:
         """The URDF this robot was built from."""
         return self.urdf

@@ -7,7 +7,8 @@ that are checked, and a linear map from the robot's joint vector to the model's
 configuration (``q_model = q_map @ q + q_offset``), which carries joints that
 follow others — the IRB-6's parallelogram. It is built from any Pinocchio model
 with collision geometry (:func:`from_pinocchio`, e.g. a URDF's) or from a
-robolang DH robot with the viewer's primitive shapes (:func:`robot_collision_model`).
+robolang DH robot with the primitive shapes it is drawn with (``robot.shapes()``,
+:func:`robot_collision_model`).
 
 A :class:`World` is a collision model placed in a :class:`~robolang.scene.Scene`:
 the scene's obstacles are geometry objects fixed to the base (Pinocchio's
@@ -278,16 +279,6 @@ def _floor_shape():
 
 
 # ---------------------------------------------------------------------- DH robots
-def _dh_link_names(robot) -> list[str]:
-    """Names of the frames of ``fkine_all``: base, link 1…n, gripper (tool)."""
-    return ["base"] + [f"link {i}" for i in range(1, robot.n + 1)] + ["gripper"]
-
-
-#: Link names of the IRB-6 frames (docs/scene.md), and of its parallelogram parts.
-_IRB6_LINKS = ["base", "column", "lower arm", "upper arm", "wrist", "flange", "gripper"]
-_IRB6_LINKAGE = {"lever": "upper arm", "crank": "crank", "rod": "parallel rod"}
-
-
 def _coal_shape(part):
     if part.kind == "box":
         return coal.Box(*part.size)
@@ -299,15 +290,15 @@ def _coal_shape(part):
 
 
 def robot_collision_model(robot, *, grip: float = 1.0) -> CollisionModel:
-    """The collision model of a robolang DH robot: the viewer's primitive shapes.
+    """The collision model of a robolang DH robot: the shapes it is drawn with.
 
-    The shapes, their sizes and poses are those of
-    :func:`robolang.viewer.geometry.robot_parts` (the gripper included, at state
-    ``grip``: 1 closed, 0 open), each fixed to the Pinocchio joint of its DH frame.
-    The IRB-6's parallelogram (:func:`~robolang.viewer.geometry.linkage_parts`)
-    rides on two extra joints that follow the arm: a crank on the shoulder axis
-    turning with the upper arm (``q2 + q3``) and the rod at its end, turned back by
-    ``−q3`` so that it stays parallel to the lower arm.
+    The shapes, their sizes and poses are the robot's own (``robot.shapes()``,
+    :mod:`robolang.robot.shapes`; the gripper included, at state ``grip``: 1 closed,
+    0 open), each fixed to the Pinocchio joint of its DH frame. Linkage parts ride on
+    the joints the robot names for them: its follower joints (the IRB-6's
+    parallelogram: a crank on the shoulder axis turning with the upper arm, ``q2 + q3``,
+    and the rod at its end, turned back by ``−q3`` so that it stays parallel to the lower
+    arm), whose angles are rows of the model's ``q_map``.
 
     Parameters
     ----------
@@ -322,9 +313,9 @@ def robot_collision_model(robot, *, grip: float = 1.0) -> CollisionModel:
         robot has one, else zeros clipped into the joint bounds.
     """
     from ..robot.dynamics import link_fixed_transforms
-    from ..viewer.geometry import linkage_parts, linkage_poses, robot_parts
 
     n = robot.n
+    shapes = robot.shapes()
     placements, body = link_fixed_transforms(robot.dh, robot.convention)
     model = pin.Model()
     model.name = robot.name
@@ -335,25 +326,16 @@ def robot_collision_model(robot, *, grip: float = 1.0) -> CollisionModel:
         parent = model.addJoint(parent, jm, _se3(placements[i]), robot.names[i])
     model.lowerPositionLimit[:n] = np.where(np.isfinite(lo), lo, -1e9)
     model.upperPositionLimit[:n] = np.where(np.isfinite(hi), hi, 1e9)
-    irb6 = getattr(robot, "kind", "dh") == "irb6" and robot.convention == "standard"
-    q_map = np.eye(n)
-    extra = []
-    if irb6:
-        from ..viewer.geometry import _irb6_linkage_dims
-        c, w = _irb6_linkage_dims(robot)
-        side = body[0].copy()           # the shoulder axis, offset sideways by w
-        side[:3, 3] += side[:3, 2] * w
-        crank = model.addJoint(1, pin.JointModelRZ(), _se3(side), "crank")
-        tip = np.eye(4)
-        tip[0, 3] = -c
-        rod = model.addJoint(crank, pin.JointModelRZ(), _se3(tip), "rod")
-        q_map = np.vstack([q_map, np.eye(n)[1] + np.eye(n)[2], -np.eye(n)[2]])
-        extra = [("lever", 3), ("crank", crank), ("rod", rod)]
+    rows = [np.eye(n)]
+    for f in shapes.followers:
+        model.addJoint(f.parent, pin.JointModelRZ(), _se3(f.placement), f.name)
+        rows.append(np.asarray(f.q_row, dtype=float)[None])
+    q_map = np.vstack(rows)
     q_offset = np.zeros(model.nq)
-    names = _IRB6_LINKS if irb6 else _dh_link_names(robot)
+    names = shapes.link_names
     geometry = pin.GeometryModel()
     links = []
-    for part in robot_parts(robot):
+    for part in shapes.parts:
         pose = np.array(part.pose)
         pose[:3, 3] += (1.0 - grip) * part.open_shift
         k = part.frame
@@ -366,20 +348,20 @@ def robot_collision_model(robot, *, grip: float = 1.0) -> CollisionModel:
         geometry.addGeometryObject(pin.GeometryObject(part.name, joint, _se3(local),
                                                       _coal_shape(part)))
         links.append(names[k])
-    if extra:
-        # place the parallelogram parts from the viewer's poses at the home configuration
+    linkage = [p for p in shapes.linkage if p.name in shapes.linkage_joint]
+    if linkage:
+        # place the linkage parts from their drawn poses at the home configuration
         q0 = robot.home()
-        frames = robot.fkine_all(q0[None])
-        world = linkage_poses(robot, frames)
+        world = shapes.linkage_poses(robot.fkine_all(q0[None]))
         data = model.createData()
         pin.forwardKinematics(model, data, q_map @ q0 + q_offset)
         base_inv = np.linalg.inv(robot.base)
-        parts = {p.name: p for p in linkage_parts(robot)}
-        for name, joint in extra:
-            local = np.linalg.inv(data.oMi[joint].homogeneous) @ base_inv @ world[name][0]
-            geometry.addGeometryObject(pin.GeometryObject(name, joint, _se3(local),
-                                                          _coal_shape(parts[name])))
-            links.append(_IRB6_LINKAGE[name])
+        for part in linkage:
+            joint = shapes.linkage_joint[part.name]
+            local = np.linalg.inv(data.oMi[joint].homogeneous) @ base_inv @ world[part.name][0]
+            geometry.addGeometryObject(pin.GeometryObject(part.name, joint, _se3(local),
+                                                          _coal_shape(part)))
+            links.append(shapes.linkage_links[part.name])
     if hasattr(robot, "home"):
         q_ref = robot.home()
     else:

@@ -3,8 +3,8 @@
 Node layout under a prefix (``/actual`` or ``/reference``)::
 
     {prefix}/frame{k}            k = 0 … n+1, posed at fkine_all(q)[k] (world)
-    {prefix}/frame{k}/{part}     the parts of geometry.robot_parts, constant local pose
-    {prefix}/{linkage}           IRB-6 lever, crank, rod (world pose per update)
+    {prefix}/frame{k}/{part}     the parts of robot.shapes(), constant local pose
+    {prefix}/{linkage}           linkage parts (the IRB-6's lever, crank, rod), world pose per update
 
 The frame nodes are siblings (not nested), so a frame node's pose *is* the link's
 world pose — the property the unit tests check against ``robot.fkine_all``.
@@ -52,8 +52,9 @@ class RobotView:
     def __init__(self, scene, robot, prefix: str, *, ghost: bool = False):
         self.robot = robot
         self.prefix = prefix
-        self.parts = geo.robot_parts(robot)
-        self.linkages = geo.linkage_parts(robot)
+        self.shapes = robot.shapes()       # the robot layer's description, built once
+        self.parts = self.shapes.parts
+        self.linkages = self.shapes.linkage
         self.root = scene.add_frame(prefix, show_axes=False)
         self.frames = [scene.add_frame(f"{prefix}/frame{k}", show_axes=False)
                        for k in range(robot.n + 2)]
@@ -97,7 +98,7 @@ class RobotView:
             node.wxyz = w
         for p in self._movable:
             self.part_nodes[p.name].position = p.pose[:3, 3] + (1.0 - float(grip)) * p.open_shift
-        for name, T in geo.linkage_poses(self.robot, frames).items():
+        for name, T in self.shapes.linkage_poses(frames).items():
             node = self.linkage_nodes[name]
             node.position = T[0, :3, 3]
             node.wxyz = geo.quat_wxyz(T[0, :3, :3])
