@@ -2,7 +2,9 @@
 
 A :class:`Recording` holds the servo-rate samples of a run (simulated time, reference and
 measured DH joint angles, torques, gripper, program line), its events and markers, the
-robot (as ``robot.to_arrays()``) and the run report. It saves to one ``.npz`` file
+robot (as ``robot.to_arrays()``: a DH table, or a URDF robot's URDF text, tool frame and
+built-in name, enough for ``robolang view`` to rebuild it; the URDF file's directory
+``robot_dir`` for its meshes) and the run report. It saves to one ``.npz`` file
 (float64/int64 arrays, ``allow_pickle=False``) whose ``meta.json`` member is a UTF-8 JSON
 document (name, program, robot meta, events, markers, report), written atomically
 (temporary file + ``os.replace``).
@@ -62,11 +64,18 @@ class Recording:
     events: list = field(default_factory=list)
     markers: list = field(default_factory=list)
     report: dict = field(default_factory=dict)
+    #: Directory of the robot's URDF file, where its meshes are (robot/meshes.py); "" for a
+    #: built-in or DH robot. Saved as ``robot_dir`` in ``meta.json`` (absent in older files).
+    robot_dir: str = ""
 
     def robot(self):
-        """The robot of the run, rebuilt from :attr:`robot_meta` / :attr:`robot_arrays`."""
+        """The robot of the run, rebuilt from :attr:`robot_meta` / :attr:`robot_arrays`
+        (a URDF robot's ``urdf_dir`` from :attr:`robot_dir`)."""
         from ..robot import from_arrays
-        return from_arrays(self.robot_meta, self.robot_arrays)
+        robot = from_arrays(self.robot_meta, self.robot_arrays)
+        if self.robot_dir and hasattr(robot, "urdf_dir"):
+            robot.urdf_dir = self.robot_dir
+        return robot
 
     def save(self, path) -> None:
         """Write the recording to ``path`` (``.npz``) atomically."""
@@ -74,6 +83,8 @@ class Recording:
         meta = {"format": RECORDING_FORMAT, "name": self.name, "program": self.program,
                 "robot_meta": self.robot_meta, "events": self.events,
                 "markers": self.markers, "report": self.report}
+        if self.robot_dir:
+            meta["robot_dir"] = str(self.robot_dir)
         arrays = {k: np.ascontiguousarray(getattr(self, k)) for k in _SAMPLES}
         arrays["grip"] = arrays["grip"].astype(np.float64)
         arrays["line"] = arrays["line"].astype(np.int64)
@@ -129,7 +140,8 @@ class Recording:
                   q=a["q"].astype(np.float64), tau=a["tau"].astype(np.float64),
                   tau_ff=a["tau_ff"].astype(np.float64), grip=a["grip"].astype(np.float64),
                   line=a["line"].astype(np.int64), events=list(meta.get("events", [])),
-                  markers=list(meta.get("markers", [])), report=dict(meta.get("report", {})))
+                  markers=list(meta.get("markers", [])), report=dict(meta.get("report", {})),
+                  robot_dir=str(meta.get("robot_dir", "") or ""))
 
 
 class Recorder:
@@ -197,7 +209,8 @@ class Recorder:
         self._chunks = [(t, q_ref, q, tau, tau_ff, grip, line)] if len(t) else []
         meta, arrays = self.robot.to_arrays()
         return Recording(self.name, self.program, meta, arrays, t, q_ref, q, tau, tau_ff,
-                         grip, line, list(self.events), list(self.markers), report)
+                         grip, line, list(self.events), list(self.markers), report,
+                         robot_dir=str(getattr(self.robot, "urdf_dir", "") or ""))
 
     def finish(self, recording: Recording) -> None:
         self._notify("on_finish", recording)

@@ -211,6 +211,9 @@ class URDFRobot:
         self._home = np.clip(batch_vectors(home, n, "home")[0][0], self.qlim[0], self.qlim[1])
         self._dynamics = _URDFDynamics(self, model)
         self._chain_cache = None
+        #: Directory of the URDF file, where its meshes are looked up (robot/meshes.py);
+        #: "" when built from text. Not part of the description (to_arrays, the wire).
+        self.urdf_dir = ""
 
     # ------------------------------------------------------------------ description
     @classmethod
@@ -221,7 +224,9 @@ class URDFRobot:
             text = p.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ModelError(f"cannot read the URDF {str(p)!r}: {exc}") from exc
-        return cls(text, **kwargs)
+        robot = cls(text, **kwargs)
+        robot.urdf_dir = str(p.resolve().parent)   # where its meshes are (robot/meshes.py)
+        return robot
 
     target_form: TargetForm = XYZABC
 

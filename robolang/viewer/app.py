@@ -19,15 +19,16 @@ import json
 import logging
 import re
 import socket
+import sys
 import threading
 import time
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, RobolangError
 from . import geometry as geo
 from .cellview import RED, CellView, scene_at, scene_markers
-from .scene import RobotView
+from .scene import MeshRobotView, RobotView
 from .timeline import Samples, Timeline, decimate
 
 log = logging.getLogger(__name__)
@@ -39,6 +40,8 @@ PLAN_COLOR = (235, 140, 0)
 PLOT_POINTS = 1500
 TRACE_POINTS = 2000
 SPEEDS = (0.1, 10.0)
+#: A mesh ghost is shown when a frame of the reference is this far (m) from the robot's.
+GHOST_APART = 1e-3
 
 
 def _plot_series(robot) -> tuple[list[str], np.ndarray]:
@@ -380,8 +383,7 @@ class Viewer:
                 view.root.remove()
         self.robot = robot
         self.timeline = Timeline(robot.n)
-        self.actual = RobotView(sc, robot, "/actual")
-        self.reference = RobotView(sc, robot, "/reference", ghost=True)
+        self.actual, self.reference = self._robot_views(robot)
         q0 = robot.home() if hasattr(robot, "home") else np.zeros(robot.n)
         self.actual.set_state(q0)
         self.reference.set_state(q0)
@@ -405,6 +407,46 @@ class Viewer:
             client.camera.look_at, client.camera.position = tuple(centre), tuple(eye)
         self._shown = (None, None)
         self._dirty |= {"robot", "visibility", "trace"}
+
+    def _robot_views(self, robot) -> tuple[RobotView, RobotView]:
+        """The actual robot's drawing and the reference ghost: a URDF robot with its visual
+        meshes, any other robot (or a URDF robot whose meshes cannot be loaded: the reason
+        is printed once) from its shapes (docs/viewer.md, *URDF robots*)."""
+        from ..robot.meshes import load_visual
+
+        try:
+            urdf = load_visual(robot)
+        except RobolangError as exc:
+            self._warn(str(exc))
+            urdf = None
+        sc = self.server.scene
+        if urdf is None:
+            return (RobotView(sc, robot, "/actual"),
+                    RobotView(sc, robot, "/reference", ghost=True))
+        view = MeshRobotView(self.server, robot, "/actual", urdf)
+        if view.missing_meshes:
+            self._warn(f"{len(view.missing_meshes)} mesh file(s) of the URDF are not on this "
+                       f"machine and are not drawn, e.g. {view.missing_meshes[0]}")
+        return view, MeshRobotView(self.server, robot, "/reference", urdf, ghost=True)
+
+    def _ghost_visible(self) -> bool:
+        """Whether the reference ghost is shown now: when its checkbox is on and, for a
+        ghost that cannot be drawn thinner than the robot (meshes), when some frame origin
+        of it stands more than :data:`GHOST_APART` m from the robot's."""
+        if not self.cb_ghost.value:
+            return False
+        if not isinstance(self.reference, MeshRobotView):
+            return True
+        a, r = getattr(self.actual, "world", None), getattr(self.reference, "world", None)
+        if a is None or r is None:
+            return False
+        return bool(np.max(np.linalg.norm(a[:, :3, 3] - r[:, :3, 3], axis=1)) > GHOST_APART)
+
+    def _warn(self, text: str) -> None:
+        """Print a viewer notice once per distinct text (stderr)."""
+        if text not in self._logged:
+            self._logged.add(text)
+            print(f"robolang viewer: {text}", file=sys.stderr, flush=True)
 
     # ------------------------------------------------------------------ playback
     def _loop(self) -> None:
@@ -445,6 +487,8 @@ class Viewer:
                 self.actual.set_state(s.q[i], s.grip[i])
                 k = self.error_scale  # the ghost at q + k·(q_ref − q): k = 1 is the reference
                 self.reference.set_state(s.q[i] + k * (s.q_ref[i] - s.q[i]), s.grip[i])
+                if isinstance(self.reference, MeshRobotView):
+                    self.reference.visible = self._ghost_visible()
             self._shown = (self.timeline.version, i)
         self._update_cell(s, i)
         if self._status_shown != self._shown and (force or time.monotonic() - self._last_status > 0.1):
@@ -519,7 +563,7 @@ class Viewer:
         if d & {"markers", "visibility", "robot"}:
             self._draw_markers()
         if d & {"visibility", "robot"}:
-            self.reference.visible = self.cb_ghost.value
+            self.reference.visible = self._ghost_visible()
             if hasattr(self, "trace"):
                 self.trace.visible = self.cb_trace.value
             self._draw_workspace()

@@ -59,6 +59,9 @@ class CellView:
 
     def __init__(self, robot):
         self.robot = robot
+        #: robolang.scene builds collision models from a DH table (robot_collision_model):
+        #: robots without one (URDF robots) show the cell but no red links
+        self.available = hasattr(robot, "dh")
         self._models: dict = {}    # grip state -> CollisionModel
         self._worlds: dict = {}    # (id of the scene marker, grip state) -> (marker, World)
         self._names: dict = {}     # grip state -> (links (G,), shape names (G,))
@@ -89,6 +92,8 @@ class CellView:
 
         ``grip`` ≥ 0.5 is the closed gripper's model, else the open one's.
         """
+        if not self.available:
+            return frozenset()
         g = 1.0 if float(grip) >= 0.5 else 0.0
         w = self._world(marker, g)
         bad = w.violating_shapes(np.asarray(q, dtype=float))

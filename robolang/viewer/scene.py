@@ -47,12 +47,15 @@ class RobotView:
         Scene path, e.g. ``"/actual"``.
     ghost : bool
         Draw translucent in :data:`GHOST_COLOR` (the reference) instead of the part colours.
+    shapes : robolang.robot.shapes.Shapes, optional
+        The parts to draw; default ``robot.shapes()``.
     """
 
-    def __init__(self, scene, robot, prefix: str, *, ghost: bool = False):
+    def __init__(self, scene, robot, prefix: str, *, ghost: bool = False, shapes=None):
         self.robot = robot
         self.prefix = prefix
-        self.shapes = robot.shapes()       # the robot layer's description, built once
+        # the robot layer's description (robot.shapes()), built once
+        self.shapes = robot.shapes() if shapes is None else shapes
         self.parts = self.shapes.parts
         self.linkages = self.shapes.linkage
         self.root = scene.add_frame(prefix, show_axes=False)
@@ -86,13 +89,15 @@ class RobotView:
 
     @visible.setter
     def visible(self, value: bool) -> None:
-        self.root.visible = bool(value)
+        if self.root.visible != bool(value):   # sent to the browsers only when it changes
+            self.root.visible = bool(value)
 
     def set_state(self, q, grip: float = 1.0) -> None:
         """Pose every node for joint values ``q (n,)`` (DH, rad/m) and gripper state ``grip``."""
         q = np.asarray(q, dtype=float).reshape(self.robot.n)
         frames = self.robot.fkine_all(q[None])          # (1, n+2, 4, 4)
         wxyz = geo.quat_wxyz(frames[0, :, :3, :3])      # (n+2, 4)
+        self.world = frames[0]                          # (n+2, 4, 4), the last pose drawn
         for node, T, w in zip(self.frames, frames[0], wxyz):
             node.position = T[:3, 3]
             node.wxyz = w
@@ -103,3 +108,53 @@ class RobotView:
             node.position = T[0, :3, 3]
             node.wxyz = geo.quat_wxyz(T[0, :3, :3])
         self.q = q
+
+
+class MeshRobotView(RobotView):
+    """A URDF robot drawn with its visual meshes (viser's ``ViserUrdf`` on yourdfpy).
+
+    The frame nodes are those of :class:`RobotView` (posed at ``fkine_all``) and carry only
+    the gripper (the parts on the tool frame); the meshes hang under ``{prefix}/mesh``,
+    posed at the robot's base, and follow the URDF's actuated joints (the arm's from ``q``,
+    the others at their locked values, :func:`robolang.robot.meshes.cfg_map`).
+
+    Parameters
+    ----------
+    server : viser.ViserServer
+    robot : URDFRobot
+    prefix : str
+    urdf : yourdfpy.URDF
+        From :func:`robolang.robot.meshes.load_visual` (the actual robot and its ghost
+        may share one).
+    ghost : bool
+        The reference ghost: the meshes in translucent :data:`GHOST_COLOR`. Meshes cannot
+        be drawn thinner, so the viewer shows this ghost only where it stands apart from
+        the robot (docs/viewer.md, *URDF robots*).
+    """
+
+    def __init__(self, server, robot, prefix: str, urdf, *, ghost: bool = False):
+        from viser.extras import ViserUrdf
+
+        from ..robot.meshes import cfg_map
+        from ..robot.shapes import Shapes
+
+        tool = robot.n + 1
+        shapes = robot.shapes()
+        super().__init__(server.scene, robot, prefix, ghost=ghost,
+                         shapes=Shapes([p for p in shapes.parts if p.frame == tool],
+                                       link_names=shapes.link_names))
+        base = np.asarray(robot.base, dtype=float)
+        self.mesh_root = server.scene.add_frame(f"{prefix}/mesh", show_axes=False,
+                                                position=base[:3, 3],
+                                                wxyz=geo.quat_wxyz(base[:3, :3]))
+        color = (*GHOST_COLOR, GHOST_OPACITY) if ghost else None
+        self.urdf = ViserUrdf(server, urdf, root_node_name=f"{prefix}/mesh",
+                              mesh_color_override=color)
+        self._cfg_index, self._cfg_value = cfg_map(robot, urdf)
+        self.missing_meshes = tuple(getattr(urdf, "robolang_missing_meshes", ()))
+
+    def set_state(self, q, grip: float = 1.0) -> None:
+        """Pose the frames and gripper (:meth:`RobotView.set_state`) and the meshes."""
+        super().set_state(q, grip)
+        idx = self._cfg_index
+        self.urdf.update_cfg(np.where(idx >= 0, self.q[np.maximum(idx, 0)], self._cfg_value))

@@ -177,3 +177,72 @@ def test_a_link_in_an_obstacle_is_red_in_the_browser(tmp_path):
             def no_red():
                 return not red_mask(_img(tab.screenshot(str(tmp_path / "clear.png")))).any()
             assert _until(no_red, 25, step=0.3), f"red pixels after the slab left ({tmp_path})"
+
+
+def _hide_all_but_the_robot(viewer):
+    """Targets, via points, tool path and ghost off: what changes on screen is the robot."""
+    for cb in (viewer.cb_markers, viewer.cb_trace, viewer.cb_ghost):
+        cb.value = False
+    with viewer._lock:
+        viewer._mark("visibility")
+
+
+def _settled_shot(tab, path, *, timeout=25.0):
+    """A screenshot once two in a row (0.5 s apart) are equal: the browser has drawn the
+    last scene update."""
+    last = _img(tab.screenshot(path))
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        time.sleep(0.5)
+        img = _img(tab.screenshot(path))
+        if np.array_equal(img, last):
+            return img
+        last = img
+    return last
+
+
+def test_a_ur5_run_is_drawn_with_its_meshes_and_moves(tmp_path):
+    """A UR5 run (tests/viewer/ur5_run.py: the real engine's joint motion, recorded through
+    the Recorder). The robot's pixels are those that differ from a screenshot with the
+    robot hidden; at two times of the timeline they lie inside the projected bounding box
+    of the arm at that time (its frame origins, 60 px margin), the box holds a robot's
+    worth of them, none is ABB orange (the primitive drawing's colour: the arm is the URDF's
+    meshes), and they move between the two times."""
+    from .cdp import Browser
+    from .ur5_run import UR5_RECORDING
+
+    rec = UR5_RECORDING(tmp_path)
+    assert rec.robot_meta["kind"] == "urdf" and rec.robot_meta["model_key"] == "ur5"
+    with Viewer(port=0, verbose=False) as viewer:
+        spy = CameraSpy(viewer.server)
+        viewer.load(rec)
+        robot = viewer.robot
+        _hide_all_but_the_robot(viewer)
+        viewer.show_time(0.0)
+        with Browser(chromium(), viewer.url) as tab:
+            assert _until(lambda: spy.camera is not None, 25), "no camera report"
+            masks, boxes = [], []
+            for t in (1.5, rec.t[-1]):
+                i = viewer.show_time(t)
+                with viewer._lock:       # the same time, the same panels: only the robot gone
+                    viewer.actual.visible = False
+                background = _settled_shot(tab, str(tmp_path / f"background_{t:.1f}.png"))
+                with viewer._lock:
+                    viewer.actual.visible = True
+                img = _settled_shot(tab, str(tmp_path / f"ur5_{t:.1f}.png"))
+                with spy.lock:
+                    cam = dict(spy.camera)
+                uv = project(cam, robot.fkine_all(rec.q[i])[:, :3, 3])
+                lo, hi = uv.min(axis=0) - 60, uv.max(axis=0) + 60
+                mask = np.abs(img - background).max(axis=2) > 40
+                mask[:170, :330] = False            # viser's software-WebGL notice
+                H, W = mask.shape
+                v, u = np.nonzero(mask)
+                inside = (u >= lo[0]) & (u <= hi[0]) & (v >= lo[1]) & (v <= hi[1])
+                assert inside.sum() > 1500, f"no robot in its box at t = {t} ({tmp_path})"
+                assert inside.mean() > 0.97, f"robot pixels outside its box at t = {t}"
+                assert not orange_mask(img)[mask].any(), "orange: primitives, not meshes"
+                masks.append(mask)
+                boxes.append((lo, hi))
+    moved = (masks[0] ^ masks[1]).sum()
+    assert moved > 0.5 * min(masks[0].sum(), masks[1].sum()), "the robot did not move"
