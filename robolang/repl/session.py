@@ -19,7 +19,7 @@ from __future__ import annotations
 import re
 import signal
 import threading
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Callable, Optional
 
 from ..errors import InputError, Interrupted, ProgramError, RobolangError
@@ -79,6 +79,7 @@ class Repl:
         self.help = Help()
         self.viewer = None
         self._viewer_factory = viewer_factory
+        self._live_inputs = None   # inputs set from the viewer (robolang.viewer.io.LiveInputs)
         self._status: dict = {}
         self._traced: Optional[int] = None
         self.running = False
@@ -117,6 +118,8 @@ class Repl:
             self.message(f"note: {text}", "info")
 
     def _trace(self, event) -> None:
+        if self._live_inputs is not None:   # inputs set in the viewer meanwhile
+            self._live_inputs.drain()
         if not self.tron or event.kind != "stmt" or event.lineno is None:
             return
         line = self.program.get(event.lineno)
@@ -162,7 +165,9 @@ class Repl:
         if not text.strip():
             return
         try:
-            self._dispatch(text)
+            with (self._live_inputs.busy() if self._live_inputs is not None
+                  else nullcontext()):
+                self._dispatch(text)
         except RobolangError as exc:
             self.error(exc)
         except Exception as exc:  # a bug below us must not end the session
@@ -350,6 +355,11 @@ class Repl:
         viewer.on_start(robot, self.program.text())
         recorder.observers.append(viewer)
         self.viewer = viewer
+        setdi = getattr(machine, "setdi", None)
+        if setdi is not None and hasattr(viewer, "attach_inputs"):  # DIN from the browser
+            from ..viewer.io import LiveInputs
+            self._live_inputs = LiveInputs(setdi, on_error=self.error)
+            viewer.attach_inputs(self._live_inputs.request)
         self.message(f"viewer: {viewer.url}  (open it in a browser; motions show live)",
                      "info")
 

@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import InputError, RobolangError
 from . import geometry as geo
 from .cellview import RED, CellView, scene_at, scene_markers
+from .io import CHANNELS, IOTimeline, io_html
 from .scene import MeshRobotView, RobotView
 from .timeline import Samples, Timeline, decimate
 
@@ -154,6 +155,11 @@ class Viewer:
         self._red_shown = (None, None)
         self.red_links: frozenset = frozenset()   # link names drawn red now
         self._logged: set[str] = set()
+        self._io = IOTimeline()
+        self._io_shown = None
+        #: inputs (row 0) and outputs (row 1) shown now, channel 1 first
+        self.io_state = np.zeros((2, CHANNELS), dtype=int)
+        self._set_input = None
         self._build_static()
         if robot is not None:
             self._set_robot(robot)
@@ -333,6 +339,10 @@ class Viewer:
             self.cb_markers = gui.add_checkbox("Targets and via points", True)
             self.cb_workspace = gui.add_checkbox("Workspace limits", False)
             self.events_view = gui.add_markdown("")
+        self.io_folder = gui.add_folder("I/O", expand_by_default=False)
+        with self.io_folder:
+            self.io_view = gui.add_html(io_html(np.zeros((2, CHANNELS), dtype=int)))
+        self.cb_din: list = []          # the live inputs' checkboxes (attach_inputs)
         with gui.add_folder("Report", expand_by_default=False):
             self.report_view = gui.add_markdown(report_markdown({}))
 
@@ -480,8 +490,12 @@ class Viewer:
         s = self.timeline.snapshot()
         self._update_panels(s)
         if not len(s.t):
+            self._update_io(self._io.last())
             return -1
         i = s.index_at(self.time)
+        # the I/O at the shown sample; at the last one every change so far (a live session's
+        # inputs set after the last motion)
+        self._update_io(self._io.last() if i == len(s.t) - 1 else self._io.at(float(s.t[i])))
         if force or self._shown != (self.timeline.version, i):
             with self.server.atomic():
                 self.actual.set_state(s.q[i], s.grip[i])
@@ -518,6 +532,45 @@ class Viewer:
             links = self._cell.links_of(parts)
         self.actual.set_red(parts, RED)
         self.red_links = links
+
+    def _update_io(self, state: np.ndarray) -> None:
+        """Show the inputs and outputs ``(2, 16)`` (docs/viewer.md, *I/O*); only changes
+        are sent."""
+        key = state.tobytes()
+        if key == self._io_shown:
+            return
+        self._io_shown = key
+        self.io_state = state.copy()
+        self.io_view.content = io_html(state)
+        for cb, v in zip(self.cb_din, state[0]):
+            if cb.value != bool(v):
+                cb.value = bool(v)
+
+    def attach_inputs(self, set_input) -> None:
+        """Let the browser set the digital inputs of a live session: a checkbox per input
+        in the I/O panel; a click calls ``set_input(n, v)`` (from the viewer's thread: pass
+        :meth:`robolang.viewer.io.LiveInputs.request`). The checkboxes show the inputs at
+        the shown time, as the indicators do."""
+        with self._lock:
+            self._set_input = set_input
+            if self.cb_din:
+                return
+            with self.io_folder:
+                self.io_hint = self.server.gui.add_markdown(
+                    "_Set an input: it reaches the program as SETDI would._")
+                self.cb_din = [self.server.gui.add_checkbox(f"DIN {n}", False)
+                               for n in range(1, CHANNELS + 1)]
+            for n, cb in enumerate(self.cb_din, start=1):
+                cb.on_update(lambda event, n=n, cb=cb: self._on_din(event, n, cb))
+            self._io_shown = None
+
+    def _on_din(self, event, n: int, cb) -> None:
+        if event.client is None or self._set_input is None:   # set by the viewer itself
+            return
+        try:
+            self._set_input(n, int(bool(cb.value)))
+        except RobolangError as exc:
+            self._warn(f"DIN {n}: {exc}")
 
     def _update_status(self, s: Samples, i: int) -> None:
         self._last_status = time.monotonic()
@@ -568,6 +621,7 @@ class Viewer:
                 self.trace.visible = self.cb_trace.value
             self._draw_workspace()
         if "events" in d:
+            self._io = IOTimeline(self.events)
             rows = [f"- {e.get('t', 0.0):.2f} s · {e.get('kind', '')} · line {e.get('line', -1)} · "
                     f"{html.escape(str(e.get('text', '')))[:120]}" for e in self.events[-12:]]
             self.events_view.content = "**Events**\n\n" + ("\n".join(rows) or "_none_")
