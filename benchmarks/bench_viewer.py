@@ -5,6 +5,10 @@ markers (each frame checks one configuration against the cell and recolours the 
 that change) and once with them stripped (the plain frame), in the same run; medians of
 ``--frames`` frames, best of ``--repeat``, with the spread over the repeats.
 
+A third run draws a UR5 with its visual meshes (docs/viewer.md, *URDF robots*; needs the
+``robots`` extra): a joint via motion from robolang.motion, recorded through the Recorder,
+the same number of frames.
+
     PYTHONPATH=$PWD python benchmarks/bench_viewer.py --repeat 5 --frames 300
 """
 
@@ -77,12 +81,44 @@ def main() -> None:
                 v._cell.red_parts(m, q, g)
                 dt[k] = time.perf_counter() - t0
             res["check alone"].append(np.median(dt))
+    ur5 = ur5_recording()
+    if ur5 is not None:
+        res["ur5 meshes"] = []
+        ur5_times = np.linspace(0.0, float(ur5.t[-1]), a.frames)
+        with Viewer(port=0, verbose=False) as v:
+            v.load(ur5)
+            for _ in range(a.repeat):
+                res["ur5 meshes"].append(np.median(frames(v, ur5_times)))
     print(f"{a.frames} frames, best of {a.repeat} (median per frame; spread over repeats)")
     for name, xs in res.items():
         xs = np.array(xs) * 1000.0
         print(f"  {name:14s} {xs.min():7.3f} ms  ({xs.min():.3f} … {xs.max():.3f})")
     best = {k: min(v) for k, v in res.items()}
     print(f"  ratio with the cell / plain: {best['with the cell'] / best['plain']:.2f}")
+    if "ur5 meshes" in best:
+        print(f"  ratio ur5 meshes / plain (IRB-6): {best['ur5 meshes'] / best['plain']:.2f}")
+
+
+def ur5_recording():
+    """A 3 s UR5 joint via motion (Paul's, robolang.motion) recorded through the Recorder;
+    None without the robots extra."""
+    from robolang.control.recording import Recorder
+    from robolang.errors import ModelError
+    from robolang.motion import joint_via, with_dynamics
+    from robolang.robot import load
+
+    try:
+        import yourdfpy  # noqa: F401
+        robot = load("ur5")
+    except (ImportError, ModelError):
+        return None
+    points = np.array([robot.home(), [0.9, -1.0, 1.2, -1.8, -1.57, 0.4],
+                       [-0.8, -1.9, 1.9, -1.6, -1.57, -0.3]])
+    traj = with_dynamics(robot, joint_via(points, (1.5, 1.5), tacc=0.2, dt=0.002))
+    rec = Recorder(robot, robot.n, name="ur5")
+    rec.samples(traj.t, traj.q, traj.q, traj.tau, traj.tau, np.ones(len(traj.t)),
+                np.full(len(traj.t), 10))
+    return rec.recording({})
 
 
 if __name__ == "__main__":

@@ -246,3 +246,51 @@ def test_a_ur5_run_is_drawn_with_its_meshes_and_moves(tmp_path):
                 boxes.append((lo, hi))
     moved = (masks[0] ^ masks[1]).sum()
     assert moved > 0.5 * min(masks[0].sum(), masks[1].sum()), "the robot did not move"
+
+
+_CHECKBOX_OF = """(() => {{ const w = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+  while (w.nextNode()) {{ const n = w.currentNode;
+    if (n.textContent.trim() === {label!r}) {{ let e = n.parentElement;
+      for (let k = 0; k < 6 && e; k++, e = e.parentElement) {{
+        const box = e.querySelector('input[type=checkbox]');
+        if (box) {{ const r = box.getBoundingClientRect();
+                   if (r.width > 0) return [r.x + r.width / 2, r.y + r.height / 2]; }} }} }} }}
+  return null; }})()"""
+
+
+def test_a_click_on_an_input_in_the_browser_reaches_the_repl_controller():
+    """A REPL session with VIEW: in Chromium, open the I/O panel and click the checkbox of
+    DIN 3 — the controller's input 3 is 1 and the panel's indicator shows it."""
+    from tests.repl.conftest import Session, lines
+
+    from .cdp import Browser
+
+    made = []
+
+    def factory():
+        made.append(Viewer(port=0, verbose=False))
+        return made[-1]
+
+    sess = Session()
+    sess.repl._viewer_factory = factory
+    try:
+        sess.type(lines("VIEW"))
+        viewer = made[0]
+        with Browser(chromium(), viewer.url) as tab:
+            assert _until(lambda: viewer.client_count() == 1, 20), "the browser did not connect"
+            find = _CHECKBOX_OF.format(label="DIN 3")
+
+            def opened():          # the panel is collapsed: open it (again, until it shows)
+                if tab.evaluate(find) is None and tab.click_text("I/O"):
+                    time.sleep(1.0)
+                return tab.evaluate(find)
+            xy = _until(opened, 30, step=0.5)
+            assert xy, "no DIN 3 checkbox"
+            assert sess.controller.din(3) == 0
+            tab.click_at(*xy)
+            assert _until(lambda: sess.controller.din(3) == 1, 10), "the click did not arrive"
+            assert _until(lambda: 'title="DIN 3 = 1"' in viewer.io_view.content, 10)
+            assert sess.controller.din(4) == 0
+    finally:
+        for v in made:
+            v.close()
