@@ -125,3 +125,39 @@ def cfg_map(robot, urdf) -> tuple[np.ndarray, np.ndarray]:
                      dtype=int)
     value = np.array([float(locked.get(j, 0.0)) for j in urdf.actuated_joint_names])
     return index, value
+
+
+def hand_joints(robot, urdf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The URDF's own hand: its actuated joints that are not the arm's and hang beyond the
+    arm's last joint (the Panda's fingers), which the viewer opens and closes with the
+    gripper state instead of drawing the primitive gripper.
+
+    Returns
+    -------
+    mask : ndarray, shape (A,), bool
+        Per actuated joint (``urdf.actuated_joint_names``): a hand joint.
+    closed, opened : ndarray, shape (A,)
+        Its value for a closed gripper (the lower limit) and an open one (the upper limit).
+    """
+    joints = urdf.joint_map
+    by_child = {j.child: j for j in joints.values()}
+    last = next((joints[n].child for n in reversed(robot.names) if n in joints), None)
+    arm = set(robot.names)
+
+    def beyond_arm(link: str) -> bool:
+        seen = set()
+        while link is not None and link not in seen:
+            if link == last:
+                return True
+            seen.add(link)
+            j = by_child.get(link)
+            link = None if j is None else j.parent
+        return False
+
+    names = list(urdf.actuated_joint_names)
+    mask = np.array([n not in arm and beyond_arm(joints[n].parent) for n in names], dtype=bool)
+    lo = np.array([float(joints[n].limit.lower) if joints[n].limit is not None
+                   and joints[n].limit.lower is not None else 0.0 for n in names])
+    hi = np.array([float(joints[n].limit.upper) if joints[n].limit is not None
+                   and joints[n].limit.upper is not None else 0.0 for n in names])
+    return mask, lo, hi

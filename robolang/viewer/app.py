@@ -41,8 +41,9 @@ PLAN_COLOR = (235, 140, 0)
 PLOT_POINTS = 1500
 TRACE_POINTS = 2000
 SPEEDS = (0.1, 10.0)
-#: A mesh ghost is shown when a frame of the reference is this far (m) from the robot's.
-GHOST_APART = 1e-3
+#: A mesh ghost is shown when a frame of the reference is this far (m) from the robot's
+#: (closer, the two surfaces would interleave; the *Ghost error ×* slider magnifies less).
+GHOST_APART = 0.01
 
 
 def _plot_series(robot) -> tuple[list[str], np.ndarray]:

@@ -116,7 +116,10 @@ class MeshRobotView(RobotView):
     The frame nodes are those of :class:`RobotView` (posed at ``fkine_all``) and carry only
     the gripper (the parts on the tool frame); the meshes hang under ``{prefix}/mesh``,
     posed at the robot's base, and follow the URDF's actuated joints (the arm's from ``q``,
-    the others at their locked values, :func:`robolang.robot.meshes.cfg_map`).
+    the others at their locked values, :func:`robolang.robot.meshes.cfg_map`). A URDF with
+    its own hand (:func:`robolang.robot.meshes.hand_joints`: the Panda's fingers) gets no
+    primitive gripper; its hand joints go from their upper limit (open, grip 0) to their
+    lower one (closed, grip 1).
 
     Parameters
     ----------
@@ -138,11 +141,16 @@ class MeshRobotView(RobotView):
         from ..robot.meshes import cfg_map
         from ..robot.shapes import Shapes
 
+        from ..robot.meshes import hand_joints
+
         tool = robot.n + 1
         shapes = robot.shapes()
+        self._hand, self._hand_closed, self._hand_open = hand_joints(robot, urdf)
+        # a URDF with its own hand (the Panda) shows the gripper state with it; any other
+        # gets the primitive gripper on the tool frame
+        grip = [] if self._hand.any() else [p for p in shapes.parts if p.frame == tool]
         super().__init__(server.scene, robot, prefix, ghost=ghost,
-                         shapes=Shapes([p for p in shapes.parts if p.frame == tool],
-                                       link_names=shapes.link_names))
+                         shapes=Shapes(grip, link_names=shapes.link_names))
         base = np.asarray(robot.base, dtype=float)
         self.mesh_root = server.scene.add_frame(f"{prefix}/mesh", show_axes=False,
                                                 position=base[:3, 3],
@@ -157,4 +165,7 @@ class MeshRobotView(RobotView):
         """Pose the frames and gripper (:meth:`RobotView.set_state`) and the meshes."""
         super().set_state(q, grip)
         idx = self._cfg_index
-        self.urdf.update_cfg(np.where(idx >= 0, self.q[np.maximum(idx, 0)], self._cfg_value))
+        cfg = np.where(idx >= 0, self.q[np.maximum(idx, 0)], self._cfg_value)
+        g = float(grip)
+        cfg = np.where(self._hand, g * self._hand_closed + (1.0 - g) * self._hand_open, cfg)
+        self.urdf.update_cfg(cfg)

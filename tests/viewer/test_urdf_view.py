@@ -161,3 +161,42 @@ def test_without_yourdfpy_one_sentence_and_the_robot_from_its_shapes(monkeypatch
 
 def test_dh_robots_have_no_urdf_visual():
     assert load_visual(load("irb6")) is None and load_visual(load("puma560")) is None
+
+
+def test_the_pandas_own_hand_shows_the_gripper_state(viewer):
+    """The Panda's fingers (prismatic, 0 to 0.04 m in its URDF) are its gripper: open at
+    grip 0 (0.04 m), closed at grip 1 (0 m); no primitive gripper is added. The UR5, which
+    has no hand, gets the primitive one (palm and two fingers)."""
+    panda = load("panda")
+    rec = synth_recording(panda, duration=1.0)       # grip 0 before 0.5 s, 1 after
+    viewer.load(rec)
+    view = viewer.actual
+    assert isinstance(view, MeshRobotView) and view.parts == []
+    names = list(view.urdf._urdf.actuated_joint_names)
+    finger = names.index("panda_finger_joint1")
+    assert view._hand.tolist() == [n == "panda_finger_joint1" for n in names]
+    viewer.show_time(0.2)
+    assert view.urdf._urdf.cfg[finger] == pytest.approx(0.04)
+    viewer.show_time(0.9)
+    assert view.urdf._urdf.cfg[finger] == pytest.approx(0.0)
+    viewer.load(synth_recording(UR5, duration=0.5))
+    assert sorted(p.name for p in viewer.actual.parts) == ["finger_left", "finger_right", "palm"]
+
+
+def test_a_mesh_ghost_shows_only_when_it_stands_apart(viewer):
+    """The UR5's ghost (its meshes, translucent) is hidden while the reference's frames are
+    within 10 mm of the robot's, shown once the *Ghost error ×* scale takes them further."""
+    rec = synth_recording(UR5, duration=1.0, lag=0.005)
+    viewer.load(rec)
+    i = viewer.show_time(0.5)
+    gap = np.linalg.norm(UR5.fkine_all(rec.q_ref[i])[:, :3, 3]
+                         - UR5.fkine_all(rec.q[i])[:, :3, 3], axis=1).max()
+    assert 0.0 < gap < 0.01
+    assert not viewer.reference.visible
+    k = 2.0 * 0.01 / gap                                 # the ghost drawn 20 mm away
+    viewer.sl_error.value = k
+    viewer.show_time(0.5)
+    assert viewer.reference.visible
+    viewer.sl_error.value = 1.0
+    viewer.show_time(0.5)
+    assert not viewer.reference.visible
