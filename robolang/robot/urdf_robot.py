@@ -217,6 +217,9 @@ class URDFRobot:
         self._home = np.clip(batch_vectors(home, n, "home")[0][0], self.qlim[0], self.qlim[1])
         self._dynamics = _URDFDynamics(self, model)
         self._chain_cache = None
+        #: Directory of the URDF file, where its meshes are looked up (robot/meshes.py);
+        #: "" when built from text. Not part of the description (to_arrays, the wire).
+        self.urdf_dir = ""
 
     # ------------------------------------------------------------------ description
     @classmethod
@@ -228,7 +231,9 @@ class URDFRobot:
         except (OSError, UnicodeDecodeError) as exc:
             raise ModelError(f"cannot read the URDF {str(p)!r}: {exc}") from exc
         kwargs.setdefault("package_dirs", _package_dirs(p))
-        return cls(text, **kwargs)
+        robot = cls(text, **kwargs)
+        robot.urdf_dir = str(p.resolve().parent)   # where its meshes are (robot/meshes.py)
+        return robot
 
     target_form: TargetForm = XYZABC
 
@@ -413,6 +418,12 @@ class URDFRobot:
     gravload = Robot.gravload
     inertia = Robot.inertia
     accel = Robot.accel
+
+    def shapes(self):
+        """Cylinders along the joint chain (:func:`robolang.robot.shapes.chain_shapes`); the
+        viewer draws the URDF's own visual meshes instead."""
+        from .shapes import chain_shapes
+        return chain_shapes(self)
 
     def to_urdf(self) -> str:
         """The URDF this robot was built from."""

@@ -19,15 +19,17 @@ import json
 import logging
 import re
 import socket
+import sys
 import threading
 import time
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, RobolangError
 from . import geometry as geo
 from .cellview import RED, CellView, scene_at, scene_markers
-from .scene import RobotView
+from .io import CHANNELS, IOTimeline, io_html
+from .scene import MeshRobotView, RobotView
 from .timeline import Samples, Timeline, decimate
 
 log = logging.getLogger(__name__)
@@ -39,6 +41,9 @@ PLAN_COLOR = (235, 140, 0)
 PLOT_POINTS = 1500
 TRACE_POINTS = 2000
 SPEEDS = (0.1, 10.0)
+#: A mesh ghost is shown when a frame of the reference is this far (m) from the robot's
+#: (closer, the two surfaces would interleave; the *Ghost error ×* slider magnifies less).
+GHOST_APART = 0.01
 
 
 def _plot_series(robot) -> tuple[list[str], np.ndarray]:
@@ -151,6 +156,11 @@ class Viewer:
         self._red_shown = (None, None)
         self.red_links: frozenset = frozenset()   # link names drawn red now
         self._logged: set[str] = set()
+        self._io = IOTimeline()
+        self._io_shown = None
+        #: inputs (row 0) and outputs (row 1) shown now, channel 1 first
+        self.io_state = np.zeros((2, CHANNELS), dtype=int)
+        self._set_input = None
         self._build_static()
         if robot is not None:
             self._set_robot(robot)
@@ -330,6 +340,10 @@ class Viewer:
             self.cb_markers = gui.add_checkbox("Targets and via points", True)
             self.cb_workspace = gui.add_checkbox("Workspace limits", False)
             self.events_view = gui.add_markdown("")
+        self.io_folder = gui.add_folder("I/O", expand_by_default=False)
+        with self.io_folder:
+            self.io_view = gui.add_html(io_html(np.zeros((2, CHANNELS), dtype=int)))
+        self.cb_din: list = []          # the live inputs' checkboxes (attach_inputs)
         with gui.add_folder("Report", expand_by_default=False):
             self.report_view = gui.add_markdown(report_markdown({}))
 
@@ -380,8 +394,7 @@ class Viewer:
                 view.root.remove()
         self.robot = robot
         self.timeline = Timeline(robot.n)
-        self.actual = RobotView(sc, robot, "/actual")
-        self.reference = RobotView(sc, robot, "/reference", ghost=True)
+        self.actual, self.reference = self._robot_views(robot)
         q0 = robot.home() if hasattr(robot, "home") else np.zeros(robot.n)
         self.actual.set_state(q0)
         self.reference.set_state(q0)
@@ -405,6 +418,46 @@ class Viewer:
             client.camera.look_at, client.camera.position = tuple(centre), tuple(eye)
         self._shown = (None, None)
         self._dirty |= {"robot", "visibility", "trace"}
+
+    def _robot_views(self, robot) -> tuple[RobotView, RobotView]:
+        """The actual robot's drawing and the reference ghost: a URDF robot with its visual
+        meshes, any other robot (or a URDF robot whose meshes cannot be loaded: the reason
+        is printed once) from its shapes (docs/viewer.md, *URDF robots*)."""
+        from ..robot.meshes import load_visual
+
+        try:
+            urdf = load_visual(robot)
+        except RobolangError as exc:
+            self._warn(str(exc))
+            urdf = None
+        sc = self.server.scene
+        if urdf is None:
+            return (RobotView(sc, robot, "/actual"),
+                    RobotView(sc, robot, "/reference", ghost=True))
+        view = MeshRobotView(self.server, robot, "/actual", urdf)
+        if view.missing_meshes:
+            self._warn(f"{len(view.missing_meshes)} mesh file(s) of the URDF are not on this "
+                       f"machine and are not drawn, e.g. {view.missing_meshes[0]}")
+        return view, MeshRobotView(self.server, robot, "/reference", urdf, ghost=True)
+
+    def _ghost_visible(self) -> bool:
+        """Whether the reference ghost is shown now: when its checkbox is on and, for a
+        ghost that cannot be drawn thinner than the robot (meshes), when some frame origin
+        of it stands more than :data:`GHOST_APART` m from the robot's."""
+        if not self.cb_ghost.value:
+            return False
+        if not isinstance(self.reference, MeshRobotView):
+            return True
+        a, r = getattr(self.actual, "world", None), getattr(self.reference, "world", None)
+        if a is None or r is None:
+            return False
+        return bool(np.max(np.linalg.norm(a[:, :3, 3] - r[:, :3, 3], axis=1)) > GHOST_APART)
+
+    def _warn(self, text: str) -> None:
+        """Print a viewer notice once per distinct text (stderr)."""
+        if text not in self._logged:
+            self._logged.add(text)
+            print(f"robolang viewer: {text}", file=sys.stderr, flush=True)
 
     # ------------------------------------------------------------------ playback
     def _loop(self) -> None:
@@ -438,13 +491,19 @@ class Viewer:
         s = self.timeline.snapshot()
         self._update_panels(s)
         if not len(s.t):
+            self._update_io(self._io.last())
             return -1
         i = s.index_at(self.time)
+        # the I/O at the shown sample; at the last one every change so far (a live session's
+        # inputs set after the last motion)
+        self._update_io(self._io.last() if i == len(s.t) - 1 else self._io.at(float(s.t[i])))
         if force or self._shown != (self.timeline.version, i):
             with self.server.atomic():
                 self.actual.set_state(s.q[i], s.grip[i])
                 k = self.error_scale  # the ghost at q + k·(q_ref − q): k = 1 is the reference
                 self.reference.set_state(s.q[i] + k * (s.q_ref[i] - s.q[i]), s.grip[i])
+                if isinstance(self.reference, MeshRobotView):
+                    self.reference.visible = self._ghost_visible()
             self._shown = (self.timeline.version, i)
         self._update_cell(s, i)
         if self._status_shown != self._shown and (force or time.monotonic() - self._last_status > 0.1):
@@ -474,6 +533,45 @@ class Viewer:
             links = self._cell.links_of(parts)
         self.actual.set_red(parts, RED)
         self.red_links = links
+
+    def _update_io(self, state: np.ndarray) -> None:
+        """Show the inputs and outputs ``(2, 16)`` (docs/viewer.md, *I/O*); only changes
+        are sent."""
+        key = state.tobytes()
+        if key == self._io_shown:
+            return
+        self._io_shown = key
+        self.io_state = state.copy()
+        self.io_view.content = io_html(state)
+        for cb, v in zip(self.cb_din, state[0]):
+            if cb.value != bool(v):
+                cb.value = bool(v)
+
+    def attach_inputs(self, set_input) -> None:
+        """Let the browser set the digital inputs of a live session: a checkbox per input
+        in the I/O panel; a click calls ``set_input(n, v)`` (from the viewer's thread: pass
+        :meth:`robolang.viewer.io.LiveInputs.request`). The checkboxes show the inputs at
+        the shown time, as the indicators do."""
+        with self._lock:
+            self._set_input = set_input
+            if self.cb_din:
+                return
+            with self.io_folder:
+                self.io_hint = self.server.gui.add_markdown(
+                    "_Set an input: it reaches the program as SETDI would._")
+                self.cb_din = [self.server.gui.add_checkbox(f"DIN {n}", False)
+                               for n in range(1, CHANNELS + 1)]
+            for n, cb in enumerate(self.cb_din, start=1):
+                cb.on_update(lambda event, n=n, cb=cb: self._on_din(event, n, cb))
+            self._io_shown = None
+
+    def _on_din(self, event, n: int, cb) -> None:
+        if event.client is None or self._set_input is None:   # set by the viewer itself
+            return
+        try:
+            self._set_input(n, int(bool(cb.value)))
+        except RobolangError as exc:
+            self._warn(f"DIN {n}: {exc}")
 
     def _update_status(self, s: Samples, i: int) -> None:
         self._last_status = time.monotonic()
@@ -519,11 +617,12 @@ class Viewer:
         if d & {"markers", "visibility", "robot"}:
             self._draw_markers()
         if d & {"visibility", "robot"}:
-            self.reference.visible = self.cb_ghost.value
+            self.reference.visible = self._ghost_visible()
             if hasattr(self, "trace"):
                 self.trace.visible = self.cb_trace.value
             self._draw_workspace()
         if "events" in d:
+            self._io = IOTimeline(self.events)
             rows = [f"- {e.get('t', 0.0):.2f} s · {e.get('kind', '')} · line {e.get('line', -1)} · "
                     f"{html.escape(str(e.get('text', '')))[:120]}" for e in self.events[-12:]]
             self.events_view.content = "**Events**\n\n" + ("\n".join(rows) or "_none_")
