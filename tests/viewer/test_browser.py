@@ -202,8 +202,8 @@ def _settled_shot(tab, path, *, timeout=25.0):
 
 
 def test_a_ur5_run_is_drawn_with_its_meshes_and_moves(tmp_path):
-    """A UR5 run (tests/viewer/ur5_run.py: the real engine's joint motion, recorded through
-    the Recorder). The robot's pixels are those that differ from a screenshot with the
+    """A UR5 run (tests/viewer/ur5_run.py: ``robolang run --robot ur5
+    programs/ur5_pick_place.rob --save``). The robot's pixels are those that differ from a screenshot with the
     robot hidden; at two times of the timeline they lie inside the projected bounding box
     of the arm at that time (its frame origins, 60 px margin), the box holds a robot's
     worth of them, none is ABB orange (the primitive drawing's colour: the arm is the URDF's

@@ -1,11 +1,10 @@
 """A recorded UR5 run for the viewer tests, made by the real engine.
 
-:data:`UR5_RECORDING` is what the tests use. Today it is :func:`engine_recording`: a joint
-via motion of ``load("ur5")`` computed by robolang.motion (Paul's via motion and the
-Newton–Euler torques) and recorded through the Recorder, the Controller's recording API.
-When ``robolang run --robot ur5`` exists, switch the one line below to
-``UR5_RECORDING = cli_recording`` (a recording of ``robolang run --robot ur5
-programs/ur5_pick_place.rob --save FILE``).
+:data:`UR5_RECORDING` is what the tests use: :func:`cli_recording`, a recording of
+``robolang run --robot ur5 programs/ur5_pick_place.rob --save FILE`` (the whole chain:
+language, controller, compute server, servo, plant, recorder). :func:`engine_recording`
+records a joint via motion of ``load("ur5")`` computed by robolang.motion directly through
+the Recorder, for tests that need no program.
 """
 
 from __future__ import annotations
@@ -58,4 +57,4 @@ def cli_recording(tmp_path) -> Recording:
     return Recording.load(out)
 
 
-UR5_RECORDING = engine_recording
+UR5_RECORDING = cli_recording
