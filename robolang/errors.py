@@ -55,6 +55,7 @@ class RefusalKind(StrEnum):
     SERVER = "server"
     COLLISION = "collision"
     PLANNING = "planning"
+    NO_PLANNER = "no_planner"
     OTHER = "other"
 
     @property
@@ -77,7 +78,9 @@ _REFUSAL_CODES = {RefusalKind.POSITION: "LIMIT", RefusalKind.LIMIT: "LIMIT",
                   RefusalKind.WORKSPACE: "OUT OF REACH", RefusalKind.SINGULARITY: "SINGULAR",
                   RefusalKind.TACC: "TIME TOO SHORT", RefusalKind.COLLISION: "COLLISION",
                   # no collision-free path within the planning budget (docs/scene.md)
-                  RefusalKind.PLANNING: "COLLISION"}
+                  RefusalKind.PLANNING: "COLLISION",
+                  # JPOS ... AVOID without the planner (the scene extra, OMPL) installed
+                  RefusalKind.NO_PLANNER: "NO PLANNER"}
 
 
 class MotionRefused(RobolangError):

@@ -17,13 +17,11 @@ import numpy as np
 
 from ..errors import InputError, MotionRefused
 from ..scene import (Box, CollisionRefused, Cylinder, Scene, Sphere, World, first_collision,
-                     plan, robot_collision_model, timed_path)
-from ..scene.plan import _segment_times
+                     robot_collision_model)
+from ..scene.plan import PLAN_SCALE, plan_motion  # noqa: F401 (PLAN_SCALE: re-exported)
 
 #: Planning budget (s of wall time) of one JPOS ... AVOID: OMPL stops the search then.
 PLAN_BUDGET = 5.0
-#: The vias' segment-time factor on the speed limits at SPEED 100 (docs/scene.md).
-PLAN_SCALE = 1.25
 
 
 class Cell:
@@ -153,36 +151,8 @@ class Cell:
         MotionRefused
             ``t`` too short (``kind='velocity'``).
         """
-        world = self.world(grip)
-        p = plan(self.robot, self.scene, q_start, q_goal, seed=self.seed,
-                 budget_s=self.budget, world=world)
-        P = p.waypoints
-        if t is None:
-            return timed_path(self.robot, world, P, dt=dt, scale=PLAN_SCALE * 100.0 / speed), p
-        fast = timed_path(self.robot, world, P, dt=dt, scale=PLAN_SCALE)
-        if fast.duration > t + 1e-9:
-            raise MotionRefused(f"the shortest time of the planned path is "
-                                f"{fast.duration:.3f} s, more than the {t:g} s given",
-                                kind="velocity",
-                                min_time=math.ceil(fast.duration * 1000.0) / 1000.0)
-        # the factor on the speed-limited times that makes the segments add up to t
-        base = float(np.sum(_segment_times(self.robot, P, PLAN_SCALE)[0]))
-        extra = fast.duration - base              # what the blends add to the segments
-        lo, hi = PLAN_SCALE, PLAN_SCALE * max(2.0, 2.0 * t / max(fast.duration, 1e-9))
-        while float(np.sum(_segment_times(self.robot, P, hi)[0])) + extra < t:
-            hi *= 2.0
-        for _ in range(40):
-            mid = 0.5 * (lo + hi)
-            if float(np.sum(_segment_times(self.robot, P, mid)[0])) + extra <= t:
-                lo = mid
-            else:
-                hi = mid
-        traj = timed_path(self.robot, world, P, dt=dt, scale=lo)
-        if traj.duration > t + 1e-6:
-            raise MotionRefused(f"the planned path cannot be timed to {t:g} s (it needs "
-                                f"{traj.duration:.3f} s with its stops)", kind="velocity",
-                                min_time=math.ceil(traj.duration * 1000.0) / 1000.0)
-        return traj, p
+        return plan_motion(self.robot, self.world(grip), q_start, q_goal, t=t, speed=speed,
+                           dt=dt, seed=self.seed, budget_s=self.budget)
 
 
 def _mm(cell, values, what) -> np.ndarray:

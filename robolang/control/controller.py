@@ -454,30 +454,42 @@ class Controller:
         self._tr(text)
 
     def jpos_avoid(self, target, t=None) -> None:
-        """JPOS target [t] AVOID: a collision-free joint path to ``target`` (planned here,
-        timed through its waypoints; ``t`` None: the shortest timing, SPEED-scaled)."""
+        """JPOS target [t] AVOID: a collision-free joint path to ``target``, timed through its
+        waypoints (``t`` None: the shortest timing, SPEED-scaled). After IPRETRAJ the compute
+        server plans (the scene travels with the request) and its answer is checked here like
+        any other; before it, or with the link down, the controller plans itself, with the
+        same result under the same seed (docs/scene.md, *Planning on the compute server*)."""
         tg = self._target(target)
         t = self._time(t, optional=True)
         if self._pending:
             self._refuse_pending("JPOS AVOID")
         q_end = self._ik(tg, self._q_end)
         start = time.perf_counter()
+        cell = self.cell
         try:    # from the end of the motion before (with prefetch it may still be moving)
-            traj, p = self.cell.plan(self._q_end, q_end, t, self._speed, self.dt, self._grip)
+            remote = self.precompute.plan(cell.scene, self._q_end, q_end, t=t,
+                                          speed=self._speed, dt=self.dt, grip=self._grip,
+                                          seed=cell.seed, budget=cell.budget)
+            if remote is None:
+                traj, p = cell.plan(self._q_end, q_end, t, self._speed, self.dt, self._grip)
+                waypoints, who = p.waypoints, "the controller"
+            else:
+                traj, waypoints = remote
+                who = "the compute server"
         except RobolangError as exc:
             self._sync()
             self._event("error", f"JPOS AVOID refused: {exc}")
             self._tr(f"JPOS AVOID refused: {exc}")
             raise
         # the viewer draws the planned path: the waypoints' tool positions, base frame, m
-        tool = self.robot.fkine(np.asarray(p.waypoints, dtype=float))[:, :3, 3]
+        tool = self.robot.fkine(np.asarray(waypoints, dtype=float))[:, :3, 3]
         self.recorder.marker("plan", tool[0], self.line,
                              waypoints=[[float(v) for v in w] for w in tool])
         from .precompute import Answer
-        ans = Answer(traj, f"planned by the controller (RRT-Connect, seed {p.seed}, "
-                           f"{len(p.waypoints)} waypoints)", None,
-                     time.perf_counter() - start)
-        self._run_motion("JPOS AVOID", None, p.waypoints, [None] * (len(p.waypoints) - 2),
+        ans = Answer(traj, f"planned by {who} (RRT-Connect, seed {cell.seed}, "
+                           f"{len(waypoints)} waypoints)", None,
+                     time.perf_counter() - start, scene_checked=remote is None)
+        self._run_motion("JPOS AVOID", None, waypoints, [None] * (len(waypoints) - 2),
                          tg, answer=ans)
 
     def _to_base(self, p) -> np.ndarray:
@@ -911,9 +923,10 @@ class Controller:
                          "profile, point to point in joint space")
         asked = time.monotonic()
         try:
-            # every answer passes the scene check here (a planned one was checked when timed)
+            # every answer passes the scene check here (one planned in this process was
+            # checked when timed; the compute server's is checked again)
             ans = answer if answer is not None else self.precompute.trajectory(request, points)
-            if answer is None:
+            if not ans.scene_checked:
                 self.cell.check(ans.traj.q, ans.traj.t, self._grip)
             ans = self._guarded(op, request, points, ans)
         except RobolangError as exc:

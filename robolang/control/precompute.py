@@ -72,6 +72,19 @@ MAX_WAIT_SAMPLES = 3_600_000
 _MOTION_CODES = {"too-large": "the motion's trajectory is too large for the compute-server "
                               "link; use a shorter time or split the motion",
                  "internal": "the compute server failed on this motion"}
+#: What becomes of a motion whose answer the link cannot give: the controller's own profile
+#: (joint and Cartesian motions) or plan (JPOS ... AVOID).
+_TRAPEZOID = "uses the controller's trapezoid profile"
+_OWN_PLAN = "is planned by the controller"
+
+
+def _this_and_later(this: str) -> str:
+    """The warning's "this and later motions …" part for what becomes of this motion."""
+    if this == _TRAPEZOID:
+        return "this and later motions use the controller's trapezoid profile"
+    return f"this motion {this}, later ones use the controller's trapezoid profile"
+
+
 #: Link failures (a bad, late or missing answer) in a row after which the link stays down
 #: until the next IPRETRAJ; after each earlier one the controller reconnects at once
 #: (docs/control.md, docs/security.md §2).
@@ -121,7 +134,9 @@ class Answer:
     ``source``: ``"cache"``, ``"server"``, ``"fallback"`` (link lost) or ``"trapezoid"``
     (before IPRETRAJ); ``cache``: ``"hit"``, ``"miss"`` or None (not consulted);
     ``compute_s``: wall time spent getting it (not deterministic, report only);
-    ``notes``: warnings about this motion (e.g. a trapezoid slowed to its limits).
+    ``notes``: warnings about this motion (e.g. a trapezoid slowed to its limits);
+    ``scene_checked``: already checked against the scene in this process (a plan of the
+    controller's own), so the Controller does not check it twice.
     """
 
     traj: Trajectory
@@ -129,6 +144,7 @@ class Answer:
     cache: str | None
     compute_s: float
     notes: tuple = ()
+    scene_checked: bool = False
 
 
 class Precompute:
@@ -256,11 +272,11 @@ class Precompute:
             self._start = None          # only now: a Ctrl-C while waiting leaves it to close()
         return self._process
 
-    def _link_client(self) -> bool:
+    def _link_client(self, this: str = _TRAPEZOID) -> bool:
         """Connect to the embedded server and INIT it, at the first motion that needs it.
 
         Returns whether the link is up; on failure the link is down with a warning
-        (as a failed IPRETRAJ would give).
+        (as a failed IPRETRAJ would give; ``this`` says what becomes of this motion).
         """
         if self._deferred:                  # the first miss since IPRETRAJ: start it now
             self._deferred = False
@@ -274,8 +290,7 @@ class Precompute:
             self._drop()
             self.state = "down"
             what = "cannot reach the compute server" if proc is None else "compute server lost"
-            self._warn(f"{what}; this and later motions use the controller's trapezoid "
-                       "profile until the next IPRETRAJ", str(exc))
+            self._warn(f"{what}; {_this_and_later(this)} until the next IPRETRAJ", str(exc))
             return False
         return True
     def _open_client(self, host: str, port: int) -> None:
@@ -290,10 +305,11 @@ class Precompute:
     def _where(self) -> str:
         return "(embedded)" if self.address is None else f"{self.address[0]}:{self.address[1]}"
 
-    def _link_failed(self, exc: RobolangError) -> bool:
+    def _link_failed(self, exc: RobolangError, this: str = _TRAPEZOID) -> bool:
         """A bad, late or missing answer: drop the connection and reconnect at once,
         unless this is the MAX_LINK_FAILURES-th failure in a row (then the link stays down
-        until the next IPRETRAJ). Returns whether the link is up again."""
+        until the next IPRETRAJ). Returns whether the link is up again. ``this`` says what
+        becomes of this motion (the trapezoid, or a plan of the controller's own)."""
         self._drop()
         self._failures += 1
         if self._failures >= MAX_LINK_FAILURES:
@@ -303,13 +319,11 @@ class Precompute:
                                         f"answer {self._failures} times in a row "
                                         f"(--require-server): {exc}") from None
             self._warn(f"the compute server gave no usable answer {self._failures} times in "
-                       f"a row; this and later motions use the controller's trapezoid "
-                       f"profile until the next IPRETRAJ", str(exc))
+                       f"a row; {_this_and_later(this)} until the next IPRETRAJ", str(exc))
             return False
         what = ("compute server lost" if isinstance(exc, ServerUnavailable)
                 else "the compute server's answer cannot be used")
-        self._warn(f"{what}; this motion uses the controller's trapezoid profile; "
-                   f"reconnecting", str(exc))
+        self._warn(f"{what}; this motion {this}; reconnecting", str(exc))
         self.state = "down"
         if self.connect():
             self._notice(f"reconnected to the compute server after a bad answer "
@@ -390,6 +404,76 @@ class Precompute:
         ans = self.fallback(request, points, source="fallback")
         ans.cache = "miss"
         return ans
+
+    def plan(self, scene, q_start, q_goal, *, t, speed: float, dt: float, grip: float,
+             seed: int, budget: float):
+        """``JPOS … AVOID`` on the compute server: the scene travels with the request
+        (docs/scene.md, *Planning on the compute server*).
+
+        The answer is validated (:func:`_validate_plan`) and checked against the robot's
+        limits (:func:`robolang.motion.check`) here; the Controller checks it against the
+        scene at its one place (it never trusts the server). Plans are not cached.
+
+        Returns
+        -------
+        (Trajectory, ndarray (k, n)) or None
+            The server's trajectory and waypoints; None when the controller is to plan in
+            its own process: no IPRETRAJ yet, the link down, or the server failed on this
+            motion (a warning, with a reconnection as for any motion), or it has no planner.
+
+        Raises
+        ------
+        robolang.scene.PlanRefused, MotionRefused
+            The server's refusal (start or goal in collision, no path within the budget, a
+            time too short) or the check's.
+        ServerUnavailable
+            ``--require-server`` and no usable answer.
+        """
+        from ..scene.plan import PlanRefused
+        if self.state != "up":
+            if self.require and self.state == "down":
+                raise ServerUnavailable(f"the compute server {self._where()} cannot be used "
+                                        f"(--require-server)")
+            return None
+        start = time.perf_counter()
+        attempts = 2 if self.require else 1  # --require-server: retry once, never fall back
+        why = None
+        while (self.state == "up" and attempts > 0
+               and (self.client is not None or self._link_client(_OWN_PLAN))):
+            attempts -= 1
+            try:
+                traj, waypoints = self.client.plan(q_start, q_goal, scene, t=t, speed=speed,
+                                                   dt=dt, grip=grip, seed=seed, budget=budget)
+                _validate_plan(self.robot, traj, waypoints, q_start, q_goal, dt, t)
+            except PlanRefused as exc:
+                if exc.reason != "unavailable":
+                    raise
+                if self.require:
+                    raise ServerUnavailable(f"the compute server {self._where()} cannot plan "
+                                            f"(--require-server): {exc}") from None
+                self._warn("the compute server has no planner; the controller plans this "
+                           "motion", str(exc))
+                return None
+            except (ServerUnavailable, ProtocolError) as exc:
+                code = getattr(exc, "code", None)
+                if isinstance(exc, ProtocolError) and code in _MOTION_CODES:
+                    raise _motion_error(code, exc) from None
+                why = exc
+                self._link_failed(exc, _OWN_PLAN)
+                if self.require and self.state != "up":
+                    raise ServerUnavailable(f"the compute server {self._where()} cannot be "
+                                            f"used (--require-server): {exc}") from None
+                continue
+            else:
+                self._failures = 0
+                check(self.robot, traj)
+                self.compute_s += time.perf_counter() - start
+                return traj, waypoints
+        if self.require:
+            raise ServerUnavailable(f"the compute server {self._where()} cannot be used "
+                                    f"(--require-server)" + (f": {why}" if why else ""))
+        self.fallbacks += 1
+        return None
 
     def verdict_key(self, request) -> str:
         """What a stored "passed the check" depends on: the check's and the validation's
@@ -790,6 +874,36 @@ def _validate(robot, traj: Trajectory, request, points: np.ndarray, *,
     p = np.asarray(robot.fkine(traj.q[idx])).reshape(-1, 4, 4)[:, :3, 3]
     if np.max(np.abs(p - traj.T[idx, :3, 3])) > _POSE_TOL:
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
+
+
+def _validate_plan(robot, traj: Trajectory, waypoints: np.ndarray, q_start, q_goal,
+                   dt: float, t=None) -> None:
+    """A planned motion from the server must be a full trajectory from ``q_start`` to
+    ``q_goal``: torques present, ``q (m, n)``, every value finite, ``t`` from 0 in steps of
+    ``dt`` (each within ``[dt/2, 3dt/2]``), lasting ``t`` s when a time was given; the
+    waypoints ``(k, n)`` finite, from the start to the goal. It is then checked (limits
+    here, the scene by the Controller) like any answer.
+
+    Raises
+    ------
+    ProtocolError
+    """
+    name = "the server's planned trajectory"
+    n = robot.n
+    if traj.tau is None or traj.q.ndim != 2 or traj.q.shape[1] != n or len(traj) < 2:
+        raise ProtocolError(f"{name} lacks torques or has the wrong shape")
+    if not all(np.all(np.isfinite(a)) for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau)):
+        raise ProtocolError(f"{name} has non-finite values")
+    steps = np.diff(traj.t)
+    if traj.t[0] != 0.0 or not (np.all(steps >= 0.5 * dt * (1 - 1e-9))
+                                and np.all(steps <= 1.5 * dt * (1 + 1e-9))):
+        raise ProtocolError(f"{name} is not sampled every {dt:g} s from 0")
+    if t is not None and not math.isclose(traj.duration, t, rel_tol=0, abs_tol=dt):
+        raise ProtocolError(f"{name} lasts {traj.duration:.3f} s, the request {t:.3f} s")
+    ends = np.array([q_start, q_goal], dtype=float)
+    for what, got in (("trajectory", traj.q[[0, -1]]), ("waypoints", waypoints[[0, -1]])):
+        if np.max(np.abs(got - ends)) > _END_TOL:
+            raise ProtocolError(f"{name}: its {what} do not run from the start to the goal")
 
 
 #: Random samples a disk hit re-derives (besides the first and the last two).

@@ -58,6 +58,7 @@ RUNTIME_CODES = {
                  "link, or comes closer than the CLEARANCE; or JPOS ... AVOID found no "
                  "collision-free path (start or goal in collision, no path within the "
                  "planning budget)",
+    "NO PLANNER": "JPOS ... AVOID where no planner is installed (OMPL, the scene extra)",
 }
 
 #: ERR, the number of each runtime error code an ON ERROR handler sees (docs/language.md);
@@ -71,7 +72,7 @@ ERROR_NUMBERS = {
     "VIA MISMATCH": 100, "PENDING VIA": 101, "OUT OF REACH": 102, "LIMIT": 103,
     "TOO FAST": 104, "TIME TOO SHORT": 105, "SINGULAR": 106, "MOTION REFUSED": 107,
     "SERVER UNAVAILABLE": 108, "SERVER ERROR": 109, "MACHINE ERROR": 110, "TIMEOUT": 111,
-    "COLLISION": 112,
+    "COLLISION": 112, "NO PLANNER": 113,
 }
 
 #: codes an ON ERROR handler never sees: they end the run

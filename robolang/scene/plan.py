@@ -26,12 +26,18 @@ from .check import first_collision
 from .collision import World, robot_collision_model
 from .model import Scene
 
-__all__ = ["Plan", "PlanRefused", "plan", "timed_path", "ompl_available", "toppra_available",
-           "PAD"]
+__all__ = ["Plan", "PlanRefused", "plan", "plan_motion", "timed_path", "ompl_available",
+           "toppra_available", "PAD", "PLAN_SCALE", "NO_PLANNER"]
 
 #: Extra distance (m) planned states keep from obstacles beyond the clearance, so that the
 #: straight segments between OMPL's checked states keep the clearance itself.
 PAD = 0.01
+
+#: The vias' segment-time factor on the speed limits at SPEED 100 (docs/scene.md).
+PLAN_SCALE = 1.25
+
+#: Why :func:`plan` cannot plan without the ``scene`` extra (docs/scene.md).
+NO_PLANNER = "OMPL is not installed (pip install 'robolang[scene]')"
 
 
 def ompl_available() -> bool:
@@ -51,9 +57,13 @@ class PlanRefused(MotionRefused):
     ``'unavailable'`` (OMPL, or toppra for :func:`timed_path`, is not installed) or
     ``'toppra'`` (toppra found no timing). ``kind`` is the refusal's
     :class:`~robolang.errors.RefusalKind`: ``collision`` for an end in collision,
-    ``position`` outside the limits, else ``planning``."""
+    ``position`` outside the limits, ``no_planner`` when a planner is not installed,
+    else ``planning``."""
 
-    _KINDS = {"start": "collision", "goal": "collision", "position": "position"}
+    #: The reasons a refusal may carry (on the compute-server link too).
+    REASONS = ("start", "goal", "position", "budget", "unavailable", "toppra")
+    _KINDS = {"start": "collision", "goal": "collision", "position": "position",
+              "unavailable": "no_planner"}
 
     def __init__(self, message, *, kind, collision=None, time=None):
         super().__init__(message, kind=self._KINDS.get(kind, "planning"), time=time)
@@ -176,8 +186,7 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
         raise InputError(f"simplification is 'shortcut', 'max' or 'reduce', got "
                          f"{simplification!r}")
     if not ompl_available():
-        raise PlanRefused("no planner: OMPL is not installed (pip install 'robolang[scene]')",
-                          kind="unavailable")
+        raise PlanRefused(NO_PLANNER, kind="unavailable")
     t0 = _time.perf_counter()
     from ompl import base as ob
     from ompl import geometric as og
@@ -251,6 +260,75 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
     Q[0], Q[-1] = qs, qg
     length = float(np.sum(np.linalg.norm(np.diff(C, axis=0), axis=1)))
     return Plan(Q, length, elapsed, int(seed))
+
+
+def plan_motion(robot, world: World, q_start, q_goal, *, t=None, speed: float = 100.0,
+                dt: float = 0.001, seed: int = 0, budget_s: float = 1.0):
+    """``JPOS … AVOID``: a planned path (:func:`plan`) timed into a checked trajectory.
+
+    The one definition of a planned motion, used by the controller (planning in its own
+    process) and by the compute server (planning in a job): the same robot, world, ends and
+    seed give the same trajectory on either side (docs/scene.md, *Planning on the compute
+    server*).
+
+    Parameters
+    ----------
+    robot : robolang.robot.Robot
+    world : World
+        The robot (gripper state included) in the scene.
+    q_start, q_goal : array_like, shape (n,)
+        DH joint coordinates.
+    t : float, optional
+        Duration (s). None: the vias' shortest timing scaled by ``100 / speed``; else the
+        path is timed to last ``t`` s, and a ``t`` shorter than the shortest timing is
+        refused with it as ``min_time``.
+    speed : float
+        SPEED (1–100, %) for ``t`` None.
+    dt : float
+        Sample time (s).
+    seed, budget_s
+        As :func:`plan`.
+
+    Returns
+    -------
+    (robolang.motion.Trajectory, Plan)
+        The trajectory with torques (:func:`timed_path`) and the plan it follows.
+
+    Raises
+    ------
+    PlanRefused
+        Start or goal in collision, no path within the budget, no planner.
+    MotionRefused
+        ``t`` too short (``kind='velocity'``).
+    """
+    p = plan(robot, world.scene, q_start, q_goal, seed=seed, budget_s=budget_s, world=world)
+    P = p.waypoints
+    if t is None:
+        return timed_path(robot, world, P, dt=dt, scale=PLAN_SCALE * 100.0 / speed), p
+    fast = timed_path(robot, world, P, dt=dt, scale=PLAN_SCALE)
+    if fast.duration > t + 1e-9:
+        raise MotionRefused(f"the shortest time of the planned path is "
+                            f"{fast.duration:.3f} s, more than the {t:g} s given",
+                            kind="velocity",
+                            min_time=math.ceil(fast.duration * 1000.0) / 1000.0)
+    # the factor on the speed-limited times that makes the segments add up to t
+    base = float(np.sum(_segment_times(robot, P, PLAN_SCALE)[0]))
+    extra = fast.duration - base              # what the blends add to the segments
+    lo, hi = PLAN_SCALE, PLAN_SCALE * max(2.0, 2.0 * t / max(fast.duration, 1e-9))
+    while float(np.sum(_segment_times(robot, P, hi)[0])) + extra < t:
+        hi *= 2.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if float(np.sum(_segment_times(robot, P, mid)[0])) + extra <= t:
+            lo = mid
+        else:
+            hi = mid
+    traj = timed_path(robot, world, P, dt=dt, scale=lo)
+    if traj.duration > t + 1e-6:
+        raise MotionRefused(f"the planned path cannot be timed to {t:g} s (it needs "
+                            f"{traj.duration:.3f} s with its stops)", kind="velocity",
+                            min_time=math.ceil(traj.duration * 1000.0) / 1000.0)
+    return traj, p
 
 
 def _segment_times(robot, waypoints, scale, *, stops=False):

@@ -45,6 +45,10 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPar
     parser.add_argument("--memory-budget-mib", type=float, default=d.memory_budget / MIB,
                         metavar="M", help="memory one computation may use, MiB "
                                           "(default %(default)g)")
+    parser.add_argument("--plan-budget", type=float, default=d.plan_budget, metavar="S",
+                        help="longest search of one planned motion (JPOS ... AVOID), wall "
+                             "seconds; a request's own budget is cut to it "
+                             "(default %(default)g)")
     parser.add_argument("--write-timeout", type=float, default=d.write_timeout, metavar="S",
                         help="drop a client that takes no part of its reply for this long "
                              "(default %(default)g s)")
@@ -74,7 +78,7 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
                         workers=args.workers, compute_timeout=args.compute_timeout,
                         cpu_budget=args.cpu_budget, nice_after=args.nice_after,
                         memory_budget=int(args.memory_budget_mib * MIB),
-                        write_timeout=args.write_timeout,
+                        write_timeout=args.write_timeout, plan_budget=args.plan_budget,
                         first_frame_timeout=args.first_frame_timeout,
                         idle_timeout=args.idle_timeout, frame_timeout=args.frame_timeout)
 

@@ -154,6 +154,52 @@ class Client:
                 self._drop()
                 raise
 
+    def plan(self, q_start, q_goal, scene, *, t=None, speed: float = 100.0, dt: float = 0.001,
+             grip: float = 0.0, seed: int = 0, budget: float = 1.0):
+        """Plan ``JPOS … AVOID`` on the server: from ``q_start`` to ``q_goal`` (DH, (n,)) in
+        ``scene`` (:class:`robolang.scene.Scene`), with the gripper at ``grip``, OMPL's seed
+        ``seed`` and a planning budget of ``budget`` s (the server may cut it); timed in
+        ``t`` s, or (None) in the shortest timing scaled by ``100 / speed``; sampled every
+        ``dt`` s (docs/protocol.md §3, "Planned motions").
+
+        The answer is waited for ``compute_timeout + budget`` seconds.
+
+        Returns
+        -------
+        (robolang.motion.Trajectory, ndarray (k, n))
+            The trajectory (tool poses derived here from ``q``) and the planner's waypoints.
+
+        Raises
+        ------
+        robolang.scene.PlanRefused
+            Start or goal in collision or outside the limits, no path within the budget,
+            no planner on the server (``reason`` says which).
+        MotionRefused
+            The time ``t`` is too short for the planned path (``min_time``), or its check.
+        InputError, ServerUnavailable, ProtocolError
+            As :meth:`compute`.
+        """
+        with self._lock:
+            self._check_open()
+            if self.robot is None:
+                raise P.protocol_error(P.E_NOT_INITIALISED, "call init(robot) before plan()")
+            wait = self.compute_timeout + max(0.0, float(budget))
+            reply = self._call_reconnecting(
+                lambda rid: M.plan_message(q_start, q_goal, scene, rid, t=t, speed=speed,
+                                           dt=dt, grip=grip, seed=seed, budget=budget),
+                {"TRAJECTORY", "REFUSED"}, wait)
+            self.last_compute_seconds = None
+            if reply.type == "REFUSED":
+                raise M.plan_refusal_from_message(reply)
+            seconds = reply.params.get(M.INFO_PREFIX + "compute_s")
+            if isinstance(seconds, (int, float)) and not isinstance(seconds, bool):
+                self.last_compute_seconds = float(seconds)
+            try:
+                return M.plan_from_message(reply, self.robot)
+            except ProtocolError:
+                self._drop()
+                raise
+
     def _check_reply_fits(self, request) -> None:
         """Refuse a request whose TRAJECTORY reply would exceed this client's limit."""
         from ..motion.requests import (CartesianRequest, CircularRequest, JointRequest,

@@ -173,10 +173,15 @@ def _plain(value):
 
 
 def refused_message(exc: MotionRefused, request_id: int) -> Message:
-    """REFUSED: ``message`` and the MotionRefused fields kind, time, joint, value, limit, min_time."""
+    """REFUSED: ``message`` and the MotionRefused fields kind, time, joint, value, limit,
+    min_time; a planner's refusal also its ``reason`` (start, goal, position, budget,
+    unavailable, toppra)."""
     params = {"message": exc.message}
     for name in REFUSAL_FIELDS:
         params[name] = _plain(getattr(exc, name, None))
+    reason = getattr(exc, "reason", None)
+    if isinstance(reason, str):                 # a plan's refusal (robolang.scene.PlanRefused)
+        params["reason"] = reason
     return Message("REFUSED", request_id, params)
 
 
@@ -238,3 +243,205 @@ def exception_from_error(message: Message) -> RobolangError:
     exc = cls(f"compute server: {text}")
     exc.code = code
     return exc
+
+
+# --------------------------------------------------------------------------- planned motions
+#: Request kind of a planned joint motion, ``JPOS … AVOID`` (docs/protocol.md §3).
+PLAN_KIND = "plan"
+#: Most obstacles a plan request may carry.
+MAX_OBSTACLES = 256
+#: Largest coordinate, size and clearance (m) of the scene on the wire (the language's
+#: 1e6 mm bound on every length of a scene statement).
+MAX_SCENE_LENGTH = 1000.0
+#: Largest obstacle turn on the wire, rad (the language's 3600 degrees).
+MAX_SCENE_YAW = 20.0 * math.pi
+#: Largest planner seed on the wire (OMPL seeds with ``seed + 1``, a 32-bit unsigned value).
+MAX_SEED = 2 ** 32 - 2
+#: Columns of a row of the ``obstacles`` array: a kind code, the centre, three sizes, yaw.
+OBSTACLE_COLUMNS = ("kind", "x", "y", "z", "a", "b", "c", "yaw")
+_BOX, _CYLINDER, _SPHERE = 0, 1, 2
+
+
+def scene_to_arrays(scene) -> tuple[dict, dict]:
+    """A :class:`robolang.scene.Scene` as plan-request parameters and arrays (SI).
+
+    ``obstacles (k, 8)``, one row per obstacle in the scene's order: ``kind`` (0 box,
+    1 cylinder, 2 sphere), centre ``x y z`` (m), sizes ``a b c`` (box ``dx dy dz``,
+    cylinder ``r h 0``, sphere ``r 0 0``; m) and ``yaw`` (rad, boxes; else 0); the
+    parameters ``names`` (k strings, as written), ``floor`` and ``clearance`` (m).
+    """
+    from ..scene import Box, Cylinder
+    rows, names = [], []
+    for o in scene.obstacles:
+        c = list(o.centre)
+        if isinstance(o, Box):
+            rows.append([_BOX, *c, *o.size, o.yaw])
+        elif isinstance(o, Cylinder):
+            rows.append([_CYLINDER, *c, o.radius, o.height, 0.0, 0.0])
+        else:
+            rows.append([_SPHERE, *c, o.radius, 0.0, 0.0, 0.0])
+        names.append(o.name)
+    arrays = {"obstacles": np.asarray(rows, dtype=float).reshape(len(rows), 8)}
+    return {"names": names, "floor": bool(scene.floor),
+            "clearance": float(scene.clearance)}, arrays
+
+
+def scene_from_arrays(params, arrays, request_id=None):
+    """The :class:`robolang.scene.Scene` of a plan request, every value bounded and
+    validated before anything is built (:data:`MAX_OBSTACLES`, :data:`MAX_SCENE_LENGTH`).
+
+    Raises
+    ------
+    InputError
+        Saying which obstacle (by row and name) and which value is wrong, and the bound.
+    """
+    from ..scene import Box, Cylinder, Scene, Sphere
+    obs = arrays.get("obstacles")
+    if not isinstance(obs, np.ndarray) or obs.ndim != 2 or obs.shape[1] != 8:
+        raise InputError(f"a plan request needs 'obstacles' of shape (k, 8) "
+                         f"({' '.join(OBSTACLE_COLUMNS)}), got shape {np.shape(obs)}")
+    k = obs.shape[0]
+    if k > MAX_OBSTACLES:
+        raise InputError(f"a scene of {k} obstacles: the compute server plans among at most "
+                         f"{MAX_OBSTACLES}")
+    names = params.get("names")
+    if not isinstance(names, list) or len(names) != k or not all(isinstance(x, str)
+                                                                 for x in names):
+        raise InputError(f"a plan request needs 'names': {k} obstacle names, one per row "
+                         f"of 'obstacles'")
+    floor, clearance = params.get("floor"), params.get("clearance")
+    if not isinstance(floor, bool):
+        raise InputError("a plan request needs 'floor': true or false")
+    if (isinstance(clearance, bool) or not isinstance(clearance, (int, float))
+            or not 0.0 <= clearance <= MAX_SCENE_LENGTH):
+        raise InputError(f"'clearance' must be a distance in 0 … {MAX_SCENE_LENGTH:g} m, got "
+                         f"{clearance!r}")
+    out = []
+    for i, (row, name) in enumerate(zip(obs, names)):
+        where = f"obstacle {i + 1} ({name[:64]!r})"
+        if not np.all(np.isfinite(row)):
+            raise InputError(f"{where}: every value must be finite, got {row.tolist()}")
+        kind = row[0]
+        if kind not in (_BOX, _CYLINDER, _SPHERE):
+            raise InputError(f"{where}: kind must be 0 (box), 1 (cylinder) or 2 (sphere), "
+                             f"got {kind:g}")
+        if np.any(np.abs(row[1:4]) > MAX_SCENE_LENGTH):
+            raise InputError(f"{where}: a centre coordinate beyond {MAX_SCENE_LENGTH:g} m")
+        used = {_BOX: 3, _CYLINDER: 2, _SPHERE: 1}[int(kind)]
+        sizes = row[4:4 + used]
+        if np.any(sizes <= 0) or np.any(sizes > MAX_SCENE_LENGTH):
+            raise InputError(f"{where}: sizes must be positive lengths of at most "
+                             f"{MAX_SCENE_LENGTH:g} m, got {sizes.tolist()}")
+        if np.any(row[4 + used:7] != 0) or (kind != _BOX and row[7] != 0):
+            raise InputError(f"{where}: the unused columns must be 0")
+        if abs(row[7]) > MAX_SCENE_YAW:
+            raise InputError(f"{where}: yaw beyond {MAX_SCENE_YAW:g} rad")
+        c = tuple(float(v) for v in row[1:4])
+        if kind == _BOX:
+            out.append(Box(name, c, tuple(float(v) for v in sizes), float(row[7])))
+        elif kind == _CYLINDER:
+            out.append(Cylinder(name, c, float(sizes[0]), float(sizes[1])))
+        else:
+            out.append(Sphere(name, c, float(sizes[0])))
+    return Scene(tuple(out), floor, float(clearance))
+
+
+def plan_message(q_start, q_goal, scene, request_id: int, *, t=None, speed=100.0, dt=0.001,
+                 grip=0.0, seed=0, budget=1.0) -> Message:
+    """COMPUTE of kind ``plan``: ``JPOS … AVOID`` from ``q_start`` to ``q_goal`` (DH, (n,))
+    in ``scene`` (docs/protocol.md §3, "Planned motions")."""
+    params, arrays = scene_to_arrays(scene)
+    params.update(time=None if t is None else float(t), speed=float(speed), dt=float(dt),
+                  grip=float(grip), seed=int(seed), budget=float(budget))
+    arrays.update(q0=np.asarray(q_start, dtype=float), q1=np.asarray(q_goal, dtype=float))
+    return Message("COMPUTE", request_id, params, arrays, PLAN_KIND)
+
+
+def _number(params, name, lo, hi, *, optional=False, lo_open=False):
+    v = params.get(name)
+    if v is None and optional:
+        return None
+    ok = (not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+          and (v > lo if lo_open else v >= lo) and v <= hi)
+    if not ok:
+        opening = "(" if lo_open else "["
+        raise InputError(f"plan request: '{name}' must be a number in {opening}{lo:g}, {hi:g}]"
+                         f", got {v!r}")
+    return float(v)
+
+
+_PLAN_PARAMS = frozenset({"names", "floor", "clearance", "time", "speed", "dt", "grip", "seed",
+                          "budget"})
+_PLAN_ARRAYS = frozenset({"obstacles", "q0", "q1"})
+
+
+def plan_request_from_message(message: Message, n: int, *, max_budget: float) -> dict:
+    """The validated fields of a plan request for an ``n``-joint robot: ``q0, q1`` (n,),
+    ``scene``, ``time`` (s or None), ``speed``, ``dt``, ``grip``, ``seed`` and ``budget``
+    (s, at most ``max_budget``: the server's planning budget bounds the client's).
+
+    Raises
+    ------
+    InputError
+        A missing, unknown, non-finite or out-of-range field (the message names it).
+    """
+    p, a = message.params, message.arrays
+    unknown = (set(p) - _PLAN_PARAMS) | (set(a) - _PLAN_ARRAYS)
+    if unknown:
+        raise InputError(f"plan request: unknown fields {sorted(unknown)[:5]}")
+    out = {}
+    for name in ("q0", "q1"):
+        q = a.get(name)
+        if not isinstance(q, np.ndarray) or q.shape != (n,) or not np.all(np.isfinite(q)):
+            raise InputError(f"plan request: '{name}' must be {n} finite joint values, got "
+                             f"shape {np.shape(q)}")
+        out[name] = q.astype(float)
+    out["scene"] = scene_from_arrays(p, a, message.id)
+    out["time"] = _number(p, "time", 0.0, 1e6, optional=True, lo_open=True)
+    out["speed"] = _number(p, "speed", 1.0, 100.0)
+    out["dt"] = _number(p, "dt", 0.0, 0.1, lo_open=True)
+    out["grip"] = _number(p, "grip", 0.0, 1.0)
+    seed = p.get("seed")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise InputError(f"plan request: 'seed' must be an integer in 0 … {MAX_SEED}, "
+                         f"got {seed!r}")
+    out["seed"] = seed
+    out["budget"] = min(_number(p, "budget", 0.0, 1e6, lo_open=True), float(max_budget))
+    return out
+
+
+def plan_reply(trajectory, waypoints, request_id: int) -> Message:
+    """TRAJECTORY of a planned motion: the trajectory's fields (:func:`trajectory_message`)
+    and the planner's ``waypoints (k, n)`` (the viewer's plan markers)."""
+    reply = trajectory_message(trajectory, request_id)
+    reply.arrays["waypoints"] = np.asarray(waypoints, dtype=float)
+    return reply
+
+
+def plan_from_message(message: Message, robot, *, max_waypoints: int = 10_000):
+    """``(trajectory, waypoints)`` of a planned motion's TRAJECTORY (see
+    :func:`trajectory_from_message`); ``waypoints (k, n)``, 2 ≤ k ≤ ``max_waypoints``,
+    finite."""
+    arrays = dict(message.arrays)
+    w = arrays.pop("waypoints", None)
+    n = int(robot.n)
+    if (not isinstance(w, np.ndarray) or w.ndim != 2 or w.shape[1] != n
+            or not 2 <= w.shape[0] <= max_waypoints or not np.all(np.isfinite(w))):
+        raise protocol_error(P.E_BAD_ARRAY, f"a planned TRAJECTORY needs finite waypoints of "
+                                            f"shape (k, {n}), 2 ≤ k ≤ {max_waypoints}, got "
+                                            f"{np.shape(w)}", message.id)
+    traj = trajectory_from_message(Message(message.type, message.id, message.params, arrays),
+                                   robot)
+    return traj, w
+
+
+def plan_refusal_from_message(message: Message) -> MotionRefused:
+    """The refusal a REFUSED reply to a plan request describes: a
+    :class:`robolang.scene.PlanRefused` when it carries a known ``reason`` (start, goal,
+    position, budget, unavailable), else as :func:`refusal_from_message`."""
+    from ..scene.plan import PlanRefused
+    reason = message.params.get("reason")
+    text = message.params.get("message")
+    if isinstance(reason, str) and reason in PlanRefused.REASONS and isinstance(text, str):
+        return PlanRefused(text, kind=reason)
+    return refusal_from_message(message)

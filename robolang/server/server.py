@@ -89,6 +89,9 @@ class ServerConfig:
     write_timeout : float
         Longest a peer may take to accept the next chunk of a reply (``SEND_CHUNK``);
         a peer that stops reading is dropped and its buffers freed.
+    plan_budget : float
+        Longest search (wall seconds) of one planned motion (``JPOS … AVOID``, 10); a
+        request's own budget is cut to it. The job's CPU budget still bounds the whole plan.
     """
 
     host: str = "127.0.0.1"
@@ -106,6 +109,7 @@ class ServerConfig:
     frame_timeout: float = 10.0
     compute_timeout: float = 120.0
     write_timeout: float = 10.0
+    plan_budget: float = 10.0
 
     def __post_init__(self):
         for name in ("max_request_bytes", "max_reply_bytes", "max_connections",
@@ -114,7 +118,7 @@ class ServerConfig:
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InputError(f"ServerConfig.{name} must be a positive integer, got {v!r}")
         for name in ("first_frame_timeout", "idle_timeout", "frame_timeout", "compute_timeout",
-                     "write_timeout", "cpu_budget", "nice_after"):
+                     "write_timeout", "cpu_budget", "nice_after", "plan_budget"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not v > 0:
                 raise InputError(f"ServerConfig.{name} must be a positive number, got {v!r}")
@@ -143,7 +147,8 @@ class ServerConfig:
         return {"cpu": float(self.cpu_budget), "nice_after": float(self.nice_after),
                 "mem": int(self.memory_budget), "wall": float(self.compute_timeout),
                 "max_request_bytes": int(self.max_request_bytes),
-                "max_reply_bytes": int(self.max_reply_bytes)}
+                "max_reply_bytes": int(self.max_reply_bytes),
+                "plan_budget": float(self.plan_budget)}
 
 
 def is_loopback(host: str) -> bool:
@@ -487,7 +492,8 @@ class ComputeServer:
         cfg = self.config
         return {"server": "robolang", "version": __version__, "protocol": P.VERSION,
                 "max_request_bytes": cfg.max_request_bytes,
-                "max_reply_bytes": cfg.max_reply_bytes, "max_joints": MAX_JOINTS}
+                "max_reply_bytes": cfg.max_reply_bytes, "max_joints": MAX_JOINTS,
+                "max_plan_budget": cfg.plan_budget}
 
     async def _job(self, session: Session, frames: list[bytes], rid):
         """Run one job under the server's limits, waiting for a slot first. A peer that

@@ -130,6 +130,8 @@ def _answer(spec: dict, frames: list[P.Message]) -> P.Message:
 
 
 def _compute(spec: dict, robot, message: P.Message) -> P.Message:
+    if message.kind == M.PLAN_KIND:
+        return _plan(spec, robot, message)
     from ..errors import MotionRefused
     from ..motion import compute
     from ..motion.requests import request_samples
@@ -159,6 +161,55 @@ def _compute(spec: dict, robot, message: P.Message) -> P.Message:
         return M.error_for_exception(exc, message.id)
     reply = M.trajectory_message(trajectory, message.id)
     reply.params[M.INFO_PREFIX + "compute_s"] = time.perf_counter() - start
+    return reply
+
+
+def _collision_model(robot, grip: float):
+    """The robot's collision model for a plan: built from the robot description with
+    robolang's primitive shapes (:func:`robolang.scene.robot_collision_model`) — never from
+    a file named on the wire. A robot without a DH table (a URDF robot, whose collision
+    geometry are meshes) cannot be planned for here: ``bad-request``."""
+    from ..errors import InputError
+    from ..scene import robot_collision_model
+    if getattr(robot, "dh", None) is None:
+        raise InputError(f"the compute server plans for robots with a DH table; "
+                         f"{getattr(robot, 'name', 'this robot')} ({robot.kind}) has its "
+                         f"collision geometry in meshes, which it does not read")
+    return robot_collision_model(robot, grip=grip)
+
+
+def _plan(spec: dict, robot, message: P.Message) -> P.Message:
+    """A planned joint motion (``JPOS … AVOID``): the scene of the request, OMPL's
+    RRT-Connect within the planning budget (the server's bound), the path timed and checked
+    (:func:`robolang.scene.plan.plan_motion`), all within the job's CPU and memory budgets."""
+    from ..errors import MotionRefused
+    start = time.perf_counter()
+    max_reply = int(spec["max_reply_bytes"])
+    max_samples = max(1, max_reply // M.trajectory_bytes(1, robot.n))
+    try:
+        from ..motion.trajectory import check_sample_count
+        from ..scene import World
+        from ..scene.plan import plan_motion
+        r = M.plan_request_from_message(message, robot.n,
+                                        max_budget=float(spec.get("plan_budget", 10.0)))
+        why = M.reply_limit_text("the server's", max_reply, robot.n)
+        if r["time"] is not None:
+            check_sample_count(r["time"], r["dt"], max_samples, why=why)
+        world = World(_collision_model(robot, r["grip"]), r["scene"], threads=1)
+        traj, p = plan_motion(robot, world, r["q0"], r["q1"], t=r["time"], speed=r["speed"],
+                              dt=r["dt"], seed=r["seed"], budget_s=r["budget"])
+        check_sample_count(traj.duration, r["dt"], max_samples, why=why)
+    except MotionRefused as exc:
+        return M.refused_message(exc, message.id)
+    except MemoryError:
+        return M.error_message(P.E_TOO_LARGE, f"the plan needed more than the memory budget "
+                                              f"of {spec['mem'] / P.MIB:,.0f} MiB per request",
+                               message.id)
+    except Exception as exc:
+        return M.error_for_exception(exc, message.id)
+    reply = M.plan_reply(traj, p.waypoints, message.id)
+    reply.params[M.INFO_PREFIX + "compute_s"] = time.perf_counter() - start
+    reply.params[M.INFO_PREFIX + "plan_s"] = float(p.planning_time)
     return reply
 
 
@@ -244,6 +295,8 @@ def _run_job(spec: dict, sock: socket.socket) -> None:
 def _preload() -> None:
     from .. import motion, robot  # noqa: F401
     from ..motion import requests  # noqa: F401
+    from ..scene.plan import ompl_available
+    ompl_available()  # imports OMPL's bindings (when installed) once, here
 
 
 def zygote_main(fd: int) -> int:
