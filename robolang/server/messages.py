@@ -29,16 +29,77 @@ REFUSAL_FIELDS = ("kind", "time", "joint", "value", "limit", "min_time")
 
 # --------------------------------------------------------------------------- robot
 
+#: Largest URDF text (UTF-8 bytes) an INIT carries: the text travels in the frame's JSON
+#: header (at most 64 KiB with its escapes), in chunks of at most 4096 characters.
+MAX_WIRE_URDF_BYTES = 48 * 1024
+#: Characters of one chunk of the URDF text (the header's longest string).
+URDF_CHUNK = 4096
+
+
 def init_message(robot, request_id: int) -> Message:
-    """INIT: the robot description ``robot.to_arrays()`` (the dyn matrix among the arrays)."""
+    """INIT: the robot description ``robot.to_arrays()`` (the dyn matrix among the arrays).
+
+    A URDF robot's text travels as the parameter ``urdf``, a list of chunks of at most
+    :data:`URDF_CHUNK` characters (at most :data:`MAX_WIRE_URDF_BYTES` in all), and its
+    locked joints as ``locked_names`` and ``locked_values``; nothing else of the file
+    travels — no path, no mesh (docs/protocol.md §3, docs/security.md §3).
+
+    Raises
+    ------
+    ModelError
+        A URDF larger than the link carries.
+    """
     meta, arrays = robot.to_arrays()
-    return Message("INIT", request_id, dict(meta), dict(arrays))
+    meta = dict(meta)
+    if "urdf" in meta:
+        text = meta["urdf"]
+        size = len(text.encode("utf-8"))
+        if size > MAX_WIRE_URDF_BYTES:
+            raise ModelError(f"the URDF of {meta.get('name', 'the robot')} has {size} bytes; "
+                             f"the compute-server link carries at most {MAX_WIRE_URDF_BYTES} "
+                             f"(its <visual> elements and comments can go: the server reads "
+                             f"neither)")
+        meta["urdf"] = [text[i:i + URDF_CHUNK] for i in range(0, len(text), URDF_CHUNK)]
+        locked = meta.pop("locked", None) or {}
+        meta["locked_names"] = [str(k) for k in locked]
+        meta["locked_values"] = [float(v) for v in locked.values()]
+    return Message("INIT", request_id, meta, dict(arrays))
 
 
 def robot_from_message(message: Message):
-    """Rebuild the robot of an INIT message with ``robolang.robot.from_arrays``."""
+    """Rebuild the robot of an INIT message with ``robolang.robot.from_arrays``.
+
+    A URDF's text is bounded (:data:`MAX_WIRE_URDF_BYTES`) before it is joined or parsed;
+    its mesh references are never read (the kinematic and dynamic model needs none).
+
+    Raises
+    ------
+    ProtocolError
+        ``too-large``: a URDF above the bound.
+    ModelError
+        A description that cannot be built (malformed XML, a URDF Pinocchio rejects, ...).
+    """
     from ..robot import from_arrays
-    return from_arrays(dict(message.params), dict(message.arrays))
+    meta = dict(message.params)
+    if meta.get("kind") == "urdf":
+        chunks = meta.get("urdf")
+        if not isinstance(chunks, list) or not all(isinstance(c, str) for c in chunks):
+            raise ModelError("a URDF robot's INIT needs 'urdf': its text as a list of strings")
+        size = sum(len(c.encode("utf-8")) for c in chunks)
+        if size > MAX_WIRE_URDF_BYTES:
+            raise protocol_error(P.E_TOO_LARGE, f"a URDF of {size} bytes: the compute server "
+                                                f"reads at most {MAX_WIRE_URDF_BYTES}",
+                                 message.id)
+        meta["urdf"] = "".join(chunks)
+        names, values = meta.pop("locked_names", []), meta.pop("locked_values", [])
+        if (not isinstance(names, list) or not isinstance(values, list)
+                or len(names) != len(values) or not all(isinstance(k, str) for k in names)
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           for v in values)):
+            raise ModelError("a URDF robot's locked joints need 'locked_names' (strings) and "
+                             "'locked_values' (numbers) of one length")
+        meta["locked"] = dict(zip(names, (float(v) for v in values)))
+    return from_arrays(meta, dict(message.arrays))
 
 
 def robot_summary(robot) -> dict:
