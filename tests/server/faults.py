@@ -14,6 +14,8 @@ import struct
 import threading
 import time
 
+import numpy as np
+
 from robolang.errors import MotionRefused
 from robolang.motion import compute
 from robolang.server import messages as M
@@ -21,6 +23,9 @@ from robolang.server import protocol as P
 
 #: What a faulty COMPUTE answer can be.
 BEHAVIOURS = ("absurd", "truncated", "silent", "slow", "wrong-shape", "garbage")
+#: A plan request (``JPOS … AVOID``) can also be answered with a well-formed trajectory that
+#: ignores the scene: the direct joint move from start to goal.
+FORGED = "forged"
 
 
 def _frame(header: dict, payload: bytes = b"") -> bytes:
@@ -114,11 +119,18 @@ class FaultServer:
         if how == "garbage":
             conn.sendall(b"HTTP/1.1 200 OK\r\n\r\n" + b"\xff" * 64)
             return True
-        try:
-            good = P.encode(M.trajectory_message(
-                compute(robot, M.request_from_message(msg), poses=False), rid))
-        except MotionRefused as exc:
-            good = P.encode(M.refused_message(exc, rid))
+        if msg.kind == M.PLAN_KIND:
+            good = self._plan(robot, msg, how)
+            if how in ("good", FORGED):
+                conn.sendall(good)
+                return True
+            how = {"wrong-shape": "garbage"}.get(how, how)
+        else:
+            try:
+                good = P.encode(M.trajectory_message(
+                    compute(robot, M.request_from_message(msg), poses=False), rid))
+            except MotionRefused as exc:
+                good = P.encode(M.refused_message(exc, rid))
         if how == "good":
             conn.sendall(good)
             return True
@@ -145,6 +157,28 @@ class FaultServer:
                 conn.sendall(good[i:i + 1])
             return True
         raise ValueError(how)
+
+    @staticmethod
+    def _plan(robot, msg, how) -> bytes:
+        """The answer to a plan request: the real plan (as the server's job plans it), or
+        (``forged``) the direct joint move, well formed, through whatever is in the way."""
+        from robolang.motion import JointRequest, with_dynamics
+        from robolang.scene import World, robot_collision_model
+        from robolang.scene.plan import plan_motion
+        r = M.plan_request_from_message(msg, robot.n, max_budget=10.0)
+        if how == FORGED:
+            traj = compute(robot, JointRequest(np.array([r["q0"], r["q1"]]), np.array([3.0]),
+                                               dt=r["dt"]), poses=False)
+            return P.encode(M.plan_reply(with_dynamics(robot, traj), [r["q0"], r["q1"]],
+                                         msg.id))
+        world = World(robot_collision_model(robot, grip=r["grip"]), r["scene"])
+        try:
+            traj, p = plan_motion(robot, world, r["q0"], r["q1"], t=r["time"],
+                                  speed=r["speed"], dt=r["dt"], seed=r["seed"],
+                                  budget_s=r["budget"])
+        except MotionRefused as exc:
+            return P.encode(M.refused_message(exc, msg.id))
+        return P.encode(M.plan_reply(traj, p.waypoints, msg.id))
 
     def close(self):
         self._closed.set()
