@@ -471,7 +471,12 @@ def _reap(ctl: socket.socket, jobs: dict[int, int]) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(zygote_main(int(sys.argv[1])))
+    # os._exit: the zygote has nothing to flush or finalise, and interpreter finalisation
+    # would only make extension modules (OMPL's bindings) print their shutdown notes
+    status = zygote_main(int(sys.argv[1]))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 # ---------------------------------------------------------------------- the server's side
