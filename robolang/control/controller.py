@@ -467,9 +467,12 @@ class Controller:
         start = time.perf_counter()
         cell = self.cell
         try:    # from the end of the motion before (with prefetch it may still be moving)
+            shapes = (None if getattr(self.robot, "dh", None) is not None    # a DH robot's
+                      else cell.world(self._grip).collision)   # the server builds itself
             remote = self.precompute.plan(cell.scene, self._q_end, q_end, t=t,
                                           speed=self._speed, dt=self.dt, grip=self._grip,
-                                          seed=cell.seed, budget=cell.budget)
+                                          seed=cell.seed, budget=cell.budget,
+                                          collision=shapes)
             if remote is None:
                 traj, p = cell.plan(self._q_end, q_end, t, self._speed, self.dt, self._grip)
                 waypoints, who = p.waypoints, "the controller"

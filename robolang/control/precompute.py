@@ -406,7 +406,7 @@ class Precompute:
         return ans
 
     def plan(self, scene, q_start, q_goal, *, t, speed: float, dt: float, grip: float,
-             seed: int, budget: float):
+             seed: int, budget: float, collision=None):
         """``JPOS … AVOID`` on the compute server: the scene travels with the request
         (docs/scene.md, *Planning on the compute server*).
 
@@ -428,6 +428,9 @@ class Precompute:
             time too short) or the check's.
         ServerUnavailable
             ``--require-server`` and no usable answer.
+
+        ``collision``: the robot's collision model, sent as shapes for a robot without a
+        DH table (docs/protocol.md §3).
         """
         from ..scene.plan import PlanRefused
         if self.state != "up":
@@ -443,7 +446,8 @@ class Precompute:
             attempts -= 1
             try:
                 traj, waypoints = self.client.plan(q_start, q_goal, scene, t=t, speed=speed,
-                                                   dt=dt, grip=grip, seed=seed, budget=budget)
+                                                   dt=dt, grip=grip, seed=seed, budget=budget,
+                                                   collision=collision)
                 _validate_plan(self.robot, traj, waypoints, q_start, q_goal, dt, t)
             except PlanRefused as exc:
                 if exc.reason != "unavailable":

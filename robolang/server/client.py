@@ -155,12 +155,14 @@ class Client:
                 raise
 
     def plan(self, q_start, q_goal, scene, *, t=None, speed: float = 100.0, dt: float = 0.001,
-             grip: float = 0.0, seed: int = 0, budget: float = 1.0):
+             grip: float = 0.0, seed: int = 0, budget: float = 1.0, collision=None):
         """Plan ``JPOS … AVOID`` on the server: from ``q_start`` to ``q_goal`` (DH, (n,)) in
         ``scene`` (:class:`robolang.scene.Scene`), with the gripper at ``grip``, OMPL's seed
         ``seed`` and a planning budget of ``budget`` s (the server may cut it); timed in
         ``t`` s, or (None) in the shortest timing scaled by ``100 / speed``; sampled every
-        ``dt`` s (docs/protocol.md §3, "Planned motions").
+        ``dt`` s (docs/protocol.md §3, "Planned motions"). ``collision``: the robot's
+        :class:`robolang.scene.CollisionModel`, sent as shapes for a robot without a DH
+        table (the server builds a DH robot's itself).
 
         The answer is waited for ``compute_timeout + budget`` seconds.
 
@@ -186,7 +188,8 @@ class Client:
             wait = self.compute_timeout + max(0.0, float(budget))
             reply = self._call_reconnecting(
                 lambda rid: M.plan_message(q_start, q_goal, scene, rid, t=t, speed=speed,
-                                           dt=dt, grip=grip, seed=seed, budget=budget),
+                                           dt=dt, grip=grip, seed=seed, budget=budget,
+                                           collision=collision),
                 {"TRAJECTORY", "REFUSED"}, wait)
             self.last_compute_seconds = None
             if reply.type == "REFUSED":

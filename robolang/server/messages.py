@@ -408,10 +408,16 @@ def scene_from_arrays(params, arrays, request_id=None):
 
 
 def plan_message(q_start, q_goal, scene, request_id: int, *, t=None, speed=100.0, dt=0.001,
-                 grip=0.0, seed=0, budget=1.0) -> Message:
+                 grip=0.0, seed=0, budget=1.0, collision=None) -> Message:
     """COMPUTE of kind ``plan``: ``JPOS … AVOID`` from ``q_start`` to ``q_goal`` (DH, (n,))
-    in ``scene`` (docs/protocol.md §3, "Planned motions")."""
+    in ``scene`` (docs/protocol.md §3, "Planned motions"); ``collision`` (a
+    :class:`robolang.scene.CollisionModel`): the robot's collision shapes, for a robot
+    without a DH table (:func:`collision_to_arrays`)."""
     params, arrays = scene_to_arrays(scene)
+    if collision is not None:
+        more, shapes = collision_to_arrays(collision)
+        params.update(more)
+        arrays.update(shapes)
     params.update(time=None if t is None else float(t), speed=float(speed), dt=float(dt),
                   grip=float(grip), seed=int(seed), budget=float(budget))
     arrays.update(q0=np.asarray(q_start, dtype=float), q1=np.asarray(q_goal, dtype=float))
@@ -433,7 +439,8 @@ def _number(params, name, lo, hi, *, optional=False, lo_open=False):
 
 _PLAN_PARAMS = frozenset({"names", "floor", "clearance", "time", "speed", "dt", "grip", "seed",
                           "budget"})
-_PLAN_ARRAYS = frozenset({"obstacles", "q0", "q1"})
+_PLAN_ARRAYS = frozenset({"obstacles", "q0", "q1", "shapes", "vertices"})
+_PLAN_PARAMS = _PLAN_PARAMS | {"links"}
 
 
 def plan_request_from_message(message: Message, n: int, *, max_budget: float) -> dict:
@@ -506,3 +513,172 @@ def plan_refusal_from_message(message: Message) -> MotionRefused:
     if isinstance(reason, str) and reason in PlanRefused.REASONS and isinstance(text, str):
         return PlanRefused(text, kind=reason)
     return refusal_from_message(message)
+
+
+# --------------------------------------------------------------------------- collision shapes
+#: Most collision shapes of a robot a plan request may carry (robots without a DH table).
+MAX_SHAPES = 256
+#: Most convex-hull vertices of one shape, and of all shapes of a request.
+MAX_SHAPE_VERTICES = 4096
+MAX_VERTICES = 65536
+#: Columns of a row of the ``shapes`` array: the parent joint (0 the base, j the robot's
+#: joint j), a kind code, three sizes, the placement on the joint (rotation row by row,
+#: then translation) and the rows of ``vertices`` a convex hull takes.
+SHAPE_COLUMNS = ("joint", "kind", "a", "b", "c", "r00", "r01", "r02", "r10", "r11", "r12",
+                 "r20", "r21", "r22", "x", "y", "z", "first", "count")
+#: Shape kinds: box (a b c: edge lengths), cylinder (a radius, b height, along z), sphere
+#: (a radius), capsule (a radius, b height of its cylinder), convex hull of vertices.
+SHAPE_KINDS = ("box", "cylinder", "sphere", "capsule", "convex")
+
+
+def collision_to_arrays(collision) -> tuple[dict, dict]:
+    """A robot's collision shapes as plan-request parameters and arrays (the carrier of a
+    URDF robot's collision geometry: the server reads no mesh, docs/protocol.md §3).
+
+    Parameters
+    ----------
+    collision : robolang.scene.CollisionModel
+        On the robot's own joints (``q_map`` the identity).
+
+    Returns
+    -------
+    params : dict
+        ``links``: the link name of each shape.
+    arrays : dict
+        ``shapes (G, 19)`` (:data:`SHAPE_COLUMNS`) and ``vertices (V, 3)``: a mesh (or a
+        convex shape) travels as its vertices, of which the server takes the convex hull —
+        a superset of the mesh, so a check against it is conservative.
+    """
+    import coal
+    if collision.q_map.shape[0] != collision.q_map.shape[1] or not np.array_equal(
+            collision.q_map, np.eye(collision.q_map.shape[0])):
+        raise ModelError("the collision shapes travel for robots whose collision model is on "
+                         "their own joints")
+    rows, verts = [], []
+    first = 0
+    for g in collision.geometry.geometryObjects:
+        s = g.geometry
+        a = b = c = 0.0
+        count = 0
+        if isinstance(s, coal.Box):
+            kind, (a, b, c) = 0, 2.0 * np.asarray(s.halfSide, dtype=float)
+        elif isinstance(s, coal.Cylinder):
+            kind, a, b = 1, float(s.radius), 2.0 * float(s.halfLength)
+        elif isinstance(s, coal.Sphere):
+            kind, a = 2, float(s.radius)
+        elif isinstance(s, coal.Capsule):
+            kind, a, b = 3, float(s.radius), 2.0 * float(s.halfLength)
+        else:
+            kind = 4
+            if hasattr(s, "vertices") and callable(s.vertices):
+                pts = np.asarray(s.vertices(), dtype=float).reshape(-1, 3)
+            else:
+                pts = np.array([np.asarray(s.points(i), dtype=float)
+                                for i in range(s.num_points)]).reshape(-1, 3)
+            count = pts.shape[0]
+            verts.append(pts)
+        T = g.placement
+        rows.append([g.parentJoint, kind, a, b, c, *np.asarray(T.rotation).reshape(9),
+                     *np.asarray(T.translation), first if count else 0, count])
+        first += count
+    vertices = np.concatenate(verts) if verts else np.zeros((0, 3))
+    return ({"links": [str(x) for x in collision.links]},
+            {"shapes": np.asarray(rows, dtype=float).reshape(len(rows), 19),
+             "vertices": vertices})
+
+
+def collision_from_arrays(robot, params, arrays):
+    """The :class:`robolang.scene.CollisionModel` a plan request carries for ``robot``
+    (a robot without a DH table): its kinematic model from the robot description, the
+    shapes from ``shapes`` and ``vertices`` — every count and size bounded before a shape
+    is built (:data:`MAX_SHAPES`, :data:`MAX_SHAPE_VERTICES`, :data:`MAX_VERTICES`).
+
+    Raises
+    ------
+    InputError
+        Naming the shape (by row and link) and what is wrong with it, or the bound.
+    """
+    import coal
+    import pinocchio as pin
+
+    from ..scene import from_pinocchio
+    shapes, vertices = arrays.get("shapes"), arrays.get("vertices")
+    if not isinstance(shapes, np.ndarray) or shapes.ndim != 2 or shapes.shape[1] != 19:
+        raise InputError(f"'shapes' must have shape (G, 19) ({' '.join(SHAPE_COLUMNS)}), got "
+                         f"{np.shape(shapes)}")
+    if not isinstance(vertices, np.ndarray) or vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise InputError(f"'vertices' must have shape (V, 3), got {np.shape(vertices)}")
+    G, V = shapes.shape[0], vertices.shape[0]
+    if G > MAX_SHAPES:
+        raise InputError(f"a robot of {G} collision shapes: the compute server takes at most "
+                         f"{MAX_SHAPES}")
+    if V > MAX_VERTICES:
+        raise InputError(f"{V} vertices of collision shapes: the compute server takes at most "
+                         f"{MAX_VERTICES} in all")
+    links = params.get("links")
+    if not isinstance(links, list) or len(links) != G or not all(
+            isinstance(x, str) and 0 < len(x) <= 64 for x in links):
+        raise InputError(f"'links' must be {G} link names (1 to 64 characters), one per shape")
+    if not np.all(np.isfinite(shapes)) or not np.all(np.isfinite(vertices)):
+        raise InputError("collision shapes and vertices must be finite")
+    if np.any(np.abs(vertices) > MAX_SCENE_LENGTH):
+        raise InputError(f"a vertex beyond {MAX_SCENE_LENGTH:g} m of its joint")
+    model = getattr(robot, "_model", None)
+    if model is None or model.nq != robot.n or model.njoints - 1 != robot.n:
+        raise InputError(f"{robot.name}: no kinematic model to carry collision shapes")
+    geometry = pin.GeometryModel()
+    for i, (row, link) in enumerate(zip(shapes, links)):
+        where = f"shape {i + 1} ({link!r})"
+        joint, kind = row[0], row[1]
+        if joint != int(joint) or not 0 <= joint <= robot.n:
+            raise InputError(f"{where}: joint must be 0 (the base) … {robot.n}, got {joint:g}")
+        if kind != int(kind) or not 0 <= kind < len(SHAPE_KINDS):
+            raise InputError(f"{where}: kind must be 0 … {len(SHAPE_KINDS) - 1} "
+                             f"({', '.join(SHAPE_KINDS)}), got {kind:g}")
+        kind = int(kind)
+        R = row[5:14].reshape(3, 3)
+        if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+            raise InputError(f"{where}: its rotation is not a rotation matrix")
+        if np.any(np.abs(row[14:17]) > MAX_SCENE_LENGTH):
+            raise InputError(f"{where}: its placement is beyond {MAX_SCENE_LENGTH:g} m")
+        first, count = row[17], row[18]
+        used = (3, 2, 1, 2, 0)[kind]
+        sizes = row[2:2 + used]
+        if np.any(sizes <= 0) or np.any(sizes > MAX_SCENE_LENGTH):
+            raise InputError(f"{where}: sizes must be positive lengths of at most "
+                             f"{MAX_SCENE_LENGTH:g} m, got {sizes.tolist()}")
+        if kind == 4:
+            if (count != int(count) or first != int(first) or not 4 <= count
+                    <= MAX_SHAPE_VERTICES or first < 0 or first + count > V):
+                raise InputError(f"{where}: a convex hull takes 4 … {MAX_SHAPE_VERTICES} "
+                                 f"vertices within the {V} rows of 'vertices', got rows "
+                                 f"{first:g} … {first + count - 1:g}")
+            block = vertices[int(first):int(first + count)]
+            spread = np.linalg.svd(block - block.mean(axis=0), compute_uv=False)
+            if not spread[0] > 0 or spread[2] < 1e-6 * spread[0]:
+                # flat, thin or a point: no solid hull (and qhull may crash on it)
+                raise InputError(f"{where}: no convex hull of its vertices: they do not span "
+                                 f"a solid (singular values {spread.tolist()})"[:300])
+            pts = coal.StdVec_Vec3s()
+            for p in block:
+                pts.append(p)
+            try:
+                shape = coal.Convex.convexHull(pts, False, None)
+            except Exception as exc:   # qhull: degenerate (flat) point sets
+                raise InputError(f"{where}: no convex hull of its vertices ({exc})"[:300]) \
+                    from None
+        elif count != 0:
+            raise InputError(f"{where}: only a convex hull (kind 4) takes vertices")
+        elif kind == 0:
+            shape = coal.Box(*sizes)
+        elif kind == 1:
+            shape = coal.Cylinder(sizes[0], sizes[1])
+        elif kind == 2:
+            shape = coal.Sphere(sizes[0])
+        else:
+            shape = coal.Capsule(sizes[0], sizes[1])
+        geometry.addGeometryObject(pin.GeometryObject(
+            f"shape{i}", int(joint), pin.SE3(R.copy(), row[14:17].copy()), shape))
+    kinematic = model.copy()
+    q_ref = np.asarray(robot.home(), dtype=float) if hasattr(robot, "home") else None
+    return from_pinocchio(kinematic, geometry, links=links, q_ref=q_ref)

@@ -164,18 +164,24 @@ def _compute(spec: dict, robot, message: P.Message) -> P.Message:
     return reply
 
 
-def _collision_model(robot, grip: float):
-    """The robot's collision model for a plan: built from the robot description with
-    robolang's primitive shapes (:func:`robolang.scene.robot_collision_model`) — never from
-    a file named on the wire. A robot without a DH table (a URDF robot, whose collision
-    geometry are meshes) cannot be planned for here: ``bad-request``."""
+def _collision_model(robot, grip: float, message: P.Message):
+    """The robot's collision model for a plan — never from a file named on the wire: a DH
+    robot's from its description with robolang's primitive shapes
+    (:func:`robolang.scene.robot_collision_model`); any other robot's (a URDF robot, whose
+    collision geometry are meshes) from the shapes the request carries
+    (:func:`robolang.server.messages.collision_from_arrays`), else ``bad-request``."""
     from ..errors import InputError
     from ..scene import robot_collision_model
-    if getattr(robot, "dh", None) is None:
-        raise InputError(f"the compute server plans for robots with a DH table; "
-                         f"{getattr(robot, 'name', 'this robot')} ({robot.kind}) has its "
-                         f"collision geometry in meshes, which it does not read")
-    return robot_collision_model(robot, grip=grip)
+    if getattr(robot, "dh", None) is not None:
+        if "shapes" in message.arrays:
+            raise InputError("a robot with a DH table takes no collision shapes: the server "
+                             "builds them from its description")
+        return robot_collision_model(robot, grip=grip)
+    if "shapes" not in message.arrays:
+        raise InputError(f"{getattr(robot, 'name', 'this robot')} ({robot.kind}) has no DH "
+                         f"table: its plan request must carry its collision shapes "
+                         f"('shapes', 'vertices', 'links'); the server reads no mesh")
+    return M.collision_from_arrays(robot, message.params, message.arrays)
 
 
 def _plan(spec: dict, robot, message: P.Message) -> P.Message:
@@ -195,7 +201,7 @@ def _plan(spec: dict, robot, message: P.Message) -> P.Message:
         why = M.reply_limit_text("the server's", max_reply, robot.n)
         if r["time"] is not None:
             check_sample_count(r["time"], r["dt"], max_samples, why=why)
-        world = World(_collision_model(robot, r["grip"]), r["scene"], threads=1)
+        world = World(_collision_model(robot, r["grip"], message), r["scene"], threads=1)
         traj, p = plan_motion(robot, world, r["q0"], r["q1"], t=r["time"], speed=r["speed"],
                               dt=r["dt"], seed=r["seed"], budget_s=r["budget"])
         check_sample_count(traj.duration, r["dt"], max_samples, why=why)

@@ -231,17 +231,6 @@ def test_the_client_rejects_an_answer_without_waypoints(irb6):
         M.plan_from_message(reply, irb6)
 
 
-def test_a_urdf_robot_is_refused_for_planning_with_a_sentence(plan_server):
-    _needs_robots()
-    ur5 = load("ur5")
-    with Client(plan_server.host, plan_server.port, timeout=30) as c:
-        c.init(ur5)
-        q = np.asarray(ur5.home(), dtype=float)
-        with pytest.raises(InputError, match=r"plans for robots with a DH table; ur5 \(urdf\) "
-                                             r"has its collision geometry in meshes"):
-            c.plan(q, q + 0.1, Scene(), budget=1.0)
-
-
 def test_scene_arrays_round_trip_in_order():
     scene = Scene((Sphere("A", (0.1, 0.2, 0.3), 0.05), PILLAR,
                    Cylinder("c", (0, 0, 0.5), 0.1, 1.0), Box("Turned", (1, 1, 1), (1, 2, 3),

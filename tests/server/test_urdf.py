@@ -11,10 +11,11 @@ import os
 import numpy as np
 import pytest
 
-from robolang.errors import ModelError, ProtocolError
+from robolang.errors import InputError, ModelError, ProtocolError
 from robolang.motion import CartesianRequest, JointRequest, compute
 from robolang.robot import load
 from robolang.robot.urdf_robot import URDFRobot
+from robolang.scene.plan import PlanRefused
 from robolang.server import Client, start_local_server
 from robolang.server import messages as M
 from robolang.server import protocol as P
@@ -168,3 +169,170 @@ def test_the_wire_form_carries_no_dict_and_round_trips():
     with pytest.raises(ProtocolError):
         M.robot_from_message(Message("INIT", 1, {"kind": "urdf", "urdf": ["x" * (
             M.MAX_WIRE_URDF_BYTES + 1)]}, {}))
+
+
+# ------------------------------------------------------------------ collision shapes
+
+#: A cube of 0.08 m about the origin as an ASCII STL (12 triangles), written by hand.
+def cube_stl(h=0.04) -> str:
+    v = [(x, y, z) for x in (-h, h) for y in (-h, h) for z in (-h, h)]
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1),
+             (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+    out = ["solid cube"]
+    for f in faces:
+        out.append("facet normal 0 0 0\n outer loop")
+        out += [f"  vertex {v[i][0]} {v[i][1]} {v[i][2]}" for i in f]
+        out.append(" endloop\nendfacet")
+    return "\n".join(out + ["endsolid cube\n"])
+
+
+def shapes_urdf(mesh: str | None) -> str:
+    """arm2 with primitive collision shapes, the last link's a mesh when ``mesh`` is given."""
+    last = (f'<mesh filename="{mesh}"/>' if mesh else '<box size="0.08 0.08 0.08"/>')
+    text = (arm_urdf()
+            .replace('<mesh filename="package://nowhere/meshes/none.stl" scale="1 1 1"/>',
+                     "@", 3)
+            .replace("@", '<cylinder radius="0.08" length="0.2"/>', 1)
+            .replace("@", '<sphere radius="0.07"/>', 1)
+            .replace("@", last, 1))
+    # the lower link's shape 0.4 m out along the link, so that it swings round the base
+    head, _, tail = text.rpartition("<collision><geometry>")
+    return head + '<collision><origin xyz="0 0 0.4"/><geometry>' + tail
+
+
+def local_collision(robot, urdf, package_dirs=()):
+    """The robot's collision model built here by Pinocchio from the URDF (meshes read
+    here, by the client)."""
+    import pinocchio as pin
+    from robolang.scene import from_pinocchio
+    geom = pin.buildGeomFromUrdfString(robot._model, urdf, pin.GeometryType.COLLISION,
+                                       package_dirs=list(package_dirs))
+    return from_pinocchio(robot._model, geom, q_ref=robot.home())
+
+
+OBSTACLE = "Block"
+
+
+def _cell():
+    from robolang.scene import Box, Scene
+    # where the lower link's shape is at q = (0, 0.6): 0.4·(sin 0.6, 0, cos 0.6) + (0, 0, 0.7)
+    return Scene((Box(OBSTACLE, (0.226, 0.0, 1.030), (0.06, 0.06, 0.06)),), floor=False)
+
+
+QS, QG = np.array([-1.2, 0.6]), np.array([1.2, 0.6])
+
+
+def test_a_robot_without_dh_plans_with_the_shapes_it_sends(server):
+    from robolang.scene import World
+    from robolang.scene.check import first_collision
+    from robolang.scene.plan import ompl_available, plan_motion
+    if not ompl_available():
+        pytest.skip("OMPL (the scene extra) is not installed")
+    urdf = shapes_urdf(None)
+    robot = URDFRobot(urdf)
+    cm = local_collision(robot, urdf)
+    world = World(cm, _cell())
+    want, p = plan_motion(robot, world, QS, QG, seed=2, budget_s=5.0)
+    with Client(server.host, server.port, timeout=30) as c:
+        c.init(robot)
+        got, waypoints = c.plan(QS, QG, _cell(), seed=2, budget=5.0, collision=cm)
+    np.testing.assert_array_equal(waypoints, p.waypoints)     # primitives travel exactly
+    np.testing.assert_array_equal(got.q, want.q)
+    from robolang.motion import joint_via
+    direct = joint_via([QS, QG], [3.0], dt=0.001)
+    assert first_collision(world, direct.q, t=direct.t).other == OBSTACLE
+    assert first_collision(world, got.q, t=got.t) is None
+
+
+def test_a_mesh_travels_as_its_vertices_and_the_server_takes_their_hull(server, tmp_path):
+    from robolang.scene import World
+    from robolang.scene.check import first_collision
+    from robolang.scene.plan import ompl_available
+    if not ompl_available():
+        pytest.skip("OMPL (the scene extra) is not installed")
+    (tmp_path / "cube.stl").write_text(cube_stl())
+    urdf = shapes_urdf(str(tmp_path / "cube.stl"))
+    robot = URDFRobot(urdf)
+    cm = local_collision(robot, urdf)
+    params, arrays = M.collision_to_arrays(cm)
+    assert arrays["shapes"][:, 1].tolist() == [1, 2, 4]       # cylinder, sphere, convex
+    assert arrays["vertices"].shape[0] >= 8
+    with Client(server.host, server.port, timeout=30) as c:
+        c.init(robot)
+        got, _ = c.plan(QS, QG, _cell(), seed=0, budget=5.0, collision=cm)
+        # the hull's centre on the block's: 30 + 40 mm deep (by hand, the half sizes)
+        with pytest.raises(PlanRefused, match=r"^goal in collision: link 'j2' hits Block "
+                                              r"\(penetration 70 mm\)$"):
+            c.plan(QS, np.array([0.0, 0.6]), _cell(), budget=1.0, collision=cm)
+    # the hull of a cube is the cube: the path keeps clear of the block for the mesh too
+    assert first_collision(World(cm, _cell()), got.q, t=got.t) is None
+
+
+def _plan_with_shapes(server, robot, shapes, vertices, links):
+    s = connect(server, timeout=30)
+    s.sendall(P.encode(Message("HELLO", 1, {"client": "test"})))
+    read_one(s)
+    s.sendall(P.encode(M.init_message(robot, 2)))
+    assert read_one(s, timeout=30).type == "READY"
+    msg = M.plan_message(QS, QG, _cell(), 3, budget=1.0)
+    msg.params["links"] = links
+    msg.arrays.update(shapes=np.asarray(shapes, dtype=float),
+                      vertices=np.asarray(vertices, dtype=float).reshape(-1, 3))
+    s.sendall(P.encode(msg))
+    reply = read_one(s, timeout=30)
+    s.sendall(P.encode(Message("PING", 4)))
+    assert read_one(s).type == "PONG"
+    return reply
+
+
+def _row(joint=1, kind=0, sizes=(0.1, 0.1, 0.1), first=0, count=0):
+    return [joint, kind, *sizes, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, first, count]
+
+
+CUBE = [[x, y, z] for x in (-0.1, 0.1) for y in (-0.1, 0.1) for z in (-0.1, 0.1)]
+
+
+@pytest.mark.parametrize("shapes, vertices, links, match", [
+    ([_row(kind=4, sizes=(0, 0, 0), count=M.MAX_SHAPE_VERTICES + 1)],
+     np.zeros((M.MAX_SHAPE_VERTICES + 1, 3)), ["l"],
+     r"a convex hull takes 4 … 4096 vertices"),
+    ([_row(kind=4, sizes=(0, 0, 0), count=8)], np.zeros((M.MAX_VERTICES + 1, 3)), ["l"],
+     r"65537 vertices of collision shapes: the compute server takes at most 65536"),
+    ([_row(kind=4, sizes=(0, 0, 0), first=4, count=8)], CUBE, ["l"],
+     r"within the 8 rows of 'vertices', got rows 4 … 11"),
+    ([_row()] * (M.MAX_SHAPES + 1), np.zeros((0, 3)), ["l"] * (M.MAX_SHAPES + 1),
+     r"a robot of 257 collision shapes: the compute server takes at most 256"),
+    ([_row(sizes=(-0.1, 0.1, 0.1))], np.zeros((0, 3)), ["l"],
+     r"shape 1 \('l'\): sizes must be positive"),
+    ([_row(joint=7)], np.zeros((0, 3)), ["l"], r"joint must be 0 \(the base\) … 2, got 7"),
+    ([_row(kind=9)], np.zeros((0, 3)), ["l"], r"kind must be 0 … 4"),
+    ([_row(kind=4, sizes=(0, 0, 0), count=4)], [[0, 0, 0]] * 4, ["l"],
+     r"no convex hull of its vertices"),
+    ([_row()], np.zeros((0, 3)), [], r"'links' must be 1 link names"),
+    ([_row()[:5] + [2, 0, 0, 0, 1, 0, 0, 0, 1] + [0, 0, 0, 0, 0]], np.zeros((0, 3)), ["l"],
+     r"its rotation is not a rotation matrix"),
+])
+def test_bad_collision_shapes_get_a_clear_error(server, shapes, vertices, links, match):
+    import re
+    robot = URDFRobot(shapes_urdf(None))
+    reply = _plan_with_shapes(server, robot, shapes, vertices, links)
+    assert reply.type == "ERROR" and reply.params["code"] == "bad-request", reply.params
+    assert re.search(match, reply.params["message"]), reply.params["message"]
+
+
+def test_nan_vertices_are_refused_by_the_framing(server):
+    robot = URDFRobot(shapes_urdf(None))
+    v = np.array(CUBE, dtype=float)
+    v[3, 1] = np.nan
+    reply = _plan_with_shapes(server, robot, [_row(kind=4, sizes=(0, 0, 0), count=8)], v, ["l"])
+    assert reply.params["code"] == "bad-array"
+    assert reply.params["message"] == "array 'vertices' contains a NaN"
+
+
+def test_without_shapes_a_urdf_robot_is_refused_with_a_sentence(server):
+    robot = URDFRobot(shapes_urdf(None))
+    with Client(server.host, server.port, timeout=30) as c:
+        c.init(robot)
+        with pytest.raises(InputError, match=r"arm2 \(urdf\) has no DH table: its plan request "
+                                             r"must carry its collision shapes"):
+            c.plan(QS, QG, _cell(), budget=1.0)
