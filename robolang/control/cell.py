@@ -6,7 +6,9 @@ a :class:`robolang.scene.Scene` in SI units; the Controller calls it at its unit
 boundary. Every trajectory the controller accepts — from the cache, the compute server,
 the fallback or the trapezoid — passes :meth:`Cell.check` before it may move the robot
 (the verdict is never cached: the trajectory cache is keyed by the motion, not by the
-scene, so the check runs again on every hit). Planning runs in the controller's process.
+scene, so the check runs again on every hit). :meth:`Cell.plan` plans in the controller's
+process: before IPRETRAJ, or when the compute server (which plans after IPRETRAJ, the scene
+in the request) cannot be used; docs/scene.md, *Planning on the compute server*.
 """
 
 from __future__ import annotations
@@ -15,10 +17,10 @@ import math
 
 import numpy as np
 
-from ..errors import InputError, MotionRefused
+from ..errors import InputError
 from ..scene import (Box, CollisionRefused, Cylinder, Scene, Sphere, World, first_collision,
                      robot_collision_model)
-from ..scene.plan import PLAN_SCALE, plan_motion  # noqa: F401 (PLAN_SCALE: re-exported)
+from ..scene.plan import plan_motion
 
 #: Planning budget (s of wall time) of one JPOS ... AVOID: OMPL stops the search then.
 PLAN_BUDGET = 5.0

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from robolang.errors import InputError, MotionRefused, ProtocolError
+from robolang.errors import MotionRefused, ProtocolError
 from robolang.motion import joint_via
 from robolang.robot import load
 from robolang.robot.irb6 import abb_to_dh
