@@ -14,7 +14,7 @@ Prints, each as the median of N runs with the spread (min … max, or quartiles)
    Puma 560 and the same pillar, the same collision model (pyroboplan gets the World's
    Pinocchio model and geometry with every pair), the same padding and the same
    joint-space check resolution; planning time and joint-path length over many seeds;
-   and robolang's planner on the IRB-6 cell;
+   and robolang's planner on the IRB-6 cell and on programs/cell.rob's cell (its AVOID);
 4. timing the IRB-6 paths with Paul's vias and with toppra: cost and motion duration.
 
 pyroboplan pins pin==4.0.0 and drake; it is installed by hand (``pip install --no-deps
@@ -212,6 +212,28 @@ def planning(seeds: int) -> None:
         print(f"   IRB-6 cell, waist −60° → 60° past the pillar, simplification={simp!r}")
         print(f"   robolang/OMPL  time ms : {stats(np.array(ts) * 1e3)}")
         print(f"   robolang/OMPL  length  : {stats(ls)}")
+    # --- the programs' cell (programs/cell.rob, cell_scene.toml): the AVOID of line 220
+    from robolang.control.cell import Cell
+    prog = Cell(irb6)
+    prog.box("Table", 800, 0, 250, 600, 1000, 500)
+    prog.box("Fixture", 800, -250, 550, 120, 120, 100)
+    prog.box("Wall", 800, 0, 675, 400, 20, 350)
+    pworld = prog.world(0.0)
+
+    def ik(x, y, z, t4):
+        return np.asarray(irb6.ikine(irb6.target_to_pose(np.array([x, y, z]) / 1000.0,
+                                                         np.radians(t4), 0.0),
+                                     q0=irb6.home()), dtype=float)
+    pa, pb = ik(800, -250, 800, -85), ik(800, 250, 800, -85)
+    ts, ls = [], []
+    for s in range(seeds):
+        p = plan(irb6, prog.scene, pa, pb, seed=s, budget_s=10.0, world=pworld)
+        ts.append(p.planning_time)
+        ls.append(p.length)
+    print("   programs/cell.rob's cell (table, fixture, wall), line 220's AVOID, "
+          "simplification='shortcut'")
+    print(f"   robolang/OMPL  time ms : {stats(np.array(ts) * 1e3)}")
+    print(f"   robolang/OMPL  length  : {stats(ls)}")
     print("\n4. timing the IRB-6 paths (timed_path, re-checked against the cell and the limits)")
     paths = [plan(irb6, IRB6_CELL, qa, qb, seed=s, budget_s=10.0, world=world).waypoints
              for s in range(seeds)]

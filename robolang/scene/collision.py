@@ -27,6 +27,7 @@ nearest pair of each kind. Rules (docs/scene.md):
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass
 
@@ -504,7 +505,12 @@ class World:
         self._has_env = bool(pairs)
         self._has_self = bool(collision.self_pairs)
         self._pair_cache: dict = {}
-        self.groups = self._groups()
+
+    @functools.cached_property
+    def groups(self) -> list["PairGroup"]:
+        """The pair groups of the no-tunnelling check (built at first use: a World used
+        only for :meth:`in_collision`, as the planner's padded one, never needs them)."""
+        return self._groups()
 
     def _groups(self) -> list["PairGroup"]:
         """The pairs split by the set of joints that move one shape relative to the other."""
