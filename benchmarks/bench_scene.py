@@ -15,7 +15,8 @@ Prints, each as the median of N runs with the spread (min … max, or quartiles)
    Pinocchio model and geometry with every pair), the same padding and the same
    joint-space check resolution; planning time and joint-path length over many seeds;
    and robolang's planner on the IRB-6 cell and on programs/cell.rob's cell (its AVOID);
-4. timing the IRB-6 paths with Paul's vias and with toppra: cost and motion duration.
+4. timing the IRB-6 paths with Paul's vias and with toppra: cost and motion duration;
+5. the programs' cell's AVOID planned and timed in process and on a compute server process.
 
 pyroboplan pins pin==4.0.0 and drake; it is installed by hand (``pip install --no-deps
 pyroboplan meshcat``); without it the peer rows say so. Not a test.
@@ -249,6 +250,51 @@ def planning(seeds: int) -> None:
         print(f"   {method:6s} motion s: {stats(duration)}")
 
 
+def server_planning(seeds: int) -> None:
+    """The programs' cell's AVOID planned and timed in this process (``plan_motion``, what the
+    controller does without a server) and on a compute server process (``Client.plan``: the
+    scene in the request, a job per plan), the same seeds."""
+    from robolang.control.cell import Cell
+    from robolang.scene.plan import plan_motion
+    from robolang.server import Client, start_local_server
+
+    print("\n5. the programs' cell's AVOID, planned and timed: in process vs on the compute server")
+    irb6 = load("irb6")
+    cell = Cell(irb6)
+    cell.box("Table", 800, 0, 250, 600, 1000, 500)
+    cell.box("Fixture", 800, -250, 550, 120, 120, 100)
+    cell.box("Wall", 800, 0, 675, 400, 20, 350)
+    world = cell.world(0.0)
+
+    def ik(x, y, z, t4):
+        return np.asarray(irb6.ikine(irb6.target_to_pose(np.array([x, y, z]) / 1000.0,
+                                                         np.radians(t4), 0.0),
+                                     q0=irb6.home()), dtype=float)
+    qa, qb = ik(800, -250, 800, -85), ik(800, 250, 800, -85)
+    local, remote, job, same = [], [], [], 0
+    proc, host, port = start_local_server(timeout=30)
+    try:
+        with Client(host, port, timeout=30) as c:
+            c.init(irb6)
+            c.plan(qa, qb, cell.scene, seed=0, budget=10.0)            # warm the zygote
+            for s in range(seeds):
+                t = time.perf_counter()
+                want, _ = plan_motion(irb6, world, qa, qb, seed=s, budget_s=10.0)
+                local.append(time.perf_counter() - t)
+                t = time.perf_counter()
+                got, _ = c.plan(qa, qb, cell.scene, seed=s, budget=10.0)
+                remote.append(time.perf_counter() - t)
+                job.append(c.last_compute_seconds)
+                same += bool(np.array_equal(got.q, want.q))
+    finally:
+        proc.stop()
+    print(f"   in process (plan_motion)   ms : {stats(np.array(local) * 1e3)}")
+    print(f"   compute server round trip  ms : {stats(np.array(remote) * 1e3)}")
+    print(f"   of which the job's own     ms : {stats(np.array(job) * 1e3)}")
+    print(f"   the same trajectory on both sides: {same} of {seeds}; ratio of medians "
+          f"server / in process {np.median(remote) / np.median(local):.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=200)
@@ -257,6 +303,7 @@ def main() -> None:
     config_check(max(args.repeat, 20))
     motion_check(max(3, args.repeat // 20))
     planning(args.seeds)
+    server_planning(args.seeds)
 
 
 if __name__ == "__main__":
