@@ -610,7 +610,9 @@ def test_frozen_server_times_out_and_recovers(robots):
     robot = robots["irb6"]
     req = joint_request(robot)
     try:
-        with Client(host, port, timeout=1.0) as c:
+        # INIT may wait for the worker's start-up (its imports) on a loaded machine; the
+        # timeout under test is the COMPUTE's
+        with Client(host, port, timeout=30.0, compute_timeout=1.0) as c:
             c.init(robot)
             os.kill(proc.pid, signal.SIGSTOP)  # the server stops answering
             try:
