@@ -56,6 +56,7 @@ class RefusalKind(StrEnum):
     COLLISION = "collision"
     PLANNING = "planning"
     ZONE = "zone"
+    NO_PLANNER = "no_planner"
     OTHER = "other"
 
     @property
@@ -80,7 +81,9 @@ _REFUSAL_CODES = {RefusalKind.POSITION: "LIMIT", RefusalKind.LIMIT: "LIMIT",
                   # no collision-free path within the planning budget (docs/scene.md)
                   RefusalKind.PLANNING: "COLLISION",
                   # ZONE d: two blends overlap on a segment (docs/language.md, *ZONE*)
-                  RefusalKind.ZONE: "ZONE OVERLAP"}
+                  RefusalKind.ZONE: "ZONE OVERLAP",
+                  # JPOS ... AVOID without the planner (the scene extra, OMPL) installed
+                  RefusalKind.NO_PLANNER: "NO PLANNER"}
 
 
 class MotionRefused(RobolangError):

@@ -60,6 +60,7 @@ RUNTIME_CODES = {
                  "planning budget)",
     "ZONE OVERLAP": "the ZONEs of two neighbouring via points (or a via's zone and the "
                     "motion's start or stop) do not fit in the segment between them",
+    "NO PLANNER": "JPOS ... AVOID where no planner is installed (OMPL, the scene extra)",
 }
 
 #: ERR, the number of each runtime error code an ON ERROR handler sees (docs/language.md);
@@ -73,7 +74,7 @@ ERROR_NUMBERS = {
     "VIA MISMATCH": 100, "PENDING VIA": 101, "OUT OF REACH": 102, "LIMIT": 103,
     "TOO FAST": 104, "TIME TOO SHORT": 105, "SINGULAR": 106, "MOTION REFUSED": 107,
     "SERVER UNAVAILABLE": 108, "SERVER ERROR": 109, "MACHINE ERROR": 110, "TIMEOUT": 111,
-    "COLLISION": 112, "ZONE OVERLAP": 113,
+    "COLLISION": 112, "ZONE OVERLAP": 113, "NO PLANNER": 114,
 }
 
 #: codes an ON ERROR handler never sees: they end the run

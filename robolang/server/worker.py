@@ -130,6 +130,8 @@ def _answer(spec: dict, frames: list[P.Message]) -> P.Message:
 
 
 def _compute(spec: dict, robot, message: P.Message) -> P.Message:
+    if message.kind == M.PLAN_KIND:
+        return _plan(spec, robot, message)
     from ..errors import MotionRefused
     from ..motion import compute
     from ..motion.requests import request_samples
@@ -159,6 +161,61 @@ def _compute(spec: dict, robot, message: P.Message) -> P.Message:
         return M.error_for_exception(exc, message.id)
     reply = M.trajectory_message(trajectory, message.id)
     reply.params[M.INFO_PREFIX + "compute_s"] = time.perf_counter() - start
+    return reply
+
+
+def _collision_model(robot, grip: float, message: P.Message):
+    """The robot's collision model for a plan — never from a file named on the wire: a DH
+    robot's from its description with robolang's primitive shapes
+    (:func:`robolang.scene.robot_collision_model`); any other robot's (a URDF robot, whose
+    collision geometry are meshes) from the shapes the request carries
+    (:func:`robolang.server.messages.collision_from_arrays`), else ``bad-request``."""
+    from ..errors import InputError
+    from ..scene import robot_collision_model
+    if getattr(robot, "dh", None) is not None:
+        if "shapes" in message.arrays:
+            raise InputError("a robot with a DH table takes no collision shapes: the server "
+                             "builds them from its description")
+        return robot_collision_model(robot, grip=grip)
+    if "shapes" not in message.arrays:
+        raise InputError(f"{getattr(robot, 'name', 'this robot')} ({robot.kind}) has no DH "
+                         f"table: its plan request must carry its collision shapes "
+                         f"('shapes', 'vertices', 'links'); the server reads no mesh")
+    return M.collision_from_arrays(robot, message.params, message.arrays)
+
+
+def _plan(spec: dict, robot, message: P.Message) -> P.Message:
+    """A planned joint motion (``JPOS … AVOID``): the scene of the request, OMPL's
+    RRT-Connect within the planning budget (the server's bound), the path timed and checked
+    (:func:`robolang.scene.plan.plan_motion`), all within the job's CPU and memory budgets."""
+    from ..errors import MotionRefused
+    start = time.perf_counter()
+    max_reply = int(spec["max_reply_bytes"])
+    max_samples = max(1, max_reply // M.trajectory_bytes(1, robot.n))
+    try:
+        from ..motion.trajectory import check_sample_count
+        from ..scene import World
+        from ..scene.plan import plan_motion
+        r = M.plan_request_from_message(message, robot.n,
+                                        max_budget=float(spec.get("plan_budget", 10.0)))
+        why = M.reply_limit_text("the server's", max_reply, robot.n)
+        if r["time"] is not None:
+            check_sample_count(r["time"], r["dt"], max_samples, why=why)
+        world = World(_collision_model(robot, r["grip"], message), r["scene"], threads=1)
+        traj, p = plan_motion(robot, world, r["q0"], r["q1"], t=r["time"], speed=r["speed"],
+                              dt=r["dt"], seed=r["seed"], budget_s=r["budget"])
+        check_sample_count(traj.duration, r["dt"], max_samples, why=why)
+    except MotionRefused as exc:
+        return M.refused_message(exc, message.id)
+    except MemoryError:
+        return M.error_message(P.E_TOO_LARGE, f"the plan needed more than the memory budget "
+                                              f"of {spec['mem'] / P.MIB:,.0f} MiB per request",
+                               message.id)
+    except Exception as exc:
+        return M.error_for_exception(exc, message.id)
+    reply = M.plan_reply(traj, p.waypoints, message.id)
+    reply.params[M.INFO_PREFIX + "compute_s"] = time.perf_counter() - start
+    reply.params[M.INFO_PREFIX + "plan_s"] = float(p.planning_time)
     return reply
 
 
@@ -244,6 +301,8 @@ def _run_job(spec: dict, sock: socket.socket) -> None:
 def _preload() -> None:
     from .. import motion, robot  # noqa: F401
     from ..motion import requests  # noqa: F401
+    from ..scene.plan import ompl_available
+    ompl_available()  # imports OMPL's bindings (when installed) once, here
 
 
 def zygote_main(fd: int) -> int:
@@ -418,7 +477,12 @@ def _reap(ctl: socket.socket, jobs: dict[int, int]) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(zygote_main(int(sys.argv[1])))
+    # os._exit: the zygote has nothing to flush or finalise, and interpreter finalisation
+    # would only make extension modules (OMPL's bindings) print their shutdown notes
+    status = zygote_main(int(sys.argv[1]))
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 # ---------------------------------------------------------------------- the server's side
