@@ -280,25 +280,22 @@ class URDFRobot:
         return np.column_stack([c, -c])
 
     def to_arrays(self) -> tuple[dict, dict[str, np.ndarray]]:
-        """The robot as JSON-able metadata (with the URDF text) and float64 arrays."""
-        meta = {"kind": self.kind, "name": self.name,
-                "tool_frame": self.tool_frame, "locked_names": list(self.locked),
+        """The robot as JSON-able metadata (with the URDF text and the locked joints) and
+        float64 arrays. The compute server's INIT sends the text in chunks and the locked
+        joints as two lists (robolang.server.messages, docs/protocol.md)."""
+        meta = {"kind": self.kind, "name": self.name, "urdf": self.urdf,
+                "tool_frame": self.tool_frame, "locked": dict(self.locked),
                 "model_key": self.model_key, "names": list(self.names)}
-        # the locked joints as a list of names and an array of values: a message's
-        # parameters are scalars and lists of scalars (docs/protocol.md)
         arrays = {"qlim": self.qlim, "qd_max": self.qd_max, "qdd_max": self.qdd_max,
                   "tau_max": self.tau_max, "tool": self.tool, "base": self.base,
-                  "home": self._home,
-                  "locked": np.array([self.locked[k] for k in self.locked], dtype=float),
-                  # the URDF text as its UTF-8 bytes (a parameter string is short)
-                  "urdf": np.frombuffer(self.urdf.encode("utf-8"), dtype=np.uint8)}
+                  "home": self._home}
         return meta, {k: np.ascontiguousarray(v, dtype="<f8") for k, v in arrays.items()}
 
     @classmethod
     def from_arrays(cls, meta: dict, arrays: dict) -> "URDFRobot":
         """Inverse of :meth:`to_arrays`."""
-        return cls(_urdf_text(meta, arrays), name=meta.get("name"), tool_frame=meta.get("tool_frame"),
-                   locked=_locked(meta, arrays), model_key=meta.get("model_key"),
+        return cls(meta["urdf"], name=meta.get("name"), tool_frame=meta.get("tool_frame"),
+                   locked=meta.get("locked"), model_key=meta.get("model_key"),
                    qlim=arrays.get("qlim"), qd_max=arrays.get("qd_max"),
                    qdd_max=arrays.get("qdd_max"), tau_max=arrays.get("tau_max"),
                    tool=arrays.get("tool"), base=arrays.get("base"), home=arrays.get("home"))
@@ -428,34 +425,6 @@ class URDFRobot:
     def to_urdf(self) -> str:
         """The URDF this robot was built from."""
         return self.urdf
-
-
-def _urdf_text(meta: dict, arrays: dict) -> str:
-    """The URDF of :meth:`URDFRobot.to_arrays`: UTF-8 bytes in the array ``urdf`` (or the
-    text in the metadata)."""
-    if isinstance(meta.get("urdf"), str):
-        return meta["urdf"]
-    b = np.asarray(arrays["urdf"]).reshape(-1)
-    if b.size > MAX_URDF_BYTES:
-        raise ModelError(f"the URDF is larger than {MAX_URDF_BYTES} bytes")
-    if b.dtype.kind not in "iuf" or np.any((b < 0) | (b > 255) | (b != np.round(b))):
-        raise ModelError("the URDF array must hold bytes (whole numbers 0 to 255)")
-    try:
-        return b.astype(np.uint8).tobytes().decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ModelError(f"the URDF is not UTF-8 text: {exc}") from None
-
-
-def _locked(meta: dict, arrays: dict) -> dict:
-    """The locked joints of :meth:`URDFRobot.to_arrays` (names in the metadata, values in
-    an array; an older description's dict)."""
-    if isinstance(meta.get("locked"), dict):
-        return meta["locked"]
-    names = [str(n) for n in meta.get("locked_names") or ()]
-    values = np.asarray(arrays.get("locked", np.zeros(0)), dtype=float).reshape(-1)
-    if len(names) != values.size:
-        raise ModelError(f"{len(names)} locked joint names but {values.size} values")
-    return dict(zip(names, (float(v) for v in values)))
 
 
 def _package_dirs(path: Path) -> tuple[str, ...]:
