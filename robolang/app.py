@@ -114,11 +114,21 @@ def add_check_arguments(p: argparse.ArgumentParser) -> None:
 def _read(path: str) -> str | int:
     """The program text, or the exit code after a message (unreadable: usage; not
     UTF-8: a program error, ``FILE:LINE:COL: not UTF-8 text (byte 0xff)``)."""
+    data = _read_bytes(path)
+    return data if isinstance(data, int) else _decode(data, path)
+
+
+def _read_bytes(path: str) -> bytes | int:
+    """The file's bytes, or the exit code after a message (unreadable: usage)."""
     try:
-        data = Path(path).read_bytes()
+        return Path(path).read_bytes()
     except OSError as exc:
         print(f"robolang: cannot read {path}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
+
+
+def _decode(data: bytes, path: str) -> str | int:
+    """The program text of ``data``, or the exit code after a message (not UTF-8)."""
     from .lang.parser import decode_program
     try:
         return decode_program(data, path)
@@ -144,10 +154,15 @@ def _load(path: str, args=None, *, json_mode: bool = False):
     With ``json_mode`` a syntax error is also printed as the JSON document of
     :func:`_syntax_json` on standard output (the message still goes to standard error).
     """
-    text = _read(path)
+    data = _read_bytes(path)
+    if isinstance(data, int):
+        return data
+    start = _prestart(args, data)       # before the language's imports (docs/performance.md)
+    text = _decode(data, path)
     if isinstance(text, int):
+        if start is not None:
+            start.cancel()
         return text
-    start = _prestart(args, text)
     from .lang import parse
     try:
         return text, os.path.basename(path), parse(text, path), start
@@ -187,14 +202,16 @@ def _scene(args):
         return EXIT_USAGE
 
 
-def _prestart(args, text: str):
+def _prestart(args, data: bytes):
     """Begin starting the embedded compute server now, in the background, when the
-    program will ask for it (the word IPRETRAJ in its text), no ``--server`` is given and
-    the trajectory cache is empty (so every motion needs the server): its start then
-    overlaps with the imports, the parsing and the controller's set-up (docs/performance.md,
-    start-up). The first motion that is not a cache hit connects. With cached entries the
-    server starts at the first miss (never, when every motion is a hit)."""
-    if args is None or args.server is not None or "IPRETRAJ" not in text.upper():
+    program will ask for it (the word IPRETRAJ, in any case, in the file's bytes ``data``:
+    this runs before the text is decoded, so before the language is imported), no
+    ``--server`` is given and the trajectory cache is empty (so every motion needs the
+    server): its start then overlaps with the imports, the parsing and the controller's
+    set-up (docs/performance.md, start-up). The first motion that is not a cache hit
+    connects. With cached entries the server starts at the first miss (never, when every
+    motion is a hit)."""
+    if args is None or args.server is not None or b"IPRETRAJ" not in data.upper():
         return None
     if not args.no_cache:
         from .dirs import trajectory_cache_dir

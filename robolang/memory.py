@@ -20,7 +20,6 @@ program that uses the Python API may call it too.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import sys
 
 #: Blocks below this come from the heap (and are reused) instead of fresh mappings, bytes.
@@ -37,10 +36,16 @@ def retain_freed_memory() -> bool:
     """
     if not sys.platform.startswith("linux"):
         return False
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):
+    mallopt = None
+    # the interpreter's own symbols first (its C library): ctypes.util.find_library would
+    # run ``ldconfig -p`` in a subprocess, ≈ 7 ms of every start (docs/performance.md)
+    for name in (None, "libc.so.6"):
+        try:
+            mallopt = ctypes.CDLL(name).mallopt
+            break
+        except (OSError, AttributeError):
+            continue
+    if mallopt is None:
         return False
     mallopt.argtypes = (ctypes.c_int, ctypes.c_int)
     mallopt.restype = ctypes.c_int

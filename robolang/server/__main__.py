@@ -1,8 +1,19 @@
-"""``python -m robolang.server``: run a compute server (same as ``robolang serve``)."""
+"""``python -m robolang.server``: run a compute server (same as ``robolang serve``).
+
+The zygote is launched first, before this process imports numpy and asyncio, so that
+the engine's imports in the zygote overlap with the server's own (docs/performance.md,
+start-up); a usage error or a failed bind ends the server, and the zygote with it.
+"""
 
 import sys
 
-from .cli import main
-
 if __name__ == "__main__":
-    sys.exit(main())
+    zygote = None
+    if not {"-h", "--help"} & set(sys.argv[1:]):
+        from .launch import launch_zygote
+        try:
+            zygote = launch_zygote()
+        except OSError:
+            zygote = None       # the server launches it itself (and reports why not)
+    from .cli import main
+    sys.exit(main(zygote=zygote))

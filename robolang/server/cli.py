@@ -79,8 +79,10 @@ def config_from_args(args: argparse.Namespace) -> ServerConfig:
                         idle_timeout=args.idle_timeout, frame_timeout=args.frame_timeout)
 
 
-def run_serve(args: argparse.Namespace) -> int:
-    """Run the server the options describe until interrupted; return the exit status."""
+def run_serve(args: argparse.Namespace, zygote=None) -> int:
+    """Run the server the options describe until interrupted; return the exit status.
+
+    ``zygote``: a zygote launched already (:func:`robolang.server.launch.launch_zygote`)."""
     try:
         config = config_from_args(args)
     except ValueError as exc:
@@ -90,7 +92,8 @@ def run_serve(args: argparse.Namespace) -> int:
     logging.basicConfig(level=level, stream=sys.stderr,
                         format="%(asctime)s robolang serve: %(levelname)s: %(message)s")
     try:
-        serve(config.host, config.port, config=config, watch_stdin=args.watch_stdin)
+        serve(config.host, config.port, config=config, watch_stdin=args.watch_stdin,
+              zygote=zygote)
     except OSError as exc:
         print(f"robolang serve: cannot listen on {config.host}:{config.port}: {exc}",
               file=sys.stderr)
@@ -100,9 +103,9 @@ def run_serve(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    """``python -m robolang.server [options]``."""
+def main(argv=None, zygote=None) -> int:
+    """``python -m robolang.server [options]`` (``zygote``: as :func:`run_serve`)."""
     parser = argparse.ArgumentParser(prog="robolang serve",
                                      description="Run the robolang trajectory compute server.")
     add_serve_arguments(parser)
-    return run_serve(parser.parse_args(argv))
+    return run_serve(parser.parse_args(argv), zygote)

@@ -217,10 +217,11 @@ class FairSlots:
 class ComputeServer:
     """The compute server; run it with :meth:`serve_forever` inside an event loop."""
 
-    def __init__(self, config: ServerConfig | None = None):
+    def __init__(self, config: ServerConfig | None = None, *, zygote=None):
         self.config = config or ServerConfig()
         self._server: asyncio.AbstractServer | None = None
-        self._zygote = Zygote()
+        # zygote: ``(popen, socket)`` launched before the loop (robolang.server.launch)
+        self._zygote = Zygote(launched=zygote)
         self._slots: FairSlots | None = None
         self._sessions: dict[asyncio.Task, Session] = {}
         self._stopping: asyncio.Event | None = None
@@ -570,7 +571,8 @@ class _Closed(Exception):
 # ---------------------------------------------------------------------- entry points
 
 def serve(host: str | None = None, port: int | None = None, *,
-          config: ServerConfig | None = None, announce=print, watch_stdin: bool = False) -> None:
+          config: ServerConfig | None = None, announce=print, watch_stdin: bool = False,
+          zygote=None) -> None:
     """Run a compute server in this thread until SIGINT/SIGTERM (or stdin EOF).
 
     Parameters
@@ -586,8 +588,13 @@ def serve(host: str | None = None, port: int | None = None, *,
     watch_stdin : bool
         Stop when standard input reaches end of file (the parent process died or
         closed the pipe): how :func:`start_local_server` children die with their parent.
+    zygote : tuple, optional
+        ``(popen, socket)`` of a zygote already launched
+        (:func:`robolang.server.launch.launch_zygote`), so that its start overlapped with
+        this process's imports; default: the server launches one.
     """
-    asyncio.run(_serve_main(_with_address(config, host, port), announce, watch_stdin))
+    asyncio.run(_serve_main(_with_address(config, host, port), announce, watch_stdin,
+                            zygote))
 
 
 def _with_address(config: ServerConfig | None, host, port) -> ServerConfig:
@@ -599,8 +606,8 @@ def _with_address(config: ServerConfig | None, host, port) -> ServerConfig:
     return config
 
 
-async def _serve_main(config: ServerConfig, announce, watch_stdin: bool) -> None:
-    server = ComputeServer(config)
+async def _serve_main(config: ServerConfig, announce, watch_stdin: bool, zygote=None) -> None:
+    server = ComputeServer(config, zygote=zygote)
     host, port = await server.start()
     loop = asyncio.get_running_loop()
     if threading.current_thread() is threading.main_thread():

@@ -468,8 +468,11 @@ class Zygote:
     All methods but :meth:`stop` run on the server's event loop.
     """
 
-    def __init__(self, *, start_timeout: float = 60.0):
+    def __init__(self, *, start_timeout: float = 60.0, launched=None):
         self.start_timeout = start_timeout
+        #: ``(popen, socket)`` of a zygote launched before the event loop ran
+        #: (:func:`robolang.server.launch.launch_zygote`); the first start takes it over.
+        self._launched = launched
         self._popen = None
         self._ctl: socket.socket | None = None
         self._ready = None
@@ -479,23 +482,10 @@ class Zygote:
 
     def _spawn(self) -> None:
         import asyncio
-        import subprocess
-        from pathlib import Path
+        from .launch import launch_zygote
         self._loop = asyncio.get_running_loop()
-        ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
-        env = dict(os.environ)
-        root = str(Path(__file__).resolve().parents[2])
-        env["PYTHONPATH"] = os.pathsep.join(
-            [root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
-        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-            env[var] = "1"  # one core per job: the kernel shares the cores between jobs
-        try:
-            self._popen = subprocess.Popen(
-                [sys.executable, "-m", "robolang.server.worker", str(theirs.fileno())],
-                pass_fds=(theirs.fileno(),), env=env, stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL, cwd=root)  # cwd: see process.start_local_server
-        finally:
-            theirs.close()
+        launched, self._launched = self._launched, None
+        self._popen, ours = launched if launched is not None else launch_zygote()
         ours.setblocking(False)
         self._ctl = ours
         self._ready = asyncio.Event()
@@ -618,6 +608,9 @@ class Zygote:
 
     def stop(self) -> None:
         """Close the control socket (the zygote kills its jobs and exits) and reap it."""
+        if self._launched is not None:      # launched, never started: end it the same way
+            self._popen, self._ctl = self._launched
+            self._launched = None
         ctl, self._ctl = self._ctl, None
         if ctl is not None:
             try:
