@@ -120,22 +120,64 @@ def _command_of(argv: list[str]) -> str | None:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+    """The ``robolang`` command; returns its exit status.
+
+    Without ``argv`` — the process's own command line (the console script, ``python -m
+    robolang``) — the process ends when the command is done (:func:`_exit_now`).
+    """
+    own = argv is None
+    argv = sys.argv[1:] if own else list(argv)
     if not argv:
         argv = [DEFAULT_COMMAND]
     from .memory import retain_freed_memory
     retain_freed_memory()       # batched calls reuse freed blocks (docs/performance.md)
     try:
-        return _main(argv)
+        status = _main(argv)
     except BrokenPipeError:
-        # the reader went away (`robolang run … | head`): stop quietly, and keep Python's
-        # own flush of stdout at exit from failing again
+        _quiet_stdout()
+        status = EXIT_BROKEN_PIPE
+    return _exit_now(status) if own else status
+
+
+def _quiet_stdout() -> None:
+    """The reader went away (`robolang run … | head`): stop quietly, and keep Python's own
+    flush of stdout at exit from failing again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+def _exit_now(status: int) -> int:
+    """End the process with ``status`` without the interpreter's teardown — freeing every
+    module's objects one by one and a last full garbage collection, 30–100 ms after a
+    run (docs/performance.md, start-up). Standard output and error are flushed and the
+    exit handlers (:mod:`atexit`) run first, as at a normal exit. While another
+    non-daemon thread runs, returns ``status`` instead (a normal exit waits for it)."""
+    import threading
+    main_thread = threading.main_thread()
+    if any(t is not main_thread and not t.daemon and t.is_alive()
+           for t in threading.enumerate()):
+        return status
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _quiet_stdout()
+        status = status or EXIT_BROKEN_PIPE
+    except (OSError, ValueError, AttributeError):
+        pass
+    import atexit
+    run_exit_handlers = getattr(atexit, "_run_exitfuncs", None)
+    if run_exit_handlers is None:       # not CPython: the normal exit
+        return status
+    run_exit_handlers()
+    for stream in (sys.stdout, sys.stderr):
         try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError):
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
             pass
-        return EXIT_BROKEN_PIPE
+    os._exit(status)
 
 
 def _main(argv: list[str]) -> int:
