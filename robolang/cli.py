@@ -154,11 +154,14 @@ def _exit_now(status: int) -> int:
     module's objects one by one and a last full garbage collection, 30–100 ms after a
     run (docs/performance.md, start-up). Standard output and error are flushed and the
     exit handlers (:mod:`atexit`) run first, as at a normal exit. While another
-    non-daemon thread runs, returns ``status`` instead (a normal exit waits for it)."""
+    non-daemon thread runs (a normal exit waits for it), or under a profiler, tracer or
+    debugger (``python -m cProfile -m robolang …`` reports after ``main`` returns), returns
+    ``status`` instead."""
     import threading
     main_thread = threading.main_thread()
-    if any(t is not main_thread and not t.daemon and t.is_alive()
-           for t in threading.enumerate()):
+    if sys.getprofile() is not None or sys.gettrace() is not None or any(
+            t is not main_thread and not t.daemon and t.is_alive()
+            for t in threading.enumerate()):
         return status
     try:
         sys.stdout.flush()

@@ -128,9 +128,9 @@ class Dynamics:
         model, data, _, _ = self._get(armature, GRAVITY)
         out = np.empty((q.shape[0], model.nv, model.nv))
         for k in range(q.shape[0]):  # Pinocchio has no batched CRBA binding
-            M = pin.crba(model, data, q[k])
-            out[k] = np.triu(M) + np.triu(M, 1).T
-        return out
+            out[k] = pin.crba(model, data, q[k])
+        # CRBA fills the upper triangle: mirror it, all samples at once
+        return np.triu(out) + np.swapaxes(np.triu(out, 1), 1, 2)
 
     def aba(self, q, qd, tau, *, armature: bool, gravity) -> np.ndarray:
         """Forward dynamics ``q̈ = M⁻¹(τ − C(q,q̇)q̇ − g(q))`` by ABA, ``(N, n)``."""
