@@ -51,6 +51,16 @@ def test_spawning_the_embedded_server_imports_no_numpy():
     assert p.stdout.split() == ["False", "False"]
 
 
+def test_the_allocator_setting_spawns_no_process():
+    """retain_freed_memory finds mallopt among the interpreter's own symbols: no
+    ``ldconfig -p`` subprocess (ctypes.util.find_library) at every start."""
+    p = python("import sys\nfrom robolang.memory import retain_freed_memory\n"
+               "print(retain_freed_memory() or not sys.platform.startswith('linux'), "
+               "'subprocess' in sys.modules)")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ["True", "False"]
+
+
 def test_version():
     p = robolang_cmd("--version")
     assert p.returncode == 0
@@ -180,3 +190,81 @@ def test_repeated_with_dynamics_calls_fault_no_pages_afresh():
     p = python(code)
     assert p.returncode == 0, p.stderr
     assert float(p.stdout) < 50, p.stdout
+
+
+# ------------------------------------------------ the order of the start (no timings)
+def test_the_embedded_server_launches_its_zygote_before_importing_numpy():
+    """`python -m robolang.server` starts the engine's process first, so that its imports
+    overlap the server's own (docs/performance.md, start-up)."""
+    code = ("import runpy, subprocess, sys\n"
+            "real = subprocess.Popen\n"
+            "class Spy(real):\n"
+            "    def __init__(self, args, *a, **k):\n"
+            "        if 'robolang.server.worker' in args:\n"
+            "            print('zygote', 'numpy' in sys.modules, 'asyncio' in sys.modules,\n"
+            "                  flush=True)\n"
+            "        super().__init__(args, *a, **k)\n"
+            "subprocess.Popen = Spy\n"
+            "sys.argv = ['robolang.server', '--port', '0', '--watch-stdin']\n"
+            "runpy.run_module('robolang.server', run_name='__main__')\n")
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                       text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert p.returncode == 0, p.stderr
+    assert [line for line in p.stdout.splitlines() if line.startswith("zygote")] == \
+        ["zygote False False"]
+
+
+def test_the_server_start_begins_before_the_language_is_imported(tmp_path):
+    """`robolang check` of an IPRETRAJ program with an empty cache begins the server's
+    start before lark (the parser) is imported: the start overlaps the parent's imports."""
+    code = ("import sys\n"
+            "import robolang.server.process as sp\n"
+            "class Start:\n"
+            "    def __init__(self, timeout):\n"
+            "        print('start', 'lark' in sys.modules, 'numpy' in sys.modules, flush=True)\n"
+            "        raise SystemExit(0)\n"
+            "sp.BackgroundStart = Start\n"
+            "from robolang.cli import main\n"
+            f"main(['check', 'programs/thesis.rob', '--cache-dir', {str(tmp_path / 'c')!r}])\n")
+    p = python(code)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.splitlines() == ["start False False"]
+
+
+def test_the_command_ends_without_the_interpreter_teardown(tmp_path):
+    """Run as the process's command (no argv), `main` ends the process once the command is
+    done: output flushed and exit handlers run, module teardown skipped (its objects are
+    not freed one by one); called with argv it returns."""
+    code = ("import atexit, sys\n"
+            "class Torn:\n"
+            "    def __del__(self):\n"
+            "        print('torn down', flush=True)\n"
+            "kept = Torn()\n"
+            "atexit.register(lambda: print('exit handler', flush=True))\n"
+            "from robolang.cli import main\n"
+            "print('returned', main(['cache', '--cache-dir', sys.argv[1]]), flush=True)\n"
+            "sys.argv = ['robolang', 'cache', '--cache-dir', sys.argv[1]]\n"
+            "print('returned', main(), flush=True)\n")
+    p = subprocess.run([sys.executable, "-c", code, str(tmp_path)], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    line = f"{tmp_path}: 0 trajectories, 0.0 MB"
+    assert p.stdout.splitlines() == [line, "returned 0", line, "exit handler"]
+    assert p.stderr == ""
+
+
+def test_the_inertia_of_many_samples_is_pinocchios_crba_mirrored(robot):
+    """The batched symmetrisation of CRBA (tune_gains takes ~700 samples at every start)
+    gives, sample by sample, Pinocchio's crba with its upper triangle mirrored."""
+    import numpy as np
+    import pinocchio as pin
+
+    from robolang.robot.dynamics import GRAVITY, Dynamics
+
+    Q = np.random.default_rng(3).uniform(-2.0, 2.0, (40, robot.n))
+    M = robot.inertia(Q, armature=True)
+    (dyn,) = [v for v in vars(robot).values() if isinstance(v, Dynamics)]
+    model, data = dyn._get(True, GRAVITY)[:2]
+    for k in range(len(Q)):
+        upper = np.triu(pin.crba(model, data, Q[k]).copy())
+        assert np.array_equal(M[k], upper + np.triu(upper, 1).T)
