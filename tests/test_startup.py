@@ -268,3 +268,24 @@ def test_the_inertia_of_many_samples_is_pinocchios_crba_mirrored(robot):
     for k in range(len(Q)):
         upper = np.triu(pin.crba(model, data, Q[k]).copy())
         assert np.array_equal(M[k], upper + np.triu(upper, 1).T)
+
+
+def test_ipretraj_builds_the_collision_model_in_the_background(robot, tmp_path):
+    """IPRETRAJ begins building the collision model in a thread (it overlaps the wait for
+    the server's first answer); the first check takes that model over."""
+    from robolang.control import Controller
+
+    with Controller(robot, cache_dir=tmp_path, check_only=True) as c:
+        c.ipretraj()
+        thread, box = c.cell._building[0.0]
+        thread.join(60)
+        world = c.cell.world(0.0)
+        assert world.collision is box["model"]
+        assert c.cell._building == {}
+        # the model is the one built in this thread: the same shapes, the same distances
+        from robolang.scene import World, first_collision, robot_collision_model
+        import numpy as np
+        fresh = World(robot_collision_model(robot, grip=0.0), c.cell.scene)
+        q = np.linspace(robot.home(), robot.home() + np.array([0, 1.2, 1.2, 0, 0]), 200)
+        got, want = first_collision(world, q, dt=0.01), first_collision(fresh, q, dt=0.01)
+        assert want is not None and got == want     # the arm folds into the floor

@@ -12,6 +12,7 @@ scene, so the check runs again on every hit). Planning runs in the controller's 
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -48,6 +49,7 @@ class Cell:
         self.seed = int(seed)
         self.budget = float(budget)
         self._models: dict = {}           # grip state -> CollisionModel
+        self._building: dict = {}         # grip state -> (thread, result box): prepare()
         self._worlds: dict = {}           # (scene, grip) -> World (the last few)
 
     # ---------------------------------------------------------------- statements
@@ -111,15 +113,47 @@ class Cell:
                 "clearance": float(self.scene.clearance)}
 
     # ---------------------------------------------------------------- checks
+    def prepare(self, grip: float) -> None:
+        """Begin building the collision model of the gripper at ``grip`` in a background
+        thread (IPRETRAJ: it then overlaps the wait for the compute server's first answer,
+        docs/performance.md, start-up). :meth:`world` takes it over; the model is the one
+        :meth:`world` would build, so every check stays the same."""
+        g = float(grip)
+        if g in self._models or g in self._building:
+            return
+        box: dict = {}
+
+        def build():
+            try:
+                box["model"] = robot_collision_model(self.robot, grip=g)
+            except BaseException:       # world() builds it again and raises there
+                pass
+
+        thread = threading.Thread(target=build, daemon=True, name="robolang-collision-model")
+        self._building[g] = (thread, box)
+        thread.start()
+
+    def _model(self, grip: float):
+        """The collision model of the gripper at ``grip``, built once (or by :meth:`prepare`)."""
+        model = self._models.get(grip)
+        if model is None:
+            pending = self._building.pop(grip, None)
+            if pending is not None:
+                thread, box = pending
+                while thread.is_alive():
+                    thread.join(0.05)           # in steps: Ctrl-C reaches the waiting thread
+                model = box.get("model")
+            if model is None:
+                model = robot_collision_model(self.robot, grip=grip)
+            self._models[grip] = model
+        return model
+
     def world(self, grip: float) -> World:
         """The robot (gripper at ``grip``) in the current scene, built once per scene."""
         key = (self.scene, float(grip))
         w = self._worlds.get(key)
         if w is None:
-            model = self._models.get(float(grip))
-            if model is None:
-                model = self._models[float(grip)] = robot_collision_model(self.robot,
-                                                                          grip=float(grip))
+            model = self._model(float(grip))
             if len(self._worlds) >= 8:
                 self._worlds.pop(next(iter(self._worlds)))
             w = self._worlds[key] = World(model, self.scene)

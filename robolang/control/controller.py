@@ -198,6 +198,7 @@ class Controller:
         """Start (or reach) the compute server and initialise its generator (IPRETRAJ)."""
         self._sync()
         up = self.precompute.connect()
+        self.cell.prepare(self._grip)       # built while the first motion waits for the server
         self._noticed_trapezoid = False
         text = "generator ready" if up else "generator unavailable, fallback profiles"
         self._event("server", f"IPRETRAJ: {text}")
