@@ -18,7 +18,11 @@ numpy's and Pinocchio's come precompiled from site-packages. As an installed pac
 its byte-code too, the benchmark removes that variable and runs every command once
 before measuring (``--as-is`` keeps the environment as it is).
 
-    python benchmarks/bench_startup.py [--repeat 7] [--as-is]
+``--before DIR`` also times ``run``, ``check`` and the REPL of another source tree (e.g. an
+older commit unpacked with ``git archive``) in the same interleaved rounds, so that a
+before/after comparison shares the machine's load.
+
+    python benchmarks/bench_startup.py [--repeat 7] [--as-is] [--before DIR]
 """
 
 from __future__ import annotations
@@ -37,17 +41,17 @@ ROOT = Path(__file__).resolve().parent.parent
 ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]|\x1b[()][A-Z0-9]|\r")
 
 
-def _env(home: Path, as_is: bool) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(ROOT), XDG_CACHE_HOME=str(home / "cache"),
+def _env(home: Path, as_is: bool, root: Path = ROOT) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(root), XDG_CACHE_HOME=str(home / "cache"),
                XDG_DATA_HOME=str(home / "data"), TERM="xterm")
     if not as_is:
         env.pop("PYTHONDONTWRITEBYTECODE", None)
     return env
 
 
-def timed(cmd: list[str], env: dict) -> float:
+def timed(cmd: list[str], env: dict, root: Path = ROOT) -> float:
     t = time.perf_counter()
-    p = subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+    p = subprocess.run(cmd, cwd=root, env=env, stdout=subprocess.DEVNULL,
                        stderr=subprocess.PIPE, timeout=120)
     dt = time.perf_counter() - t
     if p.returncode != 0:
@@ -55,13 +59,13 @@ def timed(cmd: list[str], env: dict) -> float:
     return dt
 
 
-def repl_first_prompt(env: dict) -> float:
+def repl_first_prompt(env: dict, root: Path = ROOT) -> float:
     """Seconds from spawning ``robolang repl`` to its first prompt with the toolbar."""
     import pexpect
 
     t = time.perf_counter()
     child = pexpect.spawn(sys.executable, ["-m", "robolang", "repl", "--no-cache"],
-                          cwd=str(ROOT), env=env, encoding="utf-8", timeout=30,
+                          cwd=str(root), env=env, encoding="utf-8", timeout=30,
                           dimensions=(30, 120))
     raw = ""
     try:
@@ -88,6 +92,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=7, help="runs of each command (best of N)")
     ap.add_argument("--as-is", action="store_true",
                     help="keep PYTHONDONTWRITEBYTECODE as the environment sets it")
+    ap.add_argument("--before", metavar="DIR", type=Path,
+                    help="also time run/check/repl of the source tree DIR in the same rounds")
     args = ap.parse_args(argv)
     py = sys.executable
     home = Path(tempfile.mkdtemp(prefix="robolang-bench-startup-"))
@@ -103,6 +109,18 @@ def main(argv=None) -> int:
                            "--cache-dir", cold()], env),
         "robolang repl: first prompt": lambda: repl_first_prompt(env),
     }
+    if args.before is not None:
+        old = args.before.resolve()
+        old_env = _env(home, args.as_is, old)
+        commands.update({
+            "before: robolang run (cold cache)":
+                lambda: timed([py, "-m", "robolang", "run", "programs/thesis.rob",
+                               "--cache-dir", cold()], old_env, old),
+            "before: robolang check (cold cache)":
+                lambda: timed([py, "-m", "robolang", "check", "programs/thesis.rob",
+                               "--cache-dir", cold()], old_env, old),
+            "before: robolang repl: first prompt": lambda: repl_first_prompt(old_env, old),
+        })
     goals = {"run": 2.5, "check": 2.5, "repl": 2.0}
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
           f"({os.cpu_count()} CPUs)")
@@ -119,9 +137,10 @@ def main(argv=None) -> int:
     print(f"\nbest of {args.repeat}, ms (median, worst); ratio of the bests to the baseline")
     for name, ts in times.items():
         best = min(ts)
-        goal = next((g for k, g in goals.items() if f"robolang {k}" in name), None)
+        goal = None if name.startswith("before") else next(
+            (g for k, g in goals.items() if f"robolang {k}" in name), None)
         tail = f"   goal <= {goal}x: {'met' if best / base <= goal else 'NOT met'}" if goal else ""
-        print(f"  {name:50s} {best * 1000:7.0f} ({statistics.median(ts) * 1000:.0f}, "
+        print(f"  {name:52s} {best * 1000:7.0f} ({statistics.median(ts) * 1000:.0f}, "
               f"{max(ts) * 1000:.0f})  {best / base:5.2f}x{tail}")
     print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
