@@ -193,25 +193,26 @@ def test_repeated_with_dynamics_calls_fault_no_pages_afresh():
 
 
 # ------------------------------------------------ the order of the start (no timings)
-def test_the_embedded_server_launches_its_zygote_before_importing_numpy():
-    """`python -m robolang.server` starts the engine's process first, so that its imports
-    overlap the server's own (docs/performance.md, start-up)."""
-    code = ("import runpy, subprocess, sys\n"
-            "real = subprocess.Popen\n"
-            "class Spy(real):\n"
-            "    def __init__(self, args, *a, **k):\n"
-            "        if 'robolang.server.worker' in args:\n"
-            "            print('zygote', 'numpy' in sys.modules, 'asyncio' in sys.modules,\n"
-            "                  flush=True)\n"
-            "        super().__init__(args, *a, **k)\n"
-            "subprocess.Popen = Spy\n"
+def test_the_embedded_server_forks_its_zygote_before_importing_numpy():
+    """`python -m robolang.server` starts the engine's process first — a fork, before the
+    server imports numpy or asyncio — so that the zygote's imports overlap the server's
+    own and it skips an interpreter start (docs/performance.md, start-up)."""
+    code = ("import os, runpy, sys\n"
+            "real, first = os.fork, [True]\n"
+            "def spy():\n"
+            "    if first[0]:\n"
+            "        first[0] = False\n"
+            "        print('fork', 'numpy' in sys.modules, 'asyncio' in sys.modules,\n"
+            "              flush=True)\n"
+            "    return real()\n"
+            "os.fork = spy\n"
             "sys.argv = ['robolang.server', '--port', '0', '--watch-stdin']\n"
             "runpy.run_module('robolang.server', run_name='__main__')\n")
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                        text=True, timeout=120, stdin=subprocess.DEVNULL)
     assert p.returncode == 0, p.stderr
-    assert [line for line in p.stdout.splitlines() if line.startswith("zygote")] == \
-        ["zygote False False"]
+    assert [line for line in p.stdout.splitlines() if line.startswith("fork")] == \
+        ["fork False False"]
 
 
 def test_the_server_start_begins_before_the_language_is_imported(tmp_path):
