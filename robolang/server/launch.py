@@ -1,11 +1,13 @@
-"""Launching the compute server's zygote process, without numpy or asyncio.
+"""Starting the compute server's zygote process, without numpy or asyncio.
 
-:class:`~robolang.server.worker.Zygote` runs ``python -m robolang.server.worker FD`` on
-its end of a ``SOCK_SEQPACKET`` socket pair. That child spends ≈ 0.15 s importing the
+:class:`~robolang.server.worker.Zygote` runs :func:`~robolang.server.worker.zygote_main`
+on its end of a ``SOCK_SEQPACKET`` socket pair. That child spends ≈ 0.15 s importing the
 engine before it can take a job, and the server process itself ≈ 0.1 s importing numpy
-and asyncio before it listens. ``python -m robolang.server`` therefore launches the
-zygote first, with this module alone imported, and hands it to the server, so that the
-two processes' imports overlap (docs/performance.md, start-up).
+and asyncio before it listens. ``python -m robolang.server`` therefore forks the zygote
+first (:func:`fork_zygote`), with this module alone imported, and hands it to the server,
+so that the two processes' imports overlap and the zygote skips an interpreter start
+(docs/performance.md, start-up). :func:`launch_zygote` starts one as a new interpreter
+(``python -m robolang.server.worker FD``): the server's way once it runs threads.
 """
 
 from __future__ import annotations
