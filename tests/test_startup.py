@@ -290,3 +290,11 @@ def test_ipretraj_builds_the_collision_model_in_the_background(robot, tmp_path):
         q = np.linspace(robot.home(), robot.home() + np.array([0, 1.2, 1.2, 0, 0]), 200)
         got, want = first_collision(world, q, dt=0.01), first_collision(fresh, q, dt=0.01)
         assert want is not None and got == want     # the arm folds into the floor
+
+
+def test_the_spare_jobs_warm_up_motion_passes_the_check():
+    """The zygote's spare warms up on a motion that is planned, given torques and passes
+    the check (a refused one would stop at the kinematic check, warming neither)."""
+    from robolang.server.worker import _warm_up
+
+    _warm_up()          # raises MotionRefused when the warm-up motion is refused

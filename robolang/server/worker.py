@@ -358,13 +358,16 @@ def _fork_spare(ctl: socket.socket):
 
 
 def _warm_up() -> None:
-    """Plan, add torques to and check a 0.1 s motion of the IRB-6 (a few milliseconds)."""
+    """Plan, add torques to and check a 0.3 s motion of the IRB-6 (a few milliseconds).
+
+    The motion passes the check (0.01 rad in 0.3 s, tacc 0.05 s), so that planning and the
+    torques run too: a refused one stops at the kinematic check, before either."""
     import numpy as np
     from ..motion import JointRequest, compute
     from ..robot import load
     robot = load("irb6")
     q = np.asarray(robot.home(), dtype=float)
-    compute(robot, JointRequest(np.array([q, q + 0.01]), np.array([0.1]), tacc=0.02))
+    compute(robot, JointRequest(np.array([q, q + 0.01]), np.array([0.3]), tacc=0.05))
 
 
 def _schedule(jobs: dict[int, int], stopped: set[int]) -> None:
