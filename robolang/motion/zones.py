@@ -114,7 +114,6 @@ def zone_blends(positions, times, tacc, zones, dt):
 def _extents(L, v, tacc, z):
     """Per segment the blend lengths at its left and right corner and whether each is a
     zone: ``(left (k,), right (k,), left_zone (k,), right_zone (k,))``."""
-    k = L.size
     timed = v * tacc                              # what a time blend covers on segment i
     zl = np.concatenate([[0.0], z])               # the corner before segment i
     zr = np.concatenate([z, [0.0]])               # the corner after it

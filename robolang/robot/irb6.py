@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import InputError, ModelError, UnreachableError
 from ._arrays import batch_poses, batch_vectors, unbatch
-from .dh import inverse_transform, rotx, rotz, transl
+from .dh import rotx, rotz, transl
 from .pose import TargetForm
 from .robot import LimitCoordinates, Robot
 

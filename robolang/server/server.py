@@ -18,7 +18,6 @@ import asyncio
 import collections
 import ipaddress
 import logging
-import os
 import signal
 import socket
 import struct
