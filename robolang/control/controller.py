@@ -39,6 +39,9 @@ from .servo import Gains, ServoLoop, tune_gains
 REALTIME_CHUNK = 50
 #: Samples the robot is held at its position after a stop request.
 STOP_HOLD = 100
+#: A WAITDI with :attr:`Controller.input_poll` set polls it every this many samples of
+#: its hold (docs/language.md, *I/O*).
+INPUT_POLL_SAMPLES = 50
 #: Jog speed at SPEED 100: this fraction of the axis' speed limit (docs/repl.md, JOG).
 JOG_SPEED = 0.25
 #: Largest ZONE radius, mm (docs/language.md, *ZONE*).
@@ -164,6 +167,10 @@ class Controller:
         #: Longest WAIT, s: one hour at 1 kHz.
         self.max_wait = max_wait_time(dt)
         self.line = -1
+        #: Called by a waiting WAITDI between slices of its hold to apply the inputs set
+        #: from outside meanwhile (the viewer's ``LiveInputs.drain``, which calls
+        #: :meth:`setdi`); None: only the schedule and earlier SETDIs count.
+        self.input_poll = None
         self._tacc = 0.2
         self._zone = 0.0                   # ZONE radius, m (0: time blends, TACC)
         self._speed = 100.0
@@ -654,7 +661,19 @@ class Controller:
             timeout = self.max_wait
         late = change is None or (timeout is not None and change - now > timeout)
         wait = timeout if late else change - now
-        self._hold_for(wait)
+        if self.input_poll is None:
+            self._hold_for(wait)
+        else:
+            # inputs set from outside while the robot holds: polled every
+            # INPUT_POLL_SAMPLES of simulated time, the wait ends at the poll that sees v
+            end = self._step + max(0, int(math.ceil(wait / self.dt - 1e-9)))
+            while self._step < end:
+                self._hold_for(min(INPUT_POLL_SAMPLES, end - self._step) * self.dt)
+                self.input_poll()
+                self._apply_inputs()
+                if self._din[n] == v:
+                    late, wait = False, self._step * self.dt - now
+                    break
         self._apply_inputs()
         t_now = self._step * self.dt
         if late:
@@ -711,6 +730,8 @@ class Controller:
                 "cache_disk_entries": self.cache.disk_entries(),
                 "pending_vias": len(self._pending),
                 "tacc_s": self._tacc,
+                "speed_pct": self._speed,
+                "zone_mm": round(self._zone * 1000.0, 3),
                 "time_s": round(self._step * self.dt, 6),
                 "torque_ff": self.torque_ff, "plant": self.plant_name,
                 "check_only": self.check_only,
@@ -1021,15 +1042,19 @@ class Controller:
             if idx >= len(vias):
                 return f"the end of the motion (its TACC blend covers {length * 1000:.1f} mm)"
             line = vias[idx]["line"]
+            # a via typed in the REPL has no program line: it is named by its place
+            via = f"the via in line {line}" if line >= 0 else f"the typed via {idx + 1}"
             if zone:
-                return f"the zone of the via in line {line} ({length * 1000:.1f} mm)"
-            return f"the TACC blend of the via in line {line} ({length * 1000:.1f} mm)"
+                return f"the zone of {via} ({length * 1000:.1f} mm)"
+            return f"the TACC blend of {via} ({length * 1000:.1f} mm)"
         left = corner(bad["left"], bad["left_zone"], bad["left_length"])
         right = corner(bad["right"], bad["right_zone"], bad["right_length"])
         largest = math.floor(bad["largest"] * 1e4 + 1e-6) / 10.0
         if bad["left_zone"] and bad["right_zone"]:
             lines = (vias[bad["left"]]["line"], vias[bad["right"]]["line"])
-            head = (f"the zones of the vias in lines {lines[0]} and {lines[1]} "
+            named = (f"the vias in lines {lines[0]} and {lines[1]}" if min(lines) >= 0 else
+                     f"the vias {bad['left'] + 1} and {bad['right'] + 1} of the motion")
+            head = (f"the zones of {named} "
                     f"({bad['left_length'] * 1000:.1f} and {bad['right_length'] * 1000:.1f} mm)")
         else:
             head = f"{left} and {right}"
@@ -1113,7 +1138,8 @@ class Controller:
         self._tr(f"{op} {_fmt_target(shown)}: {segs} segment{'s' if segs > 1 else ''}, "
                  f"{traj.duration:.3f} s{blended}, {source}, checked{chosen}")
         if chosen and self._output is not None:
-            self._output(f"note: {op} at line {self.line} runs{chosen}")
+            where = f" at line {self.line}" if self.line >= 0 else ""   # a typed statement
+            self._output(f"note: {op}{where} runs{chosen}")
         if ans.cache is not None:
             self._event("cache", f"{op}: cache {ans.cache}")
         if ans.source == "fallback":

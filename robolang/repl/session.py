@@ -369,6 +369,8 @@ class Repl:
             from ..viewer.io import LiveInputs
             self._live_inputs = LiveInputs(setdi, on_error=self.error)
             viewer.attach_inputs(self._live_inputs.request)
+            if hasattr(machine, "input_poll"):   # a waiting WAITDI sees them too
+                machine.input_poll = self._live_inputs.drain
         self.message(f"viewer: {viewer.url}  (open it in a browser; motions show live)",
                      "info")
 
@@ -559,10 +561,12 @@ def format_status(s: dict, repl: Optional[Repl] = None) -> str:
     labels = [("gripper", "gripper", ""), ("server", "server", ""),
               ("cache_entries", "cache", " entries"), ("cache_disk_entries", "cache disk", " entries"),
               ("pending_vias", "pending via", ""), ("tacc_s", "TACC", " s"),
+              ("speed_pct", "SPEED", " %"), ("zone_mm", "ZONE", " mm"),
               ("time_s", "sim time", " s")]
     for key, label, unit in labels:
         if key in s:
-            out.append(f"{label:<11} {s[key]}{unit}")
+            value = f"{s[key]:g}" if key in ("speed_pct", "zone_mm") else s[key]
+            out.append(f"{label:<11} {value}{unit}")
             shown.add(key)
     for key, value in s.items():
         if key not in shown:

@@ -103,3 +103,42 @@ def test_inputs_file_parsing():
         with pytest.raises(InputError) as e:
             parse_inputs(line, "f.inputs")
         assert str(e.value).startswith(msg), str(e.value)
+
+
+def test_a_waiting_waitdi_sees_an_input_set_from_outside(controller_factory):
+    """An input set from the viewer while WAITDI holds (LiveInputs queues it: the REPL's
+    thread is busy) is applied at the hold's next poll, every 50 servo periods (0.05 s at
+    1 kHz): the wait ends there, not at its timeout (docs/language.md, *I/O*)."""
+    import threading
+
+    from robolang.viewer.io import LiveInputs
+    c = controller_factory()
+    live = LiveInputs(c.setdi)
+    c.input_poll = live.drain
+    with live.busy():                                   # the REPL runs the WAITDI
+        clicked = threading.Thread(target=live.request, args=(3, 1))   # the browser
+        clicked.start()
+        clicked.join(5)
+        assert c.din(3) == 0                            # queued, not yet applied
+        assert c.waitdi(3, 1, 10) is True
+        assert c.status()["time_s"] == pytest.approx(0.05)   # the first poll
+    events = [(e["t"], e["text"]) for e in c.recording().events if e["kind"] == "input"]
+    assert events == [(pytest.approx(0.05), "input 3 = 1")]
+
+
+def test_waitdi_polls_every_50_periods_and_still_times_out(controller_factory):
+    c = controller_factory()
+    polls = []
+
+    def poll():
+        polls.append(c.status()["time_s"])
+        if len(polls) == 3:
+            c.setdi(2, 1)
+    c.input_poll = poll
+    assert c.waitdi(2, 1, 1.0) is True
+    assert polls == pytest.approx([0.05, 0.10, 0.15])
+    assert c.status()["time_s"] == pytest.approx(0.15)
+    polls.clear()
+    assert c.waitdi(5, 1, 0.12) is False                # nobody sets input 5
+    assert polls == pytest.approx([0.20, 0.25, 0.27])   # the last slice is 20 periods
+    assert c.status()["time_s"] == pytest.approx(0.27)
