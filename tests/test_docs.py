@@ -276,11 +276,11 @@ def test_every_repl_command_of_help_is_in_repl_md():
     assert not missing
 
 
-def test_language_md_joint_limits_are_the_robots():
-    """docs/language.md's LIMITS table states the numbers the IRB-6 model checks."""
+def _limits_table():
+    """docs/language.md's LIMITS table: rows (lo, hi, speed, acceleration, torque)."""
     import numpy as np
-    from robolang.robot import irb6
-    i = LANGUAGE.index("### Joint limits (LIMITS)")
+    assert LANGUAGE.count("### Joint limits") == 1       # one table, not two
+    i = LANGUAGE.index("### Joint limits in language units (LIMITS)")
     rows = [r for r in LANGUAGE[i:].splitlines() if re.match(r"^\| \d ", r)][:5]
     assert len(rows) == 5
     table = []
@@ -288,7 +288,40 @@ def test_language_md_joint_limits_are_the_robots():
         cells = [c.strip() for c in r.strip("|").split("|")]
         lo, hi = (float(v.replace("−", "-")) for v in cells[1].split("…"))
         table.append([lo, hi, *map(float, cells[2:5])])
-    table = np.array(table)
+    return np.array(table)
+
+
+def test_language_md_joint_limits_are_what_the_check_enforces():
+    """The positions of the LIMITS table, tried on the controller's check (not read from
+    the constants): a JANG 0.5° inside each limit passes, 0.5° outside is ?LIMIT naming the
+    joint, the angle and the table's limits."""
+    from robolang.control import Controller
+    from robolang.errors import MotionRefused
+    table = _limits_table()
+    names = ["waist", "shoulder", "elbow", "wrist bend", "wrist roll"]
+    c = Controller(check_only=True, output=lambda s: None)
+    try:
+        for k in range(5):
+            for limit, inward in ((table[k, 0], 0.5), (table[k, 1], -0.5)):
+                q = [0.0] * 5
+                q[k] = limit + inward
+                c.jang(q, None)                          # inside: passes
+                q[k] = limit - inward
+                with pytest.raises(MotionRefused) as e:
+                    c.jang(q, None)
+                assert e.value.kind.code == "LIMIT"
+                assert (f"joint '{names[k]}' {q[k]:g} deg is outside its limits "
+                        f"{table[k, 0]:.2f} … {table[k, 1]:.2f} deg") in str(e.value)
+                c.jang([0.0] * 5, None)
+    finally:
+        c.close()
+
+
+def test_language_md_joint_limits_are_the_robots():
+    """docs/language.md's LIMITS table states the numbers the IRB-6 model checks."""
+    import numpy as np
+    from robolang.robot import irb6
+    table = _limits_table()
     np.testing.assert_array_equal(table[:, 0], irb6.QLIM_ABB_DEG[0])
     np.testing.assert_array_equal(table[:, 1], irb6.QLIM_ABB_DEG[1])
     np.testing.assert_array_equal(table[:, 2], irb6.QD_MAX_DEG)

@@ -33,7 +33,8 @@ from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, Ref
 from . import ast
 from .blocks import check_blocks
 from .errors import ERROR_NUMBERS, UNTRAPPABLE, ProgramRuntimeError
-from .machine import IO_CHANNELS, MOTION_OPS, MOTIONS, MOVES_AS, SCENE_OPS, VIA_OPS
+from .machine import (IO_CHANNELS, MOTION_OPS, MOTIONS, MOVES_AS, SCENE_OPS, SETTINGS,
+                      VIA_OPS)
 from .parser import FUNCTION_ARITY
 from .program import Program
 from .values import Position, kind_of
@@ -532,16 +533,12 @@ class Interpreter:
             "IFGOTO": self._ifgoto, "IFNOT": self._ifnot, "IFBLK": self._ifnot,
             "ELSE": self._jmp, "JMP": self._jmp, "ENDIF": _nop, "WHILE": self._while,
             "WEND": self._jmp, "DIM": self._dim, "ONERROR": self._on_error,
-            "RESUME": self._resume, "SPEED": self._motion, "APPRO": self._motion,
-            "DEPART": self._motion, "DOUT": self._motion, "WAITDI": self._motion,
-            "BASE": self._motion, "TOOL": self._motion,
+            "RESUME": self._resume,
             "FOR": self._for,
             "NEXT": self._next, "END": self._end, "STOP": self._stop,
             "IPRETRAJ": self._ipretraj, "QPRETRAJ": self._qpretraj,
-            "JPOS": self._motion, "JVIA": self._motion, "CPOS": self._motion,
-            "CVIA": self._motion, "CCIRC": self._motion, "JANG": self._motion,
-            "HOME": self._motion, "TACC": self._motion, "WAIT": self._motion,
-            "ZONE": self._motion,
+            # the motions and the numeric settings, from their one table (lang/machine.py)
+            **{op: self._motion for op in (*MOTIONS, *SETTINGS) if op not in SCENE_OPS},
             "GRIP": self._grip, "HERE": self._here, "ROBOT": self._robot,
             **{op: self._scene for op in SCENE_OPS},
         }
