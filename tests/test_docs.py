@@ -378,3 +378,44 @@ def test_readme_python_example_runs():
         exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - our own example
         if "tau" in namespace:
             assert namespace["tau"].shape == (5,)
+
+
+# --- every word of the language has a checked example in docs/language.md ----------------
+
+def _checked_programs(path: Path) -> list[str]:
+    """The program text the ``console`` examples of ``path`` run: the ``.rob`` files of
+    their commands, the REPL input they pipe in and the files that input LOADs."""
+    texts = []
+    for block in blocks(path):
+        if block.info != "console" or block.skip is not None:
+            continue
+        for cmd in block.commands:
+            argv, stdin = argv_and_stdin(cmd.text)
+            texts.append(stdin)
+            files = [a for a in argv if a.endswith(".rob")]
+            files += re.findall(r'LOAD\s+"([^"]+)"', stdin, re.I)
+            texts += [(ROOT / f).read_text(encoding="utf-8") for f in files]
+    return texts
+
+
+def _words_of_examples(path: Path) -> set[str]:
+    from robolang.lang import tokenize
+    words = set()
+    for text in _checked_programs(path):
+        for line in text.splitlines():
+            for span in tokenize(line):
+                if span.kind in ("keyword", "function", "name"):
+                    words.add(span.text.upper())
+                elif span.kind == "comment" and span.text.upper().startswith("REM"):
+                    words.add("REM")              # REM's text is a comment span
+    return words
+
+
+def test_every_statement_and_function_has_a_checked_example_in_language_md():
+    """Each statement word of the grammar, each function, and ERR, ERL, JHERE is run by at
+    least one ``console`` example of docs/language.md (whose output test_console_example
+    compares)."""
+    from robolang.lang.parser import FUNCTIONS, STATEMENT_WORDS
+    words = set(STATEMENT_WORDS) | set(FUNCTIONS) | {"ERR", "ERL", "JHERE"}
+    missing = sorted(words - _words_of_examples(ROOT / "docs" / "language.md"))
+    assert not missing, f"no checked example in docs/language.md runs {missing}"

@@ -116,6 +116,12 @@ class _ForFrame:
     body: int  # instruction index after the FOR
 
 
+
+def _origin(lineno: Optional[int]) -> str:
+    """Where pending via points came from: their program line, or an immediate statement
+    (typed in the REPL; it has no line number)."""
+    return f"from line {lineno}" if lineno is not None else "from an immediate statement"
+
 class Interpreter:
     """Runs a program on a machine.
 
@@ -855,7 +861,7 @@ class Interpreter:
             kind, first = self._pending[0]
             self._drop_pending()
             raise self._error(ins, "PENDING VIA",
-                              f"{what} while {kind}VIA point(s) from line {first} wait for a "
+                              f"{what} while {kind}VIA point(s) {_origin(first)} wait for a "
                               f"{kind}POS", recoverable=True)
 
     def _ipretraj(self, ins):
@@ -1067,11 +1073,11 @@ class Interpreter:
         op = shown or op
         self._drop_pending()
         if op in ("JVIA", "JPOS", "CVIA", "CPOS"):
-            detail = (f"{kind}VIA point(s) from line {first} need a {kind}POS, got {op}; "
+            detail = (f"{kind}VIA point(s) {_origin(first)} need a {kind}POS, got {op}; "
                       f"end the {'joint' if kind == 'J' else 'Cartesian'} move with "
                       f"{kind}POS first")
         else:
-            detail = (f"{op} while {kind}VIA point(s) from line {first} wait for a {kind}POS")
+            detail = (f"{op} while {kind}VIA point(s) {_origin(first)} wait for a {kind}POS")
         raise self._error(ins, "VIA MISMATCH", detail, recoverable=True)
 
     def _drop_pending(self):

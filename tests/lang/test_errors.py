@@ -226,3 +226,32 @@ def test_a_detailed_refusal_is_taken_as_it_is_never_sniffed():
     assert e.value.headline == "?TOO FAST IN 10: too fast for the wrist"
     assert (e.value.kind, e.value.joint, e.value.amount, e.value.limit) == (
         "velocity", "wrist", 3.0, 2.0)
+
+
+@pytest.mark.parametrize("exc, code, number", [
+    (MotionRefused("the wrist passes a singular configuration", kind="singularity"),
+     "SINGULAR", 106),
+    (MotionRefused("refused for a reason of its own", kind="from-a-newer-server"),
+     "MOTION REFUSED", 107),
+])
+def test_the_other_refusals_have_their_codes_and_are_trappable(exc, code, number):
+    """docs/language.md's error table: SINGULAR (106) and MOTION REFUSED (107) from a
+    refusal's kind; ON ERROR traps them with ERR the table's number."""
+    m = RecordingMachine(fail_on={"cpos": exc})
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 CPOS 700 0 1000 0 0 2\n", m)
+    assert e.value.code == code
+    out = []
+    prog = parse("10 ON ERROR GOTO 100\n20 CPOS 700 0 1000 0 0 2\n30 END\n"
+                 "100 PRINT ERR; \" \"; ERL\n110 RESUME NEXT\n")
+    Interpreter(prog, RecordingMachine(fail_on={"cpos": exc}), output=out.append).run()
+    assert "".join(out) == f"{number} 20\n"
+
+
+def test_a_malformed_server_answer_is_server_error():
+    from robolang.errors import ProtocolError
+    m = RecordingMachine(fail_on={"jpos": ProtocolError("the answer's length field is 2^40")})
+    with pytest.raises(ProgramRuntimeError) as e:
+        run("10 JPOS 700 0 1000 0 0 2\n", m)
+    assert e.value.code == "SERVER ERROR"
+    assert e.value.headline.startswith("?SERVER ERROR IN 10: ")

@@ -24,7 +24,8 @@ def _piped(text: str) -> str:
 @pytest.fixture(scope="module")
 def piped():
     return _piped("SPEED 50\nJPOS 800 0 1000 5 -78\nZONE 20\nSTATUS\n"
-                  "10 SPEED 40\n20 JPOS 850 0 1000 5 -78\nRUN\n")
+                  "10 SPEED 40\n20 JPOS 850 0 1000 5 -78\nRUN\n"
+                  "JVIA 800 0 1000 5 -78 1\nGRIP CLOSE\n")
 
 
 def test_a_typed_motion_without_a_time_has_no_line_number(piped):
@@ -59,3 +60,9 @@ def test_a_typed_zone_overlap_names_the_vias_by_their_place():
     assert ("?ZONE OVERLAP: the zones of the vias 1 and 2 of the motion (150.0 and 150.0 "
             "mm) overlap on a 200.0 mm segment by 100.0 mm (largest zone that fits: 100 mm)"
             in sess.out), sess.out
+
+
+def test_typed_via_points_are_from_an_immediate_statement(piped):
+    assert "line None" not in piped
+    assert ("?PENDING VIA: GRIP while JVIA point(s) from an immediate statement wait for a "
+            "JPOS\n") in piped
