@@ -56,9 +56,11 @@ def test_help_on_every_new_word():
     from robolang.repl.help import Help
     h = Help()
     for word in ("ELSE ENDIF WHILE WEND DIM ON RESUME ERR ERL SPEED APPRO DEPART DOUT DIN "
-                 "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI JOG TOOL").split():
+                 "WAITDI BASE POS HERE JHERE OFFSET RELTOOL EDIT STEP SETDI JOG TOOL ZONE ROBOT "
+                 "BOX CYLINDER SPHERE REMOVE CLEARANCE FLOOR LIMITS").split():
         first = h.topic(word).split("\n")[0]
-        assert word in first.replace(",", " ").split(), (word, first)
+        assert word in first.replace(",", " ").replace("(", " ").replace(")", " ").split(), \
+            (word, first)
 
 
 def test_arrays_of_a_stopped_program_are_seen_at_the_prompt():
