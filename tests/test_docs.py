@@ -313,6 +313,12 @@ def test_language_md_joint_limits_are_what_the_check_enforces():
                 assert (f"joint '{names[k]}' {q[k]:g} deg is outside its limits "
                         f"{table[k, 0]:.2f} … {table[k, 1]:.2f} deg") in str(e.value)
                 c.jang([0.0] * 5, None)
+        # and the speeds, accelerations and torques the controller's model checks
+        import numpy as np
+        r = c.robot
+        np.testing.assert_allclose(np.degrees(r.qd_max), table[:, 2])
+        np.testing.assert_allclose(np.degrees(r.qdd_max), table[:, 3])
+        np.testing.assert_allclose(r.tau_max, table[:, 4])
     finally:
         c.close()
 

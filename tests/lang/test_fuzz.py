@@ -46,7 +46,13 @@ WORDS = ["10", "20", "30", " ", " ", "  ", "\n", "JPOS", "JVIA", "CPOS", "CVIA",
          "JPOS P1, 2", "CCIRC P1 P(1) 3", "J1 = JHERE", "JANG J1 2", "PRINT P1",
          "ON ERROR GOTO 0", "RESUME", "RESUME 20", "IF DIN(1) = 1 THEN",
          "WHILE DIN(2) = 0", "WAITDI 2, 0", "SPEED 50", "JPOS 800 0 1000 5 -78",
-         "IF DIN(3) THEN 10 ELSE 20", "X = DIN(1) + DIN(2)", "HERE X Y"]
+         "IF DIN(3) THEN 10 ELSE 20", "X = DIN(1) + DIN(2)", "HERE X Y",
+         # the cell, AVOID and ROBOT (docs/language.md, *Scene and collisions*, *Robots*)
+         "BOX", "BOX W 800 0 500 100 100 100", "BOX W 1 2 3 4 5 6 45", "CYLINDER",
+         "CYLINDER C 0 700 500 50 1000", "SPHERE", "SPHERE S 600 -400 300 50", "REMOVE",
+         "REMOVE W", "CLEARANCE", "CLEARANCE 20", "FLOOR", "FLOOR OFF", "FLOOR ON", "AVOID",
+         "JPOS P1 AVOID", "JPOS 800 0 1000 5 -78 2 AVOID", "ROBOT", 'ROBOT "UR5"',
+         'ROBOT "NOSUCH"', "ZONE 0", "ZONE -1"]
 
 #: the limits, spelled out (tests/lang/test_limits.py has their exact messages)
 EDGES = ["10 PRINT 1E400", "10 PRINT -1E400", "10 PRINT INT(1E400)", "10 PRINT 1E300*1E300",
