@@ -3,7 +3,7 @@
 :data:`MOTIONS` is the one table of the motion statements (the grammar aside): the
 parser checks argument counts from it, the interpreter turns evaluated arguments into
 machine calls with it, and the REPL and ``robolang check`` count motions with it
-(docs/language.md, *Motions*).
+(docs/language.md, *For tools*).
 
 :class:`Machine` is the interface the interpreter drives (a ``typing.Protocol``): the
 controller (``robolang.control.Controller``), the REPL's stand-in
