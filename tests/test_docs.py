@@ -276,11 +276,11 @@ def test_every_repl_command_of_help_is_in_repl_md():
     assert not missing
 
 
-def test_language_md_joint_limits_are_the_robots():
-    """docs/language.md's LIMITS table states the numbers the IRB-6 model checks."""
+def _limits_table():
+    """docs/language.md's LIMITS table: rows (lo, hi, speed, acceleration, torque)."""
     import numpy as np
-    from robolang.robot import irb6
-    i = LANGUAGE.index("### Joint limits (LIMITS)")
+    assert LANGUAGE.count("### Joint limits") == 1       # one table, not two
+    i = LANGUAGE.index("### Joint limits in language units (LIMITS)")
     rows = [r for r in LANGUAGE[i:].splitlines() if re.match(r"^\| \d ", r)][:5]
     assert len(rows) == 5
     table = []
@@ -288,7 +288,46 @@ def test_language_md_joint_limits_are_the_robots():
         cells = [c.strip() for c in r.strip("|").split("|")]
         lo, hi = (float(v.replace("−", "-")) for v in cells[1].split("…"))
         table.append([lo, hi, *map(float, cells[2:5])])
-    table = np.array(table)
+    return np.array(table)
+
+
+def test_language_md_joint_limits_are_what_the_check_enforces():
+    """The positions of the LIMITS table, tried on the controller's check (not read from
+    the constants): a JANG 0.5° inside each limit passes, 0.5° outside is ?LIMIT naming the
+    joint, the angle and the table's limits."""
+    from robolang.control import Controller
+    from robolang.errors import MotionRefused
+    table = _limits_table()
+    names = ["waist", "shoulder", "elbow", "wrist bend", "wrist roll"]
+    c = Controller(check_only=True, output=lambda s: None)
+    try:
+        for k in range(5):
+            for limit, inward in ((table[k, 0], 0.5), (table[k, 1], -0.5)):
+                q = [0.0] * 5
+                q[k] = limit + inward
+                c.jang(q, None)                          # inside: passes
+                q[k] = limit - inward
+                with pytest.raises(MotionRefused) as e:
+                    c.jang(q, None)
+                assert e.value.kind.code == "LIMIT"
+                assert (f"joint '{names[k]}' {q[k]:g} deg is outside its limits "
+                        f"{table[k, 0]:.2f} … {table[k, 1]:.2f} deg") in str(e.value)
+                c.jang([0.0] * 5, None)
+        # and the speeds, accelerations and torques the controller's model checks
+        import numpy as np
+        r = c.robot
+        np.testing.assert_allclose(np.degrees(r.qd_max), table[:, 2])
+        np.testing.assert_allclose(np.degrees(r.qdd_max), table[:, 3])
+        np.testing.assert_allclose(r.tau_max, table[:, 4])
+    finally:
+        c.close()
+
+
+def test_language_md_joint_limits_are_the_robots():
+    """docs/language.md's LIMITS table states the numbers the IRB-6 model checks."""
+    import numpy as np
+    from robolang.robot import irb6
+    table = _limits_table()
     np.testing.assert_array_equal(table[:, 0], irb6.QLIM_ABB_DEG[0])
     np.testing.assert_array_equal(table[:, 1], irb6.QLIM_ABB_DEG[1])
     np.testing.assert_array_equal(table[:, 2], irb6.QD_MAX_DEG)
@@ -345,3 +384,44 @@ def test_readme_python_example_runs():
         exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102 - our own example
         if "tau" in namespace:
             assert namespace["tau"].shape == (5,)
+
+
+# --- every word of the language has a checked example in docs/language.md ----------------
+
+def _checked_programs(path: Path) -> list[str]:
+    """The program text the ``console`` examples of ``path`` run: the ``.rob`` files of
+    their commands, the REPL input they pipe in and the files that input LOADs."""
+    texts = []
+    for block in blocks(path):
+        if block.info != "console" or block.skip is not None:
+            continue
+        for cmd in block.commands:
+            argv, stdin = argv_and_stdin(cmd.text)
+            texts.append(stdin)
+            files = [a for a in argv if a.endswith(".rob")]
+            files += re.findall(r'LOAD\s+"([^"]+)"', stdin, re.I)
+            texts += [(ROOT / f).read_text(encoding="utf-8") for f in files]
+    return texts
+
+
+def _words_of_examples(path: Path) -> set[str]:
+    from robolang.lang import tokenize
+    words = set()
+    for text in _checked_programs(path):
+        for line in text.splitlines():
+            for span in tokenize(line):
+                if span.kind in ("keyword", "function", "name"):
+                    words.add(span.text.upper())
+                elif span.kind == "comment" and span.text.upper().startswith("REM"):
+                    words.add("REM")              # REM's text is a comment span
+    return words
+
+
+def test_every_statement_and_function_has_a_checked_example_in_language_md():
+    """Each statement word of the grammar, each function, and ERR, ERL, JHERE is run by at
+    least one ``console`` example of docs/language.md (whose output test_console_example
+    compares)."""
+    from robolang.lang.parser import FUNCTIONS, STATEMENT_WORDS
+    words = set(STATEMENT_WORDS) | set(FUNCTIONS) | {"ERR", "ERL", "JHERE"}
+    missing = sorted(words - _words_of_examples(ROOT / "docs" / "language.md"))
+    assert not missing, f"no checked example in docs/language.md runs {missing}"

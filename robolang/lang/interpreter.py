@@ -33,7 +33,8 @@ from ..errors import (InputError, Interrupted, MotionRefused, ProtocolError, Ref
 from . import ast
 from .blocks import check_blocks
 from .errors import ERROR_NUMBERS, UNTRAPPABLE, ProgramRuntimeError
-from .machine import IO_CHANNELS, MOTION_OPS, MOTIONS, MOVES_AS, SCENE_OPS, VIA_OPS
+from .machine import (IO_CHANNELS, MOTION_OPS, MOTIONS, MOVES_AS, SCENE_OPS, SETTINGS,
+                      VIA_OPS)
 from .parser import FUNCTION_ARITY
 from .program import Program
 from .values import Position, kind_of
@@ -114,6 +115,12 @@ class _ForFrame:
     step: float
     body: int  # instruction index after the FOR
 
+
+
+def _origin(lineno: Optional[int]) -> str:
+    """Where pending via points came from: their program line, or an immediate statement
+    (typed in the REPL; it has no line number)."""
+    return f"from line {lineno}" if lineno is not None else "from an immediate statement"
 
 class Interpreter:
     """Runs a program on a machine.
@@ -532,16 +539,12 @@ class Interpreter:
             "IFGOTO": self._ifgoto, "IFNOT": self._ifnot, "IFBLK": self._ifnot,
             "ELSE": self._jmp, "JMP": self._jmp, "ENDIF": _nop, "WHILE": self._while,
             "WEND": self._jmp, "DIM": self._dim, "ONERROR": self._on_error,
-            "RESUME": self._resume, "SPEED": self._motion, "APPRO": self._motion,
-            "DEPART": self._motion, "DOUT": self._motion, "WAITDI": self._motion,
-            "BASE": self._motion, "TOOL": self._motion,
+            "RESUME": self._resume,
             "FOR": self._for,
             "NEXT": self._next, "END": self._end, "STOP": self._stop,
             "IPRETRAJ": self._ipretraj, "QPRETRAJ": self._qpretraj,
-            "JPOS": self._motion, "JVIA": self._motion, "CPOS": self._motion,
-            "CVIA": self._motion, "CCIRC": self._motion, "JANG": self._motion,
-            "HOME": self._motion, "TACC": self._motion, "WAIT": self._motion,
-            "ZONE": self._motion,
+            # the motions and the numeric settings, from their one table (lang/machine.py)
+            **{op: self._motion for op in (*MOTIONS, *SETTINGS) if op not in SCENE_OPS},
             "GRIP": self._grip, "HERE": self._here, "ROBOT": self._robot,
             **{op: self._scene for op in SCENE_OPS},
         }
@@ -858,7 +861,7 @@ class Interpreter:
             kind, first = self._pending[0]
             self._drop_pending()
             raise self._error(ins, "PENDING VIA",
-                              f"{what} while {kind}VIA point(s) from line {first} wait for a "
+                              f"{what} while {kind}VIA point(s) {_origin(first)} wait for a "
                               f"{kind}POS", recoverable=True)
 
     def _ipretraj(self, ins):
@@ -1070,11 +1073,11 @@ class Interpreter:
         op = shown or op
         self._drop_pending()
         if op in ("JVIA", "JPOS", "CVIA", "CPOS"):
-            detail = (f"{kind}VIA point(s) from line {first} need a {kind}POS, got {op}; "
+            detail = (f"{kind}VIA point(s) {_origin(first)} need a {kind}POS, got {op}; "
                       f"end the {'joint' if kind == 'J' else 'Cartesian'} move with "
                       f"{kind}POS first")
         else:
-            detail = (f"{op} while {kind}VIA point(s) from line {first} wait for a {kind}POS")
+            detail = (f"{op} while {kind}VIA point(s) {_origin(first)} wait for a {kind}POS")
         raise self._error(ins, "VIA MISMATCH", detail, recoverable=True)
 
     def _drop_pending(self):
