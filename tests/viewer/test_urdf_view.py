@@ -86,8 +86,7 @@ def test_the_recording_says_which_robot_and_view_rebuilds_it(tmp_path, viewer):
     rec.save(tmp_path / "ur5.npz")
     back = Recording.load(tmp_path / "ur5.npz")
     assert back.robot_meta["kind"] == "urdf" and back.robot_meta["model_key"] == "ur5"
-    from robolang.robot.urdf_robot import _urdf_text   # its bytes are in robot_arrays
-    assert _urdf_text(back.robot_meta, back.robot_arrays) == UR5.urdf
+    assert back.robot_meta["urdf"] == UR5.urdf
     robot = back.robot()
     np.testing.assert_allclose(robot.fkine(rec.q[::50]), UR5.fkine(rec.q[::50]), atol=1e-12)
     viewer.load(back)
