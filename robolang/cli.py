@@ -17,29 +17,6 @@ EXIT_OK, EXIT_PROGRAM, EXIT_USAGE = 0, 1, 2
 EXIT_BROKEN_PIPE = 141
 
 
-def _cmd_target(args) -> int:
-    """Joint angles and pose of a robolang target on the IRB-6."""
-    import numpy as np
-
-    from .robot import load
-    from .robot.irb6 import dh_to_abb
-
-    robot = load("irb6", tcp=args.tcp / 1000.0)
-    x, y, z, t4, t5 = args.values
-    T = robot.target_to_pose(np.array([x, y, z]) / 1000.0, np.radians(t4), np.radians(t5))
-    q = robot.ikine(T)
-    abb = np.degrees(dh_to_abb(q))
-    inside = bool(np.all(dh_to_abb(q) >= robot.qlim[0]) and np.all(dh_to_abb(q) <= robot.qlim[1]))
-    print(f"target   x y z = {x:.2f} {y:.2f} {z:.2f} mm, t4 t5 = {t4:.2f} {t5:.2f} deg")
-    print("ABB (deg) " + " ".join(f"{v:9.3f}" for v in abb))
-    print("DH  (deg) " + " ".join(f"{v:9.3f}" for v in np.degrees(q)))
-    print("within joint limits: " + ("yes" if inside else "NO"))
-    print("tool pose (m):")
-    for row in robot.fkine(q):
-        print("  " + " ".join(f"{v:9.5f}" for v in row))
-    return EXIT_OK if inside else EXIT_PROGRAM
-
-
 #: The sub-commands: name -> (module, function adding its arguments, help text).
 #: The parser lists them all without importing any; only the chosen one's module is
 #: imported, to add its options (docs/performance.md, start-up). Each adder sets ``func``.
@@ -54,8 +31,8 @@ COMMANDS = {
              "replay a saved run in the browser viewer"),
     "cache": ("robolang.app", "add_cache_arguments",
               "inspect (info, the default) or clear the trajectory cache"),
-    "target": ("robolang.cli", "add_target_arguments",
-               "joint angles and pose of an IRB-6 target x y z t4 t5"),
+    "target": ("robolang.target", "add_target_arguments",
+               "joint angles and pose of a target of the robot's form (--robot NAME)"),
 }
 #: The command ``robolang`` runs without arguments.
 DEFAULT_COMMAND = "repl"
@@ -63,15 +40,6 @@ DEFAULT_COMMAND = "repl"
 
 class CommandUnavailable(RobolangError):
     """A sub-command's module cannot be imported (a broken installation, not a user error)."""
-
-
-def add_target_arguments(p: argparse.ArgumentParser) -> None:
-    """Options of ``robolang target``."""
-    p.add_argument("values", nargs=5, type=float, metavar="V",
-                   help="x y z (mm) t4 t5 (ABB degrees)")
-    p.add_argument("--tcp", type=float, default=0.0,
-                   help="tool centre point beyond the flange, mm (default 0: the flange centre)")
-    p.set_defaults(func=_cmd_target)
 
 
 def _version() -> str:

@@ -71,6 +71,44 @@ def test_target_command_prints_the_pose():
     assert "21.390" in p.stdout  # a2 of the thesis' first target, ABB degrees
 
 
+def test_target_command_takes_the_robots_form():
+    """--robot ur5: six values x y z a b c; the printed joint angles, put through Pinocchio's
+    own model of the UR5's URDF file, reach the pose built by hand: 0 0 180 is the tool's
+    z axis straight down, R = diag(1, -1, -1) (docs/robots.md, "Pose convention")."""
+    from importlib import metadata
+    try:
+        metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        pytest.skip("pip install -e '.[robots]'")
+    import numpy as np
+    import pinocchio as pin
+    from robolang.robot import descriptions
+    p = robolang("target", "--robot", "ur5", "400", "200", "400", "0", "0", "180")
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0] == "target   x y z = 400.00 200.00 400.00 mm, a b c = 0.00 0.00 180.00 deg"
+    assert lines[1].startswith("q   (deg) ") and "within joint limits: yes" in p.stdout
+    q = np.radians([float(v) for v in lines[1].split()[2:]])
+    assert q.shape == (6,)
+    model = pin.buildModelFromUrdf(str(descriptions.robots_dir()
+                                       / "ur_description/urdf/ur5_robot.urdf"))
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    T = data.oMf[model.getFrameId("tool0")]
+    assert np.abs(T.translation - [0.4, 0.2, 0.4]).max() < 5e-5      # 0.001° printed
+    assert np.abs(T.rotation - np.diag([1.0, -1.0, -1.0])).max() < 5e-5
+    bad = robolang("target", "--robot", "ur5", "400", "200", "400", "0", "180")
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr == ("robolang: target: the UR5 takes a target x y z a b c (6 values), "
+                          "got 5\n")
+    irb = robolang("target", "928.58", "0", "1122.93", "5.97")
+    assert irb.returncode == 2
+    assert "the IRB-6 takes a target x y z t4 t5 (5 values), got 4" in irb.stderr
+    far = robolang("target", "--robot", "ur5", "4000", "0", "400", "0", "0", "180")
+    assert far.returncode == 1 and "out of reach of ur5" in far.stderr
+    assert "Traceback" not in bad.stderr + irb.stderr + far.stderr
+
+
 @pytest.mark.parametrize("cmd", [["--help"], ["run", "--help"], ["serve", "--help"],
                                  ["view", "--help"], ["repl", "--help"]])
 def test_help_works(cmd):

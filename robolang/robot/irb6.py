@@ -158,6 +158,9 @@ class IRB6(Robot):
     #: Servo bandwidths (Hz): arm joints, wrist joints (docs/control.md).
     servo_bandwidth_hz = np.array([15.0, 15.0, 15.0, 20.0, 20.0])
     label = "IRB-6"
+    #: Short names of the language's joint angles and of the model's joint values in
+    #: listings (``robolang target``): ABB angles, DH angles.
+    limit_coords_label, joint_values_label = "ABB", "DH"
 
     def __init__(self, *, tcp=0.0, tool_roll=0.0, lengths=(L1, L2, L3), convention="standard",
                  dynamics=None, qlim=None, qd_max=None, qdd_max=None, tau_max=None, name="irb6",
