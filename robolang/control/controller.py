@@ -694,13 +694,17 @@ class Controller:
         return int(v)
 
     def status(self) -> dict:
-        """Pose (limit-coordinate — ABB on the IRB-6 — and joint degrees), tool position
-        (mm), gripper, link, cache, simulated time."""
+        """Pose, tool position (mm), gripper, link, cache, simulated time.
+
+        ``q_deg`` is the robot's language joint angles (its limit coordinates, what JHERE
+        reads: the ABB angles on the IRB-6, the joint values on other robots) and
+        ``q_joint_deg`` the model's joint values (the IRB-6's DH angles); ``q_abb_deg`` and
+        ``q_dh_deg`` are the same lists under their older names (docs/control.md)."""
         self._sync()
         q = self._x[: self.robot.n]
-        return {"q_abb_deg": [round(float(v), 4) for v in
-                              np.degrees(self.robot.limit_coords(q))],
-                "q_dh_deg": [round(float(v), 4) for v in np.degrees(q)],
+        lang = [round(float(v), 4) for v in np.degrees(self.robot.limit_coords(q))]
+        joint = [round(float(v), 4) for v in np.degrees(q)]
+        return {"q_deg": lang, "q_joint_deg": joint, "q_abb_deg": lang, "q_dh_deg": joint,
                 "tool_mm": [round(float(v) * 1000.0, 3) for v in self.robot.fkine(q)[:3, 3]],
                 "target": [round(v, 3) for v in self.here()],
                 "target_names": list(self.robot.target_form.names),

@@ -533,21 +533,18 @@ def format_status(s: dict, repl: Optional[Repl] = None) -> str:
     form = tuple(s.get("target_names") or ("x", "y", "z", "t4", "t5"))
     # the language's joint angles are the joint values themselves (URDF robots), or not
     # (the IRB-6's ABB angles beside its DH angles)
-    irb6 = not s.get("joint_values", False)
+    separate = not s.get("joint_values", False)
 
     def joints(v):
         return "  ".join(f"q{k + 1} {x:9.3f}" for k, x in enumerate(v))
 
-    shown = {"target_names", "joint_values"}
-    if "q_abb_deg" in s:
-        out.append(("joints ABB  " if irb6 else "joints      ") + joints(s["q_abb_deg"])
-                   + "  deg")
-        shown.add("q_abb_deg")
-    if "q_dh_deg" in s and not irb6:
-        shown.add("q_dh_deg")
-    if "q_dh_deg" in s and irb6:
-        out.append("joints DH   " + joints(s["q_dh_deg"]) + "  deg")
-        shown.add("q_dh_deg")
+    shown = {"target_names", "joint_values", "q_abb_deg", "q_dh_deg", "q_deg", "q_joint_deg"}
+    lang = s.get("q_deg", s.get("q_abb_deg"))        # q_abb_deg, q_dh_deg: the older names
+    joint = s.get("q_joint_deg", s.get("q_dh_deg"))
+    if lang is not None:
+        out.append(("joints ABB  " if separate else "joints      ") + joints(lang) + "  deg")
+    if joint is not None and separate:
+        out.append("joints DH   " + joints(joint) + "  deg")
     if "tool_mm" in s:
         out.append("tool        x {:.2f}  y {:.2f}  z {:.2f}  mm".format(*s["tool_mm"]))
         shown.add("tool_mm")

@@ -166,3 +166,81 @@ def test_base_turn_adds_to_a_and_here_answers_in_the_work_frame():
     R = kuka(*np.radians([20.0 + 30.0, 10.0, 170.0]))
     assert np.linalg.norm(pin.log3(R.T @ M.rotation)) < 1e-9
     assert np.allclose(here, (400.0, 100.0, 380.0, 20.0, 10.0, 170.0), atol=1e-6)
+
+
+def _wall_hits(q, wall_centre, wall_size):
+    """Which samples ``q (M, 6)`` put a UR5 collision shape into the wall box (m), by
+    Pinocchio and coal directly on the URDF file's <collision> geometry."""
+    import coal
+    from robolang.robot.descriptions import robots_dir
+    model = pin.buildModelFromUrdf(str(urdf_path("ur5")))
+    geom = pin.buildGeomFromUrdf(model, str(urdf_path("ur5")), pin.GeometryType.COLLISION,
+                                 package_dirs=[str(robots_dir().parent.parent)])
+    data, gdata = model.createData(), geom.createData()
+    box = coal.Box(*wall_size)
+    place = coal.Transform3s(np.eye(3), np.asarray(wall_centre, dtype=float))
+    hits = np.zeros(len(q), dtype=bool)
+    for k, qk in enumerate(q):
+        pin.updateGeometryPlacements(model, data, geom, gdata, qk)
+        for i, go in enumerate(geom.geometryObjects):
+            req, res = coal.CollisionRequest(), coal.CollisionResult()
+            if coal.collide(go.geometry, coal.Transform3s(gdata.oMg[i].rotation,
+                                                           gdata.oMg[i].translation),
+                            box, place, req, res):
+                hits[k] = True
+                break
+    return hits
+
+
+def test_ur5_cell_direct_jpos_is_refused_and_avoid_finds_the_way():
+    """A UR5 cell through the language (docs/scene.md, "JPOS … AVOID"): a wall between two
+    poses; the direct JPOS is refused by the URDF's collision shapes at its line, JPOS …
+    AVOID plans round it and ends at the target (Pinocchio's model of the file), and no
+    sample the servos were sent touches the wall (Pinocchio and coal directly)."""
+    from robolang.lang.errors import ProgramRuntimeError
+    robot = load("ur5")
+    start = "10 ROBOT \"UR5\"\n20 JPOS 450 -250 250 0 0 180 2\n30 BOX Wall 450 0 200 300 20 400\n"
+    with Controller(robot, check_only=True, output=lambda s: None) as c:
+        with pytest.raises(ProgramRuntimeError) as info:
+            Interpreter(parse(start + "40 JPOS 450 250 250 0 0 180 2\n"), c,
+                        output=lambda s: None).run()
+    assert info.value.code == "COLLISION" and info.value.lineno == 40
+    assert "hits Wall" in info.value.detail
+    trace = []
+    with Controller(robot, plant="exact", trace=trace.append, output=lambda s: None) as c:
+        res = Interpreter(parse(start + "40 JPOS 450 250 250 0 0 180 AVOID\n"), c,
+                          output=lambda s: None).run()
+        assert res.status == "end"
+        rec = c.recording()
+    q_end = rec.q_ref[-1]
+    assert any(line.startswith("JPOS AVOID") for line in trace)
+    M = pinocchio_tool("ur5", "tool0", q_end)
+    assert np.linalg.norm(M.translation - [0.45, 0.25, 0.25]) < 1e-6
+    assert np.linalg.norm(pin.log3(kuka(0.0, 0.0, np.pi).T @ M.rotation)) < 1e-6
+    planned = rec.q_ref[rec.line == 40]
+    assert len(planned) > 100
+    assert not _wall_hits(planned[::10], (0.45, 0.0, 0.2), (0.3, 0.02, 0.4)).any()
+    # the direct joint path (straight in joint space) does touch the wall, by the same check
+    direct = np.linspace(planned[0], planned[-1], 50)
+    assert _wall_hits(direct, (0.45, 0.0, 0.2), (0.3, 0.02, 0.4)).any()
+
+
+def test_status_names_the_joint_angles_for_every_robot():
+    """``status()["q_deg"]`` is the language's joint angles (JHERE) of any robot and
+    ``q_joint_deg`` the model's joint values: on the UR5 both are the JANG angles given;
+    on the IRB-6 the first are the ABB angles given, the second its DH angles (docs/irb6.md,
+    "ABB angles": q2 = 90° − a2, q3 = a2 − 90° − a3, q4 = a3 + a4 − 90°); the older keys
+    stay."""
+    q = (10.0, -80.0, 70.0, -80.0, -90.0, 5.0)
+    with Controller(load("ur5"), check_only=True) as c:
+        c.jang(q, 2.0)
+        s = c.status()
+    assert s["q_deg"] == pytest.approx(q, abs=1e-3)
+    assert s["q_joint_deg"] == pytest.approx(q, abs=1e-3)
+    abb = (0.0, 20.0, 10.0, 0.0, 0.0)
+    with Controller(load("irb6"), check_only=True) as c:
+        c.jang(abb, 2.0)
+        s = c.status()
+    assert s["q_deg"] == pytest.approx(abb, abs=1e-3) and s["q_abb_deg"] == s["q_deg"]
+    assert s["q_joint_deg"] == pytest.approx([0.0, 70.0, -80.0, -80.0, 0.0], abs=1e-3)
+    assert s["q_dh_deg"] == s["q_joint_deg"]
