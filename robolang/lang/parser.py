@@ -887,7 +887,7 @@ def _hint(before: list, tok: Token, expected: set) -> Optional[str]:
     if kw == "WHILE" and tok.type == "$END":
         return "write WHILE condition, and WEND at the end of the loop"
     if kw == "HERE":
-        return "HERE X Y Z A B reads the position into variables"
+        return "HERE X Y Z ... reads the position into variables, one per component of the target"
     if kw == "NEXT":
         return "write NEXT or NEXT I"
     if kw == "MOTION" and tok.type in ("EQ", "COMP"):

@@ -220,11 +220,27 @@ def _probe_reach(robot, poses, q0, t):
 
 
 def _refuse_at(poses, t, i, exc):
+    """Refuse the path at sample ``i`` for the IK's reason (``exc.reason``, docs/robots.md,
+    "Inverse kinematics"): a joint limit is ``kind='limit'`` naming the joint, a singularity
+    (not reachable continuously from the previous sample) ``kind='singularity'``, anything
+    else (no configuration reaches the pose) ``kind='reach'``."""
     x, y, z = poses[i, :3, 3] * 1000.0
-    detail = re.sub(r"^(the pose|pose \d+ of \d+) (is out of reach( of [^:]+)?)?:? ?", "", str(exc))
+    detail = re.sub(r"^(the pose|pose \d+ of \d+) (is out of reach( of [^:]+)?)?"
+                    r"( within its joint limits| along the path)?:? ?", "", str(exc))
+    where = f"at t = {t[i]:.3f} s: the tool pose at x {x:.1f} y {y:.1f} z {z:.1f} mm"
+    reason = getattr(exc, "reason", None)
+    if reason == "limit":
+        raise MotionRefused(
+            f"the path reaches a joint limit {where} needs a joint beyond its limits "
+            f"({detail})", kind="limit", time=float(t[i]), joint=getattr(exc, "joint", None),
+            value=None, limit=None) from exc
+    if reason == "singular":
+        raise MotionRefused(
+            f"the path passes a singularity {where} is not reached continuously from the "
+            f"sample before ({detail})", kind="singularity", time=float(t[i]), joint=None,
+            value=None, limit=None) from exc
     raise MotionRefused(
-        f"the path leaves the workspace at t = {t[i]:.3f} s: the tool pose at "
-        f"x {x:.1f} y {y:.1f} z {z:.1f} mm is out of reach ({detail})",
+        f"the path leaves the workspace {where} is out of reach ({detail})",
         kind="reach", time=float(t[i]), joint=None, value=None, limit=None) from exc
 
 

@@ -244,3 +244,62 @@ def test_status_names_the_joint_angles_for_every_robot():
     assert s["q_deg"] == pytest.approx(abb, abs=1e-3) and s["q_abb_deg"] == s["q_deg"]
     assert s["q_joint_deg"] == pytest.approx([0.0, 70.0, -80.0, -80.0, 0.0], abs=1e-3)
     assert s["q_dh_deg"] == s["q_joint_deg"]
+
+
+def _refusal(text):
+    """The runtime error of ``text`` run on a check-only UR5 Controller (compute server)."""
+    from robolang.lang.errors import ProgramRuntimeError
+    with Controller(load("ur5"), check_only=True, output=lambda s: None) as c:
+        with pytest.raises(ProgramRuntimeError) as info:
+            Interpreter(parse(text), c, output=lambda s: None).run()
+    return info.value
+
+
+def _time_and_point(detail):
+    import re
+    m = re.search(r"at t = (\d+\.\d{3}) s: the tool pose at x (\S+) y (\S+) z (\S+) mm", detail)
+    assert m, detail
+    return float(m.group(1)), np.array([float(v) for v in m.group(2, 3, 4)])
+
+
+def test_cpos_through_a_joint_limit_names_the_line_time_and_joint():
+    """From shoulder_pan_joint at 350° a CPOS turning the tool 30° about the base needs the
+    joint past its +360° limit (the URDF's ±2π) part-way: ?LIMIT at the line, the time of
+    the first sample beyond it, the joint by name; the point lies on the chord."""
+    err = _refusal('10 ROBOT "UR5"\n15 IPRETRAJ\n20 JANG 350 -90 90 -90 -90 0 3\n'
+                   "30 HERE X, Y, Z, A, B, C\n40 R = SQR(X*X + Y*Y) : T = ATN2(Y, X) + 30\n"
+                   "60 CPOS R*COS(T) R*SIN(T) Z A+30 B C 2\n")
+    assert err.code == "LIMIT" and err.lineno == 60
+    assert "the path reaches a joint limit at t = " in err.detail
+    assert "joint shoulder_pan_joint would need" in err.detail
+    t, p = _time_and_point(err.detail)
+    assert 0.0 < t < 2.0
+    # the chord from the start (pan 350°) to 30° further, at the start's radius and height
+    M = pinocchio_tool("ur5", "tool0", np.radians([350, -90, 90, -90, -90, 0]))
+    a = M.translation * 1000.0
+    r, phi = np.hypot(a[0], a[1]), np.arctan2(a[1], a[0]) + np.radians(30.0)
+    b = np.array([r * np.cos(phi), r * np.sin(phi), a[2]])
+    s = np.dot(p - a, b - a) / np.dot(b - a, b - a)
+    assert 0.0 < s < 1.0 and np.linalg.norm(a + s * (b - a) - p) < 0.2
+
+
+def test_cpos_out_of_reach_mid_line_names_the_line_time_and_point():
+    """A line at y = 0 over the base passes the UR5's unreachable inner cylinder: the tool
+    (pointing down) cannot come nearer the base axis than the shoulder's offset d4 =
+    0.13585 − 0.1197 + 0.093 = 0.10915 m (the URDF's joint origins); ?OUT OF REACH at the
+    first sample inside it."""
+    err = _refusal('10 ROBOT "UR5"\n15 IPRETRAJ\n20 JPOS 300 0 400 0 0 180 2\n'
+                   "30 CPOS -300 0 400 0 0 180 4\n")
+    assert err.code == "OUT OF REACH" and err.lineno == 30
+    assert "the path leaves the workspace at t = " in err.detail
+    t, p = _time_and_point(err.detail)
+    assert 0.0 < t < 4.0 and 108.0 < p[0] <= 109.15 and abs(p[1]) < 0.1
+
+
+def test_cpos_through_the_wrist_singularity_names_the_line_and_time():
+    """The tool pointing along +y (c = −90°) on a line along y: the wrist axes 4 and 6 line
+    up part-way (manipulability below the robot's margin, docs/motion.md): ?SINGULAR."""
+    err = _refusal('10 ROBOT "UR5"\n15 IPRETRAJ\n20 JPOS 400 -300 400 0 0 -90 3\n'
+                   "30 CPOS 400 300 400 0 0 -90 3\n")
+    assert err.code == "SINGULAR" and err.lineno == 30
+    assert "singular configuration at t = " in err.detail and "manipulability" in err.detail

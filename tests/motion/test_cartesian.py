@@ -186,3 +186,23 @@ def test_circle_rejects_collinear_points(puma):
     E[0, 3] += 0.1
     with pytest.raises(InputError, match="collinear"):
         circular(puma, T0, V, E, 1.0, q0=PUMA_Q0)
+
+
+def test_a_path_that_jumps_is_refused_as_a_singularity_at_its_sample():
+    """Two reachable poses 90° of waist apart in consecutive samples: the IK reaches the
+    second only with a joint step over its bound (docs/robots.md, "Inverse kinematics":
+    reason "singular"), so the path is refused as a singularity at that sample's time."""
+    from robolang.motion.cartesian import solve_path
+    from robolang.robot import load
+    ur5 = load("ur5")
+    a = ur5.target_pose([0.4, 0.0, 0.4, 0.0, 0.0, np.pi])
+    b = ur5.target_pose([0.0, 0.4, 0.4, 0.0, 0.0, np.pi])
+    poses = np.array([a] * 10 + [b] * 10)
+    t = np.arange(20) * 0.001
+    q0 = ur5.ikine(a)
+    with pytest.raises(MotionRefused) as e:
+        solve_path(ur5, poses, t, q0)
+    assert e.value.kind == "singularity" and e.value.time == pytest.approx(0.010)
+    assert str(e.value).startswith("the path passes a singularity at t = 0.010 s: the tool "
+                                   "pose at x 0.0 y 400.0 z 400.0 mm is not reached "
+                                   "continuously"), str(e.value)
