@@ -303,3 +303,35 @@ def test_cpos_through_the_wrist_singularity_names_the_line_and_time():
                    "30 CPOS 400 300 400 0 0 -90 3\n")
     assert err.code == "SINGULAR" and err.lineno == 30
     assert "singular configuration at t = " in err.detail and "manipulability" in err.detail
+
+
+def test_a_full_ccirc_circle_on_the_ur5_is_continuous_and_on_the_circle():
+    """Two CCIRCs, a whole circle of radius 200 mm about (400, 0, 400) mm with the tool down,
+    8,000 samples through the compute server's numerical IK (docs/robots.md, "Inverse
+    kinematics"): every sample on the circle with the tool down (Pinocchio's model of the
+    URDF, to 1e-9), joint steps below 0.01 rad per 1 ms sample (no 2π jump, no branch flip),
+    the polar angle about the centre never going back, and after the full turn the arm back
+    in the joint angles it started with — the same branch."""
+    text = ('10 ROBOT "UR5"\n15 IPRETRAJ\n20 JPOS 600 0 400 0 0 180 2\n'
+            "30 CCIRC 400 200 400 0 0 180 200 0 400 0 0 180 4\n"
+            "40 CCIRC 400 -200 400 0 0 180 600 0 400 0 0 180 4\n")
+    with Controller(load("ur5"), plant="exact", output=lambda s: None) as c:
+        assert Interpreter(parse(text), c, output=lambda s: None).run().status == "end"
+        rec = c.recording()
+        assert [m["source"] for m in c.report()["motions"]] == ["server"] * 3
+    q = rec.q_ref[np.isin(rec.line, [30, 40])]
+    assert q.shape[0] >= 7900
+    assert np.abs(np.diff(q, axis=0)).max() < 0.01
+    assert np.abs(q[-1] - q[0]).max() < 1e-6
+    model = pin.buildModelFromUrdf(str(urdf_path("ur5")))
+    data, fid = model.createData(), model.getFrameId("tool0")
+    P, rot = np.empty((q.shape[0], 3)), np.empty(q.shape[0])
+    for k, qk in enumerate(q):
+        pin.framesForwardKinematics(model, data, qk)
+        M = data.oMf[fid]
+        P[k] = M.translation
+        rot[k] = np.linalg.norm(pin.log3(np.diag([1.0, -1.0, -1.0]).T @ M.rotation))
+    assert np.abs(np.hypot(P[:, 0] - 0.4, P[:, 1]) - 0.2).max() < 1e-9
+    assert np.abs(P[:, 2] - 0.4).max() < 1e-9 and rot.max() < 1e-9
+    phi = np.unwrap(np.arctan2(P[:, 1], P[:, 0] - 0.4))
+    assert np.all(np.diff(phi) > -1e-9) and phi[-1] - phi[0] == pytest.approx(2 * np.pi, abs=1e-6)
