@@ -184,10 +184,11 @@ class Cell:
         return traj, p
 
 
-def _collision_model(robot, grip: float):
+def collision_model(robot, grip: float):
     """The robot's collision model: a URDF robot's ``<collision>`` shapes
     (:func:`robolang.scene.collision.from_pinocchio`; its gripper is part of the file and
-    does not move with GRIP), else the shapes of :func:`robot_collision_model`."""
+    does not move with GRIP), else the shapes of :func:`robot_collision_model`. The cell
+    and the viewer's red links (robolang.viewer.cellview) both use it."""
     geometry = getattr(robot, "collision_geometry", None)
     if geometry is None:
         return robot_collision_model(robot, grip=grip)
@@ -195,6 +196,9 @@ def _collision_model(robot, grip: float):
     model, geom = geometry()
     links = [model.frames[g.parentFrame].name for g in geom.geometryObjects]  # URDF links
     return from_pinocchio(model, geom, links=links, q_ref=robot.home())
+
+
+_collision_model = collision_model
 
 
 def _mm(cell, values, what) -> np.ndarray:

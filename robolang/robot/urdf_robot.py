@@ -352,11 +352,17 @@ class URDFRobot:
 
     def collision_geometry(self) -> tuple[pin.Model, pin.GeometryModel]:
         """The arm's Pinocchio model and the URDF's ``<collision>`` shapes (meshes from
-        :attr:`package_dirs`), reduced as the arm (locked joints' links ride along)."""
+        :attr:`package_dirs`, or for a robot rebuilt from its description — a recording's,
+        where they are not kept — the mesh directories of robot/meshes.py), reduced as the
+        arm (locked joints' links ride along)."""
         full = pin.buildModelFromXML(self.urdf)
+        dirs = self.package_dirs
+        if not dirs:
+            from .meshes import mesh_roots
+            dirs = tuple(str(d) for d in mesh_roots(self))
         try:
             geom = pin.buildGeomFromUrdfString(full, self.urdf, pin.GeometryType.COLLISION,
-                                               package_dirs=[str(d) for d in self.package_dirs])
+                                               package_dirs=[str(d) for d in dirs])
         except (RuntimeError, ValueError) as exc:
             raise ModelError(f"cannot load the collision shapes of {self.name!r}: {exc}") from exc
         lock = [j for j in range(1, full.njoints) if full.names[j] not in self.names]

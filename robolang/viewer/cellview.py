@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ModelError
+
 #: Colour of a link in collision or inside the clearance.
 RED = (230, 20, 20)
 
@@ -54,20 +56,27 @@ class CellView:
     Parameters
     ----------
     robot : robolang.robot.Robot
-        The robot the viewer draws (its collision model is the viewer's shapes).
+        The robot the viewer draws. Its collision model is the cell's
+        (:func:`robolang.control.cell.collision_model`): the viewer's shapes of a DH robot,
+        whose red parts are the viewer parts of the red links; a URDF robot's
+        ``<collision>`` shapes, whose red parts are the URDF link names themselves (a
+        :class:`robolang.viewer.scene.MeshRobotView` draws those links red).
     """
 
     def __init__(self, robot):
         self.robot = robot
-        #: robolang.scene builds collision models from a DH table (robot_collision_model):
-        #: robots without one (URDF robots) show the cell but no red links
-        self.available = hasattr(robot, "dh")
+        self.available = True
+        #: why there are no red links (the collision model could not be built), or None
+        self.unavailable = None
+        #: parts are link names (URDF robots) rather than the shapes' own names
+        self._by_link = getattr(robot, "collision_geometry", None) is not None
         self._models: dict = {}    # grip state -> CollisionModel
         self._worlds: dict = {}    # (id of the scene marker, grip state) -> (marker, World)
         self._names: dict = {}     # grip state -> (links (G,), shape names (G,))
 
     def _world(self, marker, grip: float):
-        from ..scene import World, robot_collision_model
+        from ..control.cell import collision_model
+        from ..scene import World
 
         key = (id(marker), grip)
         hit = self._worlds.get(key)
@@ -75,8 +84,9 @@ class CellView:
             return hit[1]
         model = self._models.get(grip)
         if model is None:
-            model = self._models[grip] = robot_collision_model(self.robot, grip=grip)
-            self._names[grip] = (np.array(model.links, dtype=object),
+            model = self._models[grip] = collision_model(self.robot, grip)
+            links = np.array(model.links, dtype=object)
+            self._names[grip] = (links, links if self._by_link else
                                  np.array([g.name for g in model.geometry.geometryObjects],
                                           dtype=object))
         if len(self._worlds) >= 8:
@@ -95,7 +105,11 @@ class CellView:
         if not self.available:
             return frozenset()
         g = 1.0 if float(grip) >= 0.5 else 0.0
-        w = self._world(marker, g)
+        try:
+            w = self._world(marker, g)
+        except ModelError as exc:   # e.g. a URDF whose collision meshes are not here
+            self.available, self.unavailable = False, str(exc)
+            return frozenset()
         bad = w.violating_shapes(np.asarray(q, dtype=float))
         if not bad.any():
             return frozenset()

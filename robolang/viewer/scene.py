@@ -160,6 +160,64 @@ class MeshRobotView(RobotView):
                               mesh_color_override=color)
         self._cfg_index, self._cfg_value = cfg_map(robot, urdf)
         self.missing_meshes = tuple(getattr(urdf, "robolang_missing_meshes", ()))
+        self._yourdf, self._scene_api, self._cfg = urdf, server.scene, None
+        #: URDF link name -> its red copy (built the first time the link is red)
+        self.red_nodes: dict = {}
+        self.red_links: frozenset = frozenset()
+
+    def set_red(self, names, color) -> None:
+        """Draw the URDF links ``names`` (and gripper parts of that name) in ``color``.
+
+        The meshes keep their own materials: a link is drawn red by a copy of its visual
+        meshes in ``color``, 1.5 % larger about their centre so that it covers the link
+        (docs/viewer.md, *URDF robots*), shown while the link is red and posed with it."""
+        super().set_red(names, color)
+        names = frozenset(names)
+        for link in names ^ self.red_links:
+            node = self.red_nodes.get(link)
+            if node is None and link in names:
+                node = self._red_node(link, color)
+            if node is not None:
+                node.visible = link in names
+        self.red_links = names
+        self._pose_red()
+
+    def _red_node(self, link: str, color):
+        """The red copy of ``link``'s visual meshes, in the link's frame (None: no mesh)."""
+        import trimesh
+
+        scene = self._yourdf.scene
+        if scene is None:
+            return None
+        parents = scene.graph.transforms.parents
+        parts = []
+        for name, mesh in scene.geometry.items():
+            if parents.get(name) == link and isinstance(mesh, trimesh.Trimesh):
+                m = mesh.copy()
+                m.apply_transform(self._yourdf.get_transform(name, link))
+                parts.append(m)
+        if not parts:
+            self.red_nodes[link] = None
+            return None
+        m = trimesh.util.concatenate(parts)
+        c = m.bounding_box.centroid
+        vertices = c + 1.015 * (m.vertices - c)
+        node = self.red_nodes[link] = self._scene_api.add_mesh_simple(
+            f"{self.prefix}/mesh/red/{link}", vertices, m.faces, color=tuple(color))
+        return node
+
+    def _pose_red(self) -> None:
+        """Pose the shown red copies at their links (the base frame of the mesh root)."""
+        if not self.red_links or self._cfg is None:
+            return
+        self._yourdf.update_cfg(self._cfg)      # the ghost may share this URDF object
+        base = self._yourdf.base_link
+        for link in self.red_links:
+            node = self.red_nodes.get(link)
+            if node is not None:
+                T = self._yourdf.get_transform(link, base)
+                node.position = T[:3, 3]
+                node.wxyz = geo.quat_wxyz(T[:3, :3])
 
     def set_state(self, q, grip: float = 1.0) -> None:
         """Pose the frames and gripper (:meth:`RobotView.set_state`) and the meshes."""
@@ -169,3 +227,5 @@ class MeshRobotView(RobotView):
         g = float(grip)
         cfg = np.where(self._hand, g * self._hand_closed + (1.0 - g) * self._hand_open, cfg)
         self.urdf.update_cfg(cfg)
+        self._cfg = cfg
+        self._pose_red()

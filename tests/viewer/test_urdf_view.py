@@ -86,8 +86,8 @@ def test_the_recording_says_which_robot_and_view_rebuilds_it(tmp_path, viewer):
     rec.save(tmp_path / "ur5.npz")
     back = Recording.load(tmp_path / "ur5.npz")
     assert back.robot_meta["kind"] == "urdf" and back.robot_meta["model_key"] == "ur5"
-    assert back.robot_meta["urdf"] == UR5.urdf
     robot = back.robot()
+    assert robot.urdf == UR5.urdf         # the URDF text travels in the arrays (to_arrays)
     np.testing.assert_allclose(robot.fkine(rec.q[::50]), UR5.fkine(rec.q[::50]), atol=1e-12)
     viewer.load(back)
     assert isinstance(viewer.actual, MeshRobotView)
@@ -200,3 +200,65 @@ def test_a_mesh_ghost_shows_only_when_it_stands_apart(viewer):
     viewer.sl_error.value = 1.0
     viewer.show_time(0.5)
     assert not viewer.reference.visible
+
+
+def _links_in_box(q, centre, size):
+    """The UR5 links whose URDF <collision> shapes touch the box (m) at ``q``: Pinocchio and
+    coal directly on the URDF file, not robolang.scene."""
+    import coal
+
+    from robolang.robot.descriptions import robots_dir, urdf_path
+    model = pin.buildModelFromUrdf(str(urdf_path("ur5")))
+    geom = pin.buildGeomFromUrdf(model, str(urdf_path("ur5")), pin.GeometryType.COLLISION,
+                                 package_dirs=[str(robots_dir().parent.parent)])
+    data, gdata = model.createData(), geom.createData()
+    qm = np.zeros(model.nq)
+    for name, value in zip(UR5.names, q):
+        qm[model.joints[model.getJointId(name)].idx_q] = value
+    pin.updateGeometryPlacements(model, data, geom, gdata, qm)
+    box, place = coal.Box(*size), coal.Transform3s(np.eye(3), np.asarray(centre, float))
+    out = set()
+    for i, go in enumerate(geom.geometryObjects):
+        M = gdata.oMg[i]
+        if coal.collide(go.geometry, coal.Transform3s(M.rotation, M.translation), box, place,
+                        coal.CollisionRequest(), coal.CollisionResult()):
+            out.add(model.frames[go.parentFrame].name)
+    return out, model, data
+
+
+def test_a_ur5_link_in_an_obstacle_is_drawn_red(viewer):
+    """A box where the UR5's wrist stands half way through a run: at that time the viewer's
+    red links are the links whose URDF collision shapes touch the box (coal directly), each
+    drawn by a red copy posed where Pinocchio puts the link; at the start, with the wrist
+    elsewhere, none is red and the copies are hidden."""
+    from robolang.viewer.cellview import RED
+
+    rec = synth_recording(UR5, duration=1.0)
+    i_mid = int(np.argmin(np.abs(rec.t - 0.5)))
+    wrist = UR5.fkine(rec.q[i_mid])[:3, 3]
+    centre, size = wrist, (0.08, 0.08, 0.08)
+    rec.markers.append({"kind": "scene", "t": 0.0, "floor": False, "clearance": 0.0,
+                        "obstacles": [{"shape": "box", "name": "Block", "centre": list(centre),
+                                       "size": list(size)}]})
+    viewer.load(rec)
+    i = viewer.show_time(0.5)
+    want, model, data = _links_in_box(rec.q[i], centre, size)
+    assert "wrist_3_link" in want
+    assert viewer.red_links == frozenset(want)
+    view = viewer.actual
+    assert set(view.red_links) == want
+    qm = np.zeros(model.nq)
+    for name, value in zip(UR5.names, rec.q[i]):
+        qm[model.joints[model.getJointId(name)].idx_q] = value
+    pin.framesForwardKinematics(model, data, qm)
+    for link in want:
+        node = view.red_nodes[link]
+        if node is None:            # a link without a visual mesh
+            continue
+        assert node.visible and tuple(node.color) == RED
+        ref = data.oMf[model.getFrameId(link)].homogeneous
+        np.testing.assert_allclose(_pose(view.mesh_root) @ _pose(node), UR5.base @ ref, atol=1e-9)
+    i0 = viewer.show_time(0.0)
+    assert _links_in_box(rec.q[i0], centre, size)[0] == set()
+    assert viewer.red_links == frozenset()
+    assert all(not n.visible for n in view.red_nodes.values() if n is not None)
