@@ -307,3 +307,24 @@ def test_a_refused_value_never_prints_as_its_limit(tmp_path):
     assert p.returncode == 1
     assert "WAIT may last at most 3600 s, got 3600.001 s" in p.stdout
     assert "joint 'waist' 172.5000001 deg is outside its limits -172.50 … 172.50 deg" in p.stdout
+
+
+@pytest.mark.parametrize("argv", [["check", "--robot", "ur5", "programs/panda.rob"],
+                                  ["target", "--robot", "ur5", "400", "200", "400", "0", "0", "180"]])
+def test_missing_robots_extra_is_one_sentence_on_the_command_line(monkeypatch, capsys, argv):
+    """Without example-robot-data, --robot ur5 ends with one sentence naming the install
+    command (docs/robots.md, "Loading a robot"), exit 2, no traceback."""
+    from importlib import metadata
+
+    from robolang import cli
+    from robolang.robot import descriptions
+
+    def missing(name):
+        raise metadata.PackageNotFoundError(name)
+    monkeypatch.setattr(descriptions.metadata, "distribution", missing)
+    assert cli.main(argv) == 2
+    out = capsys.readouterr()
+    assert out.out == ""
+    assert out.err == ("robolang: --robot ur5: the UR and Panda robots need the robot "
+                       "descriptions of example-robot-data; install them with: "
+                       "pip install -e '.[robots]'\n")
