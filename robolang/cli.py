@@ -21,7 +21,8 @@ EXIT_BROKEN_PIPE = 141
 #: The parser lists them all without importing any; only the chosen one's module is
 #: imported, to add its options (docs/performance.md, start-up). Each adder sets ``func``.
 COMMANDS = {
-    "run": ("robolang.app", "add_run_arguments", "run a .rob program on the simulated IRB-6"),
+    "run": ("robolang.app", "add_run_arguments",
+            "run a .rob program on a simulated robot (the IRB-6 unless --robot)"),
     "check": ("robolang.app", "add_check_arguments",
               "check a whole .rob program before any motion"),
     "repl": ("robolang.repl", "add_repl_arguments",

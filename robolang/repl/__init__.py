@@ -80,8 +80,9 @@ def run_repl(args) -> int:
         try:
             session = ui.make_prompt_session(repl, history=ui.open_history(args.history),
                                              color=color)
-            repl.message("robolang REPL on the simulated IRB-6. HELP lists the commands; "
-                         "BYE or Ctrl-D leaves.", "info")
+            robot = getattr(getattr(repl, "machine", None), "robot", None)
+            repl.message(f"robolang REPL on the simulated {getattr(robot, 'label', 'IRB-6')}. "
+                         "HELP lists the commands; BYE or Ctrl-D leaves.", "info")
             return ui.interactive(repl, session)
         finally:
             repl.close()

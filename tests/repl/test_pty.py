@@ -99,6 +99,21 @@ def test_python_m_robolang_opens_the_repl_on_a_terminal(tmp_path):
     assert 'PRINT 2*3' in (tmp_path / "data" / "robolang" / "history").read_text()
 
 
+def test_the_banner_names_the_robot_of_the_session(tmp_path):
+    """``robolang repl --robot ur5`` on a terminal says which robot it drives, and JHERE
+    gives its six joint angles (its home pose, docs/robots.md: 0 -90 90 -90 -90 0)."""
+    child, term = spawn(tmp_path, "repl", "--robot", "ur5")
+    try:
+        term.wait(r"robolang REPL on the simulated UR5\. HELP lists the commands")
+        child.sendline("PRINT JHERE")
+        term.wait(r"\n0 -90 90 -90 -90 0\n")
+        child.sendline("BYE")
+        term.wait_exit()
+    finally:
+        child.close()
+    assert child.exitstatus == 0
+
+
 def test_ctrl_c_in_the_terminal_breaks_a_running_program(tmp_path):
     history = tmp_path / "hist"
     child, term = spawn(tmp_path, "repl", "--realtime", "--no-cache", "--history",
