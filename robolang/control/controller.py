@@ -250,10 +250,11 @@ class Controller:
         q_end = self._ik(tg, q_prev)
         self._joint_motion("JPOS", vias, q_end, t, tg)
 
-    def jang(self, q_abb, t=None) -> None:
-        """Joint-space motion to the joint angles ``q_abb`` (n, degrees; the robot's limit
-        coordinates: ABB angles on the IRB-6) through pending JVIAs."""
-        a = self._numbers(q_abb, self.robot.n, "JANG angles")
+    def jang(self, q_deg, t=None) -> None:
+        """Joint-space motion to the joint angles ``q_deg`` (n, degrees; the robot's limit
+        coordinates: ABB angles on the IRB-6, the joint values on other robots) through
+        pending JVIAs."""
+        a = self._numbers(q_deg, self.robot.n, "JANG angles")
         t = self._time(t, optional=True)
         self._no_vias_of("C", "JANG")
         vias = self._take_vias()
