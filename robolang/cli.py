@@ -21,8 +21,7 @@ EXIT_BROKEN_PIPE = 141
 #: The parser lists them all without importing any; only the chosen one's module is
 #: imported, to add its options (docs/performance.md, start-up). Each adder sets ``func``.
 COMMANDS = {
-    "run": ("robolang.app", "add_run_arguments",
-            "run a .rob program on a simulated robot (the IRB-6 unless --robot)"),
+    "run": ("robolang.app", "add_run_arguments", "run a .rob program on a simulated robot"),
     "check": ("robolang.app", "add_check_arguments",
               "check a whole .rob program before any motion"),
     "repl": ("robolang.repl", "add_repl_arguments",
@@ -33,7 +32,7 @@ COMMANDS = {
     "cache": ("robolang.app", "add_cache_arguments",
               "inspect (info, the default) or clear the trajectory cache"),
     "target": ("robolang.target", "add_target_arguments",
-               "joint angles and pose of a target of the robot's form (--robot NAME)"),
+               "joint angles and pose of a target (--robot NAME)"),
 }
 #: The command ``robolang`` runs without arguments.
 DEFAULT_COMMAND = "repl"
