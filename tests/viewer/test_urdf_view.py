@@ -87,7 +87,7 @@ def test_the_recording_says_which_robot_and_view_rebuilds_it(tmp_path, viewer):
     back = Recording.load(tmp_path / "ur5.npz")
     assert back.robot_meta["kind"] == "urdf" and back.robot_meta["model_key"] == "ur5"
     robot = back.robot()
-    assert robot.urdf == UR5.urdf         # the URDF text travels in the arrays (to_arrays)
+    assert back.robot_meta["urdf"] == robot.urdf == UR5.urdf
     np.testing.assert_allclose(robot.fkine(rec.q[::50]), UR5.fkine(rec.q[::50]), atol=1e-12)
     viewer.load(back)
     assert isinstance(viewer.actual, MeshRobotView)
