@@ -372,6 +372,238 @@ def robot_collision_model(robot, *, grip: float = 1.0) -> CollisionModel:
                           q_ref=q_ref)
 
 
+# ---------------------------------------------------------------------- broad phase
+#: Slack (m) by which a bound must exceed a pair's margin before the exact check is skipped
+#: (far above coal's own tolerance, so coal would never call such a pair a collision).
+BOUND_SLACK = 1e-4
+
+#: Most cells per axis of a shape's covering spheres.
+_CELLS = 1
+
+
+def _covering_spheres(shape, R, t):
+    """Spheres (centres ``(k, 3)`` in the joint frame, radii ``(k,)``) whose union holds the
+    coal shape placed at ``R, t`` in its joint frame, or None for a shape without a bound
+    (a halfspace or plane on the robot).
+
+    A sphere is itself; a box (a cylinder, or any other shape's local axis-aligned bounding
+    box) is cut into at most 4 × 4 × 4 equal cells, each held by the sphere round its corners.
+    """
+    if isinstance(shape, coal.Sphere):
+        return t[None].copy(), np.array([float(shape.radius)])
+    if isinstance(shape, (coal.Halfspace, coal.Plane)):
+        return None
+    if isinstance(shape, coal.Box):
+        centre, half = np.zeros(3), np.asarray(shape.halfSide, dtype=float)
+    elif isinstance(shape, coal.Cylinder):
+        centre = np.zeros(3)
+        half = np.array([shape.radius, shape.radius, shape.halfLength], dtype=float)
+    else:
+        shape.computeLocalAABB()
+        lo, hi = np.asarray(shape.aabb_local.min_), np.asarray(shape.aabb_local.max_)
+        centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    cell = max(float(half.min()), 0.25 * float(half.max()), 1e-3)
+    k = np.clip(np.ceil(half / cell - 1e-9), 1, _CELLS).astype(int)
+    sub = half / k
+    axes = [centre[a] - half[a] + sub[a] * (2 * np.arange(k[a]) + 1) for a in range(3)]
+    local = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return local @ R.T + t, np.full(local.shape[0], float(np.linalg.norm(sub)))
+
+
+class _BroadPhase:
+    """Lower bounds on every pair's signed distance of a batch of configurations (numpy).
+
+    The robot's shapes are held by covering spheres on their joints (forward kinematics in
+    numpy from the joints' placements and axes); obstacles are exact boxes, spheres and
+    halfspaces, a cylinder its bounding box. A robot–obstacle pair's bound is the least
+    distance of its spheres' centres from the obstacle minus their radii, a self pair's the
+    least centre distance of their spheres minus both radii: each is at most the pair's
+    true distance, so a pair whose bound exceeds its margin by :data:`BOUND_SLACK` is free
+    without the exact check (docs/scene.md, *The fast state check*).
+    """
+
+    def __init__(self, model, env, env_pairs, env_margins, self_pairs, rate_weight):
+        nq = model.nq
+
+        def chain(j):
+            out = set()
+            while j > 0:
+                out.add(j - 1)
+                j = model.parents[j]
+            return out
+
+        def moving(joints):
+            w = np.zeros(nq)
+            idx = sorted(joints)
+            w[idx] = np.asarray(rate_weight)[idx]
+            return w
+
+        parent = [g.parentJoint for g in env.geometryObjects]
+        # the travel bound of each pair: rate_weight on the joints that move its shapes
+        # relative to each other (as the pair groups of the no-tunnelling check)
+        weight = {(False, i): moving(chain(parent[i])) for i, _ in env_pairs}
+        weight.update({(True, i, j): moving(chain(parent[i]) ^ chain(parent[j]))
+                       for i, j in self_pairs})
+        self.parents = np.array([model.parents[j] for j in range(1, model.njoints)])
+        self.kinds = _joint_kinds(model)
+        data = model.createData()
+        self.RP = np.empty((nq, 3, 3))
+        self.tP = np.empty((nq, 3))
+        self.A = np.zeros((nq, 3, 3))
+        self.B = np.zeros((nq, 3, 3))
+        self.ax = np.zeros((nq, 3))
+        for j in range(1, model.njoints):
+            P = model.jointPlacements[j]
+            q = pin.neutral(model)
+            q[j - 1] = 0.5
+            pin.forwardKinematics(model, data, q)
+            M = P.inverse() * data.liMi[j]
+            self.RP[j - 1], self.tP[j - 1] = P.rotation, P.translation
+            if self.kinds[j - 1]:
+                self.ax[j - 1] = P.rotation @ (M.translation / 0.5)
+            else:
+                a = pin.log3(M.rotation) / 0.5
+                a = a / np.linalg.norm(a)
+                K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+                self.A[j - 1], self.B[j - 1] = P.rotation @ K, P.rotation @ K @ K
+        objs = env.geometryObjects
+        robot_shapes = {i for i, _ in env_pairs} | {x for pr in self_pairs for x in pr}
+        spheres = {i: _covering_spheres(objs[i].geometry, objs[i].placement.rotation,
+                                        objs[i].placement.translation)
+                   for i in sorted(robot_shapes)}
+        centres, radii, joint, first = [], [], [], {}
+        for i, s in spheres.items():
+            if s is None:
+                continue
+            first[i] = (len(radii), len(radii) + len(s[1]))
+            centres.append(s[0])
+            radii += list(s[1])
+            joint += [objs[i].parentJoint] * len(s[1])
+        self.centres = np.vstack(centres)
+        self.radii = np.array(radii)
+        self.joint = np.array(joint)
+        # robot–obstacle entries (sphere, obstacle), grouped by pair
+        self.env_ok = np.ones(len(env_pairs), dtype=bool)
+        e_s, e_o, starts, kinds = [], [], [], []
+        obst = {}
+        for p, (i, k) in enumerate(env_pairs):
+            if k not in obst:
+                obst[k] = self._obstacle(objs[k])
+            if i not in first or obst[k] is None:
+                self.env_ok[p] = False      # no bound: always the exact check
+                a, b = 0, 1
+            else:
+                a, b = first[i]
+            starts.append(len(e_s))
+            e_s += list(range(a, b))
+            e_o += [k] * (b - a)
+        keys = sorted(obst)
+        row = {k: r for r, k in enumerate(keys)}
+        self.o_R = np.array([obst[k][0] if obst[k] else np.eye(3) for k in keys])
+        self.o_t = np.array([obst[k][1] if obst[k] else np.zeros(3) for k in keys])
+        self.o_h = np.array([obst[k][2] if obst[k] else np.zeros(3) for k in keys])
+        self.o_r = np.array([obst[k][3] if obst[k] else 0.0 for k in keys])
+        self.o_half = np.array([bool(obst[k] and obst[k][4]) for k in keys])
+        self.e_s = np.array(e_s, dtype=int)
+        self.e_o = np.array([row[k] for k in e_o], dtype=int)
+        self.e_half = self.o_half[self.e_o] if len(e_o) else np.zeros(0, bool)
+        self.e_starts = np.array(starts, dtype=int)
+        self.env_margin = np.asarray(env_margins, dtype=float) + BOUND_SLACK
+        # self entries (sphere, sphere), grouped by pair
+        self.self_ok = np.ones(len(self_pairs), dtype=bool)
+        s_a, s_b, starts = [], [], []
+        for p, (i, j) in enumerate(self_pairs):
+            starts.append(len(s_a))
+            if i not in first or j not in first:
+                self.self_ok[p] = False
+                s_a.append(0)
+                s_b.append(0)
+                continue
+            ia, ja = np.arange(*first[i]), np.arange(*first[j])
+            s_a += list(np.repeat(ia, ja.size))
+            s_b += list(np.tile(ja, ia.size))
+        self.s_a, self.s_b = np.array(s_a, dtype=int), np.array(s_b, dtype=int)
+        self.s_starts = np.array(starts, dtype=int)
+        self.s_r = self.radii[self.s_a] + self.radii[self.s_b] if len(s_a) else np.zeros(0)
+        self.self_margin = np.full(len(self_pairs), BOUND_SLACK)
+        self.env_weight = np.array([weight[(False, i)] for i, _ in env_pairs]).reshape(-1, nq)
+        self.self_weight = np.array([weight[(True, i, j)] for i, j in self_pairs]
+                                    ).reshape(-1, nq)
+
+    @staticmethod
+    def _obstacle(g):
+        """``(R, t, half sizes, rounding radius, halfspace)`` of an obstacle in the base
+        frame (a halfspace as normal in ``R[:, 2]`` and offset in ``t``), or None."""
+        if g.parentJoint != 0:
+            return None
+        R, t, shape = g.placement.rotation, g.placement.translation, g.geometry
+        if isinstance(shape, coal.Box):
+            return R, t, np.asarray(shape.halfSide, dtype=float), 0.0, False
+        if isinstance(shape, coal.Sphere):
+            return R, t, np.zeros(3), float(shape.radius), False
+        if isinstance(shape, coal.Cylinder):
+            return R, t, np.array([shape.radius, shape.radius, shape.halfLength]), 0.0, False
+        if isinstance(shape, coal.Halfspace):
+            n = R @ np.asarray(shape.n, dtype=float)
+            size = float(np.linalg.norm(n))
+            n = n / size
+            off = float(shape.d) / size + float(n @ t)
+            Rn = np.zeros((3, 3))
+            Rn[:, 2] = n
+            return Rn, off * n, np.zeros(3), 0.0, True
+        return None
+
+    def bounds(self, qm):
+        """Lower bounds (m) on every pair's signed distance at each configuration.
+
+        Parameters
+        ----------
+        qm : ndarray, shape (N, nq)
+            Model configurations.
+
+        Returns
+        -------
+        env : ndarray, shape (N, P_env)
+        self_ : ndarray, shape (N, P_self)
+            At most the pair's signed distance (meaningless where ``env_ok`` /
+            ``self_ok`` is false: those pairs always get the exact check).
+        """
+        N = qm.shape[0]
+        nj = len(self.parents) + 1
+        R = np.empty((N, nj, 3, 3))
+        t = np.empty((N, nj, 3))
+        R[:, 0], t[:, 0] = np.eye(3), 0.0
+        s, c = np.sin(qm), 1.0 - np.cos(qm)
+        for j in range(1, nj):
+            p = self.parents[j - 1]
+            k = j - 1
+            if self.kinds[k]:
+                local = self.RP[k][None]
+                lt = self.tP[k] + qm[:, k, None] * self.ax[k]
+                R[:, j] = R[:, p] @ local if p else np.broadcast_to(local, (N, 3, 3))
+            else:
+                local = self.RP[k] + s[:, k, None, None] * self.A[k] + \
+                    c[:, k, None, None] * self.B[k]
+                lt = np.broadcast_to(self.tP[k], (N, 3))
+                R[:, j] = R[:, p] @ local if p else local
+            t[:, j] = np.einsum("nij,nj->ni", R[:, p], lt) + t[:, p] if p else lt
+        C = np.einsum("nsij,sj->nsi", R[:, self.joint], self.centres) + t[:, self.joint]
+        env = np.zeros((N, len(self.env_ok)))
+        if self.e_s.size:
+            x = C[:, self.e_s] - self.o_t[self.e_o]
+            local = np.einsum("eij,nei->nej", self.o_R[self.e_o], x)     # R^T x
+            out = np.maximum(np.abs(local) - self.o_h[self.e_o], 0.0)
+            box = np.sqrt(np.einsum("nei,nei->ne", out, out))
+            d = np.where(self.e_half, local[..., 2], box - self.o_r[self.e_o]) \
+                - self.radii[self.e_s]
+            env = np.minimum.reduceat(d, self.e_starts, axis=1)
+        self_ = np.zeros((N, len(self.self_ok)))
+        if self.s_a.size:
+            x = C[:, self.s_a] - C[:, self.s_b]
+            d = np.sqrt(np.einsum("nei,nei->ne", x, x)) - self.s_r
+            self_ = np.minimum.reduceat(d, self.s_starts, axis=1)
+        return env, self_
+
 # ---------------------------------------------------------------------- a robot in a scene
 def _obstacle_shape(o):
     if isinstance(o, Box):
@@ -567,7 +799,90 @@ class World:
             self._pools = pools
         return self._pools
 
+    @functools.cached_property
+    def _broad(self) -> "_BroadPhase":
+        """The broad phase of :meth:`first_in_collision` (built at first use)."""
+        return _BroadPhase(self.collision.model, self._env, self.env_pairs,
+                           self._env_margins, self.collision.self_pairs,
+                           self.collision.rate_weight)
+
     # ------------------------------------------------------------------ queries
+    def segment_in_collision(self, qa, qb, t, *, samples: int | None = None) -> int:
+        """The first state of a straight segment that :meth:`in_collision_model` calls in
+        collision: the same verdicts, cheaper.
+
+        The states are ``qa + (qb − qa)·t[k]``, checked in the order of ``t``. The broad
+        phase (:class:`_BroadPhase`) bounds every pair's distance from below at
+        ``samples + 1`` evenly spaced points of the segment; between two of them a
+        pair's distance falls by at most its travel bound ``w @ |Δ|`` (the no-tunnelling
+        bound), so it stays above the mean of the two bounds minus half that travel. A
+        pair for which this exceeds its margin everywhere on the segment is free at every
+        state of it; the others get coal's exact check, state by state (docs/scene.md,
+        *The fast state check*).
+
+        Parameters
+        ----------
+        qa, qb : ndarray, shape (nq,)
+            Model configurations of the segment's ends.
+        t : ndarray, shape (m,)
+            Fractions in [0, 1] of the states to check, in the order to check them.
+        samples : int, optional
+            Intervals of the broad phase (default: one per 8 states, at least 1).
+
+        Returns
+        -------
+        int
+            Index into ``t`` of the first state in collision, or −1.
+        """
+        qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        K = max(1, -(-t.size // 8)) if samples is None else max(1, int(samples))
+        broad = self._broad
+        X = qa + (qb - qa) * (np.arange(K + 1) / K)[:, None]
+        env_lb, self_lb = broad.bounds(X)
+        step = np.abs(qb - qa) / K
+        need = []
+        for lb, travel, margin in ((env_lb, broad.env_weight @ step, broad.env_margin),
+                                   (self_lb, broad.self_weight @ step, broad.self_margin)):
+            low = 0.5 * (lb[:-1] + lb[1:] - travel) if lb.shape[1] else lb[:0]
+            need.append(~(np.all(low > margin, axis=0) & (broad.env_ok if lb is env_lb
+                                                          else broad.self_ok)))
+        env, slf = self._env, self._self
+        env_data, self_data, active = self._fast
+        for k, gd in enumerate((env_data, self_data)):
+            for p in np.flatnonzero(need[k] != active[k]).tolist():
+                if need[k][p]:
+                    gd.activateCollisionPair(p)
+                else:
+                    gd.deactivateCollisionPair(p)
+            active[k] = need[k]
+        use_env, use_self = bool(need[0].any()), bool(need[1].any())
+        if not (use_env or use_self):
+            return -1
+        model, data = self.collision.model, self._data_kin
+        d = qb - qa
+        for r, x in enumerate(t.tolist()):
+            q = qa + d * x
+            if use_env:
+                if pin.computeCollisions(model, data, env, env_data, q, True):
+                    return r
+                if use_self:
+                    pin.updateGeometryPlacements(model, data, slf, self_data)
+                    if pin.computeCollisions(slf, self_data, True):
+                        return r
+            elif pin.computeCollisions(model, data, slf, self_data, q, True):
+                return r
+        return -1
+
+    @functools.cached_property
+    def _fast(self):
+        """Geometry data of :meth:`segment_in_collision` (robot–obstacle, self) whose
+        active pairs are the ones the broad phase left, and those masks."""
+        env = self._data(self._env, self._env_margins)
+        slf = self._data(self._self, [0.0] * len(self.collision.self_pairs))
+        return env, slf, [np.ones(len(self.env_pairs), bool),
+                          np.ones(len(self.collision.self_pairs), bool)]
+
     def in_collision(self, q) -> bool:
         """Whether one joint vector ``q (n,)`` touches an obstacle, comes within the
         clearance of one, or touches itself."""

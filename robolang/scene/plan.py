@@ -15,6 +15,8 @@ and checks it again against the scene (exactly,
 
 from __future__ import annotations
 
+import collections
+import functools
 import math
 import time as _time
 from dataclasses import dataclass
@@ -136,6 +138,46 @@ def _endpoint(world, robot, q, which):
     return q, c
 
 
+@functools.lru_cache(maxsize=512)
+def _bisection_order(nd: int) -> np.ndarray:
+    """``j = 1 … nd − 1`` in the order OMPL's discrete motion validator checks them
+    (the middle first, then the middles of the halves, breadth first), shape (nd − 1,)."""
+    order, queue = [], collections.deque([(1, nd - 1)] if nd >= 2 else [])
+    while queue:
+        lo, hi = queue.popleft()
+        mid = (lo + hi) // 2
+        order.append(mid)
+        if lo < mid:
+            queue.append((lo, mid - 1))
+        if hi > mid:
+            queue.append((mid + 1, hi))
+    return np.array(order, dtype=float)
+
+
+def _segment_validator(ob, si, space, world, M, m0, n):
+    """OMPL's discrete motion validator with the segment's states checked as one batch.
+
+    The same states as ``ompl::base::DiscreteMotionValidator`` (the end, and the
+    interpolations ``s1 + (s2 − s1)·j/nd`` for ``j = 1 … nd − 1``, ``nd`` the space's
+    valid segment count) and the same verdict — all of them valid — so the same plans;
+    the broad phase of :meth:`World.first_in_collision` runs once for the whole segment
+    (docs/scene.md, *The fast state check*).
+    """
+
+    class SegmentValidator(ob.MotionValidator):
+        def checkMotion(self, s1, s2, *last):
+            if last:
+                raise NotImplementedError("the planners used check motions without a "
+                                          "last valid state")
+            a = M @ [s1[i] for i in range(n)] + m0
+            b = M @ [s2[i] for i in range(n)] + m0
+            nd = space.validSegmentCount(s1, s2)
+            t = np.concatenate([[1.0], _bisection_order(nd) / float(nd)])
+            return world.segment_in_collision(a, b, t) < 0
+
+    return SegmentValidator(si)
+
+
 def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float = 1.0,
          clearance: float | None = None, world: World | None = None, pad: float = PAD,
          simplification: str = "shortcut") -> Plan:
@@ -229,6 +271,7 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
         ss.setStateValidityChecker(valid)
         si = ss.getSpaceInformation()
         si.setStateValidityCheckingResolution(min(0.5, step / extent))
+        si.setMotionValidator(_segment_validator(ob, si, space, padded, M, m0, n))
         start, goal = space.allocState(), space.allocState()
         for j in range(n):
             start[j] = float(cs[j])
