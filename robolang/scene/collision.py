@@ -380,6 +380,9 @@ BOUND_SLACK = 1e-4
 #: Most cells per axis of a shape's covering spheres.
 _CELLS = 1
 
+#: States of a segment per point of its broad phase.
+_PER_SAMPLE = 16
+
 
 def _covering_spheres(shape, R, t):
     """Spheres (centres ``(k, 3)`` in the joint frame, radii ``(k,)``) whose union holds the
@@ -827,7 +830,7 @@ class World:
         t : ndarray, shape (m,)
             Fractions in [0, 1] of the states to check, in the order to check them.
         samples : int, optional
-            Intervals of the broad phase (default: one per 8 states, at least 1).
+            Intervals of the broad phase (default: one per 16 states, at least 1).
 
         Returns
         -------
@@ -836,52 +839,50 @@ class World:
         """
         qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        K = max(1, -(-t.size // 8)) if samples is None else max(1, int(samples))
+        K = max(1, -(-t.size // _PER_SAMPLE)) if samples is None else max(1, int(samples))
         broad = self._broad
         X = qa + (qb - qa) * (np.arange(K + 1) / K)[:, None]
         env_lb, self_lb = broad.bounds(X)
         step = np.abs(qb - qa) / K
-        need = []
-        for lb, travel, margin in ((env_lb, broad.env_weight @ step, broad.env_margin),
-                                   (self_lb, broad.self_weight @ step, broad.self_margin)):
-            low = 0.5 * (lb[:-1] + lb[1:] - travel) if lb.shape[1] else lb[:0]
-            need.append(~(np.all(low > margin, axis=0) & (broad.env_ok if lb is env_lb
-                                                          else broad.self_ok)))
-        env, slf = self._env, self._self
-        env_data, self_data, active = self._fast
-        for k, gd in enumerate((env_data, self_data)):
+        need = []      # per group, (P,) bool: the pairs that get the exact check
+        for lb, weight, margin, ok in (
+                (env_lb, broad.env_weight, broad.env_margin, broad.env_ok),
+                (self_lb, broad.self_weight, broad.self_margin, broad.self_ok)):
+            low = 0.5 * (lb[:-1] + lb[1:] - weight @ step)           # (K, P)
+            need.append(~(ok & np.all(low > margin, axis=0)))
+        pools, datas, active = self._fast
+        for k, gd in enumerate(datas):
             for p in np.flatnonzero(need[k] != active[k]).tolist():
                 if need[k][p]:
                     gd.activateCollisionPair(p)
                 else:
                     gd.deactivateCollisionPair(p)
             active[k] = need[k]
-        use_env, use_self = bool(need[0].any()), bool(need[1].any())
-        if not (use_env or use_self):
-            return -1
-        model, data = self.collision.model, self._data_kin
-        d = qb - qa
-        for r, x in enumerate(t.tolist()):
-            q = qa + d * x
-            if use_env:
-                if pin.computeCollisions(model, data, env, env_data, q, True):
-                    return r
-                if use_self:
-                    pin.updateGeometryPlacements(model, data, slf, self_data)
-                    if pin.computeCollisions(slf, self_data, True):
-                        return r
-            elif pin.computeCollisions(model, data, slf, self_data, q, True):
-                return r
-        return -1
+        Q = np.asfortranarray((qa + (qb - qa) * t[:, None]).T)
+        first = t.size
+        for k in (0, 1):
+            if need[k].any() and first:
+                hit = np.flatnonzero(pin.computeCollisionsInParallel(
+                    1, pools[k], Q[:, :first], True, True))
+                if hit.size:
+                    first = int(hit[0])
+        return -1 if first == t.size else first
 
     @functools.cached_property
     def _fast(self):
-        """Geometry data of :meth:`segment_in_collision` (robot–obstacle, self) whose
-        active pairs are the ones the broad phase left, and those masks."""
-        env = self._data(self._env, self._env_margins)
-        slf = self._data(self._self, [0.0] * len(self.collision.self_pairs))
-        return env, slf, [np.ones(len(self.env_pairs), bool),
-                          np.ones(len(self.collision.self_pairs), bool)]
+        """One-thread geometry pools of :meth:`segment_in_collision` (robot–obstacle, self),
+        their geometry data, whose active pairs are the ones the broad phase left, and
+        those masks."""
+        pools, datas = [], []
+        for gm, margins in ((self._env, self._env_margins),
+                            (self._self, [0.0] * len(self.collision.self_pairs))):
+            pool = pin.GeometryPool(self.collision.model, gm, 1)
+            gd = pool.getGeometryDatas()[0]
+            self._margins(gd, margins)
+            pools.append(pool)
+            datas.append(gd)
+        return pools, datas, [np.ones(len(self.env_pairs), bool),
+                              np.ones(len(self.collision.self_pairs), bool)]
 
     def in_collision(self, q) -> bool:
         """Whether one joint vector ``q (n,)`` touches an obstacle, comes within the
