@@ -6,15 +6,18 @@ Prints, each as the median of N runs with the spread (min … max, or quartiles)
 
 1. one configuration checked (IRB-6 in a cell of a table, a pillar and a wall):
    ``World.in_collision`` (boolean, clearance as coal's security margin) and
-   ``World.distances`` (signed distances of the nearest pairs);
+   ``World.distances`` (signed distances of the nearest pairs); the planner's segment
+   check (``World.segment_in_collision``) against the exact check state by state;
 2. a 10 s five-segment joint motion of the IRB-6: computing it with robolang.motion
    (``joint_via`` + ``with_dynamics``) and checking it against the cell without
    tunnelling (``first_collision``), and their ratio;
 3. planning: OMPL RRT-Connect (robolang.scene.plan) and pyroboplan's RRT-Connect on the
-   Puma 560 and the same pillar, the same collision model (pyroboplan gets the World's
-   Pinocchio model and geometry with every pair), the same padding and the same
-   joint-space check resolution; planning time and joint-path length over many seeds;
-   and robolang's planner on the IRB-6 cell and on programs/cell.rob's cell (its AVOID);
+   Puma 560 and on the UR5 (URDF meshes), each past a pillar, the same collision model
+   (pyroboplan gets the World's Pinocchio model and geometry with every pair), the same
+   padding and the same joint-space check resolution; planning time and joint-path length
+   over many seeds; and robolang's planner on the IRB-6 cell and on programs/cell.rob's
+   cell (its AVOID; pyroboplan cannot plan the IRB-6: its parallelogram's follower joints
+   are sums of two joints, which a Pinocchio model for pyroboplan cannot express);
 4. timing the IRB-6 paths with Paul's vias and with toppra: cost and motion duration;
 5. the programs' cell's AVOID planned and timed in process and on a compute server process.
 
@@ -80,10 +83,38 @@ def config_check(repeat: int) -> None:
             fn(x)
         t = np.array(time_each(fn, list(q), repeat)) * 1e6
         print(f"   {name:13s} µs: {stats(t)}")
+    # the planner's segment check against the exact check of every state of the segment
+    # (skipped on a tree without it, so that this script measures the old code too)
+    if hasattr(world, "segment_in_collision"):
+        segment_check(world, q, repeat)
     t = time.perf_counter()
     world.in_collision_batch(q)
     print(f"   in_collision_batch ({world.threads} threads): "
           f"{(time.perf_counter() - t) / len(q) * 1e6:.1f} µs per configuration")
+
+
+def segment_check(world, q, repeat: int) -> None:
+    qm = world.collision.model_q(q)
+    rng = np.random.default_rng(1)
+    segs = [(a, a + rng.normal(scale=0.05, size=a.shape)) for a in qm[:repeat]]
+    frac = np.arange(64) / 63.0
+    exact, fast, same = [], [], 0
+    for a, b in segs:
+        t = time.perf_counter()
+        want = next((k for k, x in enumerate(frac)
+                     if world.in_collision_model(a + (b - a) * x)), -1)
+        exact.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        got = world.segment_in_collision(a, b, frac)
+        fast.append(time.perf_counter() - t)
+        same += got == want
+    exact, fast = np.array(exact) * 1e6, np.array(fast) * 1e6
+    print(f"   64-state segments (±0.05 rad), the first state in collision: exact check "
+          f"state by state µs: {stats(exact)}")
+    print(f"   segment_in_collision (broad phase + exact check of the pairs it leaves) µs: "
+          f"{stats(fast)}")
+    print(f"      the same first state: {same} of {len(segs)}; ratio of medians exact / "
+          f"segment check {np.median(exact) / np.median(fast):.2f}")
 
 
 def motion_check(repeat: int) -> None:
@@ -124,76 +155,100 @@ def _pyroboplan():
     return (RRTPlanner, RRTPlannerOptions, shortcut_path), None
 
 
-def planning(seeds: int) -> None:
+def _versus_pyroboplan(robot, world, grown, qa, qb, seeds, label):
+    """robolang's plan and pyroboplan's RRT-Connect (+ shortcut_path) between the same ends,
+    with the same collision model and check resolution; pyroboplan gets the obstacles grown
+    by the pad (``grown``) instead of the pad as a margin."""
     import pinocchio as pin
 
+    from robolang.scene.plan import _limit_map
+
+    cell = world.scene
+    assert first_collision(world, np.stack([qa, qb]), 1.0) is not None
+    ours, lo, ko = [], [], []
+    for s in range(seeds):
+        p = plan(robot, cell, qa, qb, seed=s, budget_s=20.0, world=world)
+        ours.append(p.planning_time)
+        lo.append(p.length)
+        ko.append(len(p.waypoints))
+    _, _, Linv = _limit_map(robot)
+    w_c = np.abs(world.collision.q_map @ Linv).T @ world.collision.rate_weight
+    step = 2.0 * PAD / float(np.linalg.norm(w_c))
+    print(f"   {label} (check resolution {step:.4f} rad, pad {PAD * 1000:.0f} mm; "
+          f"pyroboplan: the obstacles grown by the pad)")
+    print(f"   robolang/OMPL  time ms : {stats(np.array(ours) * 1e3)}")
+    print(f"   robolang/OMPL  length  : {stats(lo)}   (waypoints median {np.median(ko):.0f})")
+    peer, why = _pyroboplan()
+    if peer is None:
+        print(f"   pyroboplan: not run — {why}")
+        return
+    RRTPlanner, Options, shortcut_path = peer
+    # pyroboplan's padding is a security margin on every pair, the robot's own too;
+    # so it gets the obstacles grown by the pad on every side instead, and no padding
+    gm = World(world.collision, grown)._env.copy()
+    for i, j in world.collision.self_pairs:
+        gm.addCollisionPair(pin.CollisionPair(i, j))
+    model = world.collision.model
+    rows = {"RRT-Connect": ([], [], [0]), "+ shortcut_path": ([], [], [0])}
+    failed = 0
+    for s in range(seeds):
+        opts = Options(max_step_size=step, rrt_connect=True, bidirectional_rrt=True,
+                       max_planning_time=20.0, rng_seed=s,
+                       collision_distance_padding=0.0)
+        planner = RRTPlanner(model, gm, options=opts)
+        with contextlib.redirect_stdout(io.StringIO()):
+            t = time.perf_counter()
+            path = planner.plan(qa, qb)
+            t_plan = time.perf_counter() - t
+            if not path:
+                failed += 1
+                continue
+            raw = np.array(path)
+            short = np.array(shortcut_path(model, gm, [x.copy() for x in path],
+                                           max_step_size=step))
+            t_short = time.perf_counter() - t
+        for key, P, tt in (("RRT-Connect", raw, t_plan), ("+ shortcut_path", short, t_short)):
+            ts, ls, bad = rows[key]
+            ts.append(tt)
+            ls.append(float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
+            bad[0] += first_collision(world, P, 1.0) is not None
+    for key, (ts, ls, bad) in rows.items():
+        if not ts:
+            continue
+        print(f"   pyroboplan {key:16s} time ms : {stats(np.array(ts) * 1e3)}"
+              + (f"  ({failed} failed)" if failed else ""))
+        print(f"   pyroboplan {key:16s} length  : {stats(ls)}")
+        print(f"      paths that robolang's exact check refuses (original obstacles): "
+              f"{bad[0]} of {len(ls)}; time ratio of medians pyroboplan / robolang "
+              f"{np.median(ts) / np.median(ours):.2f}, length "
+              f"{np.median(ls) / np.median(lo):.2f}")
+
+
+def _grown(box):
+    return Box(box.name, box.centre, tuple(x + 2 * PAD for x in box.size), box.yaw)
+
+
+def planning(seeds: int) -> None:
+    from robolang.control.cell import Cell
+
     print("\n3. planning (RRT-Connect, then path simplification)")
-    # --- Puma 560 around a pillar: both planners
+    # --- Puma 560 and UR5 (its URDF meshes) around a pillar: both planners
     puma = load("puma560")
     cell = Scene((Box("PILLAR", (0.6, 0.0, 0.4), (0.1, 0.1, 0.8)),))
     world = World(robot_collision_model(puma), cell)
     q0 = np.array([0.0, np.pi / 4, -np.pi, 0.0, np.pi / 4, 0.0])
     qa, qb = q0.copy(), q0.copy()
     qa[0], qb[0] = -1.0, 1.0
-    assert first_collision(world, np.stack([qa, qb]), 1.0) is not None
-    ours, lo, ko = [], [], []
-    for s in range(seeds):
-        p = plan(puma, cell, qa, qb, seed=s, budget_s=10.0, world=world)
-        ours.append(p.planning_time)
-        lo.append(p.length)
-        ko.append(len(p.waypoints))
-    w_c = world.collision.rate_weight[:6]
-    step = 2.0 * PAD / float(np.linalg.norm(w_c))
-    print(f"   Puma 560, waist −1 → 1 rad past a pillar (check resolution {step:.4f} rad, "
-          f"pad {PAD * 1000:.0f} mm; pyroboplan: the pillar grown by the pad)")
-    print(f"   robolang/OMPL  time ms : {stats(np.array(ours) * 1e3)}")
-    print(f"   robolang/OMPL  length  : {stats(lo)}   (waypoints median {np.median(ko):.0f})")
-    peer, why = _pyroboplan()
-    if peer is None:
-        print(f"   pyroboplan: not run — {why}")
-    else:
-        RRTPlanner, Options, shortcut_path = peer
-        # pyroboplan's padding is a security margin on every pair, the robot's own too;
-        # so it gets the pillar grown by the pad on every side instead, and no padding
-        grown = Scene((Box("PILLAR", (0.6, 0.0, 0.4), (0.1 + 2 * PAD, 0.1 + 2 * PAD,
-                                                        0.8 + 2 * PAD)),))
-        gm = World(world.collision, grown)._env.copy()
-        for i, j in world.collision.self_pairs:
-            gm.addCollisionPair(pin.CollisionPair(i, j))
-        model = world.collision.model
-        rows = {"RRT-Connect": ([], [], [0]), "+ shortcut_path": ([], [], [0])}
-        failed = 0
-        for s in range(seeds):
-            opts = Options(max_step_size=step, rrt_connect=True, bidirectional_rrt=True,
-                           max_planning_time=10.0, rng_seed=s,
-                           collision_distance_padding=0.0)
-            planner = RRTPlanner(model, gm, options=opts)
-            with contextlib.redirect_stdout(io.StringIO()):
-                t = time.perf_counter()
-                path = planner.plan(qa, qb)
-                t_plan = time.perf_counter() - t
-                if not path:
-                    failed += 1
-                    continue
-                raw = np.array(path)
-                short = np.array(shortcut_path(model, gm, [x.copy() for x in path],
-                                               max_step_size=step))
-                t_short = time.perf_counter() - t
-            for key, P, tt in (("RRT-Connect", raw, t_plan), ("+ shortcut_path", short, t_short)):
-                ts, ls, bad = rows[key]
-                ts.append(tt)
-                ls.append(float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1))))
-                bad[0] += first_collision(world, P, 1.0) is not None
-        for key, (ts, ls, bad) in rows.items():
-            if not ts:
-                continue
-            print(f"   pyroboplan {key:16s} time ms : {stats(np.array(ts) * 1e3)}"
-                  + (f"  ({failed} failed)" if failed else ""))
-            print(f"   pyroboplan {key:16s} length  : {stats(ls)}")
-            print(f"      paths that robolang's exact check refuses (original pillar): "
-                  f"{bad[0]} of {len(ls)}; time ratio of medians pyroboplan / robolang "
-                  f"{np.median(ts) / np.median(ours):.2f}, length "
-                  f"{np.median(ls) / np.median(lo):.2f}")
+    _versus_pyroboplan(puma, world, Scene(tuple(_grown(o) for o in cell.obstacles)), qa, qb,
+                       seeds, "Puma 560, waist −1 → 1 rad past a pillar")
+    ur5 = load("ur5")
+    cell = Scene((Box("PILLAR", (0.5, 0.0, 0.4), (0.1, 0.1, 0.8)),))
+    world = World(Cell(ur5).world(0.0).collision, cell)
+    q0 = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
+    qa, qb = q0.copy(), q0.copy()
+    qa[0], qb[0] = -1.0, 1.0
+    _versus_pyroboplan(ur5, world, Scene(tuple(_grown(o) for o in cell.obstacles)), qa, qb,
+                       seeds, "UR5 (URDF meshes), shoulder pan −1 → 1 rad past a pillar")
     # --- the IRB-6 cell: robolang only
     irb6 = load("irb6")
     world = World(robot_collision_model(irb6), IRB6_CELL)
@@ -214,7 +269,6 @@ def planning(seeds: int) -> None:
         print(f"   robolang/OMPL  time ms : {stats(np.array(ts) * 1e3)}")
         print(f"   robolang/OMPL  length  : {stats(ls)}")
     # --- the programs' cell (programs/cell.rob, cell_scene.toml): the AVOID of line 220
-    from robolang.control.cell import Cell
     prog = Cell(irb6)
     prog.box("Table", 800, 0, 250, 600, 1000, 500)
     prog.box("Fixture", 800, -250, 550, 120, 120, 100)

@@ -482,12 +482,14 @@ class _BroadPhase:
             centres.append(s[0])
             radii += list(s[1])
             joint += [objs[i].parentJoint] * len(s[1])
+        if not centres:                 # no shape with a bound: every pair exact
+            centres, radii, joint = [np.zeros((1, 3))], [0.0], [0]
         self.centres = np.vstack(centres)
         self.radii = np.array(radii)
         self.joint = np.array(joint)
         # robot–obstacle entries (sphere, obstacle), grouped by pair
         self.env_ok = np.ones(len(env_pairs), dtype=bool)
-        e_s, e_o, starts, kinds = [], [], [], []
+        e_s, e_o, starts = [], [], []
         obst = {}
         for p, (i, k) in enumerate(env_pairs):
             if k not in obst:
