@@ -94,6 +94,8 @@ def config_check(repeat: int) -> None:
 
 
 def segment_check(world, q, repeat: int) -> None:
+    """The planner's check of a 64-state segment (``segment_in_collision``) against the
+    exact check of its states one by one (``in_collision_model``), the same first state."""
     qm = world.collision.model_q(q)
     rng = np.random.default_rng(1)
     segs = [(a, a + rng.normal(scale=0.05, size=a.shape)) for a in qm[:repeat]]
