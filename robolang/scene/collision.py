@@ -389,8 +389,10 @@ def _covering_spheres(shape, R, t):
     coal shape placed at ``R, t`` in its joint frame, or None for a shape without a bound
     (a halfspace or plane on the robot).
 
-    A sphere is itself; a box (a cylinder, or any other shape's local axis-aligned bounding
-    box) is cut into at most 4 × 4 × 4 equal cells, each held by the sphere round its corners.
+    A sphere is itself; a box (a cylinder's box, or any other shape's local axis-aligned
+    bounding box) is cut into at most ``_CELLS`` equal cells along each axis, each held by
+    the sphere round its corners (one cell, the sphere round the whole box, was the fastest
+    in the planner: more spheres clear a few more pairs but cost more than they save).
     """
     if isinstance(shape, coal.Sphere):
         return t[None].copy(), np.array([float(shape.radius)])

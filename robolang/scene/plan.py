@@ -3,9 +3,9 @@
 :func:`plan` searches the robot's limit coordinates (the box of ``qlim``) with
 OMPL's RRT-Connect and simplifies the path with OMPL's path simplifier; a state
 is valid when the robot keeps the clearance plus a *planning pad* from every
-obstacle and does not touch itself, and OMPL checks the straight segments at a
-resolution for which the pad covers the travel between two checked states
-(docs/scene.md). OMPL's random generator is seeded, so the same problem and seed
+obstacle and does not touch itself, and the straight segments are checked at OMPL's
+states for a resolution at which the pad covers the travel between two checked states, with
+a broad phase that leaves coal only the pairs it cannot bound away (docs/scene.md). OMPL's random generator is seeded, so the same problem and seed
 give the same path. :func:`timed_path` turns the waypoints into a trajectory
 with Paul's joint vias (robolang.motion.joint_via) or time-optimally with toppra,
 and checks it again against the scene (exactly,
