@@ -151,7 +151,9 @@ def _bisection_order(nd: int) -> np.ndarray:
             queue.append((lo, mid - 1))
         if hi > mid:
             queue.append((mid + 1, hi))
-    return np.array(order, dtype=float)
+    out = np.array(order, dtype=float)
+    out.setflags(write=False)          # cached: shared by every call
+    return out
 
 
 def _segment_validator(ob, si, space, world, M, m0, n):
