@@ -32,7 +32,9 @@ def _worlds():
         scene = Scene(CELL, clearance=clearance)
         out[("irb6", clearance)] = (irb6, World(robot_collision_model(irb6), scene))
         out[("puma560", clearance)] = (puma, World(robot_collision_model(puma), scene))
-        out[("ur5", clearance)] = (ur5, World(ur5_model, scene))
+        # the UR5's shoulder stands within 30 mm of the floor: the clearance case without it
+        out[("ur5", clearance)] = (ur5, World(ur5_model, Scene(CELL, floor=not clearance,
+                                                               clearance=clearance)))
     return out
 
 
@@ -53,22 +55,24 @@ def _configs(robot, world, rng, k):
     return world.collision.model_q(q)
 
 
-@settings(max_examples=8, deadline=None, derandomize=True,
+@pytest.mark.parametrize("key", KEYS)
+@settings(max_examples=4, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(seed=st.integers(0, 2**32 - 1), key=st.sampled_from(KEYS))
-def test_single_configurations_get_the_exact_verdict(worlds, seed, key):
+@given(seed=st.integers(0, 2**32 - 1))
+def test_single_configurations_get_the_exact_verdict(worlds, key, seed):
     robot, world = worlds[key]
     qm = _configs(robot, world, np.random.default_rng(seed), 250)
     exact = np.array([world.in_collision_model(x) for x in qm])
     fast = np.array([world.segment_in_collision(x, x, [0.0]) == 0 for x in qm])
+    assert 0.05 < exact.mean() < 0.95          # both verdicts are exercised
     assert np.array_equal(fast, exact)
 
 
-@settings(max_examples=8, deadline=None, derandomize=True,
+@pytest.mark.parametrize("key", KEYS)
+@settings(max_examples=4, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(seed=st.integers(0, 2**32 - 1), key=st.sampled_from(KEYS),
-       length=st.sampled_from([0.02, 0.1, 0.5]))
-def test_segments_get_the_exact_first_state(worlds, seed, key, length):
+@given(seed=st.integers(0, 2**32 - 1), length=st.sampled_from([0.02, 0.1, 0.5]))
+def test_segments_get_the_exact_first_state(worlds, key, seed, length):
     robot, world = worlds[key]
     rng = np.random.default_rng(seed)
     ends = _configs(robot, world, rng, 2 * 25)
