@@ -808,7 +808,7 @@ class World:
 
     @functools.cached_property
     def _broad(self) -> "_BroadPhase":
-        """The broad phase of :meth:`first_in_collision` (built at first use)."""
+        """The broad phase of :meth:`segment_in_collision` (built at first use)."""
         return _BroadPhase(self.collision.model, self._env, self.env_pairs,
                            self._env_margins, self.collision.self_pairs,
                            self.collision.rate_weight)

@@ -159,11 +159,28 @@ def _bisection_order(nd: int) -> np.ndarray:
 def _segment_validator(ob, si, space, world, M, m0, n):
     """OMPL's discrete motion validator with the segment's states checked as one batch.
 
-    The same states as ``ompl::base::DiscreteMotionValidator`` (the end, and the
-    interpolations ``s1 + (s2 − s1)·j/nd`` for ``j = 1 … nd − 1``, ``nd`` the space's
-    valid segment count) and the same verdict — all of them valid — so the same plans;
-    the broad phase of :meth:`World.first_in_collision` runs once for the whole segment
-    (docs/scene.md, *The fast state check*).
+    The same states as ``ompl::base::DiscreteMotionValidator`` (the end, then the
+    interpolations ``s1 + (s2 − s1)·j/nd`` for ``j = 1 … nd − 1`` in its bisection order,
+    ``nd`` the space's valid segment count) and the same verdict — all of them valid — so
+    the same plans; :meth:`World.segment_in_collision` checks them (the limit coordinates
+    map affinely to the model's configuration, ``M c + m0``, so a segment stays straight).
+
+    Parameters
+    ----------
+    ob : module
+        ``ompl.base``.
+    si, space
+        The problem's space information and state space (n dimensions).
+    world : World
+        The padded world the states must be free in.
+    M : ndarray, shape (nq, n)
+    m0 : ndarray, shape (nq,)
+        Model configuration ``M c + m0`` of limit coordinates ``c``.
+    n : int
+
+    Returns
+    -------
+    ompl.base.MotionValidator
     """
 
     class SegmentValidator(ob.MotionValidator):
