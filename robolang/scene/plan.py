@@ -3,9 +3,9 @@
 :func:`plan` searches the robot's limit coordinates (the box of ``qlim``) with
 OMPL's RRT-Connect and simplifies the path with OMPL's path simplifier; a state
 is valid when the robot keeps the clearance plus a *planning pad* from every
-obstacle and does not touch itself, and OMPL checks the straight segments at a
-resolution for which the pad covers the travel between two checked states
-(docs/scene.md). OMPL's random generator is seeded, so the same problem and seed
+obstacle and does not touch itself, and the straight segments are checked at OMPL's
+states for a resolution at which the pad covers the travel between two checked states, with
+a broad phase that leaves coal only the pairs it cannot bound away (docs/scene.md). OMPL's random generator is seeded, so the same problem and seed
 give the same path. :func:`timed_path` turns the waypoints into a trajectory
 with Paul's joint vias (robolang.motion.joint_via) or time-optimally with toppra,
 and checks it again against the scene (exactly,
@@ -15,6 +15,8 @@ and checks it again against the scene (exactly,
 
 from __future__ import annotations
 
+import collections
+import functools
 import math
 import time as _time
 from dataclasses import dataclass
@@ -136,6 +138,65 @@ def _endpoint(world, robot, q, which):
     return q, c
 
 
+@functools.lru_cache(maxsize=512)
+def _bisection_order(nd: int) -> np.ndarray:
+    """``j = 1 … nd − 1`` in the order OMPL's discrete motion validator checks them
+    (the middle first, then the middles of the halves, breadth first), shape (nd − 1,)."""
+    order, queue = [], collections.deque([(1, nd - 1)] if nd >= 2 else [])
+    while queue:
+        lo, hi = queue.popleft()
+        mid = (lo + hi) // 2
+        order.append(mid)
+        if lo < mid:
+            queue.append((lo, mid - 1))
+        if hi > mid:
+            queue.append((mid + 1, hi))
+    out = np.array(order, dtype=float)
+    out.setflags(write=False)          # cached: shared by every call
+    return out
+
+
+def _segment_validator(ob, si, space, world, M, m0, n):
+    """OMPL's discrete motion validator with the segment's states checked as one batch.
+
+    The same states as ``ompl::base::DiscreteMotionValidator`` (the end, then the
+    interpolations ``s1 + (s2 − s1)·j/nd`` for ``j = 1 … nd − 1`` in its bisection order,
+    ``nd`` the space's valid segment count) and the same verdict — all of them valid — so
+    the same plans; :meth:`World.segment_in_collision` checks them (the limit coordinates
+    map affinely to the model's configuration, ``M c + m0``, so a segment stays straight).
+
+    Parameters
+    ----------
+    ob : module
+        ``ompl.base``.
+    si, space
+        The problem's space information and state space (n dimensions).
+    world : World
+        The padded world the states must be free in.
+    M : ndarray, shape (nq, n)
+    m0 : ndarray, shape (nq,)
+        Model configuration ``M c + m0`` of limit coordinates ``c``.
+    n : int
+
+    Returns
+    -------
+    ompl.base.MotionValidator
+    """
+
+    class SegmentValidator(ob.MotionValidator):
+        def checkMotion(self, s1, s2, *last):
+            if last:
+                raise NotImplementedError("the planners used check motions without a "
+                                          "last valid state")
+            a = M @ [s1[i] for i in range(n)] + m0
+            b = M @ [s2[i] for i in range(n)] + m0
+            nd = space.validSegmentCount(s1, s2)
+            t = np.concatenate([[1.0], _bisection_order(nd) / float(nd)])
+            return world.segment_in_collision(a, b, t) < 0
+
+    return SegmentValidator(si)
+
+
 def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float = 1.0,
          clearance: float | None = None, world: World | None = None, pad: float = PAD,
          simplification: str = "shortcut") -> Plan:
@@ -229,6 +290,7 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
         ss.setStateValidityChecker(valid)
         si = ss.getSpaceInformation()
         si.setStateValidityCheckingResolution(min(0.5, step / extent))
+        si.setMotionValidator(_segment_validator(ob, si, space, padded, M, m0, n))
         start, goal = space.allocState(), space.allocState()
         for j in range(n):
             start[j] = float(cs[j])
