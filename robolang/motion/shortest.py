@@ -105,12 +105,7 @@ def timing_violation(times, tacc: float, dt: float, blends=None):
     if times.size == 1:
         need[0] = 4.0 * tacc
     rule = np.nonzero(times < need * (1.0 - 1e-12))[0]
-    cands = []
-    if short.size:
-        i = int(short[0])
-        cands.append((i, "tacc", f"segment {i + 1} of {times[i]:.6g} s is shorter than "
-                      f"{MIN_SEGMENT_PERIODS} servo periods ({MIN_SEGMENT_PERIODS * dt:.6g} s)",
-                      MIN_SEGMENT_PERIODS * dt))
+    cands = _short_segment(times, dt, short)
     if rule.size:
         i = int(rule[0])
         fit = float(np.min(times / (need / tacc)))
@@ -120,16 +115,22 @@ def timing_violation(times, tacc: float, dt: float, blends=None):
     return min(cands, key=lambda c: c[0]) if cands else None
 
 
+def _short_segment(times, dt, short) -> list:
+    """The candidate violation of the first segment shorter than MIN_SEGMENT_PERIODS servo
+    periods (``short``: their indices), as a list of at most one."""
+    if not short.size:
+        return []
+    i = int(short[0])
+    return [(i, "tacc", f"segment {i + 1} of {times[i]:.6g} s is shorter than "
+             f"{MIN_SEGMENT_PERIODS} servo periods ({MIN_SEGMENT_PERIODS * dt:.6g} s)",
+             MIN_SEGMENT_PERIODS * dt)]
+
+
 def _via_timing(times, tc, dt, short):
     """:func:`timing_violation` with one half-width per corner ``tc (k+1,)``."""
     need = segment_need(tc, times.size)
     rule = np.nonzero(times < need * (1.0 - 1e-12))[0]
-    cands = []
-    if short.size:
-        i = int(short[0])
-        cands.append((i, "tacc", f"segment {i + 1} of {times[i]:.6g} s is shorter than "
-                      f"{MIN_SEGMENT_PERIODS} servo periods ({MIN_SEGMENT_PERIODS * dt:.6g} s)",
-                      MIN_SEGMENT_PERIODS * dt))
+    cands = _short_segment(times, dt, short)
     if rule.size:
         i = int(rule[0])
         cands.append((i, "tacc", f"the blends of segment {i + 1} of {times[i]:.3f} s need "
