@@ -81,8 +81,8 @@ def _common(p: argparse.ArgumentParser) -> None:
                         "0 or 1; # comments)")
     p.add_argument("--scene", metavar="FILE",
                    help="the cell around the robot: a TOML scene file (docs/scene.md)")
-    p.add_argument("--seed", type=int, default=0,
-                   help="seed of the JPOS ... AVOID planner (default 0)")
+    p.add_argument("--seed", type=_seed, default=0,
+                   help="seed of the JPOS ... AVOID planner, 0 to 4294967294 (default 0)")
     p.add_argument("--robot", metavar="NAME",
                    help="the robot: irb6 (default), ur3, ur5, ur10, panda, puma560, stanford "
                         "or the path of a .urdf file (docs/robots.md)")
@@ -117,6 +117,20 @@ def add_check_arguments(p: argparse.ArgumentParser) -> None:
                    help="without --inputs: rounds of a loop on an unknown input the check "
                         "explores on one path (default 10; docs/language.md, Check mode)")
     p.set_defaults(func=check_command)
+
+
+def _seed(text: str) -> int:
+    """``--seed``: a whole number the planner and the plan request take (0 to
+    ``MAX_SEED``, docs/scene.md *Planning*)."""
+    from .server.messages import MAX_SEED
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected a whole number 0 to {MAX_SEED}, "
+                                         f"got {text!r}")
+    return value
 
 
 def _rounds(text: str) -> int:

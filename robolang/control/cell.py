@@ -57,6 +57,7 @@ class Cell:
         """BOX: a box centred at ``(x, y, z)`` mm with sizes ``(dx, dy, dz)`` mm, turned by
         ``a`` degrees about z; returns the trace text."""
         v = _mm(self, (x, y, z, dx, dy, dz), "BOX x y z dx dy dz")
+        _sizes(v[3:], "BOX needs sizes dx dy dz")
         self.scene = self.scene.with_obstacle(
             Box(str(name), v[:3] / 1000.0, v[3:] / 1000.0, math.radians(_deg(a, "BOX a"))))
         return f"BOX {name} at {_fmt(v[:3])}, size {_fmt(v[3:])}, turned {float(a):.1f}"
@@ -65,6 +66,7 @@ class Cell:
         """CYLINDER: upright, its centre (half-way up) at ``(x, y, z)`` mm, radius ``r``
         and height ``h`` mm."""
         v = _mm(self, (x, y, z, r, h), "CYLINDER x y z r h")
+        _sizes(v[3:], "CYLINDER needs a radius r and a height h")
         self.scene = self.scene.with_obstacle(Cylinder(str(name), v[:3] / 1000.0,
                                                        v[3] / 1000.0, v[4] / 1000.0))
         return f"CYLINDER {name} at {_fmt(v[:3])}, radius {v[3]:.1f}, height {v[4]:.1f}"
@@ -72,6 +74,7 @@ class Cell:
     def sphere(self, name, x, y, z, r) -> str:
         """SPHERE: centre ``(x, y, z)`` mm, radius ``r`` mm."""
         v = _mm(self, (x, y, z, r), "SPHERE x y z r")
+        _sizes(v[3:], "SPHERE needs a radius r")
         self.scene = self.scene.with_obstacle(Sphere(str(name), v[:3] / 1000.0, v[3] / 1000.0))
         return f"SPHERE {name} at {_fmt(v[:3])}, radius {v[3]:.1f}"
 
@@ -216,6 +219,13 @@ def _mm(cell, values, what) -> np.ndarray:
     if not np.all(np.isfinite(v)) or np.any(np.abs(v) > 1e6):
         raise InputError(f"{what} takes finite lengths within 1e6 mm, got {v.tolist()}")
     return v
+
+
+def _sizes(v, what) -> None:
+    """Sizes of an obstacle, mm (shape (k,)): each must be > 0; the message speaks mm, as
+    the program does (the scene model checks again in metres)."""
+    if np.any(v <= 0):
+        raise InputError(f"{what} > 0 mm, got {' '.join(f'{float(x):g}' for x in v)}")
 
 
 def _deg(a, what) -> float:

@@ -68,7 +68,7 @@ def _positive(value, what: str) -> float:
     except (TypeError, ValueError) as exc:
         raise InputError(f"{what} must be a positive number, got {value!r}") from exc
     if not math.isfinite(x) or x <= 0:
-        raise InputError(f"{what} must be a positive number, got {value!r}")
+        raise InputError(f"{what} must be a positive number, got {x:g}")
     return x
 
 

@@ -239,8 +239,9 @@ def plan(robot, scene: Scene, q_start, q_goal, *, seed: int = 0, budget_s: float
     """
     if not (isinstance(budget_s, (int, float)) and math.isfinite(budget_s) and budget_s > 0):
         raise InputError(f"budget_s must be a positive number of seconds, got {budget_s!r}")
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed must be an integer ≥ 0, got {seed!r}")
+    if not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2 ** 32 - 1:
+        # OMPL's RNG seed is a 32-bit unsigned int (docs/scene.md, Planning)
+        raise InputError(f"seed must be an integer 0 to {2 ** 32 - 2}, got {seed!r}")
     if not (isinstance(pad, (int, float)) and math.isfinite(pad) and pad > 0):
         raise InputError(f"pad must be a positive distance (m), got {pad!r}")
     if simplification not in ("shortcut", "max", "reduce"):

@@ -1,0 +1,54 @@
+"""Bad input a new user gives, answered with a clear message in the language's units and
+no traceback (docs/language.md, *Scene and collisions*; docs/scene.md, *Planning*)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from robolang.control.cell import Cell
+from robolang.errors import InputError
+from robolang.robot import load
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def robolang(*args, cwd=ROOT, timeout=120):
+    return subprocess.run([sys.executable, "-m", "robolang", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def cell():
+    return Cell(load("irb6"))
+
+
+# the message names the statement and gives the sizes in mm as the program wrote them
+# (-10 mm, not the -0.01 m of the scene model, nor a numpy repr)
+@pytest.mark.parametrize("call, message", [
+    (("box", "B", 800, 0, 250, -10, 100, 100), "BOX needs sizes dx dy dz > 0 mm, got -10 100 100"),
+    (("box", "B", 800, 0, 250, 100, 0, 100), "BOX needs sizes dx dy dz > 0 mm, got 100 0 100"),
+    (("sphere", "S", 800, 0, 250, 0), "SPHERE needs a radius r > 0 mm, got 0"),
+    (("cylinder", "C", 1, 1, 1, -1, 5),
+     "CYLINDER needs a radius r and a height h > 0 mm, got -1 5"),
+    (("cylinder", "C", 1, 1, 1, 20, -0.5),
+     "CYLINDER needs a radius r and a height h > 0 mm, got 20 -0.5"),
+])
+def test_an_obstacle_without_a_size_is_refused_in_mm(cell, call, message):
+    with pytest.raises(InputError) as info:
+        getattr(cell, call[0])(*call[1:])
+    assert str(info.value) == message
+    assert len(cell.scene.obstacles) == 0
+
+
+@pytest.mark.parametrize("seed", ["-1", "4294967295", "99999999999999999999999", "1e30"])
+def test_a_seed_outside_the_planners_range_is_a_usage_error(tmp_path, seed):
+    prog = tmp_path / "avoid.rob"
+    prog.write_text("10 IPRETRAJ\n20 BOX B 850 0 900 100 100 100\n"
+                    "30 JPOS 850 -200 900 0 0 3 AVOID\n40 QPRETRAJ\n50 END\n")
+    p = robolang("check", str(prog), "--no-cache", "--seed", seed)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert (f"argument --seed: expected a whole number 0 to 4294967294, got '{seed}'"
+            in p.stderr)
+    assert "internal error" not in p.stderr and "Traceback" not in p.stderr
