@@ -52,3 +52,23 @@ def test_a_seed_outside_the_planners_range_is_a_usage_error(tmp_path, seed):
     assert (f"argument --seed: expected a whole number 0 to 4294967294, got '{seed}'"
             in p.stderr)
     assert "internal error" not in p.stderr and "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("text", ["JHERE J", "10 JHERE", "10 IF 1 THEN JHERE",
+                                  "10 J = JHERE : JHERE"])
+def test_jhere_as_a_statement_is_hinted_as_a_value(text):
+    from robolang.lang import parse
+    from robolang.lang.errors import ProgramSyntaxError
+    with pytest.raises(ProgramSyntaxError) as info:
+        parse(text + "\n")
+    assert info.value.hint == ("JHERE is a value, not a statement: J = JHERE reads the "
+                               "joint angles into J")
+
+
+def test_help_jog_does_not_limit_the_key_mode_to_five_axes():
+    # the key mode takes 1 to n on an n-axis robot (repl/jog.py's HINT, 1-{n}): the UR5's
+    # axis 6 exists, so HELP JOG must not say "1-5 choose the axis"
+    from robolang.repl.help import Help
+    text = Help().topic("JOG")
+    assert "1-5 choose" not in text and "moves one ABB axis" not in text
+    assert "1 to the robot's number of axes choose the axis" in text

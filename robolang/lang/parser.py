@@ -852,6 +852,10 @@ def _char_hint(ch: str) -> Optional[str]:
 
 def _hint(before: list, tok: Token, expected: set) -> Optional[str]:
     kinds = [t.type for t in before]
+    if tok.type == "JHERE" and (not before or before[-1].type in ("NUMBER", "COLON", "THEN",
+                                                                   "ELSE")):
+        # JHERE where a statement belongs: it is a value (docs/language.md, *Positions*)
+        return "JHERE is a value, not a statement: J = JHERE reads the joint angles into J"
     if "NAME" in expected and (tok.type in KEYWORDS or tok.type in ("FUNC", "MOTION", "REM")):
         return f"{tok.value.upper()} is a keyword; it cannot name a variable"
     if tok.type == "LPAR" and before and before[-1].type == "NAME":

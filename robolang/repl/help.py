@@ -41,10 +41,10 @@ COMMANDS = {
     "EDIT": ("EDIT n", "put line n in the input line to change it (Enter stores it again)"),
     "STEP": ("STEP", "run one statement (of the stopped program, or the first of the "
              "program), then stop; STEP again or CONT goes on"),
-    "JOG": ("JOG / JOG axis, degrees", "JOG alone: the key mode, one axis per key (1-5 "
-            "choose the axis, + - or the arrow keys move it a step, [ ] change the step, "
-            "q or Esc leaves; HERE P1 then teaches the pose); JOG axis, degrees moves one "
-            "ABB axis alone; both with the rectangular jog profile at a quarter of the "
+    "JOG": ("JOG / JOG axis, degrees", "JOG alone: the key mode, one axis per key (1 to "
+            "the robot's number of axes choose the axis, + - or the arrow keys move it a "
+            "step, [ ] change the step, q or Esc leaves; HERE P1 then teaches the pose); "
+            "JOG axis, degrees moves one axis (the IRB-6's ABB axes 1-5) alone; both with the rectangular jog profile at a quarter of the "
             "axis' speed limit times SPEED"),
     "SETDI": ("SETDI n v", "set the simulated digital input n (1-16) to v (0 or 1), as a "
               "sensor would; DIN(n) and WAITDI see it"),
