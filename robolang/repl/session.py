@@ -376,9 +376,11 @@ class Repl:
 
     def cmd_edit(self, arg: str) -> None:
         n = _number(arg, "EDIT") if arg else None
-        line = self.program.get(n) if n is not None else None
-        if line is None:
-            raise InputError(f"EDIT needs the number of a program line, got {arg!r}")
+        if n is None:
+            raise InputError("EDIT needs the number of a program line, e.g. EDIT 10")
+        line = self.program.get(n)
+        if line is None:   # as RUN n does for a line the program lacks
+            raise ProgramRuntimeError("UNDEFINED LINE", f"EDIT {n}: there is no line {n}")
         self.edit_buffer = A.format_line(line)
 
     def cmd_step(self, arg: str) -> None:

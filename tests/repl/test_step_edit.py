@@ -40,7 +40,9 @@ def test_edit_puts_the_line_in_the_input_buffer():
     repl, out = session(*PROGRAM, "EDIT 30")
     assert repl.edit_buffer == "30 JPOS 800 0 1000 5 -78 2" and out == ""
     repl, out = session(*PROGRAM, "EDIT 40")
-    assert "?EDIT needs the number of a program line, got '40'" in out
+    assert "?UNDEFINED LINE: EDIT 40: there is no line 40" in out     # as RUN 40 says
+    repl, out = session(*PROGRAM, "EDIT")
+    assert "?EDIT needs the number of a program line, e.g. EDIT 10" in out
 
 
 def test_here_p1_teaches_the_pose_at_the_prompt():
