@@ -72,3 +72,24 @@ def test_help_jog_does_not_limit_the_key_mode_to_five_axes():
     text = Help().topic("JOG")
     assert "1-5 choose" not in text and "moves one ABB axis" not in text
     assert "1 to the robot's number of axes choose the axis" in text
+
+
+@pytest.mark.parametrize("name, word, line", [
+    # the Panda has 7 joints, the UR5 6: counted by hand from their URDFs' revolute joints
+    ("panda", "JANG", "on the PANDA: JANG q1 q2 q3 q4 q5 q6 q7 [t]"),
+    ("ur5", "JANG", "on the UR5: JANG q1 q2 q3 q4 q5 q6 [t]"),
+    ("ur5", "CCIRC", "on the UR5: CCIRC xv yv zv av bv cv x y z a b c [t]"),
+])
+def test_help_on_a_motion_gives_its_arguments_on_the_repls_robot(name, word, line):
+    from robolang.lang.machine import RobotForm
+    from robolang.repl.help import Help
+    text = Help(form=RobotForm.of(load(name), name)).topic(word)
+    assert text.split("\n")[0] == line
+    assert not Help().topic(word).startswith("on the")     # no robot chosen: as before
+
+
+def test_repl_help_jang_on_the_panda_names_seven_angles():
+    p = subprocess.run([sys.executable, "-m", "robolang", "repl", "--robot", "panda"],
+                       input="HELP JANG\n", cwd=ROOT, capture_output=True, text=True,
+                       timeout=120)
+    assert p.stdout.split("\n")[0] == "on the PANDA: JANG q1 q2 q3 q4 q5 q6 q7 [t]", p.stdout

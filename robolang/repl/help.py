@@ -114,9 +114,14 @@ class Help:
     ----------
     markdown : str, optional
         The language reference; default :func:`find_language_doc`.
+    form : robolang.lang.machine.RobotForm, optional
+        The REPL's robot (``--robot``); a motion's help then starts with its argument list
+        on that robot, as the parser's messages give it (the reference's tables show the
+        IRB-6's five values; docs/language.md, *Robots*).
     """
 
-    def __init__(self, markdown: Optional[str] = None):
+    def __init__(self, markdown: Optional[str] = None, form=None):
+        self.form = form
         self.markdown = find_language_doc() if markdown is None else markdown
         self.sections = split_sections(self.markdown) if self.markdown else []
 
@@ -147,6 +152,9 @@ class Help:
         if not key:
             return self.overview()
         parts = []
+        robot = self._robot_signature(key)
+        if robot:
+            parts.append(robot)
         if key in COMMANDS:
             usage, what = COMMANDS[key]
             parts.append(f"{usage}\n  {what}")
@@ -161,6 +169,16 @@ class Help:
             return (f"no help on {word.strip()!r}; HELP alone lists the commands and "
                     f"statements")
         return "\n\n".join(parts)
+
+    def _robot_signature(self, key: str) -> str:
+        """``on the UR5: JANG q1 q2 q3 q4 q5 q6 [t]`` for a motion on a chosen robot other
+        than the IRB-6; else ""."""
+        from ..lang.machine import DEFAULT_FORM, MOTIONS
+
+        if self.form is None or self.form == DEFAULT_FORM or key not in MOTIONS:
+            return ""
+        names, _ = MOTIONS[key].signature(self.form)
+        return f"on the {self.form.label}: {key} {names}"
 
     def _from_doc(self, key: str) -> str:
         hits = [s for s in self.sections if key in _words(s.title)]

@@ -83,7 +83,7 @@ class Repl:
         self.done = False
         self.errors = 0
         self.filename: Optional[str] = None
-        self.help = Help()
+        self.help = Help(form=form)
         self.viewer = None
         self._viewer_factory = viewer_factory
         self._live_inputs = None   # inputs set from the viewer (robolang.viewer.io.LiveInputs)
