@@ -93,3 +93,36 @@ def test_repl_help_jang_on_the_panda_names_seven_angles():
                        input="HELP JANG\n", cwd=ROOT, capture_output=True, text=True,
                        timeout=120)
     assert p.stdout.split("\n")[0] == "on the PANDA: JANG q1 q2 q3 q4 q5 q6 q7 [t]", p.stdout
+
+
+_LINK = ('<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" '
+         'ixz="0" iyz="0"/></inertial>')
+
+
+def test_a_continuous_joint_is_named_by_its_urdf_type():
+    from robolang.errors import ModelError
+    from robolang.robot.urdf_robot import URDFRobot
+    urdf = (f'<robot name="spin"><link name="base"/><link name="l1">{_LINK}</link>'
+            '<joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>'
+            '<axis xyz="0 0 1"/></joint></robot>')
+    with pytest.raises(ModelError) as info:
+        URDFRobot(urdf)
+    assert str(info.value) == ("joint 'j1' is a continuous joint; an arm's joints are "
+                               "revolute or prismatic joints with limits")
+
+
+def test_a_missing_collision_mesh_names_the_file_without_the_loaders_cpp_trail(tmp_path):
+    from robolang.errors import ModelError
+    from robolang.robot.urdf_robot import URDFRobot
+    mesh = tmp_path / "nothere.stl"
+    urdf = (f'<robot name="meshy"><link name="base"/><link name="l1">{_LINK}<collision>'
+            f'<geometry><mesh filename="{mesh}"/></geometry></collision></link>'
+            '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>'
+            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="10"/>'
+            '</joint></robot>')
+    with pytest.raises(ModelError) as info:
+        URDFRobot(urdf).collision_geometry()
+    text = str(info.value)
+    assert text.startswith(f"cannot load the collision shapes of 'meshy': Could not load "
+                           f"resource {mesh}")
+    assert "\n" not in text and ".cpp" not in text and "in function" not in text

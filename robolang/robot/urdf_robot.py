@@ -175,8 +175,14 @@ class URDFRobot:
         for j in arm:
             jm = full.joints[j]
             if jm.nq != 1 or jm.nv != 1:
-                raise ModelError(f"joint {full.names[j]!r} ({jm.shortname()}) is not a revolute "
-                                 f"or prismatic joint with limits; only those can be an arm's")
+                # the URDF's own word for the joint (a continuous joint is Pinocchio's
+                # JointModelRUBZ, which a URDF's author never wrote)
+                xml = next((e for e in root.iter("joint") if e.get("name") == full.names[j]),
+                           None)
+                kind = xml.get("type") if xml is not None and xml.get("type") else \
+                    jm.shortname()
+                raise ModelError(f"joint {full.names[j]!r} is a {kind} joint; an arm's "
+                                 f"joints are revolute or prismatic joints with limits")
         model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full.copy()
         self._model = model
         n = model.nv
@@ -361,7 +367,8 @@ class URDFRobot:
             geom = pin.buildGeomFromUrdfString(full, self.urdf, pin.GeometryType.COLLISION,
                                                package_dirs=[str(d) for d in dirs])
         except (RuntimeError, ValueError) as exc:
-            raise ModelError(f"cannot load the collision shapes of {self.name!r}: {exc}") from exc
+            raise ModelError(f"cannot load the collision shapes of {self.name!r}: "
+                             f"{_loader_message(exc)}") from exc
         lock = [j for j in range(1, full.njoints) if full.names[j] not in self.names]
         q_ref = pin.neutral(full)
         for name, v in self.locked.items():
@@ -466,3 +473,17 @@ def _drive_terms(root: ET.Element, names, model: pin.Model) -> DriveTerms:
                               if not given[key]]
     return DriveTerms(armature=np.zeros(model.nv), viscous=np.array(model.damping, dtype=float),
                       coulomb=np.array(model.friction, dtype=float), missing=tuple(missing))
+
+
+def _loader_message(exc: Exception) -> str:
+    """The user's part of a mesh loader's error: coal's assimp loader reports the C++ file,
+    function and line before a ``message:`` line and a ``Hint:``; only the message (and the
+    hint) name what is wrong — the mesh file that cannot be read."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    msg = next((ln.split(":", 1)[1].strip() for ln in lines
+                if ln.lower().startswith("message:")), None)
+    if msg is None:
+        return lines[0] if lines else type(exc).__name__
+    hint = next((ln.split(":", 1)[1].strip() for ln in lines
+                 if ln.lower().startswith("hint:")), None)
+    return msg + (f" ({hint[0].lower() + hint[1:].rstrip('.')})" if hint else "")
