@@ -126,3 +126,15 @@ def test_a_missing_collision_mesh_names_the_file_without_the_loaders_cpp_trail(t
     assert text.startswith(f"cannot load the collision shapes of 'meshy': Could not load "
                            f"resource {mesh}")
     assert "\n" not in text and ".cpp" not in text and "in function" not in text
+
+
+@pytest.mark.parametrize("d, shown", [(1e9, "1e+09"), (10000.5, "10000.5"),
+                                      (float("inf"), "inf")])
+def test_a_zone_beyond_its_bound_is_worded_as_a_negative_one(d, shown):
+    # the interpreter refuses ZONE -5 as "ZONE needs a distance >= 0 mm, got -5"; the
+    # controller's upper bound (docs/language.md: 0 <= d <= 10000 mm) reads the same way
+    from robolang.control import Controller
+    ctl = Controller(load("irb6"), server=None, check_only=True)
+    with pytest.raises(InputError) as info:
+        ctl.zone(d)
+    assert str(info.value) == f"ZONE needs a distance 0 to 10000 mm, got {shown}"

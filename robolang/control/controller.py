@@ -348,9 +348,10 @@ class Controller:
         try:
             v = float(d)
         except (TypeError, ValueError):
-            raise InputError(f"ZONE must be a distance in mm, got {d!r}") from None
+            raise InputError(f"ZONE needs a distance in mm, got {d!r}") from None
         if not (math.isfinite(v) and 0.0 <= v <= MAX_ZONE_MM):
-            raise InputError(f"ZONE must be between 0 and {MAX_ZONE_MM:g} mm, got {v:g}")
+            # worded as the language's own refusal of a negative ZONE (lang/interpreter.py)
+            raise InputError(f"ZONE needs a distance 0 to {MAX_ZONE_MM:g} mm, got {v:g}")
         self._zone = v / 1000.0
         self._tr(f"ZONE {v:.2f} mm" if v > 0 else "ZONE 0: time blends (TACC)")
 
