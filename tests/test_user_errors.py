@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from robolang.control.cell import Cell
@@ -138,3 +139,23 @@ def test_a_zone_beyond_its_bound_is_worded_as_a_negative_one(d, shown):
     with pytest.raises(InputError) as info:
         ctl.zone(d)
     assert str(info.value) == f"ZONE needs a distance 0 to 10000 mm, got {shown}"
+
+
+def test_the_dh_robots_have_a_home_of_zero_in_their_limits():
+    # models.py: the Puma's limits contain 0 on every axis; the Stanford arm's reach
+    # (prismatic, 12 to 50 in) does not, so it starts at 12 in = 0.3048 m
+    assert np.array_equal(load("puma560").home(), np.zeros(6))
+    assert np.allclose(load("stanford").home(), [0, 0, 12 * 0.0254, 0, 0, 0], atol=0)
+
+
+@pytest.mark.parametrize("name", ["puma560", "stanford"])
+def test_check_and_run_on_a_dh_robot_is_not_an_internal_error(tmp_path, name):
+    # --robot lists them (robolang run --help; docs/robots.md): a joint move from home
+    prog = tmp_path / "dh.rob"
+    dz = -50 if name == "puma560" else 50       # the Stanford arm's reach is at its minimum
+    prog.write_text(f"10 IPRETRAJ\n20 P = OFFSET(HERE, 0, 0, {dz})\n30 JPOS P 3\n"
+                    "40 QPRETRAJ\n50 END\n")
+    for cmd in ("check", "run"):
+        p = robolang(cmd, str(prog), "--no-cache", "--robot", name)
+        assert "internal error" not in p.stderr and "Traceback" not in p.stderr, p.stderr
+        assert p.returncode == 0, p.stdout + p.stderr

@@ -188,6 +188,13 @@ class Robot:
         """The robot's name in messages (``"UR5"``, ``"PANDA"``)."""
         return str(getattr(self, "model_key", None) or self.name).upper()
 
+    def home(self) -> np.ndarray:
+        """The home pose ``(n,)`` (rad / m): every joint value 0, clipped into :attr:`qlim`
+        (the Stanford arm's reach, whose range excludes 0, starts at its nearer limit;
+        docs/robots.md, "Nothing above the robot layer"). The IRB-6 and the URDF robots
+        have their own."""
+        return np.clip(np.zeros(self.n), self.qlim[0], self.qlim[1])
+
     def from_limit_coords(self, L) -> np.ndarray:
         """Inverse of :meth:`limit_coords`: joint values of limit coordinates ``(..., n)``.
 
