@@ -159,3 +159,17 @@ def test_check_and_run_on_a_dh_robot_is_not_an_internal_error(tmp_path, name):
         p = robolang(cmd, str(prog), "--no-cache", "--robot", name)
         assert "internal error" not in p.stderr and "Traceback" not in p.stderr, p.stderr
         assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_a_prismatic_joint_speaks_mm_in_jang_and_jhere():
+    # docs/robots.md: JANG and JHERE take a prismatic joint in mm. The Stanford arm's
+    # reach (models.py) runs 12 to 50 in = 304.8 to 1270 mm and starts at 304.8 mm.
+    from robolang.control import Controller
+    from robolang.errors import MotionRefused
+    ctl = Controller(load("stanford"), server=None, check_only=True)
+    assert ctl.jhere()[2] == pytest.approx(304.8, abs=1e-9)
+    with pytest.raises(MotionRefused) as info:
+        ctl.jang((0, 0, 304.7, 0, 0, 0), 1.0)
+    assert str(info.value).startswith("JANG target: joint 'reach' 304.7 mm is outside its "
+                                      "limits 304.80 … 1270.00 mm")
+    assert info.value.value == pytest.approx(0.3047) and info.value.limit == 12 * 0.0254

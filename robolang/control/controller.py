@@ -266,18 +266,19 @@ class Controller:
         t = self._time(t, optional=True)
         self._no_vias_of("C", "JANG")
         vias = self._take_vias()
-        lo, hi = np.degrees(self.robot.qlim)
+        lo, hi = self._to_language(self.robot.qlim)
         out = np.flatnonzero((a < lo) | (a > hi))
         if out.size:  # refuse the target itself before planning a motion to it
             j = int(out[0])
+            u = "mm" if self._prismatic[j] else "deg"
             raise MotionRefused(
                 f"JANG target: joint '{self.robot.names[j]}' "
                 f"{_past(a[j], lo[j] if a[j] < lo[j] else hi[j])} "
-                f"deg is outside its limits {lo[j]:.2f} … {hi[j]:.2f} deg",
+                f"{u} is outside its limits {lo[j]:.2f} … {hi[j]:.2f} {u}",
                 kind="position", time=0.0, joint=self.robot.names[j],
-                value=float(np.radians(a[j])), limit=float(np.radians(lo[j] if a[j] < lo[j]
-                                                                     else hi[j])))
-        q_end = self.robot.from_limit_coords(np.radians(a))
+                value=float(self._from_language(a)[j]),
+                limit=float(self.robot.qlim[0 if a[j] < lo[j] else 1][j]))
+        q_end = self.robot.from_limit_coords(self._from_language(a))
         self._joint_motion("JANG", vias, q_end, t, None)
 
     def home(self, t=None) -> None:
@@ -538,11 +539,27 @@ class Controller:
         d = np.asarray(p, dtype=float) - o
         return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
 
+    @property
+    def _prismatic(self) -> np.ndarray:
+        """Which limit coordinates ``(n,)`` are lengths (a prismatic joint, metres)."""
+        return np.asarray(self.robot.limit_coordinates.units) == "m"
+
+    def _to_language(self, L) -> np.ndarray:
+        """Limit coordinates ``(..., n)`` (rad / m) as the language's joint values: degrees,
+        mm for a prismatic joint (docs/robots.md, *Targets and joint angles per robot*)."""
+        L = np.asarray(L, dtype=float)
+        return np.where(self._prismatic, L * 1000.0, np.degrees(L))
+
+    def _from_language(self, a) -> np.ndarray:
+        """Inverse of :meth:`_to_language`."""
+        a = np.asarray(a, dtype=float)
+        return np.where(self._prismatic, a / 1000.0, np.radians(a))
+
     def jhere(self) -> tuple:
         """The robot's actual joint angles ``(q1, ..., qn)`` in degrees (JHERE): its limit
         coordinates (ABB angles on the IRB-6)."""
         self._sync()
-        a = np.degrees(self.robot.limit_coords(self._x[: self.robot.n]))
+        a = self._to_language(self.robot.limit_coords(self._x[: self.robot.n]))
         return tuple(float(v) for v in a)
 
     def jref(self) -> tuple:
@@ -551,7 +568,7 @@ class Controller:
         on the IRB-6). JHERE reads the servos' actual angles, which settle on it; the
         REPL's JOG mode shows and jogs from it."""
         self._sync()
-        return tuple(float(v) for v in np.degrees(self.robot.limit_coords(self._q_end)))
+        return tuple(float(v) for v in self._to_language(self.robot.limit_coords(self._q_end)))
 
     def reltool(self, target, d) -> tuple:
         """``target`` moved by ``d = (dx, dy, dz)`` mm in its own tool frame (RELTOOL,
@@ -739,7 +756,7 @@ class Controller:
         ``q_dh_deg`` are the same lists under their older names (docs/control.md)."""
         self._sync()
         q = self._x[: self.robot.n]
-        lang = [round(float(v), 4) for v in np.degrees(self.robot.limit_coords(q))]
+        lang = [round(float(v), 4) for v in self._to_language(self.robot.limit_coords(q))]
         joint = [round(float(v), 4) for v in np.degrees(q)]
         return {"q_deg": lang, "q_joint_deg": joint, "q_abb_deg": lang, "q_dh_deg": joint,
                 "tool_mm": [round(float(v) * 1000.0, 3) for v in self.robot.fkine(q)[:3, 3]],
