@@ -173,3 +173,16 @@ def test_a_prismatic_joint_speaks_mm_in_jang_and_jhere():
     assert str(info.value).startswith("JANG target: joint 'reach' 304.7 mm is outside its "
                                       "limits 304.80 … 1270.00 mm")
     assert info.value.value == pytest.approx(0.3047) and info.value.limit == 12 * 0.0254
+
+
+def test_repl_names_a_bad_robot_option_as_run_and_check_do(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text('<robot name="x"><link name="a"></robot')
+    for name in (str(bad), "foo"):
+        p = subprocess.run([sys.executable, "-m", "robolang", "repl", "--robot", name],
+                           input="STATUS\n", cwd=ROOT, capture_output=True, text=True,
+                           timeout=120)
+        c = robolang("check", "programs/thesis.rob", "--no-cache", "--robot", name)
+        first = c.stderr.splitlines()[0]
+        assert first.startswith(f"robolang: --robot {name}: "), c.stderr
+        assert p.stderr.splitlines()[0] == first, p.stderr

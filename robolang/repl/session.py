@@ -64,9 +64,13 @@ class Repl:
         # the robot (``--robot NAME``): its target form is the language's (docs/robots.md)
         model, form = None, None
         if robot is not None:
+            from ..errors import ModelError
             from ..lang.machine import RobotForm
             from ..robot import load
-            model = load(robot)
+            try:
+                model = load(robot)
+            except ModelError as exc:   # named as run and check name it (app._robot_option)
+                raise ModelError(f"--robot {robot}: {exc}") from exc
             form = RobotForm.of(model, robot)
         self._break = False  # a plain flag: set from a signal handler, so no lock
         self._column = 0
