@@ -186,3 +186,17 @@ def test_repl_names_a_bad_robot_option_as_run_and_check_do(tmp_path):
         first = c.stderr.splitlines()[0]
         assert first.startswith(f"robolang: --robot {name}: "), c.stderr
         assert p.stderr.splitlines()[0] == first, p.stderr
+
+
+def test_jog_of_a_prismatic_joint_moves_mm():
+    # JOG 3, 10 on the Stanford arm: its reach (304.8 mm at home) by 10 mm, to 314.8 mm;
+    # JOG 3, -10 from home would leave the 304.8 mm limit
+    from robolang.control import Controller
+    from robolang.errors import MotionRefused
+    ctl = Controller(load("stanford"), server=None, check_only=True)
+    with pytest.raises(MotionRefused) as info:
+        ctl.jog(3, -10.0)
+    assert str(info.value).startswith("JOG: joint 'reach' would reach 294.80 mm, outside "
+                                      "its limits 304.80 … 1270.00 mm")
+    ctl.jog(3, 10.0)
+    assert ctl.jref()[2] == pytest.approx(314.8, abs=1e-9)

@@ -608,12 +608,16 @@ class Controller:
         j = int(axis) - 1
         a0 = self.robot.limit_coords(self._q_end)
         a1 = a0.copy()
-        a1[j] += math.radians(d[0])
+        # the language's joint values: degrees, mm for a prismatic joint (_to_language)
+        a1[j] += d[0] / 1000.0 if self._prismatic[j] else math.radians(d[0])
         lo, hi = self.robot.qlim[:, j]
         if not lo <= a1[j] <= hi:
+            u = "mm" if self._prismatic[j] else "deg"
+            v, vlo, vhi = ((x * 1000.0 if self._prismatic[j] else math.degrees(x))
+                           for x in (a1[j], lo, hi))
             raise MotionRefused(
-                f"JOG: joint '{self.robot.names[j]}' would reach {math.degrees(a1[j]):.2f} "
-                f"deg, outside its limits {math.degrees(lo):.2f} … {math.degrees(hi):.2f} deg",
+                f"JOG: joint '{self.robot.names[j]}' would reach {v:.2f} "
+                f"{u}, outside its limits {vlo:.2f} … {vhi:.2f} {u}",
                 kind="position", time=0.0, joint=self.robot.names[j], value=float(a1[j]),
                 limit=float(lo if a1[j] < lo else hi))
         speed = JOG_SPEED * float(self.robot.qd_max[j]) * d[1] / 100.0
