@@ -266,18 +266,19 @@ class Controller:
         t = self._time(t, optional=True)
         self._no_vias_of("C", "JANG")
         vias = self._take_vias()
-        lo, hi = np.degrees(self.robot.qlim)
+        lo, hi = self._to_language(self.robot.qlim)
         out = np.flatnonzero((a < lo) | (a > hi))
         if out.size:  # refuse the target itself before planning a motion to it
             j = int(out[0])
+            u = "mm" if self._prismatic[j] else "deg"
             raise MotionRefused(
                 f"JANG target: joint '{self.robot.names[j]}' "
                 f"{_past(a[j], lo[j] if a[j] < lo[j] else hi[j])} "
-                f"deg is outside its limits {lo[j]:.2f} … {hi[j]:.2f} deg",
+                f"{u} is outside its limits {lo[j]:.2f} … {hi[j]:.2f} {u}",
                 kind="position", time=0.0, joint=self.robot.names[j],
-                value=float(np.radians(a[j])), limit=float(np.radians(lo[j] if a[j] < lo[j]
-                                                                     else hi[j])))
-        q_end = self.robot.from_limit_coords(np.radians(a))
+                value=float(self._from_language(a)[j]),
+                limit=float(self.robot.qlim[0 if a[j] < lo[j] else 1][j]))
+        q_end = self.robot.from_limit_coords(self._from_language(a))
         self._joint_motion("JANG", vias, q_end, t, None)
 
     def home(self, t=None) -> None:
@@ -348,9 +349,10 @@ class Controller:
         try:
             v = float(d)
         except (TypeError, ValueError):
-            raise InputError(f"ZONE must be a distance in mm, got {d!r}") from None
+            raise InputError(f"ZONE needs a distance in mm, got {d!r}") from None
         if not (math.isfinite(v) and 0.0 <= v <= MAX_ZONE_MM):
-            raise InputError(f"ZONE must be between 0 and {MAX_ZONE_MM:g} mm, got {v:g}")
+            # worded as the language's own refusal of a negative ZONE (lang/interpreter.py)
+            raise InputError(f"ZONE needs a distance 0 to {MAX_ZONE_MM:g} mm, got {v:g}")
         self._zone = v / 1000.0
         self._tr(f"ZONE {v:.2f} mm" if v > 0 else "ZONE 0: time blends (TACC)")
 
@@ -537,11 +539,27 @@ class Controller:
         d = np.asarray(p, dtype=float) - o
         return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
 
+    @property
+    def _prismatic(self) -> np.ndarray:
+        """Which limit coordinates ``(n,)`` are lengths (a prismatic joint, metres)."""
+        return np.asarray(self.robot.limit_coordinates.units) == "m"
+
+    def _to_language(self, L) -> np.ndarray:
+        """Limit coordinates ``(..., n)`` (rad / m) as the language's joint values: degrees,
+        mm for a prismatic joint (docs/robots.md, *Targets and joint angles per robot*)."""
+        L = np.asarray(L, dtype=float)
+        return np.where(self._prismatic, L * 1000.0, np.degrees(L))
+
+    def _from_language(self, a) -> np.ndarray:
+        """Inverse of :meth:`_to_language`."""
+        a = np.asarray(a, dtype=float)
+        return np.where(self._prismatic, a / 1000.0, np.radians(a))
+
     def jhere(self) -> tuple:
         """The robot's actual joint angles ``(q1, ..., qn)`` in degrees (JHERE): its limit
         coordinates (ABB angles on the IRB-6)."""
         self._sync()
-        a = np.degrees(self.robot.limit_coords(self._x[: self.robot.n]))
+        a = self._to_language(self.robot.limit_coords(self._x[: self.robot.n]))
         return tuple(float(v) for v in a)
 
     def jref(self) -> tuple:
@@ -550,7 +568,7 @@ class Controller:
         on the IRB-6). JHERE reads the servos' actual angles, which settle on it; the
         REPL's JOG mode shows and jogs from it."""
         self._sync()
-        return tuple(float(v) for v in np.degrees(self.robot.limit_coords(self._q_end)))
+        return tuple(float(v) for v in self._to_language(self.robot.limit_coords(self._q_end)))
 
     def reltool(self, target, d) -> tuple:
         """``target`` moved by ``d = (dx, dy, dz)`` mm in its own tool frame (RELTOOL,
@@ -590,12 +608,16 @@ class Controller:
         j = int(axis) - 1
         a0 = self.robot.limit_coords(self._q_end)
         a1 = a0.copy()
-        a1[j] += math.radians(d[0])
+        # the language's joint values: degrees, mm for a prismatic joint (_to_language)
+        a1[j] += d[0] / 1000.0 if self._prismatic[j] else math.radians(d[0])
         lo, hi = self.robot.qlim[:, j]
         if not lo <= a1[j] <= hi:
+            u = "mm" if self._prismatic[j] else "deg"
+            v, vlo, vhi = ((x * 1000.0 if self._prismatic[j] else math.degrees(x))
+                           for x in (a1[j], lo, hi))
             raise MotionRefused(
-                f"JOG: joint '{self.robot.names[j]}' would reach {math.degrees(a1[j]):.2f} "
-                f"deg, outside its limits {math.degrees(lo):.2f} … {math.degrees(hi):.2f} deg",
+                f"JOG: joint '{self.robot.names[j]}' would reach {v:.2f} "
+                f"{u}, outside its limits {vlo:.2f} … {vhi:.2f} {u}",
                 kind="position", time=0.0, joint=self.robot.names[j], value=float(a1[j]),
                 limit=float(lo if a1[j] < lo else hi))
         speed = JOG_SPEED * float(self.robot.qd_max[j]) * d[1] / 100.0
@@ -738,7 +760,7 @@ class Controller:
         ``q_dh_deg`` are the same lists under their older names (docs/control.md)."""
         self._sync()
         q = self._x[: self.robot.n]
-        lang = [round(float(v), 4) for v in np.degrees(self.robot.limit_coords(q))]
+        lang = [round(float(v), 4) for v in self._to_language(self.robot.limit_coords(q))]
         joint = [round(float(v), 4) for v in np.degrees(q)]
         return {"q_deg": lang, "q_joint_deg": joint, "q_abb_deg": lang, "q_dh_deg": joint,
                 "tool_mm": [round(float(v) * 1000.0, 3) for v in self.robot.fkine(q)[:3, 3]],

@@ -41,10 +41,10 @@ COMMANDS = {
     "EDIT": ("EDIT n", "put line n in the input line to change it (Enter stores it again)"),
     "STEP": ("STEP", "run one statement (of the stopped program, or the first of the "
              "program), then stop; STEP again or CONT goes on"),
-    "JOG": ("JOG / JOG axis, degrees", "JOG alone: the key mode, one axis per key (1-5 "
-            "choose the axis, + - or the arrow keys move it a step, [ ] change the step, "
-            "q or Esc leaves; HERE P1 then teaches the pose); JOG axis, degrees moves one "
-            "ABB axis alone; both with the rectangular jog profile at a quarter of the "
+    "JOG": ("JOG / JOG axis, degrees", "JOG alone: the key mode, one axis per key (1 to "
+            "the robot's number of axes choose the axis, + - or the arrow keys move it a "
+            "step, [ ] change the step, q or Esc leaves; HERE P1 then teaches the pose); "
+            "JOG axis, degrees moves one axis (the IRB-6's ABB axes 1-5) alone; both with the rectangular jog profile at a quarter of the "
             "axis' speed limit times SPEED"),
     "SETDI": ("SETDI n v", "set the simulated digital input n (1-16) to v (0 or 1), as a "
               "sensor would; DIN(n) and WAITDI see it"),
@@ -114,9 +114,14 @@ class Help:
     ----------
     markdown : str, optional
         The language reference; default :func:`find_language_doc`.
+    form : robolang.lang.machine.RobotForm, optional
+        The REPL's robot (``--robot``); a motion's help then starts with its argument list
+        on that robot, as the parser's messages give it (the reference's tables show the
+        IRB-6's five values; docs/language.md, *Robots*).
     """
 
-    def __init__(self, markdown: Optional[str] = None):
+    def __init__(self, markdown: Optional[str] = None, form=None):
+        self.form = form
         self.markdown = find_language_doc() if markdown is None else markdown
         self.sections = split_sections(self.markdown) if self.markdown else []
 
@@ -147,6 +152,9 @@ class Help:
         if not key:
             return self.overview()
         parts = []
+        robot = self._robot_signature(key)
+        if robot:
+            parts.append(robot)
         if key in COMMANDS:
             usage, what = COMMANDS[key]
             parts.append(f"{usage}\n  {what}")
@@ -161,6 +169,16 @@ class Help:
             return (f"no help on {word.strip()!r}; HELP alone lists the commands and "
                     f"statements")
         return "\n\n".join(parts)
+
+    def _robot_signature(self, key: str) -> str:
+        """``on the UR5: JANG q1 q2 q3 q4 q5 q6 [t]`` for a motion on a chosen robot other
+        than the IRB-6; else ""."""
+        from ..lang.machine import DEFAULT_FORM, MOTIONS
+
+        if self.form is None or self.form == DEFAULT_FORM or key not in MOTIONS:
+            return ""
+        names, _ = MOTIONS[key].signature(self.form)
+        return f"on the {self.form.label}: {key} {names}"
 
     def _from_doc(self, key: str) -> str:
         hits = [s for s in self.sections if key in _words(s.title)]

@@ -64,9 +64,13 @@ class Repl:
         # the robot (``--robot NAME``): its target form is the language's (docs/robots.md)
         model, form = None, None
         if robot is not None:
+            from ..errors import ModelError
             from ..lang.machine import RobotForm
             from ..robot import load
-            model = load(robot)
+            try:
+                model = load(robot)
+            except ModelError as exc:   # named as run and check name it (app._robot_option)
+                raise ModelError(f"--robot {robot}: {exc}") from exc
             form = RobotForm.of(model, robot)
         self._break = False  # a plain flag: set from a signal handler, so no lock
         self._column = 0
@@ -83,7 +87,7 @@ class Repl:
         self.done = False
         self.errors = 0
         self.filename: Optional[str] = None
-        self.help = Help()
+        self.help = Help(form=form)
         self.viewer = None
         self._viewer_factory = viewer_factory
         self._live_inputs = None   # inputs set from the viewer (robolang.viewer.io.LiveInputs)
@@ -376,9 +380,11 @@ class Repl:
 
     def cmd_edit(self, arg: str) -> None:
         n = _number(arg, "EDIT") if arg else None
-        line = self.program.get(n) if n is not None else None
-        if line is None:
-            raise InputError(f"EDIT needs the number of a program line, got {arg!r}")
+        if n is None:
+            raise InputError("EDIT needs the number of a program line, e.g. EDIT 10")
+        line = self.program.get(n)
+        if line is None:   # as RUN n does for a line the program lacks
+            raise ProgramRuntimeError("UNDEFINED LINE", f"EDIT {n}: there is no line {n}")
         self.edit_buffer = A.format_line(line)
 
     def cmd_step(self, arg: str) -> None:
