@@ -108,8 +108,8 @@ def test_a_continuous_joint_is_named_by_its_urdf_type():
             '<axis xyz="0 0 1"/></joint></robot>')
     with pytest.raises(ModelError) as info:
         URDFRobot(urdf)
-    assert str(info.value) == ("joint 'j1' is a continuous joint; an arm's joints are "
-                               "revolute or prismatic joints with limits")
+    assert str(info.value) == ("joint 'j1' is a continuous joint, not a revolute or "
+                               "prismatic joint with limits (an arm's joints must be)")
 
 
 def test_a_missing_collision_mesh_names_the_file_without_the_loaders_cpp_trail(tmp_path):

@@ -181,8 +181,8 @@ class URDFRobot:
                            None)
                 kind = xml.get("type") if xml is not None and xml.get("type") else \
                     jm.shortname()
-                raise ModelError(f"joint {full.names[j]!r} is a {kind} joint; an arm's "
-                                 f"joints are revolute or prismatic joints with limits")
+                raise ModelError(f"joint {full.names[j]!r} is a {kind} joint, not a revolute "
+                                 f"or prismatic joint with limits (an arm's joints must be)")
         model = pin.buildReducedModel(full, lock_ids, q_ref) if lock_ids else full.copy()
         self._model = model
         n = model.nv
