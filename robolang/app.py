@@ -396,10 +396,11 @@ def _break_message(controller, program, line) -> str:
     return text
 
 
-def run_command(args) -> int:
-    """``robolang run FILE``: run a program, print its output and the run report."""
-    json_mode = getattr(args, "json", False)
-    inputs = _inputs(args)  # before _load, which may start the server in the background
+def _prepare(args, json_mode: bool):
+    """The inputs schedule, the cell and the loaded program of ``run``/``check``, or the
+    exit status of the first option or file that is refused. The inputs are read before
+    the program, whose loading may start the compute server in the background."""
+    inputs = _inputs(args)
     if isinstance(inputs, int):
         return inputs
     cell = _scene(args)
@@ -411,6 +412,16 @@ def run_command(args) -> int:
     loaded = _load(args.file, args, json_mode=json_mode)
     if isinstance(loaded, int):
         return loaded
+    return inputs, cell, loaded
+
+
+def run_command(args) -> int:
+    """``robolang run FILE``: run a program, print its output and the run report."""
+    json_mode = getattr(args, "json", False)
+    prepared = _prepare(args, json_mode)
+    if isinstance(prepared, int):
+        return prepared
+    inputs, cell, loaded = prepared
     text, name, program, start = loaded
 
     from .control import Controller
@@ -547,18 +558,10 @@ def problem_json(problem, robot) -> dict:
 def check_command(args) -> int:
     """``robolang check FILE``: parse and check every reachable motion before any runs."""
     json_mode = getattr(args, "json", False)
-    inputs = _inputs(args)
-    if isinstance(inputs, int):
-        return inputs
-    cell = _scene(args)
-    if isinstance(cell, int):
-        return cell
-    bad = _robot_option(args)
-    if bad is not None:
-        return bad
-    loaded = _load(args.file, args, json_mode=json_mode)
-    if isinstance(loaded, int):
-        return loaded
+    prepared = _prepare(args, json_mode)
+    if isinstance(prepared, int):
+        return prepared
+    inputs, cell, loaded = prepared
     text, name, program, start = loaded
 
     from .control import Controller
