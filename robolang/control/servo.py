@@ -18,6 +18,7 @@ discrete loop keeps ``ω·dt`` ≤ 0.15 (well inside the stability region of a 1
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,25 @@ try:  # the clip ufunc itself: min(max(u, lo), hi) in one call, without np.clip'
     from numpy._core.umath import clip as _clip
 except ImportError:  # pragma: no cover - numpy 1.x
     from numpy.core.umath import clip as _clip
+
+try:  # the compiled loop (optional, built at install: README.md, "Set-up")
+    from . import _servoloop
+except ImportError:
+    _servoloop = None
+
+#: The interface of ``_servoloop`` this module calls; a build of another version is not used.
+SERVOLOOP_API = 1
+#: Environment variable choosing the servo loop when ``ServoLoop(impl=None)``:
+#: ``python`` forces the Python loop, ``compiled`` requires the compiled one, ``auto`` (or
+#: unset) takes the compiled loop when it is built.
+SERVO_LOOP_ENV = "ROBOLANG_SERVO_LOOP"
+SERVO_LOOP_CHOICES = ("auto", "compiled", "python")
+
+
+def compiled_loop_available() -> bool:
+    """True when ``robolang.control._servoloop`` is built and of this module's interface."""
+    return _servoloop is not None and getattr(_servoloop, "API_VERSION", None) == SERVOLOOP_API
+
 
 #: Closed-loop natural frequencies (Hz) of a robot without its own ``servo_bandwidth_hz``:
 #: arm joints, wrist joints.
@@ -140,9 +160,23 @@ class ServoLoop:
     The feedforward and reference parts are vectorised over the whole stretch
     beforehand (``c_k = Kp·q_ref,k + (Kd + Kff)·v_k + τff_k``); the per-sample loop is
     ``u = c_k − [Kp Kd]·x``, a clip, and the plant step.
+
+    Two implementations give the same numbers bit for bit (docs/control.md, "The servo
+    loop"): the compiled loop ``robolang.control._servoloop`` when it is built, else the
+    Python loop, which is the reference.
+
+    Parameters
+    ----------
+    plant : Plant
+    gains : Gains
+    tau_max : (n,) array_like
+        Motor torque limits, N·m (inf: none).
+    impl : {"auto", "compiled", "python"}, optional
+        Which loop runs; default the :data:`SERVO_LOOP_ENV` environment variable, else
+        ``"auto"`` (compiled when built). ``"compiled"`` refuses when it is not built.
     """
 
-    def __init__(self, plant, gains: Gains, tau_max):
+    def __init__(self, plant, gains: Gains, tau_max, *, impl: str | None = None):
         self.plant = plant
         self.gains = gains
         n = plant.robot.n
@@ -158,6 +192,15 @@ class ServoLoop:
         tm = np.asarray(tau_max, dtype=float)
         self.hi = np.where(np.isfinite(tm), tm, 1e300)
         self.lo = -self.hi
+        self.impl = _choose_impl(impl)
+        self._compiled = None
+        if self.impl == "compiled":
+            f64 = (lambda a: np.ascontiguousarray(a, dtype=float))
+            self._compiled = _servoloop.Loop(
+                f64(gains.Kp), f64(gains.Kd), f64(plant.viscous), f64(plant.coulomb_mean),
+                None if plant.symmetric else f64(plant.coulomb_skew), float(plant.inv_eps),
+                f64(self.lo), f64(self.hi), float(plant.h), plant.substeps, np.tanh, pin.aba,
+                plant.model, plant.data)
 
     def run(self, x: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray, tau_ff: np.ndarray,
             *, should_stop=None) -> ServoRun:
@@ -165,17 +208,42 @@ class ServoLoop:
 
         Parameters
         ----------
-        x : (2n,) array
+        x : (2n,) float64 array
         q_ref, qd_ref, tau_ff : (m, n) arrays
             Setpoints and torque feedforward (zeros when it is off).
         should_stop : callable() -> bool, optional
             Polled before every sample; True ends the stretch there.
         """
+        n = self.n
+        if (not isinstance(x, np.ndarray) or x.dtype != np.float64 or x.shape != (2 * n,)
+                or not x.flags.c_contiguous or not x.flags.writeable):
+            raise InputError(f"the servo state must be a writable contiguous float64 array "
+                             f"of shape ({2 * n},), got {getattr(x, 'shape', type(x))}")
         g = self.gains
         c = q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau_ff          # (m, n)
-        m, n = c.shape
+        m = c.shape[0]
+        if c.shape != (m, n):
+            raise InputError(f"setpoints must have shape (m, {n}), got {c.shape}")
         Q = np.empty((m, n))
         T = np.empty((m, n))
+        start, stopped = 0, None
+        if self._compiled is not None:
+            c = np.ascontiguousarray(c)
+            start, asked = self._compiled.run(x, c, T, Q, np.empty(2 * n), should_stop)
+            if asked:
+                stopped = start
+        if stopped is None and start < m:
+            # the Python loop: all of it, or from a sample whose state is not finite (the
+            # compiled loop hands such states over: docs/control.md, "The servo loop")
+            stopped = self._run_python(x, c, Q, T, start, should_stop)
+        if stopped is not None:
+            Q, T = Q[:stopped], T[:stopped]
+        sat = np.abs(T) >= self.hi * (1.0 - 1e-12)
+        return ServoRun(Q, T, sat, stopped)
+
+    def _run_python(self, x, c, Q, T, start, should_stop):
+        """The per-sample loop in Python from sample ``start``; the stop sample or None."""
+        m, n = c.shape
         D, lo, hi = self._D, self.lo, self.hi
         plant = self.plant
         model, data, aba = plant.model, plant.data, pin.aba
@@ -189,14 +257,12 @@ class ServoLoop:
         y = np.empty(3 * n)
         kx, vq, th = y[:n], y[n:2 * n], y[2 * n:]
         f, tmp, cth = np.empty(n), np.empty(n), np.empty(n)
-        stopped = None
         # the per-sample loop (docs/control.md, "The servo loop"): preallocated buffers, no
         # temporaries, out= given positionally (cheaper than as a keyword), rows taken by
         # iteration (cheaper than indexing)
-        for k, ck, u, qk in zip(range(m), c, T, Q):
+        for k, ck, u, qk in zip(range(start, m), c[start:], T[start:], Q[start:]):
             if should_stop is not None and should_stop():
-                stopped = k
-                break
+                return k
             dot(D, x, y)                        # u = c_k − [Kp Kd]·x, saturated
             subtract(ck, kx, u)
             clip(u, lo, hi, u)
@@ -213,7 +279,25 @@ class ServoLoop:
                 add(qd, tmp, qd)
                 mul(qd, h, tmp)
                 add(q, tmp, q)
-        if stopped is not None:
-            Q, T = Q[:stopped], T[:stopped]
-        sat = np.abs(T) >= self.hi * (1.0 - 1e-12)
-        return ServoRun(Q, T, sat, stopped)
+        return None
+
+
+def _choose_impl(impl: str | None) -> str:
+    """``"compiled"`` or ``"python"``: the loop ``impl`` (or :data:`SERVO_LOOP_ENV`) asks for."""
+    source = "impl"
+    if impl is None:
+        impl, source = os.environ.get(SERVO_LOOP_ENV, "").strip().lower() or "auto", \
+            SERVO_LOOP_ENV
+    if impl not in SERVO_LOOP_CHOICES:
+        raise InputError(f"{source}={impl!r}: the servo loop must be one of "
+                         f"{', '.join(SERVO_LOOP_CHOICES)}")
+    if impl == "python" or (impl == "auto" and not compiled_loop_available()):
+        return "python"
+    if not compiled_loop_available():
+        why = ("is not built" if _servoloop is None else
+               f"is of interface {getattr(_servoloop, 'API_VERSION', None)}, not "
+               f"{SERVOLOOP_API} (a stale build)")
+        raise InputError(f"{source}=compiled: robolang.control._servoloop {why}; build it "
+                         f"with a C compiler and Python's headers (README.md, 'Set-up') or use "
+                         f"{SERVO_LOOP_ENV}=python")
+    return "compiled"
