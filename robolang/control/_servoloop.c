@@ -213,9 +213,17 @@ static int Loop_init(Loop *self, PyObject *args, PyObject *kw) {
     return 0;
 }
 
+/* numpy.ndarray, taken at import: the arrays handed to aba and tanh must be numpy's. */
+static PyTypeObject *ndarray_type = NULL;
+
 /* A numpy view x[a:b] that must alias the buffer at `at`: the object handed to aba/tanh. */
 static PyObject *view_at(PyObject *x, Py_ssize_t a, Py_ssize_t b, const char *name,
                          double *at) {
+    if (!PyObject_TypeCheck(x, ndarray_type)) {
+        PyErr_Format(PyExc_TypeError, "%s must be a numpy array (got %.100s)", name,
+                     Py_TYPE(x)->tp_name);
+        return NULL;
+    }
     PyObject *v = PySequence_GetSlice(x, a, b);
     if (!v) return NULL;
     Py_buffer vb;
@@ -226,8 +234,8 @@ static PyObject *view_at(PyObject *x, Py_ssize_t a, Py_ssize_t b, const char *na
     }
     int ok = vb.buf == (void *)at;
     PyBuffer_Release(&vb);
-    if (!ok) {
-        PyErr_Format(PyExc_TypeError, "%s must be a numpy array (its slices must be views)",
+    if (!ok || !PyObject_TypeCheck(v, ndarray_type)) {
+        PyErr_Format(PyExc_TypeError, "%s must be a numpy array whose slices are views",
                      name);
         Py_DECREF(v);
         return NULL;
@@ -403,6 +411,19 @@ static struct PyModuleDef module = {
 
 PyMODINIT_FUNC PyInit__servoloop(void) {
     if (PyType_Ready(&LoopType) < 0) return NULL;
+    if (!ndarray_type) {
+        PyObject *np = PyImport_ImportModule("numpy");
+        if (!np) return NULL;
+        PyObject *t = PyObject_GetAttrString(np, "ndarray");
+        Py_DECREF(np);
+        if (!t) return NULL;
+        if (!PyType_Check(t)) {
+            Py_DECREF(t);
+            PyErr_SetString(PyExc_ImportError, "numpy.ndarray is not a type");
+            return NULL;
+        }
+        ndarray_type = (PyTypeObject *)t;   /* kept for the life of the process */
+    }
     PyObject *mod = PyModule_Create(&module);
     if (!mod) return NULL;
     if (PyModule_AddIntConstant(mod, "API_VERSION", API_VERSION) < 0 ||

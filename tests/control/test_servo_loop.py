@@ -4,14 +4,31 @@
 product for the feedback and the friction's products of q̇, preallocated buffers.
 :func:`reference_run` is the loop it replaced, one elementwise operation
 after another, kept here as the second implementation: both must give the same ``q``,
-``tau``, saturation flags, stop sample and final state exactly.
+``tau``, saturation flags, stop sample and final state exactly — the Python loop and the
+compiled one (test_servo_compiled.py compares those two on more cases).
 """
+
+import os
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from robolang.control import Plant, ServoLoop, plant_robot, tune_gains
+from robolang.control.servo import compiled_loop_available
+
+IMPLS = ["python", "compiled"]
+
+
+def make_loop(plant, gains, tau_max, impl):
+    """``ServoLoop`` with the loop ``impl``; the compiled one fails in CI when not built."""
+    if impl == "compiled" and not compiled_loop_available():
+        if os.environ.get("CI", "").strip().lower() in ("true", "1", "yes"):
+            pytest.fail("CI=true but robolang.control._servoloop is not built")
+        pytest.skip("robolang.control._servoloop is not built (no C compiler at install)")
+    loop = ServoLoop(plant, gains, tau_max, impl=impl)
+    assert loop.impl == impl
+    return loop
 
 
 def reference_run(loop, x, q_ref, qd_ref, tau_ff, should_stop=None):
@@ -80,27 +97,31 @@ def compare(loop, robot, q_ref, qd_ref, tau, stop_after=None):
     return run
 
 
+@pytest.mark.parametrize("impl", IMPLS)
 @pytest.mark.parametrize("substeps", [1, 2, 3])
 @pytest.mark.parametrize("plant", ["masses", "payload", "exact"])
-def test_loop_matches_the_reference_bit_for_bit(robot, plant, substeps):
-    loop = ServoLoop(Plant(plant_robot(robot, plant), substeps=substeps), tune_gains(robot),
-                     robot.tau_max)
+def test_loop_matches_the_reference_bit_for_bit(robot, plant, substeps, impl):
+    loop = make_loop(Plant(plant_robot(robot, plant), substeps=substeps), tune_gains(robot),
+                     robot.tau_max, impl)
     run = compare(loop, robot, *stretch(robot))
     assert run.saturated.any() and not run.saturated.all()    # both branches of the clip
 
 
-def test_asymmetric_coulomb_friction_matches(robot):
+@pytest.mark.parametrize("impl", IMPLS)
+def test_asymmetric_coulomb_friction_matches(robot, impl):
     """Tc+ ≠ −Tc−: the skew term of the friction."""
     dyn = robot.dyn.copy()
     dyn[:, 19] = -0.5 * dyn[:, 18]               # Tc− half of Tc+ in size
     plant = Plant(plant_robot(robot, _with_dyn(robot, dyn)))
     assert not plant.symmetric
-    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    loop = make_loop(plant, tune_gains(robot), robot.tau_max, impl)
     compare(loop, robot, *stretch(robot, amp=0.05, w=1.0))
 
 
-def test_stop_request_matches(robot):
-    loop = ServoLoop(Plant(plant_robot(robot, "masses")), tune_gains(robot), robot.tau_max)
+@pytest.mark.parametrize("impl", IMPLS)
+def test_stop_request_matches(robot, impl):
+    loop = make_loop(Plant(plant_robot(robot, "masses")), tune_gains(robot), robot.tau_max,
+                     impl)
     run = compare(loop, robot, *stretch(robot, m=400), stop_after=123)
     assert run.stopped == 123 and len(run.q) == 123
 
