@@ -1,6 +1,6 @@
 """Runtime benchmark (docs/control.md; not a test): simulation speed, cache-hit latency, server trips.
 
-    python benchmarks/bench_runtime.py [--repeat N] [--against REV] [--scaled-time] [--c-loop]
+    python benchmarks/bench_runtime.py [--repeat N] [--against REV] [--scaled-time]
 
 Measures, on the thesis program (programs/thesis.rob) at a 1 kHz servo rate:
 
@@ -15,9 +15,9 @@ Prints a Markdown table (best of ``--repeat`` runs) and the cost of one servo st
 by statement. ``--against REV`` also times the servo loop of ``robolang/control/servo.py`` at
 the git revision ``REV`` side by side with this one (and checks that both give the same
 numbers); ``--scaled-time`` times a study of the loop with time in substep units
-(fewer calls, different roundings; not used); ``--c-loop`` compiles and times
-benchmarks/servo_loop_study.c, the same loop in C around ``pin.aba`` (a study: robolang has
-no compiled code).
+(fewer calls, different roundings; not used). The servo step is timed for the compiled loop
+(``robolang.control._servoloop``, when built), the Python loop and the floor in one run, and
+the thesis program with each of the two loops.
 """
 
 from __future__ import annotations
@@ -42,21 +42,38 @@ from robolang.memory import retain_freed_memory
 retain_freed_memory()   # as the robolang command does (docs/performance.md, page faults)
 
 
-def bench_thesis(robot, server, repeat, substeps=2):
-    """Best of ``repeat`` runs, each measure on its own: (sim, servo wall, run wall, rec, cpu)."""
-    servo = wall = cpu = float("inf")
-    sim = rec = None
-    for _ in range(repeat):
-        c = Controller(robot, server=server, substeps=substeps)
-        t0 = time.perf_counter()
-        rep = run_thesis(c, settle=0.0)["program"]
-        wall = min(wall, time.perf_counter() - t0)
-        rec = c.recording()
-        c.close()
-        sim = rep["simulated_time_s"]
-        servo = min(servo, rep["servo_wall_s"])
-        cpu = min(cpu, rep["servo_cpu_s"])
-    return sim, servo, wall, rec, cpu
+def bench_thesis(robot, server, repeat, substeps=2, impls=(None,)):
+    """Best of ``repeat`` runs, each measure on its own: (sim, servo wall, run wall, rec, cpu)
+    per servo loop in ``impls`` (``ServoLoop``'s ``impl``, through ROBOLANG_SERVO_LOOP;
+    None: the default), the loops taking turns round by round. Returns ``{impl: tuple}``."""
+    import os
+
+    from robolang.control.servo import SERVO_LOOP_ENV
+    best = {i: [None, float("inf"), float("inf"), None, float("inf")] for i in impls}
+    saved = os.environ.get(SERVO_LOOP_ENV)
+    try:
+        for _ in range(repeat):
+            for impl in impls:
+                if impl is None:
+                    os.environ.pop(SERVO_LOOP_ENV, None)
+                else:
+                    os.environ[SERVO_LOOP_ENV] = impl
+                c = Controller(robot, server=server, substeps=substeps)
+                t0 = time.perf_counter()
+                rep = run_thesis(c, settle=0.0)["program"]
+                wall = time.perf_counter() - t0
+                b = best[impl]
+                b[0], b[3] = rep["simulated_time_s"], c.recording()
+                c.close()
+                b[1] = min(b[1], rep["servo_wall_s"])
+                b[2] = min(b[2], wall)
+                b[4] = min(b[4], rep["servo_cpu_s"])
+    finally:
+        if saved is None:
+            os.environ.pop(SERVO_LOOP_ENV, None)
+        else:
+            os.environ[SERVO_LOOP_ENV] = saved
+    return {i: tuple(b) for i, b in best.items()}
 
 
 def bench_cache(robot, server, repeat):
@@ -105,45 +122,56 @@ def servo_module_at(rev):
 
 
 def bench_servo_step(robot, repeat, m=5000, against=None):
-    """Servo + plant per step against two ``pin.aba`` calls (the floor with 2 substeps),
-    interleaved, best of ``repeat``, in wall time and in the thread's CPU time (which does
-    not count waiting for a core on a shared machine).
+    """Servo + plant per step — the compiled loop and the Python loop — against two
+    ``pin.aba`` calls (the floor with 2 substeps), interleaved, best of ``repeat``, in wall
+    time and in the thread's CPU time (which does not count waiting for a core on a shared
+    machine). Checks that the two loops (and the loop at ``against``) give the same bits.
 
-    Returns ``{"wall": (servo µs, floor µs, spread), "cpu": (…)}``, spread a text."""
+    Returns ``{(clock, name): [µs per step, one per round]}`` with clock ``"wall"`` or
+    ``"cpu"`` and name ``"compiled"`` (when built), ``"python"``, ``"against"``, ``"floor"``.
+    """
     import pinocchio as pin
 
     from robolang.control.plant import Plant, plant_robot
-    from robolang.control.servo import ServoLoop, tune_gains
+    from robolang.control.servo import ServoLoop, compiled_loop_available, tune_gains
     plant = Plant(plant_robot(robot, "masses"), substeps=2)
-    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    gains = tune_gains(robot)
     q0 = np.asarray(robot.home(), dtype=float)
     t = np.arange(m) * 1e-3
     q_ref = q0 + 0.3 * np.sin(t)[:, None]
     qd_ref = 0.3 * np.cos(t)[:, None] * np.ones(robot.n)
     tau = robot.rne(q_ref, qd_ref, 0 * q_ref, armature=True, friction=True)
-
-    def servo():
-        loop.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
-
-    fns = [("servo", servo)]
+    loops = {"python": ServoLoop(plant, gains, robot.tau_max, impl="python")}
+    if compiled_loop_available():
+        loops["compiled"] = ServoLoop(plant, gains, robot.tau_max, impl="compiled")
+    else:
+        print("robolang.control._servoloop is not built: the compiled loop is not timed")
     if against is not None:
-        other = servo_module_at(against).ServoLoop(plant, loop.gains, robot.tau_max)
-        a = other.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
-        b = loop.run(np.concatenate([q0, np.zeros(robot.n)]), q_ref, qd_ref, tau)
-        same = np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
-        print(f"servo loop at {against}: q and tau {'bit-identical' if same else 'DIFFER'}")
-        fns.append(("against", lambda: other.run(np.concatenate([q0, np.zeros(robot.n)]),
-                                                  q_ref, qd_ref, tau)))
+        loops["against"] = servo_module_at(against).ServoLoop(plant, gains, robot.tau_max)
+
+    def x0():
+        return np.concatenate([q0, np.zeros(robot.n)])
+
+    ref = loops["python"].run(x0(), q_ref, qd_ref, tau)
+    for name, loop in loops.items():
+        if name != "python":
+            got = loop.run(x0(), q_ref, qd_ref, tau)
+            same = (np.array_equal(got.q.view(np.uint64), ref.q.view(np.uint64))
+                    and np.array_equal(got.tau.view(np.uint64), ref.tau.view(np.uint64)))
+            label = f"loop at {against}" if name == "against" else "compiled loop"
+            print(f"{label}: q and tau {'bit-identical' if same else 'DIFFER'} to the Python "
+                  f"loop's")
 
     def floor():
-        x = np.concatenate([q0, np.zeros(robot.n)])
+        x = x0()
         q, qd, f = x[:robot.n], x[robot.n:], np.zeros(robot.n)
         model, data, aba = plant.model, plant.data, pin.aba
         for _ in range(m):
             aba(model, data, q, qd, f)
             aba(model, data, q, qd, f)
 
-    fns.append(("floor", floor))
+    fns = [(name, (lambda lp=loop: lp.run(x0(), q_ref, qd_ref, tau)))
+           for name, loop in loops.items()] + [("floor", floor)]
     times = {(clock, name): [] for clock in ("wall", "cpu") for name, _ in fns}
     for _ in range(repeat):
         for name, fn in fns:
@@ -152,18 +180,7 @@ def bench_servo_step(robot, repeat, m=5000, against=None):
             t1, c1 = time.perf_counter(), time.thread_time()
             times["wall", name].append((t1 - t0) / m * 1e6)
             times["cpu", name].append((c1 - c0) / m * 1e6)
-    out = {}
-    for clock in ("wall", "cpu"):
-        ts, tf = times[clock, "servo"], times[clock, "floor"]
-        out[clock] = (min(ts), min(tf),
-                      f"servo median {statistics.median(ts):.2f} µs, worst {max(ts):.2f}; "
-                      f"two aba median {statistics.median(tf):.2f}, worst {max(tf):.2f}")
-        if against is not None:
-            ta = times[clock, "against"]
-            out[clock + " against"] = (min(ta), min(tf),
-                                       f"median {statistics.median(ta):.2f} µs, worst "
-                                       f"{max(ta):.2f}")
-    return out
+    return times
 
 
 def scaled_time_run(loop, x, q_ref, qd_ref, tau_ff):
@@ -218,15 +235,15 @@ def scaled_time_run(loop, x, q_ref, qd_ref, tau_ff):
 
 
 def bench_scaled_time(robot, repeat, m=5000):
-    """:func:`scaled_time_run` against ``ServoLoop.run`` and the floor (thread CPU time,
-    interleaved, best of ``repeat``): (loop µs, scaled µs, floor µs, max |Δq| rad,
-    max |Δτ| N·m)."""
+    """:func:`scaled_time_run` against ``ServoLoop.run`` (its Python loop, which the study
+    would change) and the floor (thread CPU time, interleaved, best of ``repeat``): (loop µs,
+    scaled µs, floor µs, max |Δq| rad, max |Δτ| N·m)."""
     import pinocchio as pin
 
     from robolang.control.plant import Plant, plant_robot
     from robolang.control.servo import ServoLoop, tune_gains
     plant = Plant(plant_robot(robot, "masses"), substeps=2)
-    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max, impl="python")
     q0 = np.asarray(robot.home(), dtype=float)
     t = np.arange(m) * 1e-3
     q_ref = q0 + 0.3 * np.sin(t)[:, None]
@@ -255,83 +272,6 @@ def bench_scaled_time(robot, repeat, m=5000):
     return (*best, dq, dt)
 
 
-def build_c_loop():
-    """Compile benchmarks/servo_loop_study.c with the system's C compiler (a study only:
-    robolang has no compiled code); the module, or None with the reason printed."""
-    import importlib.util
-    import shutil
-    import subprocess
-    import sysconfig
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        print("--c-loop: no C compiler found")
-        return None
-    src = Path(__file__).resolve().parent / "servo_loop_study.c"
-    out = Path(tempfile.mkdtemp()) / ("servo_loop_study" + sysconfig.get_config_var("EXT_SUFFIX"))
-    cmd = [cc, "-O2", "-ffp-contract=off", "-fPIC", "-shared",
-           f"-I{sysconfig.get_paths()['include']}", str(src), "-o", str(out)]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    if p.returncode != 0:
-        print(f"--c-loop: compiling failed:\n{p.stderr}")
-        return None
-    spec = importlib.util.spec_from_file_location("servo_loop_study", out)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def bench_c_loop(robot, repeat, m=5000):
-    """The C study of the loop against ``ServoLoop.run`` and the floor (thread CPU time,
-    interleaved, best of ``repeat``): (loop µs, C µs, floor µs, bit-identical) or None."""
-    import pinocchio as pin
-
-    from robolang.control.plant import Plant, plant_robot
-    from robolang.control.servo import ServoLoop, tune_gains
-    mod = build_c_loop()
-    if mod is None:
-        return None
-    plant = Plant(plant_robot(robot, "masses"), substeps=2)
-    g = tune_gains(robot)
-    loop = ServoLoop(plant, g, robot.tau_max)
-    n = robot.n
-    q0 = np.asarray(robot.home(), dtype=float)
-    t = np.arange(m) * 1e-3
-    q_ref = q0 + 0.3 * np.sin(t)[:, None]
-    qd_ref = 0.3 * np.cos(t)[:, None] * np.ones(n)
-    tau = robot.rne(q_ref, qd_ref, 0 * q_ref, armature=True, friction=True)
-    x0 = np.concatenate([q0, np.zeros(n)])
-    consts = [np.ascontiguousarray(a, dtype=float) for a in
-              (g.Kp, g.Kd, plant.viscous, plant.coulomb_mean, np.full(n, plant.inv_eps),
-               np.full(n, plant.h), loop.lo, loop.hi)]
-
-    def c_run(x):
-        c = q_ref * g.Kp + qd_ref * (g.Kd + g.Kff) + tau
-        T, Q = np.empty((m, n)), np.empty((m, n))
-        mod.run(np.tanh, pin.aba, plant.model, plant.data, x, c, T, Q, *consts,
-                plant.substeps, np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n))
-        return Q, T
-
-    ref = loop.run(x0.copy(), q_ref, qd_ref, tau)
-    Q, T = c_run(x0.copy())
-    same = bool(np.array_equal(Q, ref.q) and np.array_equal(T, ref.tau))
-
-    def floor():
-        x = x0.copy()
-        q, qd, f = x[:n], x[n:], np.zeros(n)
-        for _ in range(m):
-            pin.aba(plant.model, plant.data, q, qd, f)
-            pin.aba(plant.model, plant.data, q, qd, f)
-
-    fns = (lambda: loop.run(x0.copy(), q_ref, qd_ref, tau), lambda: c_run(x0.copy()), floor)
-    best = [float("inf")] * 3
-    for _ in range(repeat):
-        for i, fn in enumerate(fns):
-            c0 = time.thread_time()
-            fn()
-            best[i] = min(best[i], (time.thread_time() - c0) / m * 1e6)
-    return (*best, same)
-
-
 def bench_step_lines(robot, number=20000, repeat=7):
     """Per-statement cost of one servo step (2 substeps), µs: each statement of the loop of
     :meth:`ServoLoop.run` timed on its own (``timeit``, best of ``repeat``, thread CPU time)
@@ -343,7 +283,7 @@ def bench_step_lines(robot, number=20000, repeat=7):
     from robolang.control.plant import Plant, plant_robot
     from robolang.control.servo import ServoLoop, _clip, tune_gains
     plant = Plant(plant_robot(robot, "masses"), substeps=2)
-    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max)
+    loop = ServoLoop(plant, tune_gains(robot), robot.tau_max, impl="python")
     n, m = robot.n, 2000
     x = np.concatenate([robot.home(), np.zeros(n)])
     c, T, Q = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
@@ -391,8 +331,6 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--scaled-time", action="store_true", help="also time the servo loop "
                     "with time in substep units (a study; it rounds differently)")
-    ap.add_argument("--c-loop", action="store_true", help="also compile (cc) and time "
-                    "benchmarks/servo_loop_study.c, the loop in C (a study)")
     ap.add_argument("--against", metavar="REV", help="also time the servo loop at this git "
                     "revision (e.g. 3cfc51e), side by side")
     args = ap.parse_args(argv)
@@ -403,17 +341,30 @@ def main(argv=None) -> int:
     server = f"{host}:{port}"
     try:
         rows = []
-        sim, servo, wall, rec, cpu = bench_thesis(robot, server, args.repeat)
-        rows.append(("thesis program, servo + plant loop (2 substeps)",
-                     f"{sim / servo:.0f}× real time",
-                     f"{sim:.1f} s simulated in {servo:.3f} s wall, {cpu:.3f} s CPU "
-                     f"({sim / cpu:.0f}×); {servo / (sim / 0.001) * 1e6:.1f} µs per servo step"))
-        rows.append(("thesis program, whole run (server, check, recording)",
-                     f"{sim / wall:.0f}× real time", f"{wall:.3f} s wall"))
+        from robolang.control.servo import compiled_loop_available
+        impls = ("compiled", "python") if compiled_loop_available() else ("python",)
+        thesis = bench_thesis(robot, server, args.repeat, impls=impls)
+        recs = []
+        for impl in impls:
+            sim, servo, wall, rec, cpu = thesis[impl]
+            recs.append(rec)
+            rows.append((f"thesis program, servo + plant loop (2 substeps), {impl} loop",
+                         f"{sim / cpu:.0f}× real time in CPU time",
+                         f"{sim:.1f} s simulated in {servo:.3f} s wall ({sim / servo:.0f}×), "
+                         f"{cpu:.3f} s CPU; {servo / (sim / 0.001) * 1e6:.1f} µs wall per "
+                         f"servo step"))
+            rows.append((f"thesis program, whole run (server, check, recording), {impl} loop",
+                         f"{sim / wall:.0f}× real time", f"{wall:.3f} s wall"))
+        if len(recs) == 2:
+            same = all(np.array_equal(getattr(recs[0], k), getattr(recs[1], k))
+                       for k in ("q", "tau"))
+            print(f"thesis program: recorded q and tau of the two loops "
+                  f"{'identical' if same else 'DIFFER'}")
         ref = None
         paths = {}
         for sub in (8, 4, 2, 1):
-            s, sv, _, r, _ = bench_thesis(robot, server, 1 if sub == 8 else args.repeat, sub)
+            s, sv, _, r, _ = bench_thesis(robot, server, 1 if sub == 8 else args.repeat,
+                                          sub)[None]
             paths[sub] = (robot.fkine(r.q)[:, :3, 3], s / sv)
         ref = paths[8][0]
         for sub in (1, 2, 4):
@@ -422,31 +373,26 @@ def main(argv=None) -> int:
                          f"{paths[sub][1]:.0f}× real time",
                          f"tool path differs by at most {diff:.4f} mm"))
         steps = bench_servo_step(robot, max(args.repeat, 5), against=args.against)
-        for clock, what in (("wall", "wall time"), ("cpu", "thread CPU time"),
-                            ("wall against", f"wall time, loop at {args.against}"),
-                            ("cpu against", f"thread CPU time, loop at {args.against}")):
-            if clock not in steps:
-                continue
-            servo_us, floor_us, spread = steps[clock]
-            rows.append((f"servo + plant per step vs two pin.aba (the floor), {what}",
-                         f"{servo_us / floor_us:.2f}× the floor",
-                         f"{servo_us:.2f} µs vs {floor_us:.2f} µs (best of "
-                         f"{max(args.repeat, 5)}); {spread}"))
+        names = [("compiled", "compiled loop (shipped)"), ("python", "Python loop"),
+                 ("against", f"loop at {args.against}")]
+        for clock, what in (("cpu", "thread CPU time"), ("wall", "wall time")):
+            tf = steps[clock, "floor"]
+            for name, label in names:
+                if (clock, name) not in steps:
+                    continue
+                ts = steps[clock, name]
+                rows.append((f"servo + plant per step, {label}, vs two pin.aba (the floor), "
+                             f"{what}", f"{min(ts) / min(tf):.2f}× the floor",
+                             f"{min(ts):.2f} µs (median {statistics.median(ts):.2f}, worst "
+                             f"{max(ts):.2f}) vs {min(tf):.2f} µs (median "
+                             f"{statistics.median(tf):.2f}, worst {max(tf):.2f}); best of "
+                             f"{len(ts)}"))
         if args.scaled_time:
             lp, sc, fl, dq, dtau = bench_scaled_time(robot, max(args.repeat, 5))
             rows.append(("study: time in substep units (not used), thread CPU time",
                          f"{sc / fl:.2f}× the floor",
-                         f"{sc:.2f} µs vs ServoLoop {lp:.2f} µs ({lp / fl:.2f}×), floor "
+                         f"{sc:.2f} µs vs the Python loop {lp:.2f} µs ({lp / fl:.2f}×), floor "
                          f"{fl:.2f} µs; differs by {dq:.1e} rad in q, {dtau:.1e} N·m in τ"))
-        if args.c_loop:
-            got = bench_c_loop(robot, max(args.repeat, 5))
-            if got is not None:
-                lp, cl, fl, same = got
-                rows.append(("study: the loop in C calling pin.aba and np.tanh (not used), "
-                             "thread CPU time", f"{cl / fl:.2f}× the floor",
-                             f"{cl:.2f} µs vs ServoLoop {lp:.2f} µs ({lp / fl:.2f}×), floor "
-                             f"{fl:.2f} µs; q and τ "
-                             f"{'bit-identical' if same else 'DIFFER'} to ServoLoop's"))
         total, waits, computes, durations = bench_prefetch(robot, server)
         rows.append(("--realtime with prefetch, thesis program, cold cache",
                      f"robot waited {total:.3f} s",
@@ -483,7 +429,8 @@ def main(argv=None) -> int:
     for r in rows:
         print(f"| {r[0]} | {r[1]} | {r[2]} |")
     lines = bench_step_lines(robot)
-    print("\nOne servo step, statement by statement (thread CPU time, best of 7):\n")
+    print("\nOne step of the Python loop, statement by statement (thread CPU time, best of "
+          "7):\n")
     print("| statement | per step | µs per call | µs per step |")
     print("|---|---:|---:|---:|")
     for label, calls, us in lines:

@@ -41,3 +41,33 @@ def test_ci_runs_the_readme_test_command_exactly():
     last = ci.split("# --- README test command (keep identical) ---\n", 1)[1].strip()
     assert last == command
     assert "CI=true" in ci and "ROBOLANG_REGEN_GOLDEN" in ci
+
+
+def test_compiled_servo_loop_is_an_optional_extension():
+    """setup.py declares robolang.control._servoloop optional (an install without a C
+    compiler succeeds and runs the Python loop: README.md, "Set-up")."""
+    import ast
+    tree = ast.parse((ROOT / "setup.py").read_text(encoding="utf-8"))
+    exts = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+            and getattr(n.func, "id", None) == "Extension"]
+    assert len(exts) == 1
+    ext = exts[0]
+    assert ast.literal_eval(ext.args[0]) == "robolang.control._servoloop"
+    kw = {k.arg: ast.literal_eval(k.value) for k in ext.keywords}
+    assert kw["optional"] is True
+    assert all((ROOT / src).is_file() for src in kw["sources"])
+
+
+def test_built_extension_is_ignored_by_git():
+    import subprocess
+    for name in ("robolang/control/_servoloop.cpython-311-x86_64-linux-gnu.so",
+                 "robolang/control/_servoloop.cp311-win_amd64.pyd"):
+        p = subprocess.run(["git", "check-ignore", "-q", name], cwd=ROOT, timeout=30)
+        assert p.returncode == 0, f"{name} is not git-ignored"
+
+
+def test_ci_makes_sure_of_a_compiler_before_the_tests():
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    head = ci.split("# --- README test command (keep identical) ---\n", 1)[0]
+    assert "bash .ci/install-compiler.sh" in head
+    assert (ROOT / ".ci" / "install-compiler.sh").is_file()
