@@ -312,6 +312,33 @@ def bench_step_lines(robot, number=20000, repeat=7):
     return out
 
 
+def bench_cli(repeat):
+    """``robolang run programs/thesis.rob --no-cache`` in fresh processes, the compiled and
+    the Python loop taking turns (ROBOLANG_SERVO_LOOP): ``{impl: ([wall s], [CPU s])}``, the
+    CPU time of the process and the children it waited for (the embedded server)."""
+    import os
+    import resource
+    import subprocess
+
+    from robolang.control.servo import SERVO_LOOP_ENV, compiled_loop_available
+    root = Path(__file__).resolve().parents[1]
+    impls = ("compiled", "python") if compiled_loop_available() else ("python",)
+    out = {i: ([], []) for i in impls}
+    cmd = [sys.executable, "-m", "robolang", "run", "programs/thesis.rob", "--no-cache"]
+    for _ in range(repeat):
+        for impl in impls:
+            env = dict(os.environ, PYTHONPATH=str(root), **{SERVO_LOOP_ENV: impl})
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            subprocess.run(cmd, cwd=root, env=env, check=True, capture_output=True,
+                           timeout=120)
+            wall = time.perf_counter() - t0
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            out[impl][0].append(wall)
+            out[impl][1].append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
+    return out
+
+
 def bench_prefetch(robot, server):
     """The thesis program paced to wall-clock time with prefetch, cache cold: the time the
     robot waited for the generator, in total and at each motion."""
@@ -393,6 +420,12 @@ def main(argv=None) -> int:
                          f"{sc / fl:.2f}× the floor",
                          f"{sc:.2f} µs vs the Python loop {lp:.2f} µs ({lp / fl:.2f}×), floor "
                          f"{fl:.2f} µs; differs by {dq:.1e} rad in q, {dtau:.1e} N·m in τ"))
+        for impl, (walls, cpus) in bench_cli(args.repeat).items():
+            rows.append((f"`robolang run programs/thesis.rob --no-cache`, {impl} loop",
+                         f"{min(walls):.3f} s wall",
+                         f"median {statistics.median(walls):.3f}, worst {max(walls):.3f} s; "
+                         f"CPU {min(cpus):.3f} s (median {statistics.median(cpus):.3f}); "
+                         f"fresh processes, best of {len(walls)}"))
         total, waits, computes, durations = bench_prefetch(robot, server)
         rows.append(("--realtime with prefetch, thesis program, cold cache",
                      f"robot waited {total:.3f} s",
