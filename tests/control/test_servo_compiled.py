@@ -114,16 +114,24 @@ def test_stop_request(compiled, robot, stop_after):
     assert run.stopped == (stop_after if stop_after < 400 else None)
 
 
-def test_signed_zeros_and_rest(compiled, robot):
-    """At rest on the reference, u is exactly 0; -0.0 in the state: the same signs."""
-    py, cc = both(robot, "masses")
-    home = robot.home()
-    m = 50
-    q_ref = np.broadcast_to(home, (m, robot.n))
-    for x0 in (np.concatenate([home, np.zeros(robot.n)]),
-               np.concatenate([home, np.full(robot.n, -0.0)]),
-               np.full(2 * robot.n, -0.0)):
-        same(py, cc, x0, q_ref, np.zeros((m, robot.n)), np.zeros((m, robot.n)))
+@pytest.mark.parametrize("zero_limit", [None, 0.0, -0.0])
+def test_signed_zeros_and_rest(compiled, robot, zero_limit):
+    """At rest on the reference u is exactly ±0; -0.0 in the state and the setpoints; with a
+    zero torque limit (±0) the clip meets a zero u at a zero bound: the same signs."""
+    tm = np.array(robot.tau_max, dtype=float)
+    if zero_limit is not None:
+        tm[1] = zero_limit
+    py, cc = both(robot, "masses", tau_max=tm)
+    home, n, m = robot.home(), robot.n, 50
+    rest = np.broadcast_to(home, (m, n)), np.zeros((m, n)), np.zeros((m, n))
+    minus = np.full((m, n), -0.0), np.full((m, n), -0.0), np.full((m, n), -0.0)
+    for x0, ref in ((np.concatenate([home, np.zeros(n)]), rest),
+                    (np.concatenate([home, np.full(n, -0.0)]), rest),
+                    (np.zeros(2 * n), minus),
+                    (np.full(2 * n, -0.0), minus),
+                    (np.full(2 * n, -0.0), rest)):
+        run = same(py, cc, x0, *ref)
+        assert (run.tau[0] == 0).all() or ref is rest
 
 
 def test_zero_torque_limit(compiled, robot):
