@@ -285,6 +285,8 @@ static PyObject *Loop_run(Loop *self, PyObject *args, PyObject *kw) {
         PyErr_SetString(PyExc_RuntimeError, "Loop.run is already running (not re-entrant)");
         return NULL;
     }
+    /* busy from here on: nothing the slicing below might run can re-initialise the Loop */
+    self->busy = 1;
     const Py_ssize_t n = self->n;
     Py_buffer bx, bc, bt, bq, bw;
     int held = 0;   /* buffers acquired, in the order above */
@@ -325,7 +327,6 @@ static PyObject *Loop_run(Loop *self, PyObject *args, PyObject *kw) {
     PyObject *tanh_args[2] = {vth, vth};
     int stopped = 0, failed = 0;
     Py_ssize_t k = 0;
-    self->busy = 1;
     for (; k < m; k++) {
         int finite = 1;
         for (Py_ssize_t j = 0; j < 2 * n; j++) finite &= isfinite(x[j]) != 0;
@@ -367,9 +368,9 @@ static PyObject *Loop_run(Loop *self, PyObject *args, PyObject *kw) {
         }
         if (failed) break;
     }
-    self->busy = 0;
     if (!failed) ret = Py_BuildValue("(nO)", k, stopped ? Py_True : Py_False);
 done:
+    self->busy = 0;
     Py_XDECREF(vq);
     Py_XDECREF(vqd);
     Py_XDECREF(vf);

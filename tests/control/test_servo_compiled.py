@@ -417,3 +417,29 @@ def test_bad_state_raises_for_both_loops(robot):
     q_ref, qd_ref, tau = stretch(robot, m=5)
     with pytest.raises(InputError, match=r"writable contiguous float64 array of shape \(10,\)"):
         loop.run(np.zeros(10, dtype=np.float32), q_ref, qd_ref, tau)
+
+
+def test_a_signal_interrupts_a_long_stretch(compiled, robot):
+    """Ctrl-C (here SIGALRM's handler raising) stops the compiled loop mid-stretch: it
+    checks for signals every 1,000 samples, as the Python loop does between statements."""
+    import signal
+
+    class Alarm(Exception):
+        pass
+
+    def handler(signum, frame):
+        raise Alarm
+    _, cc = both(robot, "masses")
+    m = 400_000                                   # ≥ 1.5 s of CPU: the alarm comes first
+    q_ref, qd_ref, tau = (np.broadcast_to(robot.home(), (m, robot.n)),
+                          np.zeros((m, robot.n)), np.zeros((m, robot.n)))
+    x = np.concatenate([robot.home() + 0.01, np.zeros(robot.n)])
+    old = signal.signal(signal.SIGALRM, handler)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.05)
+        with pytest.raises(Alarm):
+            cc.run(x, q_ref, qd_ref, tau)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+    assert np.isfinite(x).all()
