@@ -5,6 +5,7 @@ background start (docs/performance.md, start-up). No timings: behaviour only."""
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -298,3 +299,140 @@ def test_the_spare_jobs_warm_up_motion_passes_the_check():
     from robolang.server.worker import _warm_up
 
     _warm_up()          # raises MotionRefused when the warm-up motion is refused
+
+
+# ------------------------------------------- the embedded server as a fork of the command
+def _stat(pid):
+    """``(state, ppid)`` of a process, None once it is gone (a zombie counts as gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    return None if fields[0] in "ZX" else (fields[0], int(fields[1]))
+
+
+def _descendants(pid):
+    """Every live process below ``pid`` (from /proc)."""
+    parents = {}
+    for name in os.listdir("/proc"):
+        if name.isdigit():
+            st = _stat(int(name))
+            if st is not None:
+                parents[int(name)] = st[1]
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parents.items() if pp == p]
+        found += kids
+        todo += kids
+    return found
+
+
+# runs in a fresh interpreter: the start is begun with nothing heavy imported (or with
+# what PREPARE imports), then the server is used as the controller uses it
+FORKED_START = """
+import os, sys, threading
+{prepare}
+from robolang.server.process import BackgroundStart
+start = BackgroundStart(60)
+proc, error = start.result()
+assert error is None, error
+from robolang.robot import load
+from robolang.server import Client
+with Client(proc.host, proc.port, timeout=60) as c:
+    c.init(load("irb6"))            # the zygote and a job: every process of the server
+    print(start.forked, proc.forked, proc.pid, os.getsid(proc.pid) == proc.pid, flush=True)
+    {then}
+"""
+
+
+def _forked_start(prepare="", then="print(proc.stop(), flush=True)"):
+    return python(FORKED_START.format(prepare=prepare, then=then), timeout=180)
+
+
+def test_the_embedded_server_is_a_fork_of_the_command_in_its_own_session():
+    """`robolang run`/`check` fork themselves for the server (one thread, no numpy): it
+    listens, answers INIT through its zygote and a job, runs in a session of its own,
+    and stops cleanly (docs/performance.md, start-up)."""
+    p = _forked_start()
+    assert p.returncode == 0, p.stderr
+    forked, proc_forked, pid, own_session, stopped = p.stdout.split()
+    assert (forked, proc_forked, own_session, stopped) == ("True", "True", "True", "0")
+
+
+@pytest.mark.parametrize("prepare", ["import numpy",
+                                     "threading.Thread(target=lambda: __import__('time')"
+                                     ".sleep(30), daemon=True).start()"])
+def test_the_embedded_server_is_spawned_when_a_fork_is_not_safe(prepare):
+    """With numpy imported or a second thread running, the server is a new interpreter
+    (a fork would copy numpy's state, or a lock held by the other thread)."""
+    p = _forked_start(prepare)
+    assert p.returncode == 0, p.stderr
+    forked, proc_forked, pid, own_session, stopped = p.stdout.split()
+    assert (forked, proc_forked, own_session, stopped) == ("False", "False", "True", "0")
+
+
+def test_the_forked_server_ends_when_the_command_is_killed():
+    """SIGKILL of the command (no exit handler runs): the forked server sees the end of
+    its standard input and ends, and its zygote and jobs with it."""
+    code = FORKED_START.format(prepare="", then="__import__('time').sleep(120)")
+    parent = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        forked, _, pid, _ = parent.stdout.readline().split()
+        below = _descendants(int(pid))
+        assert forked == "True" and below            # the zygote (and its spare job)
+        server = [int(pid)] + below
+        assert all(_stat(p) is not None for p in server)
+        parent.kill()
+        parent.wait(10)
+        deadline = time.monotonic() + 30
+        while any(_stat(p) is not None for p in server) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert [p for p in server if _stat(p) is not None] == []
+    finally:
+        parent.kill()
+        parent.wait(10)
+        parent.stdout.close()
+
+
+def test_a_forked_server_that_cannot_start_is_reported_with_its_stderr():
+    """The forked child's standard error reaches the parent, as a spawned one's does."""
+    code = ("from robolang.server.process import start_local_server\n"
+            "from robolang.errors import ServerUnavailable\n"
+            "try:\n"
+            "    start_local_server(30, args=('--max-request-mib', '0'), fork=True)\n"
+            "except ServerUnavailable as exc:\n"
+            "    print(exc)\n")
+    p = python(code)
+    assert p.returncode == 0, p.stderr
+    assert "exited without reporting its port (exit code 2)" in p.stdout
+    assert "max_request_bytes" in p.stdout
+
+
+def test_the_forked_server_holds_none_of_the_commands_descriptors():
+    """Only its own pipes and sockets: a descriptor the command holds (here an inheritable
+    pipe) is closed in the child, as a new interpreter's are (``close_fds``)."""
+    code = ("import os\n"
+            "r, w = os.pipe()\n"
+            "os.set_inheritable(r, True)\n"
+            "from robolang.server.process import BackgroundStart\n"
+            "start = BackgroundStart(60)\n"
+            "proc, error = start.result()\n"
+            "ours = os.readlink(f'/proc/self/fd/{r}')\n"
+            "fds = os.listdir(f'/proc/{proc.pid}/fd')\n"
+            "links = []\n"
+            "for fd in fds:\n"
+            "    try:\n"
+            "        links.append(os.readlink(f'/proc/{proc.pid}/fd/{fd}'))\n"
+            "    except OSError:\n"
+            "        pass\n"
+            "print(start.forked, ours in links)\n"
+            "print(*(os.readlink(f'/proc/{proc.pid}/fd/{fd}') for fd in (0, 1, 2)))\n"
+            "proc.stop()\n")
+    p = python(code)
+    assert p.returncode == 0, p.stderr
+    first, streams = p.stdout.splitlines()
+    assert first.split() == ["True", "False"]
+    assert all(s.startswith("pipe:") for s in streams.split())

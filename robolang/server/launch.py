@@ -13,6 +13,7 @@ so that the two processes' imports overlap and the zygote skips an interpreter s
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -53,13 +54,22 @@ def launch_zygote() -> tuple[subprocess.Popen, socket.socket]:
     return popen, ours
 
 
-class ForkedZygote:
-    """A :class:`subprocess.Popen`-like handle (``pid``, ``returncode``, ``poll``, ``wait``,
-    ``kill``) of a zygote forked by :func:`fork_zygote`."""
+class ForkedProcess:
+    """A :class:`subprocess.Popen`-like handle (``pid``, ``returncode``, ``stdin``,
+    ``stdout``, ``stderr``, ``poll``, ``wait``, ``terminate``, ``kill``) of a child made by
+    ``fork`` (:func:`fork_zygote`, :func:`fork_server`); this process reaps it.
 
-    def __init__(self, pid: int):
+    Parameters
+    ----------
+    pid : int
+    stdin, stdout, stderr : file objects, optional
+        This process's ends of the child's standard streams (binary, unbuffered).
+    """
+
+    def __init__(self, pid: int, stdin=None, stdout=None, stderr=None):
         self.pid = pid
         self.returncode: int | None = None
+        self.stdin, self.stdout, self.stderr = stdin, stdout, stderr
 
     def poll(self) -> int | None:
         if self.returncode is None:
@@ -78,16 +88,35 @@ class ForkedZygote:
         end = None if timeout is None else time.monotonic() + timeout
         while self.poll() is None:
             if end is not None and time.monotonic() >= end:
-                raise subprocess.TimeoutExpired(f"zygote {self.pid}", timeout)
+                raise subprocess.TimeoutExpired(f"process {self.pid}", timeout)
             time.sleep(0.005)
         return self.returncode
 
-    def kill(self) -> None:
+    def send_signal(self, sig: int) -> None:
         if self.poll() is None:
             try:
-                os.kill(self.pid, 9)
+                os.kill(self.pid, sig)
             except ProcessLookupError:
                 pass
+
+    def terminate(self) -> None:
+        self.send_signal(signal.SIGTERM)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
+
+#: The zygote's handle (:func:`fork_zygote`).
+ForkedZygote = ForkedProcess
+
+
+def fork_safe() -> bool:
+    """Whether this process may fork a child that goes on running Python: it has one
+    thread (a fork copies only the calling one, so a lock another thread holds would stay
+    held in the child forever) and has imported neither numpy nor the engine (their
+    numerical libraries' threads and state are not the child's to share)."""
+    import threading
+    return threading.active_count() == 1 and "numpy" not in sys.modules
 
 
 def fork_zygote() -> tuple[ForkedZygote, socket.socket]:
@@ -107,8 +136,7 @@ def fork_zygote() -> tuple[ForkedZygote, socket.socket]:
     RuntimeError
         Another thread runs, or numpy is imported already.
     """
-    import threading
-    if threading.active_count() > 1 or "numpy" in sys.modules:
+    if not fork_safe():
         raise RuntimeError("fork_zygote needs a process with one thread and no numpy")
     ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     try:
@@ -135,3 +163,132 @@ def fork_zygote() -> tuple[ForkedZygote, socket.socket]:
             os._exit(code)
     theirs.close()
     return ForkedZygote(pid), ours
+
+
+def run_server(argv: list[str]) -> int:
+    """``python -m robolang.server [options]``, and the body of a server forked by
+    :func:`fork_server`: the allocator setting of robolang's processes
+    (:func:`robolang.memory.retain_freed_memory`), the zygote forked first (before numpy
+    and asyncio are imported), then the server, which takes it over. A usage error or a
+    failed bind ends the server, and the zygote with it (its control socket closes).
+
+    Returns the exit status.
+    """
+    from ..memory import retain_freed_memory
+    retain_freed_memory()
+    zygote = None
+    if not {"-h", "--help"} & set(argv):
+        try:
+            zygote = fork_zygote()      # one thread, no numpy yet: a fork is safe here
+        except (OSError, RuntimeError):
+            zygote = None       # the server launches it itself (and reports why not)
+    from .cli import main
+    return main(list(argv), zygote=zygote)
+
+
+def fork_server(argv: list[str]) -> ForkedProcess:
+    """``python -m robolang.server ARGV`` as a fork of this process: the child skips an
+    interpreter start, ``site`` and the imports this process has made already (≈ 40–60 ms
+    of CPU), and is otherwise the same server (docs/performance.md, start-up).
+
+    The child starts a new session (a Ctrl-C at the terminal reaches this process only),
+    its standard input, output and error are pipes to this process (the returned handle's
+    ``stdin``, ``stdout``, ``stderr``, as :class:`subprocess.Popen` with ``PIPE``), every
+    other descriptor is closed (as ``close_fds``), and then it runs :func:`run_server`
+    and ends with its status (``os._exit``: this process's exit handlers are not its own).
+    Buffered output of this process is flushed first, so that the child cannot write it
+    a second time.
+
+    Only for a process with one thread that has not imported numpy
+    (:func:`fork_safe`); the caller falls back to a new interpreter otherwise.
+
+    Raises
+    ------
+    RuntimeError
+        The process is not :func:`fork_safe`.
+    OSError
+        A pipe or the fork failed.
+    """
+    if not fork_safe():
+        raise RuntimeError("fork_server needs a process with one thread and no numpy")
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+    fds: list[int] = []
+    try:
+        for _ in range(3):
+            fds += os.pipe()
+        pid = os.fork()
+    except BaseException:
+        for fd in fds:
+            os.close(fd)
+        raise
+    in_r, in_w, out_r, out_w, err_r, err_w = fds
+    if pid == 0:                                     # the server
+        _server_child(in_r, out_w, err_w, argv)     # never returns
+    for fd in (in_r, out_w, err_w):
+        os.close(fd)
+    return ForkedProcess(pid, stdin=open(in_w, "wb"), stdout=open(out_r, "rb"),
+                         stderr=open(err_r, "rb"))
+
+
+def _server_child(stdin: int, stdout: int, stderr: int, argv: list[str]):
+    """The forked server's life (:func:`fork_server`); ends the process."""
+    code = 1
+    try:
+        import gc
+        # the parent's objects are never collected here: one that owned a descriptor
+        # closed below cannot close a number reused since (and their pages stay shared)
+        gc.freeze()
+        os.setsid()
+        try:                    # `ps -o comm`, `top`: not a second `robolang run`
+            with open("/proc/self/comm", "w") as comm:
+                comm.write("robolang-server")
+        except OSError:
+            pass
+        for fd, target in ((stdin, 0), (stdout, 1), (stderr, 2)):
+            os.dup2(fd, target)
+        _close_descriptors_above(2)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        sys.stdin = sys.__stdin__ = open(0, "r", encoding="utf-8", closefd=False)
+        sys.stdout = sys.__stdout__ = open(1, "w", buffering=1, encoding="utf-8",
+                                           closefd=False)
+        sys.stderr = sys.__stderr__ = open(2, "w", buffering=1, encoding="utf-8",
+                                           errors="backslashreplace", closefd=False)
+        os.environ["PYTHONUNBUFFERED"] = "1"         # as the spawned server's environment
+        sys.argv = [str(Path(__file__).with_name("__main__.py")), *argv]
+        code = run_server(list(argv))
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+    except BaseException:
+        try:
+            import traceback
+            traceback.print_exc()
+        except BaseException:
+            pass
+        code = 1
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except BaseException:
+                pass
+        os._exit(code)
+
+
+def _close_descriptors_above(low: int) -> None:
+    """Close every open file descriptor above ``low`` (``/proc/self/fd``, else a range)."""
+    try:
+        fds = [int(name) for name in os.listdir("/proc/self/fd")]
+    except OSError:
+        os.closerange(low + 1, 4096)
+        return
+    for fd in fds:
+        if fd > low:
+            try:
+                os.close(fd)
+            except OSError:
+                pass            # the listing's own descriptor, closed already

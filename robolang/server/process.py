@@ -6,6 +6,12 @@ free port, prints ``robolang compute server listening on HOST:PORT`` on stdout
 reaches end of file — which happens when the parent closes the pipe
 (:meth:`ServerProcess.stop`) or dies, however it dies. It runs in its own
 session so that a Ctrl-C at the terminal reaches the parent only.
+
+The child is either a new interpreter (``subprocess.Popen``) or, for ``robolang run`` and
+``check`` before their heavy imports, a fork of the parent
+(:func:`robolang.server.launch.fork_server`, when the parent has one thread and no numpy):
+the same server with the same options, pipes, session and shutdown, which skips an
+interpreter start (docs/performance.md, start-up).
 """
 
 from __future__ import annotations
@@ -37,13 +43,16 @@ class ServerProcess:
 
     Attributes
     ----------
-    popen : subprocess.Popen
+    popen : subprocess.Popen or robolang.server.launch.ForkedProcess
     host, port : str, int
         The address the child listens on.
+    forked : bool
+        Whether the child is a fork of this process (else a new interpreter).
     """
 
-    def __init__(self, popen: subprocess.Popen, host: str, port: int, stderr_tail):
+    def __init__(self, popen, host: str, port: int, stderr_tail):
         self.popen, self.host, self.port = popen, host, port
+        self.forked = not isinstance(popen, subprocess.Popen)
         self._stderr_tail = stderr_tail
 
     @property
@@ -131,8 +140,9 @@ def _close_pipes(p: subprocess.Popen):
 
 
 def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
-                       args: tuple[str, ...] = (), python: str | None = None) -> LocalServer:
-    """Spawn ``python -m robolang.server`` on a free port of ``host`` and wait until it listens.
+                       args: tuple[str, ...] = (), python: str | None = None,
+                       fork: bool = False) -> LocalServer:
+    """Start ``python -m robolang.server`` on a free port of ``host`` and wait until it listens.
 
     Parameters
     ----------
@@ -144,6 +154,10 @@ def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
         Further command-line options for the child (e.g. ``("--max-request-mib", "4")``).
     python : str, optional
         The interpreter (``sys.executable`` by default).
+    fork : bool
+        Fork this process instead of starting a new interpreter, when that is safe
+        (:func:`robolang.server.launch.fork_safe`: one thread, no numpy) and no other
+        ``python`` is asked for; else the child is spawned as without it.
 
     Returns
     -------
@@ -156,20 +170,45 @@ def start_local_server(timeout: float = 10.0, *, host: str = "127.0.0.1",
     ServerUnavailable
         When the child exits or stays silent for ``timeout`` seconds.
     """
+    popen = _launch(host, args, python, fork)
+    return _await_listening(popen, host, timeout)
+
+
+def _server_argv(host: str, args) -> list[str]:
+    return ["--host", host, "--port", "0", "--watch-stdin", *args]
+
+
+def _launch(host: str, args, python: str | None, fork: bool):
+    """The child: forked when ``fork`` and safe, else a new interpreter (a Popen or
+    :class:`~robolang.server.launch.ForkedProcess`, its three standard streams piped)."""
+    if fork and python is None:
+        from .launch import fork_safe, fork_server
+        if fork_safe():
+            try:
+                return fork_server(_server_argv(host, args))
+            except (OSError, RuntimeError) as exc:
+                log.debug("cannot fork the compute server (%s); starting a new one", exc)
+    return _spawn(host, args, python)
+
+
+def _spawn(host: str, args, python: str | None) -> subprocess.Popen:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(
         [_PACKAGE_ROOT] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
     env.setdefault("PYTHONUNBUFFERED", "1")
-    cmd = [python or sys.executable, "-m", "robolang.server", "--host", host, "--port", "0",
-           "--watch-stdin", *args]
+    cmd = [python or sys.executable, "-m", "robolang.server", *_server_argv(host, args)]
     try:
         # cwd: ``-m`` puts the working directory first on sys.path, so a child started from
         # inside another checkout would run that checkout's robolang
-        popen = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                 stderr=subprocess.PIPE, env=env, start_new_session=True,
-                                 cwd=_PACKAGE_ROOT)
+        return subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, env=env, start_new_session=True,
+                                cwd=_PACKAGE_ROOT)
     except OSError as exc:
         raise ServerUnavailable(f"cannot start a compute server process: {exc}") from None
+
+
+def _await_listening(popen, host: str, timeout: float) -> LocalServer:
+    """Drain the child's output in daemon threads; wait for its "listening" line."""
     lines: queue.Queue = queue.Queue()
     tail: collections.deque = collections.deque(maxlen=50)
     threading.Thread(target=_drain_stdout, args=(popen.stdout, lines), daemon=True,
@@ -220,19 +259,35 @@ class BackgroundStart:
     ----------
     timeout : float
         Seconds the child has to report its port.
+    fork : bool
+        Fork this process for the server, now, when that is safe (one thread, no numpy:
+        ``robolang run``/``check`` before their heavy imports), instead of starting a new
+        interpreter in the background (:func:`start_local_server`).
     """
 
-    def __init__(self, timeout: float):
+    def __init__(self, timeout: float, *, fork: bool = True):
         self._lock = threading.Lock()
         self._cancelled = False
         self._value = (None, None)
-        self._thread = threading.Thread(target=self._run, args=(timeout,), daemon=True,
-                                        name="robolang-server-start")
+        host, popen = "127.0.0.1", None
+        if fork:
+            from .launch import fork_safe, fork_server
+            if fork_safe():         # before this object's thread starts
+                try:
+                    popen = fork_server(_server_argv(host, ()))
+                except (OSError, RuntimeError) as exc:
+                    log.debug("cannot fork the compute server (%s); starting a new one", exc)
+        #: Whether the server is a fork of this process (else a new interpreter).
+        self.forked = popen is not None
+        self._thread = threading.Thread(target=self._run, args=(timeout, host, popen),
+                                        daemon=True, name="robolang-server-start")
         self._thread.start()
 
-    def _run(self, timeout: float) -> None:
+    def _run(self, timeout: float, host: str, popen) -> None:
         try:
-            proc = start_local_server(timeout=timeout).process
+            if popen is None:
+                popen = _spawn(host, (), None)
+            proc = _await_listening(popen, host, timeout).process
         except ServerUnavailable as exc:
             self._value = (None, exc)
             return
