@@ -10,7 +10,9 @@ is printed before and after (the machine is shared; ratios vary less than times)
   embedded compute server, which is started and stopped every time). The grammar cache
   is warm (it is built once per grammar; the very first run is shown separately).
 * ``repl``: ``robolang repl --no-cache`` under a pseudo-terminal until its first prompt
-  (the bottom toolbar drawn), then Ctrl-D.
+  (the bottom toolbar drawn: ``controller starting`` while the controller is built in
+  the background, or ``robot idle``), then Ctrl-D; and until the toolbar says ``robot
+  idle`` (the controller built).
 
 Python writes no byte-code on this machine (``PYTHONDONTWRITEBYTECODE=1`` in the
 environment), so robolang's modules would be compiled from source on every start while
@@ -59,8 +61,15 @@ def timed(cmd: list[str], env: dict, root: Path = ROOT) -> float:
     return dt
 
 
-def repl_first_prompt(env: dict, root: Path = ROOT) -> float:
-    """Seconds from spawning ``robolang repl`` to its first prompt with the toolbar."""
+#: The toolbar of the first prompt: the controller still being built, or built already.
+FIRST_PROMPT = re.compile(r"controller starting|robot idle")
+#: The toolbar once the controller is built.
+ROBOT_READY = re.compile(r"robot idle")
+
+
+def repl_first_prompt(env: dict, root: Path = ROOT, until: re.Pattern = FIRST_PROMPT) -> float:
+    """Seconds from spawning ``robolang repl`` to its first prompt with the toolbar
+    (``until``: the toolbar's text to wait for)."""
     import pexpect
 
     t = time.perf_counter()
@@ -69,7 +78,7 @@ def repl_first_prompt(env: dict, root: Path = ROOT) -> float:
                           dimensions=(30, 120))
     raw = ""
     try:
-        while "robot idle" not in ANSI.sub("", raw):
+        while not until.search(ANSI.sub("", raw)):
             try:
                 chunk = child.read_nonblocking(4096, timeout=0.01)
             except pexpect.TIMEOUT:
@@ -108,6 +117,8 @@ def main(argv=None) -> int:
             lambda: timed([py, "-m", "robolang", "check", "programs/thesis.rob",
                            "--cache-dir", cold()], env),
         "robolang repl: first prompt": lambda: repl_first_prompt(env),
+        "  repl: robot ready (toolbar 'robot idle')":
+            lambda: repl_first_prompt(env, until=ROBOT_READY),
     }
     if args.before is not None:
         old = args.before.resolve()

@@ -76,13 +76,12 @@ def run_repl(args) -> int:
     if interactive:
         from . import ui
 
-        repl = Repl(write=ui.styled_writer(color), **_machine_options(args))
+        # the controller is built once the first prompt is drawn; the banner follows
+        # (docs/repl.md)
+        repl = Repl(write=ui.styled_writer(color), background=True, **_machine_options(args))
         try:
             session = ui.make_prompt_session(repl, history=ui.open_history(args.history),
                                              color=color)
-            robot = getattr(getattr(repl, "machine", None), "robot", None)
-            repl.message(f"robolang REPL on the simulated {getattr(robot, 'label', 'IRB-6')}. "
-                         "HELP lists the commands; BYE or Ctrl-D leaves.", "info")
             return ui.interactive(repl, session)
         finally:
             repl.close()

@@ -27,7 +27,7 @@ from ..lang import Interpreter, Program, ProgramRuntimeError, parse, parse_line
 from ..lang import ast as A
 from .files import program_path, read_program, write_atomic
 from .help import COMMANDS, Help
-from .machine import build_controller
+from .machine import MachineInBackground, build_controller
 
 _COMMAND = re.compile(r"^\s*([A-Za-z]+)\b(.*)$", re.DOTALL)
 
@@ -54,12 +54,17 @@ class Repl:
         The simulated robot (see ``robolang run --plant``).
     viewer_factory : callable() -> viewer, optional
         Builds the viewer for VIEW (default ``robolang.viewer.Viewer``).
+    background : bool
+        Build the controller in a background thread (:class:`MachineInBackground`),
+        which the terminal front end starts once the first prompt is drawn; the banner
+        (:meth:`announce`) follows when it is built. Default: build it now.
     """
 
     def __init__(self, machine=None, *, write: Optional[Callable] = None,
                  server: Optional[str] = None, realtime: bool = False,
                  cache: bool = True, plant: str = "masses",
-                 viewer_factory: Optional[Callable] = None, robot: Optional[str] = None):
+                 viewer_factory: Optional[Callable] = None, robot: Optional[str] = None,
+                 background: bool = False):
         self._write = write if write is not None else _stdout_write
         # the robot (``--robot NAME``): its target form is the language's (docs/robots.md)
         model, form = None, None
@@ -75,10 +80,16 @@ class Repl:
         self._break = False  # a plain flag: set from a signal handler, so no lock
         self._column = 0
         if machine is None:
-            machine = build_controller(server=server, realtime=realtime, cache=cache,
-                                       plant=plant, should_stop=self.break_requested,
-                                       output=self._note, robot=model)
+            def build():
+                return build_controller(server=server, realtime=realtime, cache=cache,
+                                        plant=plant, should_stop=self.break_requested,
+                                        output=self._note, robot=model)
+            # background: the terminal front end starts it after the first prompt
+            machine = MachineInBackground(build) if background else build()
         self.machine = machine
+        #: the banner (:meth:`announce`) is still to be printed (background start only)
+        self._banner_due = background
+        self._banner_lock = threading.Lock()
         self.program = Program(filename="<input>", form=form)
         self.interp = self._interpreter()
         # immediate lines while a program is stopped run here, so that CONT survives them
@@ -172,11 +183,27 @@ class Repl:
             signal.signal(signal.SIGINT, previous)
 
     # ------------------------------------------------------------------ the loop body
+    def banner(self) -> str:
+        """The first line of an interactive session (names the robot: waits for the
+        controller)."""
+        robot = getattr(self.machine, "robot", None)
+        return (f"robolang REPL on the simulated {getattr(robot, 'label', 'IRB-6')}. "
+                "HELP lists the commands; BYE or Ctrl-D leaves.")
+
+    def announce(self) -> None:
+        """Print :meth:`banner` if it is still due (a background start: once, by the
+        first caller; later calls, and sessions that printed it themselves, do nothing)."""
+        with self._banner_lock:
+            due, self._banner_due = self._banner_due, False
+        if due:
+            self.message(self.banner(), "info")
+
     def handle(self, text: str) -> None:
         """Take one typed line. Never raises for a user's mistake (it is printed)."""
         text = text.rstrip("\r\n")
         if not text.strip():
             return
+        self.announce()     # a line typed before the controller was built: banner first
         try:
             with (self._live_inputs.busy() if self._live_inputs is not None
                   else nullcontext()):

@@ -27,6 +27,7 @@ from ..errors import InputError, ProgramError
 from ..lang import format_line, parse_line, tokenize
 from ..lang.parser import FUNCTIONS, STATEMENT_WORDS
 from .help import COMMANDS
+from .machine import MachineInBackground
 from .session import Repl
 
 PROMPT = "> "
@@ -306,12 +307,17 @@ def styled_writer(color: bool, output=None, stream=None):
 
 def interactive(repl: Repl, session: PromptSession) -> int:
     """The prompt loop: until BYE/EXIT or Ctrl-D on an empty line. Ctrl-C at the prompt
-    abandons the line. Returns 0."""
+    abandons the line. Returns 0.
+
+    A controller built in the background (:class:`~robolang.repl.machine.MachineInBackground`)
+    is started once the first prompt is drawn; when it is there, the banner is printed
+    above the prompt (or before the first typed line runs) and the toolbar refreshed."""
+    pre_run = _start_in_background(repl, session)
     while not repl.done:
         try:
             # EDIT n leaves the line in repl.edit_buffer: the next prompt starts with it
             buffer, repl.edit_buffer = repl.edit_buffer, ""
-            text = session.prompt(default=buffer)
+            text = session.prompt(default=buffer, pre_run=pre_run)
         except KeyboardInterrupt:
             continue
         except EOFError:
@@ -320,6 +326,45 @@ def interactive(repl: Repl, session: PromptSession) -> int:
         if repl.jog_mode is not None:
             jog_keys(repl, session)
     return 0
+
+
+def _start_in_background(repl: Repl, session: PromptSession):
+    """The ``pre_run`` of every prompt: begin the controller's build after the prompt's
+    first drawing (a callback of the event loop, which runs once the drawing is done),
+    and, once it is built, print the banner and refresh the toolbar. None when the
+    controller is built already (the banner is then printed at once)."""
+    machine = repl.machine
+    if not isinstance(machine, MachineInBackground):
+        repl.announce()
+        return None
+    import asyncio
+
+    from prompt_toolkit.application import run_in_terminal
+
+    app = session.app
+
+    def built():                    # on the event loop, once the controller is there
+        if app.is_running and app.loop is asyncio.get_running_loop():
+            repl.refresh_status()
+            app.invalidate()
+            run_in_terminal(repl.announce)
+
+    def ready():                    # in the build thread
+        loop = app.loop
+        try:
+            if loop is not None:
+                loop.call_soon_threadsafe(built)
+        except RuntimeError:        # that prompt is over: handle() prints the banner
+            pass
+
+    def pre_run():
+        loop = asyncio.get_running_loop()
+        if machine.ready():
+            loop.call_soon(built)               # built while no prompt was shown
+        else:
+            loop.call_soon(machine.start, ready)
+
+    return pre_run
 
 
 def jog_keys(repl: Repl, session: PromptSession) -> None:
