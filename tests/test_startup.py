@@ -436,3 +436,49 @@ def test_the_forked_server_holds_none_of_the_commands_descriptors():
     first, streams = p.stdout.splitlines()
     assert first.split() == ["True", "False"]
     assert all(s.startswith("pipe:") for s in streams.split())
+
+
+# ------------------------------------------ the REPL's first prompt before the controller
+HELD_BUILD = """
+import os, sys, time
+import robolang.repl.session as S
+real, gate = S.build_controller, sys.argv[1]
+def held(**options):                  # the controller's build waits for the test
+    end = time.monotonic() + 120
+    while not os.path.exists(gate) and time.monotonic() < end:
+        time.sleep(0.01)
+    return real(**options)
+S.build_controller = held
+from robolang.cli import main
+sys.argv = ["robolang", "repl", "--no-cache"]
+main()
+"""
+
+
+def test_the_repl_prompts_before_its_controller_is_built_and_loses_no_input(tmp_path):
+    """The first prompt is drawn while the controller is still being built (toolbar
+    'controller starting'); a line typed then waits for it, the banner comes first, and
+    the line runs as it always did (docs/repl.md)."""
+    pexpect = pytest.importorskip("pexpect")
+    from tests.repl.test_pty import Terminal, clean_env
+
+    gate = tmp_path / "go"
+    child = pexpect.spawn(sys.executable, ["-c", HELD_BUILD, str(gate)], cwd=str(ROOT),
+                          env=clean_env(tmp_path, TERM="xterm"), encoding="utf-8",
+                          timeout=60, dimensions=(30, 120))
+    term = Terminal(child)
+    try:
+        term.wait(r"controller starting", timeout=60)     # prompt and toolbar, no robot
+        child.sendline("PRINT 2*3")
+        child.sendline("HERE P1")
+        child.sendline("PRINT P1")
+        gate.touch()                                       # now the controller is built
+        term.wait(r"robolang REPL on the simulated IRB-6\. HELP lists the commands")
+        term.wait(r"\n6\n")
+        term.wait(r"\n765 0 1150 0 0\n")              # the home pose (docs/irb6.md)
+        term.wait(r"server off .* robot idle")
+        child.sendline("BYE")
+        term.wait_exit()
+    finally:
+        child.close()
+    assert child.exitstatus == 0
