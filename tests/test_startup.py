@@ -482,3 +482,39 @@ def test_the_repl_prompts_before_its_controller_is_built_and_loses_no_input(tmp_
     finally:
         child.close()
     assert child.exitstatus == 0
+
+
+# ----------------------------------------------------- lark without the `regex` module
+LEXER_PROBE = """
+import sys
+if sys.argv[1] == "with":
+    import regex                      # lark then uses it, as it does whenever installed
+from robolang.lang import parser as P
+import lark.utils
+p = P.build_lark(P.resources.files("robolang.lang").joinpath("robolang.lark")
+                 .read_text("utf-8"), None)
+print(lark.utils._has_regex, "regex" in sys.modules)
+print([(t.name, t.pattern.min_width, t.pattern.max_width)
+       for t in p.parser.lexer.lexer.terminals])
+text = '10 JPOS 800 -5 1000 5.97 -78.21 2.0 : PRINT "a";X$ : REM x'
+print([(t.type, t.value) for t in p.lex(text)], repr(p.parse(text)))
+"""
+
+
+def test_the_parser_loads_lark_without_regex_and_lexes_the_same():
+    """Importing the parser leaves the optional ``regex`` module unimported (and
+    importable); the lexer's terminals, their widths (lark's order of trying them) and
+    the parse are those lark builds with ``regex`` loaded."""
+    pytest.importorskip("regex")
+    with_regex = subprocess.run([sys.executable, "-c", LEXER_PROBE, "with"], cwd=ROOT,
+                                capture_output=True, text=True, timeout=120)
+    without = subprocess.run([sys.executable, "-c", LEXER_PROBE, "without"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=120)
+    assert with_regex.returncode == 0 and without.returncode == 0, without.stderr
+    flags_with, *rest_with = with_regex.stdout.splitlines()
+    flags_without, *rest_without = without.stdout.splitlines()
+    assert flags_with == "True True" and flags_without == "False False"
+    assert rest_without == rest_with
+    after = python("import sys\nimport robolang.lang.parser\nimport regex\n"
+                   "print(sys.modules['regex'] is regex)")
+    assert after.returncode == 0 and after.stdout.strip() == "True", after.stderr

@@ -16,13 +16,26 @@ import difflib
 import functools
 import math
 import re
+import sys
 from dataclasses import dataclass
 from importlib import resources
 from typing import Iterator, Optional
 
-from lark import Lark, Token, Transformer, v_args
-from lark.exceptions import (UnexpectedCharacters, UnexpectedInput, UnexpectedToken,
-                             VisitError)
+# lark imports the optional ``regex`` module whenever it is installed (≈ 9 ms of every
+# start). The grammar uses neither its Unicode categories nor ``Lark(regex=True)``, and
+# lark measures the terminals' widths with the standard library's parser either way, so
+# the tables and the lexer are the same without it: the import is made to fail while
+# lark loads, and allowed again afterwards (docs/performance.md, start-up).
+_NO_REGEX = "regex" not in sys.modules and "lark" not in sys.modules
+if _NO_REGEX:
+    sys.modules["regex"] = None     # ``import regex`` raises ImportError
+try:
+    from lark import Lark, Token, Transformer, v_args
+    from lark.exceptions import (UnexpectedCharacters, UnexpectedInput, UnexpectedToken,
+                                 VisitError)
+finally:
+    if _NO_REGEX and "regex" in sys.modules and sys.modules["regex"] is None:
+        del sys.modules["regex"]
 
 from . import ast
 from ..errors import ProgramError, RobolangError
