@@ -52,6 +52,14 @@ def test_spawning_the_embedded_server_imports_no_numpy():
     assert p.stdout.split() == ["False", "False"]
 
 
+def test_the_controllers_modules_load_no_toml_parser():
+    """The scene modules (loaded by every run and check) import tomllib only to read a
+    ``--scene`` file."""
+    p = python("import sys\nimport robolang.control.cell\nprint('tomllib' in sys.modules)")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "False"
+
+
 def test_the_allocator_setting_spawns_no_process():
     """retain_freed_memory finds mallopt among the interpreter's own symbols: no
     ``ldconfig -p`` subprocess (ctypes.util.find_library) at every start."""

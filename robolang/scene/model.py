@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -311,6 +310,7 @@ def load_scene(path) -> Scene:
     except UnicodeDecodeError as exc:
         raise SceneError(f"{file}: a scene file is UTF-8 text (byte {exc.start} is not)",
                          file=file, expected="UTF-8 text") from None
+    import tomllib      # here: the scene modules load at every start (docs/performance.md)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -8,6 +8,10 @@ first (:func:`fork_zygote`), with this module alone imported, and hands it to th
 so that the two processes' imports overlap and the zygote skips an interpreter start
 (docs/performance.md, start-up). :func:`launch_zygote` starts one as a new interpreter
 (``python -m robolang.server.worker FD``): the server's way once it runs threads.
+
+:func:`fork_server` does the same one level up: ``robolang run``/``check`` fork themselves
+for their embedded server before their own heavy imports, and the child runs
+:func:`run_server`, the body of ``python -m robolang.server`` (docs/protocol.md §8).
 """
 
 from __future__ import annotations
