@@ -526,3 +526,65 @@ def test_the_parser_loads_lark_without_regex_and_lexes_the_same():
     after = python("import sys\nimport robolang.lang.parser\nimport regex\n"
                    "print(sys.modules['regex'] is regex)")
     assert after.returncode == 0 and after.stdout.strip() == "True", after.stderr
+
+
+# ------------------------------------------- connect and INIT while the set-up goes on
+def test_a_started_server_is_connected_and_initialised_before_the_first_motion(robot,
+                                                                               tmp_path):
+    """With a server start begun (robolang run/check), the Controller's link connects and
+    sends INIT as soon as the server listens, in a thread; the first motion takes that
+    client (docs/performance.md, start-up)."""
+    from robolang.control import Controller
+    from robolang.server.process import BackgroundStart
+
+    start = BackgroundStart(60)
+    with Controller(robot, cache_dir=tmp_path, server_start=start) as c:
+        start._linker.join(60)
+        client, error = start._link_value
+        assert error is None and client.robot is robot        # INIT is done
+        c.ipretraj()
+        c.jpos((794.20, 4.76, 718.94, 5.97, -78.21), 3.0)
+        assert c.precompute.client is client
+        assert c.report()["motions"][-1]["source"] == "server"
+        proc = c.precompute._process
+    assert not proc.alive() or proc.popen.wait(10) is not None
+
+
+def test_a_failed_early_link_falls_back_as_a_failed_connection(robot, tmp_path):
+    """An error of the early connect/INIT is met by the first motion, as if it had
+    connected then: the warning, the fallback, the link down."""
+    from robolang.control import Controller
+    from robolang.errors import ServerUnavailable
+
+    class Proc:
+        host, port = "127.0.0.1", 9
+
+        def alive(self):
+            return True
+
+        def retire(self):
+            pass
+
+    class Start:
+        def link(self, open_client):
+            self.asked = open_client
+
+        def result(self):
+            return Proc(), None
+
+        def take_link(self):
+            return None, ServerUnavailable("connection refused (a test)")
+
+        def cancel(self):
+            pass
+
+    warnings = []
+    start = Start()
+    with Controller(robot, cache_dir=tmp_path, server_start=start,
+                    output=warnings.append) as c:
+        assert callable(start.asked)
+        c.ipretraj()
+        c.jpos((794.20, 4.76, 718.94, 5.97, -78.21), 3.0)
+        assert c.report()["motions"][-1]["source"] == "fallback"
+        assert c.precompute.state == "down"
+    assert any("compute server lost" in w for w in warnings), warnings

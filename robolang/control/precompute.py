@@ -197,6 +197,10 @@ class Precompute:
         self._start = None          # its start in progress (a _BackgroundStart)
         self._start_error = None    # why the last start failed
         self._prestart = server_start   # a start begun before the program was parsed
+        if server_start is not None and hasattr(server_start, "link"):
+            # connect and INIT as soon as it listens, while the set-up goes on; the first
+            # motion that needs the server takes that client (docs/performance.md)
+            server_start.link(self._new_client)
         self._deferred = False          # IPRETRAJ left the start to the first miss
         self.state = "off"          # "off" (no IPRETRAJ), "up", "down" (lost; fallback)
         self.fallbacks = 0
@@ -281,11 +285,18 @@ class Precompute:
         if self._deferred:                  # the first miss since IPRETRAJ: start it now
             self._deferred = False
             self._start = _background_start(self._start_timeout())
+        start = self._start
         proc = self.process
         try:
             if proc is None:
                 raise self._start_error or ServerUnavailable("no compute server process")
-            self._open_client(proc.host, proc.port)
+            early = start.take_link() if hasattr(start, "take_link") else None
+            if early is None:
+                self._open_client(proc.host, proc.port)
+            elif early[1] is not None:
+                raise early[1]
+            else:
+                self.client = early[0]
         except (ServerUnavailable, ProtocolError) as exc:
             self._drop()
             self.state = "down"
@@ -294,13 +305,21 @@ class Precompute:
             return False
         return True
     def _open_client(self, host: str, port: int) -> None:
-        """Connect to the server at ``host:port`` (replies bounded by LINK_REPLY_BYTES) and
-        INIT it with the robot."""
+        """Connect to the server at ``host:port`` and INIT it (:meth:`_new_client`)."""
+        self.client = self._new_client(host, port)
+
+    def _new_client(self, host: str, port: int):
+        """A client of the server at ``host:port`` (replies bounded by LINK_REPLY_BYTES),
+        INIT done with the robot; closed again if INIT fails."""
         from ..server import Client
-        self.client = Client(host, port, timeout=self.timeout,
-                             compute_timeout=self.compute_timeout,
-                             max_reply_bytes=LINK_REPLY_BYTES)
-        self.client.init(self.robot)
+        client = Client(host, port, timeout=self.timeout, compute_timeout=self.compute_timeout,
+                        max_reply_bytes=LINK_REPLY_BYTES)
+        try:
+            client.init(self.robot)
+        except BaseException:
+            client.close()
+            raise
+        return client
 
     def _where(self) -> str:
         return "(embedded)" if self.address is None else f"{self.address[0]}:{self.address[1]}"

@@ -279,6 +279,8 @@ class BackgroundStart:
                     log.debug("cannot fork the compute server (%s); starting a new one", exc)
         #: Whether the server is a fork of this process (else a new interpreter).
         self.forked = popen is not None
+        self._linker = None         # the thread of link(), once begun
+        self._link_value = None     # what link()'s function gave: (client, None) or (None, error)
         self._thread = threading.Thread(target=self._run, args=(timeout, host, popen),
                                         daemon=True, name="robolang-server-start")
         self._thread.start()
@@ -302,11 +304,54 @@ class BackgroundStart:
         self._thread.join()
         return self._value
 
+    def link(self, open_client) -> None:
+        """Once the server listens, call ``open_client(host, port)`` (connect and INIT) in
+        a thread of its own, while this process goes on with its set-up; :meth:`take_link`
+        hands over what it returned or raised (docs/performance.md, start-up). Once only;
+        nothing after :meth:`cancel`."""
+        with self._lock:
+            if self._cancelled or self._linker is not None:
+                return
+            self._linker = threading.Thread(target=self._link, args=(open_client,),
+                                            daemon=True, name="robolang-server-link")
+        self._linker.start()
+
+    def _link(self, open_client) -> None:
+        proc, _ = self.result()
+        if proc is None:
+            return          # take_link gives None: the caller meets the start's error
+        try:
+            value = (open_client(proc.host, proc.port), None)
+        except BaseException as exc:       # handed to the caller, raised there
+            value = (None, exc)
+        with self._lock:
+            cancelled = self._cancelled
+            self._link_value = None if cancelled else value
+        if cancelled and value[0] is not None:
+            value[0].close()
+
+    def take_link(self):
+        """What :meth:`link`'s function gave — ``(client, None)`` or ``(None, error)`` —
+        once it is done; None when no link was begun or the server did not start. The
+        client is the caller's from then on."""
+        with self._lock:
+            linker = self._linker
+        if linker is None:
+            return None
+        linker.join()       # bounded: the start's timeout, then the client's own
+        with self._lock:
+            value, self._link_value = self._link_value, None
+        return value
+
     def cancel(self) -> None:
-        """End the server as soon as it is up (now, if it already is); do not wait for it."""
+        """End the server as soon as it is up (now, if it already is); do not wait for it.
+        A client made by :meth:`link` and not taken is closed."""
         with self._lock:
             self._cancelled = True
             proc = self._value[0]
+            value, self._link_value = self._link_value, None
+        if value is not None and value[0] is not None:
+            value[0].close()
         if proc is not None:
             proc.retire()
 
