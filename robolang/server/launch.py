@@ -67,7 +67,7 @@ class ForkedProcess:
     ----------
     pid : int
     stdin, stdout, stderr : file objects, optional
-        This process's ends of the child's standard streams (binary, unbuffered).
+        This process's ends of the child's standard streams (binary files).
     """
 
     def __init__(self, pid: int, stdin=None, stdout=None, stderr=None):
