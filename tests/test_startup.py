@@ -5,6 +5,7 @@ background start (docs/performance.md, start-up). No timings: behaviour only."""
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -49,6 +50,14 @@ def test_spawning_the_embedded_server_imports_no_numpy():
                "print('numpy' in sys.modules, 'asyncio' in sys.modules)")
     assert p.returncode == 0, p.stderr
     assert p.stdout.split() == ["False", "False"]
+
+
+def test_the_controllers_modules_load_no_toml_parser():
+    """The scene modules (loaded by every run and check) import tomllib only to read a
+    ``--scene`` file."""
+    p = python("import sys\nimport robolang.control.cell\nprint('tomllib' in sys.modules)")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "False"
 
 
 def test_the_allocator_setting_spawns_no_process():
@@ -298,3 +307,284 @@ def test_the_spare_jobs_warm_up_motion_passes_the_check():
     from robolang.server.worker import _warm_up
 
     _warm_up()          # raises MotionRefused when the warm-up motion is refused
+
+
+# ------------------------------------------- the embedded server as a fork of the command
+def _stat(pid):
+    """``(state, ppid)`` of a process, None once it is gone (a zombie counts as gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    return None if fields[0] in "ZX" else (fields[0], int(fields[1]))
+
+
+def _descendants(pid):
+    """Every live process below ``pid`` (from /proc)."""
+    parents = {}
+    for name in os.listdir("/proc"):
+        if name.isdigit():
+            st = _stat(int(name))
+            if st is not None:
+                parents[int(name)] = st[1]
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parents.items() if pp == p]
+        found += kids
+        todo += kids
+    return found
+
+
+# runs in a fresh interpreter: the start is begun with nothing heavy imported (or with
+# what PREPARE imports), then the server is used as the controller uses it
+FORKED_START = """
+import os, sys, threading
+{prepare}
+from robolang.server.process import BackgroundStart
+start = BackgroundStart(60)
+proc, error = start.result()
+assert error is None, error
+from robolang.robot import load
+from robolang.server import Client
+with Client(proc.host, proc.port, timeout=60) as c:
+    c.init(load("irb6"))            # the zygote and a job: every process of the server
+    print(start.forked, proc.forked, proc.pid, os.getsid(proc.pid) == proc.pid, flush=True)
+    {then}
+"""
+
+
+def _forked_start(prepare="", then="print(proc.stop(), flush=True)"):
+    return python(FORKED_START.format(prepare=prepare, then=then), timeout=180)
+
+
+def test_the_embedded_server_is_a_fork_of_the_command_in_its_own_session():
+    """`robolang run`/`check` fork themselves for the server (one thread, no numpy): it
+    listens, answers INIT through its zygote and a job, runs in a session of its own,
+    and stops cleanly (docs/performance.md, start-up)."""
+    p = _forked_start()
+    assert p.returncode == 0, p.stderr
+    forked, proc_forked, pid, own_session, stopped = p.stdout.split()
+    assert (forked, proc_forked, own_session, stopped) == ("True", "True", "True", "0")
+
+
+@pytest.mark.parametrize("prepare", ["import numpy",
+                                     "threading.Thread(target=lambda: __import__('time')"
+                                     ".sleep(30), daemon=True).start()"])
+def test_the_embedded_server_is_spawned_when_a_fork_is_not_safe(prepare):
+    """With numpy imported or a second thread running, the server is a new interpreter
+    (a fork would copy numpy's state, or a lock held by the other thread)."""
+    p = _forked_start(prepare)
+    assert p.returncode == 0, p.stderr
+    forked, proc_forked, pid, own_session, stopped = p.stdout.split()
+    assert (forked, proc_forked, own_session, stopped) == ("False", "False", "True", "0")
+
+
+def test_the_forked_server_ends_when_the_command_is_killed():
+    """SIGKILL of the command (no exit handler runs): the forked server sees the end of
+    its standard input and ends, and its zygote and jobs with it."""
+    code = FORKED_START.format(prepare="", then="__import__('time').sleep(120)")
+    parent = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, stdout=subprocess.PIPE,
+                              text=True)
+    try:
+        forked, _, pid, _ = parent.stdout.readline().split()
+        below = _descendants(int(pid))
+        assert forked == "True" and below            # the zygote (and its spare job)
+        server = [int(pid)] + below
+        assert all(_stat(p) is not None for p in server)
+        parent.kill()
+        parent.wait(10)
+        deadline = time.monotonic() + 30
+        while any(_stat(p) is not None for p in server) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert [p for p in server if _stat(p) is not None] == []
+    finally:
+        parent.kill()
+        parent.wait(10)
+        parent.stdout.close()
+
+
+def test_a_forked_server_that_cannot_start_is_reported_with_its_stderr():
+    """The forked child's standard error reaches the parent, as a spawned one's does."""
+    code = ("from robolang.server.process import start_local_server\n"
+            "from robolang.errors import ServerUnavailable\n"
+            "try:\n"
+            "    start_local_server(30, args=('--max-request-mib', '0'), fork=True)\n"
+            "except ServerUnavailable as exc:\n"
+            "    print(exc)\n")
+    p = python(code)
+    assert p.returncode == 0, p.stderr
+    assert "exited without reporting its port (exit code 2)" in p.stdout
+    assert "max_request_bytes" in p.stdout
+
+
+def test_the_forked_server_holds_none_of_the_commands_descriptors():
+    """Only its own pipes and sockets: a descriptor the command holds (here an inheritable
+    pipe) is closed in the child, as a new interpreter's are (``close_fds``)."""
+    code = ("import os\n"
+            "r, w = os.pipe()\n"
+            "os.set_inheritable(r, True)\n"
+            "from robolang.server.process import BackgroundStart\n"
+            "start = BackgroundStart(60)\n"
+            "proc, error = start.result()\n"
+            "ours = os.readlink(f'/proc/self/fd/{r}')\n"
+            "fds = os.listdir(f'/proc/{proc.pid}/fd')\n"
+            "links = []\n"
+            "for fd in fds:\n"
+            "    try:\n"
+            "        links.append(os.readlink(f'/proc/{proc.pid}/fd/{fd}'))\n"
+            "    except OSError:\n"
+            "        pass\n"
+            "print(start.forked, ours in links)\n"
+            "print(*(os.readlink(f'/proc/{proc.pid}/fd/{fd}') for fd in (0, 1, 2)))\n"
+            "proc.stop()\n")
+    p = python(code)
+    assert p.returncode == 0, p.stderr
+    first, streams = p.stdout.splitlines()
+    assert first.split() == ["True", "False"]
+    assert all(s.startswith("pipe:") for s in streams.split())
+
+
+# ------------------------------------------ the REPL's first prompt before the controller
+HELD_BUILD = """
+import os, sys, time
+import robolang.repl.session as S
+real, gate = S.build_controller, sys.argv[1]
+def held(**options):                  # the controller's build waits for the test
+    end = time.monotonic() + 120
+    while not os.path.exists(gate) and time.monotonic() < end:
+        time.sleep(0.01)
+    return real(**options)
+S.build_controller = held
+from robolang.cli import main
+sys.argv = ["robolang", "repl", "--no-cache"]
+main()
+"""
+
+
+def test_the_repl_prompts_before_its_controller_is_built_and_loses_no_input(tmp_path):
+    """The first prompt is drawn while the controller is still being built (toolbar
+    'controller starting'); a line typed then waits for it, the banner comes first, and
+    the line runs as it always did (docs/repl.md)."""
+    pexpect = pytest.importorskip("pexpect")
+    from tests.repl.test_pty import Terminal, clean_env
+
+    gate = tmp_path / "go"
+    child = pexpect.spawn(sys.executable, ["-c", HELD_BUILD, str(gate)], cwd=str(ROOT),
+                          env=clean_env(tmp_path, TERM="xterm"), encoding="utf-8",
+                          timeout=60, dimensions=(30, 120))
+    term = Terminal(child)
+    try:
+        term.wait(r"controller starting", timeout=60)     # prompt and toolbar, no robot
+        child.sendline("PRINT 2*3")
+        child.sendline("HERE P1")
+        child.sendline("PRINT P1")
+        gate.touch()                                       # now the controller is built
+        term.wait(r"robolang REPL on the simulated IRB-6\. HELP lists the commands")
+        term.wait(r"\n6\n")
+        term.wait(r"\n765 0 1150 0 0\n")              # the home pose (docs/irb6.md)
+        term.wait(r"server off .* robot idle")
+        child.sendline("BYE")
+        term.wait_exit()
+    finally:
+        child.close()
+    assert child.exitstatus == 0
+
+
+# ----------------------------------------------------- lark without the `regex` module
+LEXER_PROBE = """
+import sys
+if sys.argv[1] == "with":
+    import regex                      # lark then uses it, as it does whenever installed
+from robolang.lang import parser as P
+import lark.utils
+p = P.build_lark(P.resources.files("robolang.lang").joinpath("robolang.lark")
+                 .read_text("utf-8"), None)
+print(lark.utils._has_regex, "regex" in sys.modules)
+print([(t.name, t.pattern.min_width, t.pattern.max_width)
+       for t in p.parser.lexer.lexer.terminals])
+text = '10 JPOS 800 -5 1000 5.97 -78.21 2.0 : PRINT "a";X$ : REM x'
+print([(t.type, t.value) for t in p.lex(text)], repr(p.parse(text)))
+"""
+
+
+def test_the_parser_loads_lark_without_regex_and_lexes_the_same():
+    """Importing the parser leaves the optional ``regex`` module unimported (and
+    importable); the lexer's terminals, their widths (lark's order of trying them) and
+    the parse are those lark builds with ``regex`` loaded."""
+    pytest.importorskip("regex")
+    with_regex = subprocess.run([sys.executable, "-c", LEXER_PROBE, "with"], cwd=ROOT,
+                                capture_output=True, text=True, timeout=120)
+    without = subprocess.run([sys.executable, "-c", LEXER_PROBE, "without"], cwd=ROOT,
+                             capture_output=True, text=True, timeout=120)
+    assert with_regex.returncode == 0 and without.returncode == 0, without.stderr
+    flags_with, *rest_with = with_regex.stdout.splitlines()
+    flags_without, *rest_without = without.stdout.splitlines()
+    assert flags_with == "True True" and flags_without == "False False"
+    assert rest_without == rest_with
+    after = python("import sys\nimport robolang.lang.parser\nimport regex\n"
+                   "print(sys.modules['regex'] is regex)")
+    assert after.returncode == 0 and after.stdout.strip() == "True", after.stderr
+
+
+# ------------------------------------------- connect and INIT while the set-up goes on
+def test_a_started_server_is_connected_and_initialised_before_the_first_motion(robot,
+                                                                               tmp_path):
+    """With a server start begun (robolang run/check), the Controller's link connects and
+    sends INIT as soon as the server listens, in a thread; the first motion takes that
+    client (docs/performance.md, start-up)."""
+    from robolang.control import Controller
+    from robolang.server.process import BackgroundStart
+
+    start = BackgroundStart(60)
+    with Controller(robot, cache_dir=tmp_path, server_start=start) as c:
+        start._linker.join(60)
+        client, error = start._link_value
+        assert error is None and client.robot is robot        # INIT is done
+        c.ipretraj()
+        c.jpos((794.20, 4.76, 718.94, 5.97, -78.21), 3.0)
+        assert c.precompute.client is client
+        assert c.report()["motions"][-1]["source"] == "server"
+        proc = c.precompute._process
+    assert not proc.alive() or proc.popen.wait(10) is not None
+
+
+def test_a_failed_early_link_falls_back_as_a_failed_connection(robot, tmp_path):
+    """An error of the early connect/INIT is met by the first motion, as if it had
+    connected then: the warning, the fallback, the link down."""
+    from robolang.control import Controller
+    from robolang.errors import ServerUnavailable
+
+    class Proc:
+        host, port = "127.0.0.1", 9
+
+        def alive(self):
+            return True
+
+        def retire(self):
+            pass
+
+    class Start:
+        def link(self, open_client):
+            self.asked = open_client
+
+        def result(self):
+            return Proc(), None
+
+        def take_link(self):
+            return None, ServerUnavailable("connection refused (a test)")
+
+        def cancel(self):
+            pass
+
+    warnings = []
+    start = Start()
+    with Controller(robot, cache_dir=tmp_path, server_start=start,
+                    output=warnings.append) as c:
+        assert callable(start.asked)
+        c.ipretraj()
+        c.jpos((794.20, 4.76, 718.94, 5.97, -78.21), 3.0)
+        assert c.report()["motions"][-1]["source"] == "fallback"
+        assert c.precompute.state == "down"
+    assert any("compute server lost" in w for w in warnings), warnings
