@@ -299,10 +299,21 @@ def _run_job(spec: dict, sock: socket.socket) -> None:
 # ---------------------------------------------------------------------- the zygote
 
 def _preload() -> None:
+    """What every job needs, imported once before the zygote says it is ready."""
     from .. import motion, robot  # noqa: F401
     from ..motion import requests  # noqa: F401
+
+
+def _preload_planner() -> None:
+    """The planner and OMPL's bindings (when installed), imported once the zygote is idle.
+
+    Only a planned motion (``JPOS … AVOID``) needs them and they cost 30–45 ms of CPU, so
+    they are kept off the start (the first INIT waits for the zygote); a plan job forked
+    before they are loaded imports them itself."""
     from ..scene.plan import ompl_available
-    ompl_available()  # imports OMPL's bindings (when installed) once, here
+    ompl_available()
+    gc.collect()
+    gc.freeze()
 
 
 def zygote_main(fd: int) -> int:
@@ -317,14 +328,20 @@ def zygote_main(fd: int) -> int:
     jobs: dict[int, int] = {}  # pid -> job id
     stopped: set[int] = set()  # long jobs paused while a short one runs
     spare = None  # (pid, socket): a child forked ahead, warmed up, waiting for its job
+    planner = False  # the planner imported (after the first idle wait)
     try:
         spare = _fork_spare(ctl)
         ctl.send(json.dumps({"ready": True}).encode())
         while True:
-            ready, _, _ = select.select([ctl], [], [], 0.02 if jobs else 1.0)
+            idle = 1.0 if planner else 0.25
+            ready, _, _ = select.select([ctl], [], [], 0.02 if jobs else idle)
             _reap(ctl, jobs)
             _schedule(jobs, stopped)
             if not ready:
+                if not jobs and not planner:
+                    planner = True
+                    _preload_planner()
+                    spare = _replace_spare(ctl, spare)
                 continue
             try:
                 data, fds, _, _ = socket.recv_fds(ctl, 4096, 1)
@@ -414,6 +431,19 @@ def _fork_spare(ctl: socket.socket):
             os._exit(1)
     theirs.close()
     return pid, ours
+
+
+def _replace_spare(ctl: socket.socket, spare):
+    """End the waiting spare (forked before the planner was imported) and fork a new one."""
+    if spare is not None:
+        pid, sock = spare
+        sock.close()
+        try:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except OSError:
+            pass
+    return _fork_spare(ctl)
 
 
 def _warm_up() -> None:

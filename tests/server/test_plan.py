@@ -244,3 +244,31 @@ def test_scene_arrays_round_trip_in_order():
     empty = M.scene_to_arrays(Scene())
     assert empty[1]["obstacles"].shape == (0, 8)
     assert M.scene_from_arrays(*empty) == Scene()
+
+
+def test_the_zygote_is_ready_before_the_planner_is_imported():
+    """docs/protocol.md: the zygote imports the planner and OMPL only once idle; a job
+    forked before that (the first spare) still plans, importing them itself."""
+    import subprocess
+    import sys
+    code = ("import sys; from robolang.server.worker import _preload; _preload(); "
+            "print(sorted(m for m in sys.modules if m.startswith(('ompl', 'robolang.scene'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_plans_before_and_after_the_zygote_loads_the_planner_agree(irb6):
+    proc, host, port = start_local_server(timeout=30)
+    try:
+        c = Client(host, port, timeout=20)
+        c.init(irb6)              # answered before the zygote has been idle for 0.25 s
+        first, wp1 = c.plan(QA, QB, SCENE, seed=5, budget=5.0)
+        import time
+        time.sleep(0.8)           # idle: the zygote imports the planner, forks a new spare
+        second, wp2 = c.plan(QA, QB, SCENE, seed=5, budget=5.0)
+        c.close()
+    finally:
+        assert proc.stop() == 0
+    np.testing.assert_array_equal(wp1, wp2)
+    np.testing.assert_array_equal(first.q, second.q)
