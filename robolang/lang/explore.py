@@ -25,6 +25,15 @@ counters and GOSUB call sites) at most ``max_rounds`` times — a loop on an inp
 for 0, 1, ..., ``max_rounds`` rounds; at most ``max_paths`` paths; at most
 :data:`MAX_COMBINATIONS` combinations of one statement's unknowns. A bound that was hit is
 a *cut*, listed with its line; the check is then incomplete.
+
+Cost: exploring is linear in the statements run. Paths are explored depth first, so the
+paths waiting on the stack always branch off the current path's own history, at its
+forks, oldest at the bottom. The current path's conditions and its rounds are therefore
+kept once, as a list and a dict changed in place with an undo journal: a path waiting on
+the stack records how long both were at its fork, and taking it undoes the later entries
+(each entry is made and undone at most once) instead of every fork copying both — the
+copies made a loop of N rounds on an input cost N² (a rounds entry per FOR counter
+value; docs/performance.md, "`robolang check` per sample").
 """
 
 from __future__ import annotations
@@ -138,13 +147,15 @@ class Explorer:
                 joins.add(i + 1)
         self.joins = frozenset(joins)
         self.seen: set = set()
-        self.stack: list = []       # paths to explore: (state, conditions, rounds)
+        # paths to explore: (state, (conditions, journal) lengths at its fork, its conditions)
+        self.stack: list = []
         self.paths = 1              # paths begun (the first, and every pushed one)
         self.forked = 0             # statements whose unknowns led to different states
         self.merges = 0             # paths not followed further: their state was met before
         self.cuts: dict = {}        # (kind, line) -> Cut
-        self.conditions: tuple = ()     # of the current path
+        self._conds: list = []          # the current path's conditions, in order
         self.rounds: dict = {}          # of the current path: context -> forks met
+        self._journal: list = []        # (context, its count before) for every change
         self._fresh = False             # the current path's first state is registered
         self._prefix: Optional[tuple] = None   # choices of the statement being run
         self._made: list = []
@@ -163,10 +174,15 @@ class Explorer:
         self._made.append((c, describe(value)))
         return value
 
+    @property
+    def conditions(self) -> tuple:
+        """The conditions of the current path (a copy: O(its length))."""
+        return tuple(self._conds)
+
     def when(self) -> tuple:
         """The conditions of the current path, with the choices of the statement now
-        running (for a problem found there)."""
-        return self.conditions + tuple(d for _, d in self._made)
+        running (for a problem found there; a copy, O(the path's length))."""
+        return tuple(self._conds) + tuple(d for _, d in self._made)
 
     # -- state ----------------------------------------------------------------------------
     def _snapshot(self):
@@ -236,13 +252,15 @@ class Explorer:
         if met >= self.max_rounds:
             self._cut("rounds", ins.line.number, self.max_rounds)
             return "cut"
-        rounds = dict(self.rounds)
-        rounds[ctx] = met + 1
+        # every path out of here has met ctx once more: counted once, in place, for all
+        self._journal.append((ctx, met))
+        self.rounds[ctx] = met + 1
+        mark = (len(self._conds), len(self._journal))
         paths = []
         for key, state, status, conds, k in results:
             if k > 1:
                 conds = conds + (f"or {k - 1} other case{'s' if k > 2 else ''}",)
-            paths.append((key, state, status, self.conditions + conds))
+            paths.append((key, state, status, conds))
         key0, state0, status0, conds0 = paths[0]
         for key, state, status, conds in reversed(paths[1:]):
             if status is not None:       # a path that ended in the statement itself
@@ -256,9 +274,9 @@ class Explorer:
                 continue
             self.seen.add(key)
             self.paths += 1
-            self.stack.append((state, conds, rounds))
+            self.stack.append((state, mark, conds))
         self._restore(state0)
-        self.conditions, self.rounds = conds0, rounds
+        self._conds.extend(conds0)
         return self._go(key0, status0)
 
     def _go(self, key, status) -> Optional[str]:
@@ -282,7 +300,17 @@ class Explorer:
         """Continue with the next path to explore (False: none is left)."""
         if not self.stack:
             return False
-        state, self.conditions, self.rounds = self.stack.pop()
+        state, (n_conds, n_journal), conds = self.stack.pop()
+        # back to the path's fork on the current path's history (depth first: it is one)
+        del self._conds[n_conds:]
+        self._conds.extend(conds)
+        journal, rounds = self._journal, self.rounds
+        while len(journal) > n_journal:
+            ctx, met = journal.pop()
+            if met:
+                rounds[ctx] = met
+            else:
+                del rounds[ctx]
         self._restore(state)
         self._fresh = True
         return True

@@ -486,10 +486,11 @@ class Interpreter:
         return None
 
     def _record(self, err) -> None:
-        """A problem of a check run (with the conditions of its path, exploring)."""
-        if self._explorer is not None:
+        """A problem of a check run (with the conditions of its path, exploring: only for
+        a problem listed, not for a repeat that is only counted, as the conditions cost
+        the path's length)."""
+        if self.problems.append(err) and self._explorer is not None:
             err.when = self._explorer.when()
-        self.problems.append(err)
 
     # -- exploration (check mode; robolang.lang.explore) ------------------------------------
     def _new_explorer(self):
@@ -676,11 +677,11 @@ class Interpreter:
             return False
         self._err = (ERROR_NUMBERS.get(err.code, 0), err.lineno or 0)
         self._trap = (err, here)
-        if self._explorer is not None:
-            err.when = self._explorer.when()
         self.trapped_count += 1
         if (len(self.trapped) < MAX_TRAPPED
                 and not any((e.lineno, e.code) == (err.lineno, err.code) for e in self.trapped)):
+            if self._explorer is not None:     # the conditions of a trap listed
+                err.when = self._explorer.when()
             self.trapped.append(err)    # one per line and code, as check lists problems
         if self.trace is not None:
             self.trace(TraceEvent("trap", err.lineno, f"{err.headline}; ERR {self._err[0]}, "
@@ -1331,16 +1332,20 @@ class _Problems(list):
             self.append(it)
             self._static.add(id(it))
 
-    def append(self, err):
+    def append(self, err) -> bool:
+        """Add ``err``; True when it is listed (the first of its code, line and statement),
+        False when it is counted as a repeat or is the static problem found again."""
         key = (err.code, err.lineno, err.column)
         first = self._seen.get(key)
         if first is None:
             self._seen[key] = err
             super().append(err)
-        elif id(first) in self._static and first.detail == err.detail:
+            return True
+        if id(first) in self._static and first.detail == err.detail:
             self._static.discard(id(first))  # the run got there: the same problem
         else:
             first.repeats += 1
+        return False
 
 
 def static_problems(program: Program) -> list:
