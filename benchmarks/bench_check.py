@@ -1,12 +1,21 @@
 """`robolang check` per sample, side by side with the engine in-process.
 
     python benchmarks/bench_check.py [--seconds 200] [--repeat 3]
+    python benchmarks/bench_check.py --explore [--rounds 1000,4000,16000,64000] [--repeat 3]
 
 Checks a program with a long Cartesian motion (a JPOS, a 0.8 s CVIA, then a CPOS of
 ``--seconds``) with a cold cache, and a motion-free program (IPRETRAJ, STOP) as the floor
 (start-up, server start); the difference per trajectory sample is compared with
 ``cartesian_via`` + ``with_dynamics`` of the same motion in this process. Best of
 ``--repeat``, spread printed. Not a test.
+
+``--explore``: the cost of exploring unknown inputs (docs/language.md, *Check mode*) per
+round of a FOR loop that reads ``DIN(1)`` (each round forks: the check follows one value
+and keeps the other as a path, up to its 1,000 paths), in process on a check-only
+Controller, against the same check following the one path a run takes (no exploration,
+as with ``--inputs``) — the interpreter's own floor — for each count of rounds: the cost
+per round must stay flat as the rounds grow. Run it with ``PYTHONPATH=<another tree>`` to
+measure that tree (it uses only the Interpreter, the Controller and the parser).
 """
 
 from __future__ import annotations
@@ -40,11 +49,48 @@ def run_check(text: str, tmp: Path, tag: str) -> float:
     return dt
 
 
+def check_in_process(text: str, explore: bool) -> float:
+    """Seconds to check ``text`` in this process (check-only Controller, no cache), as
+    ``robolang check`` runs its interpreter; ``explore=False`` follows the run's path."""
+    from robolang.control import Controller
+    from robolang.lang import Interpreter, parse
+    program = parse(text, "loop.rob")
+    with Controller(None, cache_dir=None, check_only=True, output=lambda s: None) as c:
+        interp = Interpreter(program, c, output=lambda s: None, collect_errors=True,
+                             explore=explore)
+        t = time.perf_counter()
+        interp.run()
+        return time.perf_counter() - t
+
+
+def bench_explore(rounds: list, repeat: int) -> None:
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs; "
+          f"FOR I = 1 TO N : A = DIN(1) : NEXT I; best of {repeat} (spread)")
+    for n in rounds:
+        text = f"10 FOR I = 1 TO {n}\n20 A = DIN(1)\n30 NEXT I\n"
+        one, many = [], []
+        for _ in range(repeat):          # interleaved: the load moves both alike
+            one.append(check_in_process(text, False))
+            many.append(check_in_process(text, True))
+        o, m = min(one), min(many)
+        print(f"  N = {n:>6,}: one path {o:.3f} s ({o / n * 1e6:.1f} µs/round; "
+              f"{min(one):.3f}–{max(one):.3f}), explored {m:.3f} s "
+              f"({m / n * 1e6:.1f} µs/round; {min(many):.3f}–{max(many):.3f}): "
+              f"{m / o:.2f}x the one path")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=200.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--explore", action="store_true",
+                    help="the cost of exploring a loop on an input, per round")
+    ap.add_argument("--rounds", default="1000,4000,16000,64000",
+                    help="with --explore: the loop's rounds, comma-separated")
     a = ap.parse_args()
+    if a.explore:
+        bench_explore([int(v) for v in a.rounds.split(",")], a.repeat)
+        return
     from robolang.motion import cartesian_via, with_dynamics
     from robolang.robot import load
     r = load("irb6")

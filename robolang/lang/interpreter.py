@@ -563,8 +563,16 @@ class Interpreter:
         return err
 
     def _machine_error(self, ins: _Instr, exc: RobolangError) -> ProgramRuntimeError:
+        """The machine's refusal as a runtime error. In check mode a refused motion (and
+        VIA MISMATCH, PENDING VIA) is recoverable — the check goes on from where the robot
+        was before it; a refused setting or other statement (TACC, SPEED, ZONE, BASE,
+        TOOL, WAIT, DOUT, the scene's) ends the path as it ends the run, since what
+        follows would be checked under a setting the program never gets
+        (docs/language.md, *Check mode*)."""
         code, detail = describe_machine_error(exc)
-        return self._error(ins, code, detail, cause=exc, recoverable=True)
+        return self._error(ins, code, detail, cause=exc,
+                           recoverable=ins.op in MOTION_OPS
+                           or code in ("PENDING VIA", "VIA MISMATCH"))
 
     def _call(self, ins: _Instr, name: str, *args):
         if self.trace is not None:

@@ -33,10 +33,16 @@ def test_check_refuses_the_impossible_at_its_line(tmp_path):
     assert rc == 1
     assert "?ILLEGAL QUANTITY IN 20: TACC must be at least one servo period" in out
     assert "smallest TACC that passes is 0.001 s" in out
-    assert "?TIME TOO SHORT IN 30:" in out
+    # the refused TACC ends the check where it ends the run (docs/language.md, Check mode)
+    assert "p.rob: not reached, so not checked: the motion of line 30" in out
+    rc, out = robolang_check(tmp_path, "10 IPRETRAJ\n30 JPOS 900 0 1000 5 -78 0.0006\n"
+                             "40 WAIT 1\n50 STOP\n")
+    assert rc == 1 and "?TIME TOO SHORT IN 30:" in out
     rc, out = robolang_check(tmp_path, "10 IPRETRAJ\n20 TACC 1E-9\n"
                              "30 JPOS 900 0 1000 5 -78 1E-6\n40 STOP\n")
-    assert rc == 1 and "IN 20:" in out and "IN 30:" in out
+    assert rc == 1 and "IN 20:" in out and "IN 30:" not in out
+    rc, out = robolang_check(tmp_path, "10 IPRETRAJ\n30 JPOS 900 0 1000 5 -78 1E-6\n40 STOP\n")
+    assert rc == 1 and "IN 30:" in out
     # after a JPOS to 900 0 1000: the tacc rule alone (0.8 s) is not the answer; 0.848 s is (the waist
     # turns atan2(550, 600) = 42.51° at 95 deg/s on a line of T - 0.4 s)
     rc, out = robolang_check(tmp_path, "10 IPRETRAJ\n20 JPOS 900 0 1000 5 -78 2\n"
