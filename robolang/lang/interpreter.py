@@ -671,6 +671,8 @@ class Interpreter:
             if self._trap is not None:  # in a handler: the error it was handling stops the run
                 err, _ = self._trap
                 self._trap = None
+                # it is a problem now, not an error the program handled: listed once
+                self.trapped = [e for e in self.trapped if e is not err]
                 raise err
             return
         if target not in self._starts:

@@ -159,3 +159,13 @@ def test_with_inputs_the_check_follows_that_schedule(capsys):
     doc = json.loads(capsys.readouterr().out)
     # two parts (6 motions each), the third times out, HOME: one path, as the run
     assert code == 0 and doc["motions_checked"] == 13 and "explored" not in doc
+
+
+def test_an_error_ended_by_on_error_goto_0_is_listed_once(tmp_path, capsys):
+    # the handler turns trapping off: the division at 20 ends the check as it ends the
+    # run — a problem, not also "trapped by ON ERROR"
+    code, out, _ = check(tmp_path, capsys, "10 ON ERROR GOTO 100\n20 X = 1 / 0\n30 END\n"
+                                           "100 ON ERROR GOTO 0\n")
+    assert code == 1
+    assert out.splitlines() == ["?DIVISION BY ZERO IN 20: 1 / 0", "    20 X = 1 / 0",
+                                "p.rob: 1 problem; 0 motions passed the check; nothing moved"]

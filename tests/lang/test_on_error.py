@@ -63,6 +63,21 @@ def test_on_error_goto_0_in_the_handler_reports_the_original_error():
     assert (e.value.code, e.value.lineno) == ("DIVISION BY ZERO", 20)
 
 
+def test_an_error_ended_by_on_error_goto_0_is_a_problem_once_in_a_check():
+    # trapped at 20, then the handler's ON ERROR GOTO 0 ends the check with it: one
+    # problem, and no longer among the errors the program handled
+    src = "10 ON ERROR GOTO 100\n20 X = 1 / 0\n30 END\n100 ON ERROR GOTO 0\n"
+    res, _, _, interp, _ = run(src, collect_errors=True)
+    assert [(p.code, p.lineno) for p in res.problems] == [("DIVISION BY ZERO", 20)]
+    assert interp.trapped == []
+    # trapped at 20 and RESUMEd, then trapped again at 30 and ended: 20 stays handled
+    src = ("10 ON ERROR GOTO 100\n20 X = 1 / 0\n30 Y = 1 / 0\n40 END\n"
+           "100 IF ERL = 30 THEN ON ERROR GOTO 0\n110 RESUME NEXT\n")
+    res, _, _, interp, _ = run(src, collect_errors=True)
+    assert [(p.code, p.lineno) for p in res.problems] == [("DIVISION BY ZERO", 30)]
+    assert [(e.code, e.lineno) for e in interp.trapped] == [("DIVISION BY ZERO", 20)]
+
+
 def test_on_error_goto_0_turns_trapping_off():
     src = "10 ON ERROR GOTO 100\n20 ON ERROR GOTO 0\n30 X = 1 / 0\n100 RESUME NEXT\n"
     with pytest.raises(ProgramRuntimeError) as e:
