@@ -186,6 +186,8 @@ def test_repl_names_a_bad_robot_option_as_run_and_check_do(tmp_path):
         first = c.stderr.splitlines()[0]
         assert first.startswith(f"robolang: --robot {name}: "), c.stderr
         assert p.stderr.splitlines()[0] == first, p.stderr
+        # a usage error everywhere: exit status 2 (docs/cli.md, Exit status)
+        assert (p.returncode, c.returncode) == (2, 2)
 
 
 def test_jog_of_a_prismatic_joint_moves_mm():

@@ -66,17 +66,33 @@ def _machine_options(args) -> dict:
                 plant=args.plant, robot=getattr(args, "robot", None))
 
 
+def _new_repl(args, **kw):
+    """The session's :class:`Repl`, or the exit status 2 after the message when
+    ``--robot`` names no robot (a usage error, as in run and check; docs/cli.md)."""
+    from ..errors import ModelError
+    try:
+        return Repl(**kw, **_machine_options(args))
+    except ModelError as exc:
+        if getattr(exc, "option", None) != "--robot":
+            raise
+        print(f"robolang: {exc}", file=sys.stderr)
+        return 2
+
+
 def run_repl(args) -> int:
     """Run the REPL: interactive on a terminal, line by line when stdin is piped.
 
-    Returns 0, or 1 in piped mode when a line failed (so scripts can tell).
+    Returns 0, or 1 in piped mode when a line failed (so scripts can tell); 2 when
+    ``--robot`` names no robot.
     """
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
     color = interactive and not args.no_color and not os.environ.get("NO_COLOR")
     if interactive:
         from . import ui
 
-        repl = Repl(write=ui.styled_writer(color), **_machine_options(args))
+        repl = _new_repl(args, write=ui.styled_writer(color))
+        if isinstance(repl, int):
+            return repl
         try:
             session = ui.make_prompt_session(repl, history=ui.open_history(args.history),
                                              color=color)
@@ -86,7 +102,9 @@ def run_repl(args) -> int:
             return ui.interactive(repl, session)
         finally:
             repl.close()
-    repl = Repl(**_machine_options(args))
+    repl = _new_repl(args)
+    if isinstance(repl, int):
+        return repl
     try:
         from .ui import piped
 

@@ -70,7 +70,9 @@ class Repl:
             try:
                 model = load(robot)
             except ModelError as exc:   # named as run and check name it (app._robot_option)
-                raise ModelError(f"--robot {robot}: {exc}") from exc
+                err = ModelError(f"--robot {robot}: {exc}")
+                err.option = "--robot"  # a usage error: run_repl exits 2, as run and check
+                raise err from exc
             form = RobotForm.of(model, robot)
         self._break = False  # a plain flag: set from a signal handler, so no lock
         self._column = 0
