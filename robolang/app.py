@@ -692,6 +692,12 @@ def cache_command(args) -> int:
     """``robolang cache info|clear``."""
     from .control.cache import clear_cache_dir, default_cache_dir, scan_cache_dir
     directory = Path(args.cache_dir) if args.cache_dir else default_cache_dir()
+    if directory.exists() and not directory.is_dir():
+        # a file is no cache, not an empty one (docs/cli.md, robolang cache)
+        what = f"--cache-dir {args.cache_dir}" if args.cache_dir else \
+            f"the cache directory {directory}"
+        print(f"robolang: cache: {what}: not a directory", file=sys.stderr)
+        return EXIT_USAGE
     if args.action == "clear":
         n = clear_cache_dir(directory)
         print(f"removed {n} cached trajector{'y' if n == 1 else 'ies'} from {directory}")

@@ -64,6 +64,17 @@ def test_run_thesis_reaches_its_last_target(tmp_path):
     assert cleared.returncode == 0 and "removed 2 cached trajectories" in cleared.stdout
 
 
+def test_cache_refuses_a_file_for_its_directory(tmp_path):
+    # a file is not an empty cache: info and clear say so, a usage error (docs/cli.md)
+    f = tmp_path / "notes.txt"
+    f.write_text("mine\n")
+    for action in ("info", "clear"):
+        p = robolang("cache", action, "--cache-dir", str(f))
+        assert (p.returncode, p.stdout) == (2, "")
+        assert p.stderr == f"robolang: cache: --cache-dir {f}: not a directory\n"
+    assert f.read_text() == "mine\n"
+
+
 def test_target_command_prints_the_pose():
     p = robolang("target", "928.58", "0", "1122.93", "5.97", "-78.21")
     assert p.returncode == 0
