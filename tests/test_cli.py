@@ -313,10 +313,14 @@ def test_a_refused_value_never_prints_as_its_limit(tmp_path):
     """Just past a limit, the message shows the digits that make it past (it printed
     'at most 3600 s, got 3600 s' and '172.5 deg is outside … 172.50')."""
     prog = tmp_path / "edge.rob"
-    prog.write_text("10 WAIT 3600.001\n20 JANG 172.5000001 0 0 0 0 3\n")
+    # (each its own program: a refused WAIT ends the check where it ends the run)
+    prog.write_text("10 WAIT 3600.001\n")
     p = robolang("check", str(prog), "--no-cache")
     assert p.returncode == 1
     assert "WAIT may last at most 3600 s, got 3600.001 s" in p.stdout
+    prog.write_text("20 JANG 172.5000001 0 0 0 0 3\n")
+    p = robolang("check", str(prog), "--no-cache")
+    assert p.returncode == 1
     assert "joint 'waist' 172.5000001 deg is outside its limits -172.50 … 172.50 deg" in p.stdout
 
 

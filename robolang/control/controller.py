@@ -761,8 +761,11 @@ class Controller:
         self._sync()
         q = self._x[: self.robot.n]
         lang = [round(float(v), 4) for v in self._to_language(self.robot.limit_coords(q))]
-        joint = [round(float(v), 4) for v in np.degrees(q)]
+        slide = np.asarray(getattr(self.robot, "sigma", np.zeros(self.robot.n))) == 1
+        joint = [round(float(v), 4) for v in np.where(slide, q * 1000.0, np.degrees(q))]
         return {"q_deg": lang, "q_joint_deg": joint, "q_abb_deg": lang, "q_dh_deg": joint,
+                # the unit of each q_deg value: "deg", or "mm" for a prismatic joint
+                "joint_units": ["mm" if m else "deg" for m in self._prismatic],
                 "tool_mm": [round(float(v) * 1000.0, 3) for v in self.robot.fkine(q)[:3, 3]],
                 "target": [round(v, 3) for v in self.here()],
                 "target_names": list(self.robot.target_form.names),

@@ -20,7 +20,8 @@ from typing import Optional
 
 from ..errors import Interrupted, RobolangError
 
-#: the step sizes ``[`` and ``]`` choose among, degrees (the first step is 1°)
+#: the step sizes ``[`` and ``]`` choose among, degrees (mm on a prismatic joint; the
+#: first step is 1)
 STEPS = (0.1, 1.0, 10.0)
 #: a shortened step ends this far inside the limit (the reference, not the servo's
 #: reading, is what the controller compares with the limit)
@@ -34,8 +35,10 @@ HINT = "1-{n} axis · + - or ← → move · [ ] step · q or Esc leaves"
 
 class JogMode:
     """One axis per key on ``repl``'s machine (which must have ``jog``, ``jref`` and a
-    ``robot`` with ``n``, ``names`` and ``qlim``, the ABB joint limits in radians, shape
-    (2, n)).
+    ``robot`` with ``n``, ``names`` and ``qlim``, the joint limits in its limit coordinates
+    (the ABB angles on the IRB-6), radians or metres for a prismatic joint, shape (2, n)).
+    Angles are shown and jogged in degrees, a prismatic joint's travel in mm, as JANG
+    takes them.
 
     :meth:`key` takes a key name (``"1"``, ``"+"``, ``"-"``, ``"left"``, ``"right"``,
     ``"up"``, ``"down"``, ``"["``, ``"]"``, ``"q"``, ``"escape"``) and returns False when
@@ -48,8 +51,13 @@ class JogMode:
         robot = self.machine.robot
         self.n = int(robot.n)
         self.names = tuple(robot.names)
-        self.lo = [math.degrees(float(v)) for v in robot.qlim[0]]
-        self.hi = [math.degrees(float(v)) for v in robot.qlim[1]]
+        coords = getattr(robot, "limit_coordinates", None)
+        units = getattr(coords, "units", None) or ("rad",) * self.n
+        #: each axis' unit in the language: "deg", or "mm" for a prismatic joint
+        self.units = tuple("mm" if u == "m" else "deg" for u in units)
+        scale = [1000.0 if u == "mm" else math.degrees(1.0) for u in self.units]
+        self.lo = [float(v) * k for v, k in zip(robot.qlim[0], scale)]
+        self.hi = [float(v) * k for v, k in zip(robot.qlim[1], scale)]
         self.axis = 1
         self.step = STEPS[1]
         self.message = ""
@@ -90,7 +98,7 @@ class JogMode:
         limit = hi if sign > 0 else lo
         if sign * delta <= 1e-6:
             self.message = (f"axis {self.axis} ({self.names[j]}) is at its limit "
-                            f"{limit + sign * LIMIT_MARGIN_DEG:.2f} deg")
+                            f"{limit + sign * LIMIT_MARGIN_DEG:.2f} {self.units[j]}")
             return
         try:
             self.machine.jog(self.axis, round(delta, 6), self.speed)
@@ -103,14 +111,23 @@ class JogMode:
         self.moves += 1
         self.message = ("" if abs(delta) >= self.step - 1e-9 else
                         f"axis {self.axis} ({self.names[j]}) stopped at its limit "
-                        f"{limit + sign * LIMIT_MARGIN_DEG:.2f} deg")
+                        f"{limit + sign * LIMIT_MARGIN_DEG:.2f} {self.units[j]}")
 
     def status(self) -> str:
         """The status line: the axis, step, SPEED and the ABB joint angles."""
         q = self.machine.jref()
-        joints = "  ".join(f"q{k + 1} {_deg(v):8.2f}" for k, v in enumerate(q))
-        return (f"JOG axis {self.axis} ({self.names[self.axis - 1]})  step {self.step:g}°  "
-                f"SPEED {self.speed:g} %  │ {joints} deg")
+        j = self.axis - 1
+        step = f"{self.step:g}°" if self.units[j] == "deg" else f"{self.step:g} mm"
+        return (f"JOG axis {self.axis} ({self.names[j]})  step {step}  "
+                f"SPEED {self.speed:g} %  │ "
+                + self._joints(q, lambda k, v: f"q{k + 1} {_deg(v):8.2f}", "  "))
+
+    def _joints(self, q, item, sep) -> str:
+        """Joint values with their unit: one "deg" at the end when all are angles, else
+        each its own (a prismatic joint's mm)."""
+        if all(u == "deg" for u in self.units):
+            return sep.join(item(k, v) for k, v in enumerate(q)) + " deg"
+        return sep.join(f"{item(k, v)} {u}" for k, (v, u) in enumerate(zip(q, self.units)))
 
     def hint(self) -> str:
         return HINT.format(n=self.n) + (f"  │ {self.message}" if self.message else "")
@@ -124,9 +141,9 @@ class JogMode:
             except (Interrupted, RobolangError):
                 pass
         q = self.machine.jhere()
-        joints = " ".join(f"{_deg(v):.2f}" for v in q)
+        joints = self._joints(q, lambda k, v: f"{_deg(v):.2f}", " ")
         return (f"left JOG mode after {self.moves} move{'s' if self.moves != 1 else ''}: "
-                f"joints {joints} deg; HERE P1 teaches this pose")
+                f"joints {joints}; HERE P1 teaches this pose")
 
 
 def _deg(v) -> float:

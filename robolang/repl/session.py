@@ -545,16 +545,22 @@ def format_status(s: dict, repl: Optional[Repl] = None) -> str:
     # (the IRB-6's ABB angles beside its DH angles)
     separate = not s.get("joint_values", False)
 
-    def joints(v):
-        return "  ".join(f"q{k + 1} {x:9.3f}" for k, x in enumerate(v))
+    units = s.get("joint_units")
 
-    shown = {"target_names", "joint_values", "q_abb_deg", "q_dh_deg", "q_deg", "q_joint_deg"}
+    def joints(v):
+        # all angles: one "deg" at the end; a prismatic joint among them: each its unit
+        if not units or all(u == "deg" for u in units) or len(units) != len(v):
+            return "  ".join(f"q{k + 1} {x:9.3f}" for k, x in enumerate(v)) + "  deg"
+        return "  ".join(f"q{k + 1} {x:9.3f} {u}" for k, (x, u) in enumerate(zip(v, units)))
+
+    shown = {"target_names", "joint_values", "q_abb_deg", "q_dh_deg", "q_deg", "q_joint_deg",
+             "joint_units"}
     lang = s.get("q_deg", s.get("q_abb_deg"))        # q_abb_deg, q_dh_deg: the older names
     joint = s.get("q_joint_deg", s.get("q_dh_deg"))
     if lang is not None:
-        out.append(("joints ABB  " if separate else "joints      ") + joints(lang) + "  deg")
+        out.append(("joints ABB  " if separate else "joints      ") + joints(lang))
     if joint is not None and separate:
-        out.append("joints DH   " + joints(joint) + "  deg")
+        out.append("joints DH   " + joints(joint))
     if "tool_mm" in s:
         out.append("tool        x {:.2f}  y {:.2f}  z {:.2f}  mm".format(*s["tool_mm"]))
         shown.add("tool_mm")
@@ -575,6 +581,8 @@ def format_status(s: dict, repl: Optional[Repl] = None) -> str:
             shown.add(key)
     for key, value in s.items():
         if key not in shown:
+            if isinstance(value, bool):     # a switch, as the run report words it
+                value = "on" if value else "off"
             out.append(f"{key:<11} {value}")
     if repl is not None:
         state = "stopped, CONT resumes" if repl.interp.can_continue else "no program stopped"
