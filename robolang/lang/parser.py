@@ -614,7 +614,7 @@ def _check_count(s: ast.Motion, text, file, file_line, robot: RobotForm = DEFAUL
     else:
         msg = f"{s.op} takes {names} ({want} {plural}), got {n}"
     col = s.col if n < max(counts) else _col(s.args[max(counts)])
-    hint = _count_hint(s, n, max(counts), text)
+    hint = _count_hint(s, n, counts)
     if hint is None and form is not None and form.targets:
         word = "five" if k == 5 else str(k)
         hint = (f"a position may stand for a target's {word} values: {s.op} "
@@ -725,15 +725,20 @@ def _check_value_args(s: ast.Motion, text, file, file_line) -> None:
                                      line=file_line, column=a.col, source=text)
 
 
-def _count_hint(s: ast.Motion, n: int, want: int, text: str) -> Optional[str]:
+def _count_hint(s: ast.Motion, n: int, counts: tuple) -> Optional[str]:
+    """The sign rule's hint when a spaced sign may explain a wrong count of ``n`` values:
+    only when splitting (too few) or joining (too many) at the spaced signs can give one of
+    this robot's ``counts`` — a count right for another robot's form (an IRB-6 target
+    ``JPOS 800 - 5 900 5 -78`` on a 6-axis robot) is no fault of the sign."""
+    want = max(counts)
     subtractions = [a for a in s.args if isinstance(a, ast.BinOp) and a.op in "+-"]
-    if n < want and subtractions:
+    if n < want and any(n + k in counts for k in range(1, len(subtractions) + 1)):
         a = subtractions[0]
         return (f"'{ast.format_expr(a)}' is one value (a {'sum' if a.op == '+' else 'difference'}); "
                 f"write {a.op}{ast.format_expr(a.right)} with no space after the sign to start a "
                 f"new value")
     signed = [a for a in s.args[1:] if isinstance(a, ast.UnOp) and a.op in "+-"]
-    if n > want and signed:
+    if n > want and any(n - k in counts for k in range(1, len(signed) + 1)):
         return ("a '-' with a space before it and none after it starts a new value; "
                 "write 800 - 5 or 800-5 to subtract")
     return None

@@ -97,3 +97,20 @@ def test_positions_hold_the_robots_form():
     assert "".join(out).split() == ["10", "20", "170"]
     with pytest.raises(ProgramSyntaxError, match="POS takes 6 values, got 5"):
         parse("10 P = POS(400, 200, 400, 0, 180)\n", robot=UR5)
+
+
+def test_the_sign_hint_only_when_the_sign_can_make_this_robots_count():
+    # '800 - 5' split at its sign gives 5 values: the IRB-6's target, not the UR5's 6 (or
+    # 7 with the time), so the sign rule is no help; the message names the UR5's form
+    with pytest.raises(ProgramSyntaxError) as e:
+        parse("10 JPOS 800 - 5 900 5 -78\n", robot=UR5)
+    assert e.value.message == "the UR5 takes a target x y z a b c (6 values), got 4"
+    assert e.value.hint == "a position may stand for a target's 6 values: JPOS P1 2"
+    # split, '400 - 5' gives the UR5's 6: then the sign is the likely fault
+    with pytest.raises(ProgramSyntaxError) as e:
+        parse("10 JPOS 400 - 5 200 400 0 0\n", robot=UR5)
+    assert e.value.hint.startswith("'400 - 5' is one value (a difference)")
+    # on the IRB-6 the same 4 values split give its 5: the hint as before
+    with pytest.raises(ProgramSyntaxError) as e:
+        parse_line("10 JPOS 800 - 5 900 5 -78")
+    assert e.value.hint.startswith("'800 - 5' is one value (a difference)")
