@@ -90,3 +90,21 @@ def test_each_path_gets_back_the_rounds_and_conditions_of_its_fork():
     assert p.code == "DIVISION BY ZERO"
     assert p.when == ("DIN(1) = 1 at line 10", "DIN(1) = 0 at line 10",
                       "DIN(2) = 1 at line 20", "DIN(2) = 0 at line 20")
+
+
+def test_a_repeated_problem_does_not_copy_its_paths_conditions(monkeypatch):
+    # GRIP with a JVIA pending is PENDING VIA, recorded and gone on from, once per round:
+    # 200 on the first path, and once on each of the 200 paths pushed at line 20 (A = 1
+    # at round i: JVIA, GRIP, then at round i + 1's fork both states were met before) —
+    # one problem listed with its conditions, 399 counted. The conditions (as long as the
+    # path) are copied for the one listed only, not for each repeat (N rounds: N² work).
+    calls = []
+    original = Explorer.when
+    monkeypatch.setattr(Explorer, "when", lambda self: calls.append(1) or original(self))
+    interp, result, _ = explore("10 FOR I = 1 TO 200\n20 A = DIN(1)\n"
+                                "30 JVIA 800 0 1000 5 -78 1\n40 GRIP CLOSE\n50 NEXT I\n")
+    (p,) = result.problems
+    assert (p.code, p.lineno, p.repeats) == ("PENDING VIA", 40, 399)
+    assert p.when == ("DIN(1) = 0 at line 20",)
+    assert interp.exploration.paths == 201
+    assert len(calls) == 1
