@@ -575,20 +575,16 @@ def check_command(args) -> int:
                             seed=getattr(args, "seed", 0))
     controller.precompute.require = getattr(args, "require_server", False)
     problems = []
-    tried = [0]  # motion statements the check has computed (passed or refused)
     interp = None
-
-    from .lang.machine import MOTION_OPS
-
-    def count_motions(event):
-        if event.kind == "machine" and event.text.split(" ", 1)[0] in MOTION_OPS:
-            tried[0] += 1
 
     import time
     deadline = time.monotonic() + CHECK_MAX_SECONDS
 
     def enough() -> bool:
-        return (tried[0] >= CHECK_MAX_MOTIONS or len(interp.problems) >= CHECK_MAX_PROBLEMS
+        # motion statements computed (passed or refused), counted by the interpreter: a
+        # trace would format every statement just for this count
+        return (interp.motion_calls >= CHECK_MAX_MOTIONS
+                or len(interp.problems) >= CHECK_MAX_PROBLEMS
                 or time.monotonic() > deadline)
 
     result = None
@@ -596,7 +592,7 @@ def check_command(args) -> int:
         # without --inputs the inputs are unknown: the check explores both values of each
         # (docs/language.md, Check mode); with them it follows that schedule, as the run
         interp = Interpreter(program, controller, output=lambda s: None, collect_errors=True,
-                             max_steps=CHECK_MAX_STEPS, trace=count_motions,
+                             max_steps=CHECK_MAX_STEPS,
                              should_stop=enough, explore=not inputs,
                              max_rounds=getattr(args, "max_rounds", None))
         result = interp.run()
@@ -637,7 +633,7 @@ def check_command(args) -> int:
         if len(problems) >= CHECK_MAX_PROBLEMS:
             why = f"{len(problems)} problems"
         else:
-            why = f"{tried[0]:,} motions (an endless loop?)"
+            why = f"{interp.motion_calls:,} motions (an endless loop?)"
         lines.append(f"{name}: the check stopped at line {result.lineno} after {why}; "
                      f"the rest of the program was not checked")
     if incomplete and not problems:

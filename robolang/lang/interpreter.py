@@ -201,6 +201,9 @@ class Interpreter:
         self.executed: set = set()  # instruction indices that ran
         self.problems: list = []
         self.steps = 0
+        #: machine calls of motion statements (JPOS, ..., HOME; passed or refused) since
+        #: the interpreter was made: ``robolang check`` bounds them without a trace
+        self.motion_calls = 0
         self.status: Optional[str] = None
         self.lineno: Optional[int] = None
 
@@ -575,6 +578,8 @@ class Interpreter:
                            or code in ("PENDING VIA", "VIA MISMATCH"))
 
     def _call(self, ins: _Instr, name: str, *args):
+        if name in _MOTION_CALLS:   # check's motion bound counts these, traced or not
+            self.motion_calls += 1
         if self.trace is not None:
             self.trace(TraceEvent("machine", ins.line.number,
                                   name.upper() + "".join(" " + _trace_value(a) for a in args
@@ -1395,6 +1400,8 @@ def _walk(stmts):
 
 #: instructions that trace themselves (with their condition's outcome) or not at all
 _SELF_TRACED = frozenset({"IFNOT", "IFBLK", "WHILE", "JMP"})
+#: the machine calls that are motion statements (``Interpreter.motion_calls`` counts them)
+_MOTION_CALLS = frozenset(op.lower() for op in MOTION_OPS)
 
 
 def _no_part(where, part, pos) -> str:
