@@ -169,3 +169,27 @@ def test_an_error_ended_by_on_error_goto_0_is_listed_once(tmp_path, capsys):
     assert code == 1
     assert out.splitlines() == ["?DIVISION BY ZERO IN 20: 1 / 0", "    20 X = 1 / 0",
                                 "p.rob: 1 problem; 0 motions passed the check; nothing moved"]
+
+
+def test_check_formats_no_statement_to_count_its_motions(tmp_path, capsys, monkeypatch):
+    # the 2,000-motion bound is counted by the interpreter (Interpreter.motion_calls), not
+    # by a trace that formatted each of the 3 × 50 statements run on the first path
+    from robolang.lang import ast
+    calls = []
+    original = ast.format_stmt
+    monkeypatch.setattr(ast, "format_stmt", lambda s: calls.append(s) or original(s))
+    code, out, _ = check(tmp_path, capsys, "10 FOR I = 1 TO 50\n20 A = DIN(1)\n30 NEXT I\n")
+    assert code == 0 and "p.rob: OK, 0 motions checked on 51 paths, nothing moved" in out
+    assert calls == []
+
+
+def test_the_interpreter_counts_the_motion_statements_it_sends():
+    # JPOS, APPRO (a joint move) and HOME reach the machine; the refused JPOS counts too
+    # (the check's bound is on motions computed, passed or refused); PRINT does not
+    from robolang.lang import Interpreter, parse
+    from tests.lang.recording import RecordingMachine
+    interp = Interpreter(parse("10 JPOS 800 0 1000 5 -78 2\n20 APPRO 800 0 1000 5 -78 50 2\n"
+                               f"30 JPOS 5000 0 1000 5 -78 2\n40 PRINT 1\n50 HOME 2\n", "p.rob"),
+                         RecordingMachine(), output=lambda s: None, collect_errors=True)
+    interp.run()
+    assert interp.motion_calls == 4
