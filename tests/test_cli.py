@@ -64,6 +64,17 @@ def test_run_thesis_reaches_its_last_target(tmp_path):
     assert cleared.returncode == 0 and "removed 2 cached trajectories" in cleared.stdout
 
 
+def test_cache_refuses_a_file_for_its_directory(tmp_path):
+    # a file is not an empty cache: info and clear say so, a usage error (docs/cli.md)
+    f = tmp_path / "notes.txt"
+    f.write_text("mine\n")
+    for action in ("info", "clear"):
+        p = robolang("cache", action, "--cache-dir", str(f))
+        assert (p.returncode, p.stdout) == (2, "")
+        assert p.stderr == f"robolang: cache: --cache-dir {f}: not a directory\n"
+    assert f.read_text() == "mine\n"
+
+
 def test_target_command_prints_the_pose():
     p = robolang("target", "928.58", "0", "1122.93", "5.97", "-78.21")
     assert p.returncode == 0
@@ -302,10 +313,14 @@ def test_a_refused_value_never_prints_as_its_limit(tmp_path):
     """Just past a limit, the message shows the digits that make it past (it printed
     'at most 3600 s, got 3600 s' and '172.5 deg is outside … 172.50')."""
     prog = tmp_path / "edge.rob"
-    prog.write_text("10 WAIT 3600.001\n20 JANG 172.5000001 0 0 0 0 3\n")
+    # (each its own program: a refused WAIT ends the check where it ends the run)
+    prog.write_text("10 WAIT 3600.001\n")
     p = robolang("check", str(prog), "--no-cache")
     assert p.returncode == 1
     assert "WAIT may last at most 3600 s, got 3600.001 s" in p.stdout
+    prog.write_text("20 JANG 172.5000001 0 0 0 0 3\n")
+    p = robolang("check", str(prog), "--no-cache")
+    assert p.returncode == 1
     assert "joint 'waist' 172.5000001 deg is outside its limits -172.50 … 172.50 deg" in p.stdout
 
 

@@ -201,6 +201,9 @@ class Interpreter:
         self.executed: set = set()  # instruction indices that ran
         self.problems: list = []
         self.steps = 0
+        #: machine calls of motion statements (JPOS, ..., HOME; passed or refused) since
+        #: the interpreter was made: ``robolang check`` bounds them without a trace
+        self.motion_calls = 0
         self.status: Optional[str] = None
         self.lineno: Optional[int] = None
 
@@ -486,10 +489,11 @@ class Interpreter:
         return None
 
     def _record(self, err) -> None:
-        """A problem of a check run (with the conditions of its path, exploring)."""
-        if self._explorer is not None:
+        """A problem of a check run (with the conditions of its path, exploring: only for
+        a problem listed, not for a repeat that is only counted, as the conditions cost
+        the path's length)."""
+        if self.problems.append(err) and self._explorer is not None:
             err.when = self._explorer.when()
-        self.problems.append(err)
 
     # -- exploration (check mode; robolang.lang.explore) ------------------------------------
     def _new_explorer(self):
@@ -562,10 +566,20 @@ class Interpreter:
         return err
 
     def _machine_error(self, ins: _Instr, exc: RobolangError) -> ProgramRuntimeError:
+        """The machine's refusal as a runtime error. In check mode a refused motion (and
+        VIA MISMATCH, PENDING VIA) is recoverable — the check goes on from where the robot
+        was before it; a refused setting or other statement (TACC, SPEED, ZONE, BASE,
+        TOOL, WAIT, DOUT, the scene's) ends the path as it ends the run, since what
+        follows would be checked under a setting the program never gets
+        (docs/language.md, *Check mode*)."""
         code, detail = describe_machine_error(exc)
-        return self._error(ins, code, detail, cause=exc, recoverable=True)
+        return self._error(ins, code, detail, cause=exc,
+                           recoverable=ins.op in MOTION_OPS
+                           or code in ("PENDING VIA", "VIA MISMATCH"))
 
     def _call(self, ins: _Instr, name: str, *args):
+        if name in _MOTION_CALLS:   # check's motion bound counts these, traced or not
+            self.motion_calls += 1
         if self.trace is not None:
             self.trace(TraceEvent("machine", ins.line.number,
                                   name.upper() + "".join(" " + _trace_value(a) for a in args
@@ -662,6 +676,8 @@ class Interpreter:
             if self._trap is not None:  # in a handler: the error it was handling stops the run
                 err, _ = self._trap
                 self._trap = None
+                # it is a problem now, not an error the program handled: listed once
+                self.trapped = [e for e in self.trapped if e is not err]
                 raise err
             return
         if target not in self._starts:
@@ -676,11 +692,11 @@ class Interpreter:
             return False
         self._err = (ERROR_NUMBERS.get(err.code, 0), err.lineno or 0)
         self._trap = (err, here)
-        if self._explorer is not None:
-            err.when = self._explorer.when()
         self.trapped_count += 1
         if (len(self.trapped) < MAX_TRAPPED
                 and not any((e.lineno, e.code) == (err.lineno, err.code) for e in self.trapped)):
+            if self._explorer is not None:     # the conditions of a trap listed
+                err.when = self._explorer.when()
             self.trapped.append(err)    # one per line and code, as check lists problems
         if self.trace is not None:
             self.trace(TraceEvent("trap", err.lineno, f"{err.headline}; ERR {self._err[0]}, "
@@ -1331,16 +1347,20 @@ class _Problems(list):
             self.append(it)
             self._static.add(id(it))
 
-    def append(self, err):
+    def append(self, err) -> bool:
+        """Add ``err``; True when it is listed (the first of its code, line and statement),
+        False when it is counted as a repeat or is the static problem found again."""
         key = (err.code, err.lineno, err.column)
         first = self._seen.get(key)
         if first is None:
             self._seen[key] = err
             super().append(err)
-        elif id(first) in self._static and first.detail == err.detail:
+            return True
+        if id(first) in self._static and first.detail == err.detail:
             self._static.discard(id(first))  # the run got there: the same problem
         else:
             first.repeats += 1
+        return False
 
 
 def static_problems(program: Program) -> list:
@@ -1380,6 +1400,8 @@ def _walk(stmts):
 
 #: instructions that trace themselves (with their condition's outcome) or not at all
 _SELF_TRACED = frozenset({"IFNOT", "IFBLK", "WHILE", "JMP"})
+#: the machine calls that are motion statements (``Interpreter.motion_calls`` counts them)
+_MOTION_CALLS = frozenset(op.lower() for op in MOTION_OPS)
 
 
 def _no_part(where, part, pos) -> str:

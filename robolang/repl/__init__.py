@@ -66,10 +66,24 @@ def _machine_options(args) -> dict:
                 plant=args.plant, robot=getattr(args, "robot", None))
 
 
+def _new_repl(args, **kw):
+    """The session's :class:`Repl`, or the exit status 2 after the message when
+    ``--robot`` names no robot (a usage error, as in run and check; docs/cli.md)."""
+    from ..errors import ModelError
+    try:
+        return Repl(**kw, **_machine_options(args))
+    except ModelError as exc:
+        if getattr(exc, "option", None) != "--robot":
+            raise
+        print(f"robolang: {exc}", file=sys.stderr)
+        return 2
+
+
 def run_repl(args) -> int:
     """Run the REPL: interactive on a terminal, line by line when stdin is piped.
 
-    Returns 0, or 1 in piped mode when a line failed (so scripts can tell).
+    Returns 0, or 1 in piped mode when a line failed (so scripts can tell); 2 when
+    ``--robot`` names no robot.
     """
     interactive = sys.stdin.isatty() and sys.stdout.isatty()
     color = interactive and not args.no_color and not os.environ.get("NO_COLOR")
@@ -78,14 +92,18 @@ def run_repl(args) -> int:
 
         # the controller is built once the first prompt is drawn; the banner follows
         # (docs/repl.md)
-        repl = Repl(write=ui.styled_writer(color), background=True, **_machine_options(args))
+        repl = _new_repl(args, write=ui.styled_writer(color), background=True)
+        if isinstance(repl, int):
+            return repl
         try:
             session = ui.make_prompt_session(repl, history=ui.open_history(args.history),
                                              color=color)
             return ui.interactive(repl, session)
         finally:
             repl.close()
-    repl = Repl(**_machine_options(args))
+    repl = _new_repl(args)
+    if isinstance(repl, int):
+        return repl
     try:
         from .ui import piped
 
