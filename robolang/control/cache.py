@@ -40,7 +40,6 @@ import math
 import os
 import re
 import stat
-import zlib
 from collections import OrderedDict
 from pathlib import Path
 
@@ -50,13 +49,16 @@ from ..atomic import atomic_write
 from ..errors import InputError
 from ..motion import Trajectory, request_to_arrays
 
-FORMAT = "robolang-trajectory-v2"
+FORMAT = "robolang-trajectory-v3"
 #: The format of an entry file (its header's ``format``).
-ENTRY_FORMAT = "robolang-cache-entry-v3"
+ENTRY_FORMAT = "robolang-cache-entry-v4"
 #: First 16 bytes of every entry file the cache writes.
-MAGIC = b"robolang-cache\x00\x03"
-#: Prefix: MAGIC, header length (u64 LE), 4 zero bytes, then the CRC-32 (u32 LE) of the
-#: whole file but these last 4 bytes (the prefix before it, the header and the arrays).
+MAGIC = b"robolang-cache\x00\x04"
+#: First 16 bytes of an entry of the previous format (a CRC-32 instead of XXH3): read
+#: never (its key is of the previous key format), removed by :func:`clear_cache_dir`.
+OLD_MAGIC = b"robolang-cache\x00\x03"
+#: Prefix: MAGIC, the XXH3-64 digest (u64 LE) of everything after it (the header length,
+#: the header and the arrays), the header length (u64 LE).
 PREFIX = 32
 #: File name suffix of an entry.
 SUFFIX = ".traj"
@@ -131,8 +133,22 @@ class CacheEntryError(Exception):
     """An entry file the cache refuses (internal: a miss with a reason)."""
 
 
+def _digest(*parts) -> int:
+    """XXH3-64 of the concatenation of ``parts`` (buffers): the entry's digest
+    (docs/control.md, "Precompute and the cache")."""
+    import xxhash
+    if len(parts) == 1:
+        return xxhash.xxh3_64_intdigest(parts[0])
+    h = xxhash.xxh3_64()
+    for p in parts:
+        h.update(p)
+    return h.intdigest()
+
+
 def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
     """The file content of an entry: prefix, JSON header, float64 arrays (module notes).
+
+    The arrays are copied once, straight into the entry (no intermediate ``tobytes``).
 
     Parameters
     ----------
@@ -152,15 +168,14 @@ def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
             continue
         a = np.ascontiguousarray(v, dtype="<f8")
         arrays.append([name, list(a.shape), offset])
-        blobs.append(a.tobytes())
+        blobs.append(memoryview(a).cast("B"))
         offset += a.nbytes
     header = json.dumps({"format": ENTRY_FORMAT, "key": key, "verdict": verdict,
                          "arrays": arrays}, separators=(",", ":")).encode()
     header += b" " * (-(PREFIX + len(header)) % 8)          # arrays 8-byte aligned
-    head = MAGIC + len(header).to_bytes(8, "little") + bytes(4)
-    body = b"".join([header] + blobs)
-    crc = zlib.crc32(body, zlib.crc32(head))
-    return b"".join([head, crc.to_bytes(4, "little"), body])
+    hlen = len(header).to_bytes(8, "little")
+    digest = _digest(hlen, header, *blobs).to_bytes(8, "little")
+    return b"".join([MAGIC, digest, hlen, header] + blobs)
 
 
 def decode_entry(data: bytes, key: str | None = None, *,
@@ -176,14 +191,13 @@ def decode_entry(data: bytes, key: str | None = None, *,
     """
     if len(data) < PREFIX or data[:16] != MAGIC:
         raise CacheEntryError("not a robolang cache entry")
-    hlen = int.from_bytes(data[16:24], "little")
-    if hlen > min(MAX_HEADER_BYTES, len(data) - PREFIX):
-        raise CacheEntryError("bad header length")
     view = memoryview(data)
-    if check_digest and (zlib.crc32(view[PREFIX:], zlib.crc32(view[:28]))
-                         != int.from_bytes(data[28:32], "little")):
+    if check_digest and _digest(view[24:]) != int.from_bytes(data[16:24], "little"):
         raise CacheEntryError("its digest does not match its content (a changed or damaged "
                               "file)")
+    hlen = int.from_bytes(data[24:32], "little")
+    if hlen > min(MAX_HEADER_BYTES, len(data) - PREFIX):
+        raise CacheEntryError("bad header length")
     try:
         h = json.loads(bytes(view[PREFIX:PREFIX + hlen]))
         if h["format"] != ENTRY_FORMAT or not isinstance(h["key"], str):
@@ -322,7 +336,7 @@ class TrajectoryCache:
                 except CacheEntryError as exc:
                     self.misses += 1
                     self.bad_files += 1
-                    if data[:16] == MAGIC:
+                    if data[:16] in (MAGIC, OLD_MAGIC):
                         self._unlink(key)
                     return None, None, str(exc)
                 self._remember(key, traj, verdict)
@@ -426,7 +440,8 @@ def _classify(f: Path, verify: bool = True) -> str:
     if not verify and ext != "npz":
         try:
             with open(f, "rb") as fh:
-                return "entry" if fh.read(16) == MAGIC else "other"
+                head = fh.read(16)
+            return "entry" if head == MAGIC else "old" if head == OLD_MAGIC else "other"
         except OSError:
             return "other"
     try:
@@ -442,6 +457,8 @@ def _classify(f: Path, verify: bool = True) -> str:
         except Exception:  # not an npz of ours (a user's file): left alone
             ok = False
         return "old" if ok else "other"
+    if data[:16] == OLD_MAGIC:
+        return "old"
     if data[:16] != MAGIC:
         return "other"
     try:

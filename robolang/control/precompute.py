@@ -929,7 +929,8 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     are the rates of ``q`` and ``qd``: each lies between the backward and forward difference
     quotients around it, widened by their spread, by ``h²/3·|x3|`` (twice what a peak of
     the rate can leave that bracket by; ``x3`` the third difference quotient of the
-    integrated quantity alone) and by 1e-3 of the largest limit.
+    integrated quantity alone) and by 1e-3 of the largest limit. Speeds and accelerations
+    are compared in one batch, ``(2, k, n)`` for ``k`` interior samples.
 
     Raises
     ------
@@ -941,62 +942,76 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     if (traj.tau is None or traj.T is None or traj.q.ndim != 2 or traj.q.shape[1] != n
             or m < 2):
         raise ProtocolError(f"{name} lacks torques or tool poses or has the wrong shape")
+    total = 0.0
     with np.errstate(over="ignore", invalid="ignore"):
-        sums = [float(np.add.reduce(a, axis=None))
-                for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T)]
-    if not all(map(math.isfinite, sums)):
+        for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T):
+            total += float(np.add.reduce(a, axis=None))
+    if not math.isfinite(total):        # a NaN or an infinity anywhere makes it non-finite
         raise ProtocolError(f"{name} has non-finite values")
     dt = request.dt
     expected = float(np.sum(_segment_times(request)))
-    if traj.t[0] != 0.0 or not math.isclose(traj.duration, expected, rel_tol=0, abs_tol=dt):
+    t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
+    if t[0] != 0.0 or not math.isclose(float(t[-1]), expected, rel_tol=0, abs_tol=dt):
         raise ProtocolError(f"{name} lasts {traj.duration:.3f} s, the request {expected:.3f} s")
-    if np.max(np.abs(traj.q[0] - points[0])) > _END_TOL:
+    ends = np.abs(q[[0, -1]] - points[[0, -1]]).max(axis=1)
+    if ends[0] > _END_TOL:
         raise ProtocolError(f"{name} does not start at the requested start")
-    if isinstance(request, JointRequest) and np.max(np.abs(traj.q[-1] - points[-1])) > _END_TOL:
+    if isinstance(request, JointRequest) and ends[1] > _END_TOL:
         raise ProtocolError(f"{name} does not end at the requested point")
-    picks = [0, m - 2, m - 1] if m > 2 else [0, m - 1]
-    if m > 4:
-        picks = np.concatenate([picks, rng.integers(2, m - 2, size=samples)])
-    idx = np.unique(np.asarray(picks, dtype=np.intp))
-    inner = idx[(idx >= 1) & (idx <= m - 3)]
-    if np.any(np.abs(traj.t[idx[idx < m - 1]] - idx[idx < m - 1] * dt) > 1e-9 * max(1.0, m * dt)):
+    if m > 4:       # a sample drawn twice is harmless: it is compared twice
+        idx = np.concatenate([np.array([m - 1, 0, m - 2], dtype=np.intp),
+                              np.asarray(rng.integers(2, m - 2, size=samples), dtype=np.intp)])
+    else:
+        idx = np.unique(np.array([0, m - 2, m - 1] if m > 2 else [0, m - 1], dtype=np.intp))[::-1]
+    # idx[0] is the last sample (its pose is the end of a Cartesian motion)
+    grid = idx[idx < m - 1]
+    if np.any(np.abs(t[grid] - grid * dt) > 1e-9 * max(1.0, m * dt)):
         raise ProtocolError(f"{name} is not sampled every {dt:g} s from 0")
-    tau = np.asarray(robot.rne(traj.q[idx], traj.qd[idx], traj.qdd[idx], armature=True,
+    tau = np.asarray(robot.rne(q[idx], qd[idx], qdd[idx], armature=True,
                                friction=True)).reshape(len(idx), n)
-    tau_max = np.asarray(robot.tau_max, dtype=float)
-    tol = 1e-6 * max(float(np.max(np.where(np.isfinite(tau_max), tau_max, 1.0))), 1.0)
+    tol = 1e-6 * max([1.0] + [float(v) for v in np.ravel(robot.tau_max) if math.isfinite(v)])
     if np.max(np.abs(tau - traj.tau[idx])) > tol:
         raise ProtocolError(f"{name}'s torques are not those of its motion")
-    T = np.asarray(robot.fkine(traj.q[idx])).reshape(-1, 4, 4)
+    T = np.asarray(robot.fkine(q[idx])).reshape(-1, 4, 4)
     if np.max(np.abs(T - traj.T[idx])) > _POSE_TOL:
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
     if not isinstance(request, JointRequest):
-        miss = float(np.linalg.norm(T[-1, :3, 3] - request.poses[-1][:3, 3]))
+        miss = float(np.linalg.norm(T[0, :3, 3] - request.poses[-1][:3, 3]))
         if miss > max(10.0 * request.tol, 1e-4):
             raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
-    if inner.size:
-        h0 = (traj.t[inner] - traj.t[inner - 1])[:, None]
-        h1 = (traj.t[inner + 1] - traj.t[inner])[:, None]
-        h3 = ((traj.t[inner + 2] - traj.t[inner - 1]) / 3.0)[:, None]
-        rates = [("speeds", traj.q, traj.qd, robot.qd_max)]
-        # an acceleration is compared only where the blends span several samples: a blend
-        # of 2·tacc < 8·dt turns the acceleration on and off between two samples, where no
-        # difference quotient of the speed can bound it (docs/control.md)
-        blends = getattr(request, "blends", None)
-        if min(request.tacc, np.inf if blends is None else float(np.min(blends))) >= 4.0 * dt:
-            rates.append(("accelerations", traj.qd, traj.qdd, robot.qdd_max))
-        for what, x, dx, lim in rates:
-            back = (x[inner] - x[inner - 1]) / h0
-            fwd = (x[inner + 1] - x[inner]) / h1
-            lo, hi = np.minimum(back, fwd), np.maximum(back, fwd)
-            # a rate may leave [lo, hi] where it peaks, by up to h²/6·|x3| with x3 the third
-            # derivative of x, taken from the third difference of x alone (so a changed dx
-            # cannot widen its own tolerance); twice that is allowed
-            x3 = (x[inner + 2] - 3.0 * x[inner + 1] + 3.0 * x[inner] - x[inner - 1]) / h3**3
-            slack = (hi - lo) + h3 * h3 / 3.0 * np.abs(x3) + 1e-3 * float(np.max(lim))
-            d = dx[inner]
-            if np.any(d < lo - slack) or np.any(d > hi + slack):
-                raise ProtocolError(f"{name}'s joint {what} are not the rates of its motion")
+    inner = idx[(idx >= 1) & (idx <= m - 3)]
+    if not inner.size:
+        return
+    # an acceleration is compared only where the blends span several samples: a blend of
+    # 2·tacc < 8·dt turns the acceleration on and off between two samples, where no
+    # difference quotient of the speed can bound it (docs/control.md)
+    blends = getattr(request, "blends", None)
+    both = min(request.tacc, np.inf if blends is None else float(np.min(blends))) >= 4.0 * dt
+    rows = inner[:, None] + np.arange(-1, 3)                       # (k, 4): i-1 … i+2
+    ts = t[rows]
+    h0 = (ts[:, 1] - ts[:, 0])[:, None]
+    h1 = (ts[:, 2] - ts[:, 1])[:, None]
+    h3 = ((ts[:, 3] - ts[:, 0]) / 3.0)[:, None]
+    if both:
+        x = np.stack([q[rows], qd[rows]])                          # (2, k, 4, n)
+        dx = np.stack([qd[inner], qdd[inner]])                     # (2, k, n)
+        lim = np.array([np.max(robot.qd_max), np.max(robot.qdd_max)], dtype=float)
+    else:
+        x, dx = q[rows][None], qd[inner][None]
+        lim = np.array([np.max(robot.qd_max)], dtype=float)
+    x0, x1, x2, x3 = x[:, :, 0], x[:, :, 1], x[:, :, 2], x[:, :, 3]
+    back = (x1 - x0) / h0
+    fwd = (x2 - x1) / h1
+    lo, hi = np.minimum(back, fwd), np.maximum(back, fwd)
+    # a rate may leave [lo, hi] where it peaks, by up to h²/6·|x⁽³⁾| with x⁽³⁾ the third
+    # derivative of x, taken from the third difference of x alone (so a changed dx cannot
+    # widen its own tolerance); twice that is allowed
+    third = (x3 - 3.0 * x2 + 3.0 * x1 - x0) / h3**3
+    slack = (hi - lo) + h3 * h3 / 3.0 * np.abs(third) + 1e-3 * lim[:, None, None]
+    bad = ((dx < lo - slack) | (dx > hi + slack)).any(axis=(1, 2))
+    if bad.any():
+        what = "speeds" if bad[0] else "accelerations"
+        raise ProtocolError(f"{name}'s joint {what} are not the rates of its motion")
 
 
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
