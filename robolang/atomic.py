@@ -27,8 +27,9 @@ def atomic_write(path, write: Callable[[BinaryIO], None], *,
     is renamed over the destination with :func:`os.replace` (atomic on POSIX and Windows).
 
     Where the system has them (Linux), the temporary file is created unnamed
-    (``O_TMPFILE``) and only given a name just before the rename: a process killed while it
-    writes (even by SIGKILL) leaves no temporary file behind. Elsewhere a named temporary
+    (``O_TMPFILE``) and given its name only once it is complete — directly the destination's
+    when there is no file of that name yet, else a temporary name just before the rename: a
+    process killed while it writes (even by SIGKILL) leaves no temporary file behind. Elsewhere a named temporary
     file (``.NAME.XXXX.tmp``) is removed on any exception. On any failure the exception
     propagates (``OSError`` for file-system problems) and the destination is untouched.
 
@@ -90,8 +91,9 @@ def _unnamed_temp(directory: Path) -> int | None:
 
 
 def _write_unnamed(fd: int, path: Path, directory: Path, write, mode: int) -> bool:
-    """Fill the unnamed file ``fd``, then link it under a fresh temporary name and rename
-    that over ``path`` (the only moment a temporary name exists). False (nothing written)
+    """Fill the unnamed file ``fd``, then link it at ``path`` when no file has that name,
+    else under a fresh temporary name renamed over ``path`` (the only moment a temporary
+    name exists). False (nothing written)
     when the system refuses to name an unnamed file (a sandbox without ``linkat`` through
     ``/proc``): the caller then uses a named temporary file."""
     tmp = None
@@ -105,6 +107,18 @@ def _write_unnamed(fd: int, path: Path, directory: Path, write, mode: int) -> bo
             # with a directory descriptor)
             dfd = os.open(directory, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
             try:
+                # no file of that name yet: name the file there directly (atomic, and no
+                # moment at which a temporary name exists)
+                try:
+                    os.link(f"/proc/self/fd/{fh.fileno()}", path.name, dst_dir_fd=dfd,
+                            follow_symlinks=True)
+                    return True
+                except FileExistsError:
+                    pass
+                except OSError as exc:
+                    if exc.errno in _NO_LINKAT:
+                        return False
+                    raise
                 for _ in range(8):
                     name = f".{path.name}.{secrets.token_hex(6)}.tmp"
                     try:

@@ -33,6 +33,7 @@ re-derives (docs/control.md, "What the cache guarantees").
 
 from __future__ import annotations
 
+import atexit
 import functools
 import hashlib
 import json
@@ -40,6 +41,9 @@ import math
 import os
 import re
 import stat
+import threading
+import time
+import weakref
 from collections import OrderedDict
 from pathlib import Path
 
@@ -75,6 +79,11 @@ _STRAY_TMP = re.compile(r"\.[0-9a-f]{64}\.(npz|traj)\.[^/]*\.tmp")
 MAX_ENTRY_BYTES = 1 << 30
 #: Packages whose source determines a trajectory (planners; IK and dynamics).
 CODE_PACKAGES = ("motion", "robot")
+#: Longest wait for the background writes still pending when the process exits, s; after
+#: it they are abandoned (an unnamed temporary file vanishes with the process).
+EXIT_FLUSH_S = 10.0
+#: Longest wait of :meth:`TrajectoryCache.flush` (close, clear, counting entries), s.
+FLUSH_S = 10.0
 
 
 @functools.lru_cache(maxsize=1)
@@ -256,6 +265,105 @@ def read_entry_file(path) -> bytes:
     return data
 
 
+class _Writer:
+    """Writes entries to disk on one background thread, in the order they were stored.
+
+    ``write(path, data)`` does the write (an atomic write: fsync, then a rename). The thread
+    runs while writes are queued and ends when the queue is empty; it is a daemon thread,
+    so it never holds the process open — the process waits for it at exit instead
+    (:func:`_flush_at_exit`, at most :data:`EXIT_FLUSH_S`). After the first failure
+    (``error``) later writes are dropped.
+    """
+
+    def __init__(self, write):
+        self._write = write
+        self._cond = threading.Condition()
+        self._queue: OrderedDict[str, tuple[Path, bytes]] = OrderedDict()
+        self._busy: tuple[str, bytes] | None = None     # the write in progress
+        self._thread: threading.Thread | None = None
+        self.error: OSError | None = None
+
+    def submit(self, key: str, path: Path, data: bytes) -> None:
+        with self._cond:
+            if self.error is not None:
+                return
+            self._queue[key] = (path, data)
+            self._queue.move_to_end(key)
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, daemon=True,
+                                                name="robolang-cache-writer")
+                self._thread.start()
+        _writers.add(self)
+
+    def pending(self, key: str) -> bytes | None:
+        """The data of a write of ``key`` not yet on disk, or None."""
+        with self._cond:
+            item = self._queue.get(key)
+            if item is not None:
+                return item[1]
+            if self._busy is not None and self._busy[0] == key:
+                return self._busy[1]
+        return None
+
+    def cancel(self, key: str, timeout: float = FLUSH_S) -> None:
+        """Drop a queued write of ``key``; wait (at most ``timeout``) for one in progress."""
+        end = time.monotonic() + timeout
+        with self._cond:
+            self._queue.pop(key, None)
+            while self._busy is not None and self._busy[0] == key:
+                left = end - time.monotonic()
+                if left <= 0 or not self._cond.wait(left):
+                    break
+
+    def flush(self, timeout: float = FLUSH_S) -> bool:
+        """Wait until every queued write is done (at most ``timeout``); True if it is."""
+        end = time.monotonic() + timeout
+        with self._cond:
+            while self._queue or self._busy is not None:
+                left = end - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+        return True
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                if not self._queue or self.error is not None:
+                    self._queue.clear()
+                    self._thread = None
+                    self._cond.notify_all()
+                    return
+                key, (path, data) = self._queue.popitem(last=False)
+                self._busy = (key, data)
+            err = None
+            try:
+                self._write(path, data)
+            except OSError as exc:
+                err = exc
+            except Exception as exc:  # pragma: no cover - a bug: stop writing, say why
+                err = OSError(f"{type(exc).__name__}: {exc}")
+            with self._cond:
+                self._busy = None
+                if err is not None and self.error is None:
+                    self.error = err
+                self._cond.notify_all()
+
+
+#: Writers with work, waited for at exit (the registry of the exit hook, as
+#: robolang.server.process keeps its server processes).
+_writers: "weakref.WeakSet[_Writer]" = weakref.WeakSet()
+
+
+@atexit.register
+def _flush_at_exit() -> None:
+    """Wait for the pending writes of every writer, at most :data:`EXIT_FLUSH_S` in all
+    (``robolang``'s commands run the exit handlers before they end the process)."""
+    end = time.monotonic() + EXIT_FLUSH_S
+    for w in list(_writers):
+        w.flush(max(0.0, end - time.monotonic()))
+
+
 class TrajectoryCache:
     """Trajectories by key: an LRU in memory, optionally backed by a directory.
 
@@ -271,6 +379,14 @@ class TrajectoryCache:
     warn : callable(text, detail), optional
         Told once when the directory cannot be written; from then on entries are kept in
         memory only (reads from the directory go on).
+    background : bool
+        Write entries to the directory on a background thread (the controller's cache): a
+        :meth:`put` returns once the entry is in memory, and the file (fsync, atomic
+        rename) follows without holding up the motion. Until it is on disk a lookup in
+        this cache answers from the pending write; :meth:`flush` (and :meth:`close`) wait
+        for the writes, and so does the process at exit (at most :data:`EXIT_FLUSH_S`). A
+        write that fails there is reported through ``warn`` at the next call of this
+        cache. False writes in :meth:`put` itself.
 
     Attributes
     ----------
@@ -282,8 +398,10 @@ class TrajectoryCache:
     """
 
     def __init__(self, directory=None, *, max_memory: int = 256, max_bytes: int = 128 << 20,
-                 warn=None):
+                 warn=None, background: bool = False):
         self.directory = None if directory is None else Path(directory)
+        self._writer = (_Writer(self._write_file)
+                        if background and self.directory is not None else None)
         self.warn = warn
         self.writable = self.directory is not None
         self.max_memory = int(max_memory)
@@ -318,11 +436,18 @@ class TrajectoryCache:
         ``(None, None, reason)`` for a file that was refused (a miss; counted as a bad file
         and deleted when it carries the cache's header), or None for no entry. Counts a hit
         or a miss."""
+        self._poll()
         traj = self._mem.get(key)
         if traj is not None:
             self._mem.move_to_end(key)
             self.hits += 1
             return traj, self._verdict.get(key), "memory"
+        pending = None if self._writer is None else self._writer.pending(key)
+        if pending is not None:             # this cache's own bytes, on their way to disk
+            _, traj, verdict = decode_entry(pending, key, check_digest=False)
+            self._remember(key, traj, verdict)
+            self.hits += 1
+            return traj, verdict, "memory"
         if self.directory is not None:
             try:
                 data = read_entry_file(self.path(key))
@@ -356,16 +481,31 @@ class TrajectoryCache:
         data = encode_entry(key, traj, verdict)
         _, stored, _ = decode_entry(data, key, check_digest=False)
         self._remember(key, stored, verdict)
+        self._poll()
         if self.directory is not None and self.writable:
             try:
-                self._write(key, data)
+                final = self.path(key)
+                # here, not in the background: a directory that cannot be made is told at
+                # once, in the order of the run's messages
+                final.parent.mkdir(parents=True, exist_ok=True)
+                if self._writer is not None:
+                    self._writer.submit(key, final, data)
+                else:
+                    self._write_file(final, data)
             except OSError as exc:
-                self.writable = False
-                if self.warn is not None:
-                    self.warn("cannot write the trajectory cache directory; this run caches "
-                              "trajectories in memory only",
-                              f"{self.directory}: {exc.strerror or exc}")
+                self._unwritable(exc)
         return stored
+
+    def flush(self, timeout: float = FLUSH_S) -> bool:
+        """Wait (at most ``timeout`` s) until the background writes are on disk; report a
+        failed one through ``warn``. True when nothing is pending."""
+        done = True if self._writer is None else self._writer.flush(timeout)
+        self._poll()
+        return done
+
+    def close(self) -> None:
+        """Wait for the background writes (:meth:`flush`)."""
+        self.flush()
 
     def reject(self, key: str) -> None:
         """Undo the hit of ``key`` (its entry failed verification): count a miss and a bad
@@ -374,10 +514,13 @@ class TrajectoryCache:
         self.misses += 1
         self.bad_files += 1
         self._forget(key)
+        if self._writer is not None:
+            self._writer.cancel(key)
         self._unlink(key)
 
     def clear(self) -> int:
         """Forget every entry, in memory and on disk; return the number of files removed."""
+        self.flush()
         self._mem.clear()
         self._verdict.clear()
         self._bytes = 0
@@ -388,6 +531,7 @@ class TrajectoryCache:
         that carry the cache's header (digests are verified when an entry is read)."""
         if self.directory is None:
             return 0
+        self.flush()
         return scan_cache_dir(self.directory, verify=False)["entries"]
 
     # ------------------------------------------------------------------ internals
@@ -415,10 +559,21 @@ class TrajectoryCache:
             self._verdict.pop(old, None)
             self._bytes -= _nbytes(dropped)
 
-    def _write(self, key: str, data: bytes) -> None:
-        final = self.path(key)
-        final.parent.mkdir(parents=True, exist_ok=True)
+    def _write_file(self, final: Path, data: bytes) -> None:
         atomic_write(final, lambda fh: fh.write(data), follow_symlinks=False)
+
+    def _poll(self) -> None:
+        """Report a background write that failed (once; the cache goes on in memory)."""
+        w = self._writer
+        if w is not None and w.error is not None and self.writable:
+            self._unwritable(w.error)
+
+    def _unwritable(self, exc: OSError) -> None:
+        self.writable = False
+        if self.warn is not None:
+            self.warn("cannot write the trajectory cache directory; this run caches "
+                      "trajectories in memory only",
+                      f"{self.directory}: {exc.strerror or exc}")
 
 
 def _nbytes(traj: Trajectory) -> int:

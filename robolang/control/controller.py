@@ -158,7 +158,8 @@ class Controller:
         self.servo = ServoLoop(self.plant, self.gains, robot.tau_max)
         self.recorder = Recorder(robot, robot.n, observers=observers, warn=self._warn,
                                  name=name, program=program)
-        self.cache = TrajectoryCache(cache_dir, warn=self._warn)
+        # written in the background: a motion never waits for its entry's fsync
+        self.cache = TrajectoryCache(cache_dir, warn=self._warn, background=True)
         self.precompute = Precompute(robot, server=server, cache=self.cache, timeout=timeout,
                                      compute_timeout=compute_timeout, warn=self._warn,
                                      server_start=server_start, notice=self._notice)
@@ -829,6 +830,7 @@ class Controller:
             pass
         finally:
             self.precompute.close()
+            self.cache.close()          # the entries still being written reach the disk
         self.recorder.finish(self.recording())
 
     def halt(self) -> None:

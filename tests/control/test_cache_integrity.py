@@ -294,14 +294,14 @@ def test_atomic_write_without_linkat_uses_a_named_temporary_file(tmp_path, monke
 
 
 @pytest.mark.parametrize("header", [
-    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[-1],0]]}',
-    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[9e18],0]]}',
+    b'{"format":"robolang-cache-entry-v4","key":"K","verdict":null,"arrays":[["t",[-1],0]]}',
+    b'{"format":"robolang-cache-entry-v4","key":"K","verdict":null,"arrays":[["t",[9e18],0]]}',
     # beyond a C long: the size test must not overflow (it raised OverflowError)
-    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[18446744073709551616],0]]}',
-    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["t",[4294967296,4294967296],0]]}',
-    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":7,"arrays":[]}',
-    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":[["x",[1],0]]}',
-    b'{"format":"robolang-cache-entry-v3","key":"K","verdict":null,"arrays":"t"}',
+    b'{"format":"robolang-cache-entry-v4","key":"K","verdict":null,"arrays":[["t",[18446744073709551616],0]]}',
+    b'{"format":"robolang-cache-entry-v4","key":"K","verdict":null,"arrays":[["t",[4294967296,4294967296],0]]}',
+    b'{"format":"robolang-cache-entry-v4","key":"K","verdict":7,"arrays":[]}',
+    b'{"format":"robolang-cache-entry-v4","key":"K","verdict":null,"arrays":[["x",[1],0]]}',
+    b'{"format":"robolang-cache-entry-v4","key":"K","verdict":null,"arrays":"t"}',
     b'{"format":"other","key":"K","verdict":null,"arrays":[]}',
     b'[1, 2, 3]',
     b'\xff\xfe not json',
@@ -309,14 +309,14 @@ def test_atomic_write_without_linkat_uses_a_named_temporary_file(tmp_path, monke
 def test_a_hostile_header_with_a_valid_digest_is_a_miss(tmp_path, header):
     """An attacker's header (digest recomputed) never raises past the cache: a miss with a
     reason, the file (it carries the header) deleted."""
-    import zlib
+    import xxhash
     from robolang.control import cache as cache_mod
     key = "ab" + "0" * 62
     header = header.replace(b"K", key.encode())
     header += b" " * (-(cache_mod.PREFIX + len(header)) % 8)
-    body = header + np.arange(16.0).tobytes()
-    head = cache_mod.MAGIC + len(header).to_bytes(8, "little") + bytes(4)
-    data = head + zlib.crc32(body, zlib.crc32(head)).to_bytes(4, "little") + body
+    # the layout of docs/control.md: magic, XXH3-64 of the rest, header length, header, arrays
+    rest = len(header).to_bytes(8, "little") + header + np.arange(16.0).tobytes()
+    data = cache_mod.MAGIC + xxhash.xxh3_64_intdigest(rest).to_bytes(8, "little") + rest
     c = cache_mod.TrajectoryCache(tmp_path)
     c.path(key).parent.mkdir(parents=True)
     c.path(key).write_bytes(data)
@@ -333,7 +333,7 @@ def test_truncated_or_flipped_entries_are_misses(tmp_path):
     good = TrajectoryCache(tmp_path).path(key).read_bytes()
     rng = np.random.default_rng(7)
     cuts = list(range(0, len(good), max(1, len(good) // 40)))
-    hlen = int.from_bytes(good[16:24], "little")
+    hlen = int.from_bytes(good[24:32], "little")
     flips = list(range(32 + hlen)) + list(rng.integers(32 + hlen, len(good), 40))  # every
     # byte of prefix and header, and some of the arrays
     for bad in [good[:k] for k in cuts] + [
