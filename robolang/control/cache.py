@@ -113,6 +113,21 @@ def check_hash() -> str:
     return hashlib.sha256(code_hash().encode() + src).hexdigest()
 
 
+@functools.lru_cache(maxsize=1)
+def scene_check_hash() -> str:
+    """SHA-256 (hex) of what decides a collision check's verdict: :func:`code_hash` (the
+    robot's shapes live in ``robolang.robot``), every ``*.py`` of ``robolang.scene`` (the
+    collision models and the check) and ``control/cell.py`` (the cell)."""
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256(code_hash().encode())
+    for f in sorted((root / "scene").rglob("*.py")) + [root / "control" / "cell.py"]:
+        data = f.read_bytes()
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(len(data).to_bytes(8, "little"))
+        h.update(data)
+    return h.hexdigest()
+
+
 def cache_key(robot, request, *, fingerprint: str | None = None) -> str:
     """The content address (64 hex digits) of ``request`` on ``robot`` (see module notes)."""
     from .. import __version__
@@ -154,7 +169,26 @@ def _digest(*parts) -> int:
     return h.intdigest()
 
 
-def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
+#: Most scene verdicts one entry keeps (the latest; docs/control.md).
+MAX_SCENES = 16
+
+
+def _header(key: str, verdict: str | None, scenes, arrays) -> bytes:
+    """An entry's JSON header, padded so that the arrays after it are 8-byte aligned."""
+    header = json.dumps({"format": ENTRY_FORMAT, "key": key, "verdict": verdict,
+                         "scenes": list(scenes), "arrays": arrays},
+                        separators=(",", ":")).encode()
+    return header + b" " * (-(PREFIX + len(header)) % 8)
+
+
+def _parts(header: bytes, body) -> list:
+    """The pieces of an entry file, in order: magic, digest, header length, header, arrays."""
+    hlen = len(header).to_bytes(8, "little")
+    digest = _digest(hlen, header, *body).to_bytes(8, "little")
+    return [MAGIC, digest, hlen, header, *body]
+
+
+def encode_entry(key: str, traj: Trajectory, verdict: str | None, scenes=()) -> bytes:
     """The file content of an entry: prefix, JSON header, float64 arrays (module notes).
 
     The arrays are copied once, straight into the entry (no intermediate ``tobytes``).
@@ -168,6 +202,9 @@ def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
         The check's verdict key (:meth:`Precompute.verdict_key
         <robolang.control.precompute.Precompute.verdict_key>`) under which ``traj`` passed,
         or None (not checked).
+    scenes : sequence of str
+        Scene verdicts: keys of the cells whose collision check ``traj`` passed
+        (:meth:`robolang.control.cell.Cell.verdict_key`).
     """
     arrays, offset = [], 0
     blobs = []
@@ -179,12 +216,7 @@ def encode_entry(key: str, traj: Trajectory, verdict: str | None) -> bytes:
         arrays.append([name, list(a.shape), offset])
         blobs.append(memoryview(a).cast("B"))
         offset += a.nbytes
-    header = json.dumps({"format": ENTRY_FORMAT, "key": key, "verdict": verdict,
-                         "arrays": arrays}, separators=(",", ":")).encode()
-    header += b" " * (-(PREFIX + len(header)) % 8)          # arrays 8-byte aligned
-    hlen = len(header).to_bytes(8, "little")
-    digest = _digest(hlen, header, *blobs).to_bytes(8, "little")
-    return b"".join([MAGIC, digest, hlen, header] + blobs)
+    return b"".join(_parts(_header(key, verdict, scenes, arrays), blobs))
 
 
 def decode_entry(data: bytes, key: str | None = None, *,
@@ -198,6 +230,13 @@ def decode_entry(data: bytes, key: str | None = None, *,
         Not an entry (magic), a digest that does not match, a bad header, shapes that do not
         fit, another key than ``key``.
     """
+    k, traj, verdict, _, _ = _decode(data, key, check_digest)
+    return k, traj, verdict
+
+
+def _decode(data: bytes, key: str | None, check_digest: bool):
+    """:func:`decode_entry` and also the scene verdicts (tuple of str) and the header's
+    array list."""
     if len(data) < PREFIX or data[:16] != MAGIC:
         raise CacheEntryError("not a robolang cache entry")
     view = memoryview(data)
@@ -214,6 +253,10 @@ def decode_entry(data: bytes, key: str | None = None, *,
         verdict = h["verdict"]
         if verdict is not None and not isinstance(verdict, str):
             raise CacheEntryError("bad verdict")
+        scenes = h["scenes"]
+        if (not isinstance(scenes, list) or len(scenes) > MAX_SCENES
+                or not all(isinstance(v, str) for v in scenes)):
+            raise CacheEntryError("bad scene verdicts")
         base = PREFIX + hlen
         a = {}
         for name, shape, off in h["arrays"]:
@@ -239,7 +282,7 @@ def decode_entry(data: bytes, key: str | None = None, *,
         raise CacheEntryError(str(exc)) from None
     if traj.t.ndim != 1:
         raise CacheEntryError("bad time array")
-    return h["key"], traj, verdict
+    return h["key"], traj, verdict, tuple(scenes), (h["arrays"], view[base:])
 
 
 def read_entry_file(path) -> bytes:
@@ -268,7 +311,7 @@ def read_entry_file(path) -> bytes:
 class _Writer:
     """Writes entries to disk on one background thread, in the order they were stored.
 
-    ``write(path, data)`` does the write (an atomic write: fsync, then a rename). The thread
+    ``write(path, parts)`` does the write (an atomic write: fsync, then a rename). The thread
     runs while writes are queued and ends when the queue is empty; it is a daemon thread,
     so it never holds the process open — the process waits for it at exit instead
     (:func:`_flush_at_exit`, at most :data:`EXIT_FLUSH_S`). After the first failure
@@ -278,16 +321,18 @@ class _Writer:
     def __init__(self, write):
         self._write = write
         self._cond = threading.Condition()
-        self._queue: OrderedDict[str, tuple[Path, bytes]] = OrderedDict()
-        self._busy: tuple[str, bytes] | None = None     # the write in progress
+        self._queue: OrderedDict[str, tuple[Path, list]] = OrderedDict()
+        self._busy: tuple[str, list] | None = None      # the write in progress
         self._thread: threading.Thread | None = None
         self.error: OSError | None = None
 
-    def submit(self, key: str, path: Path, data: bytes) -> None:
+    def submit(self, key: str, path: Path, parts: list) -> None:
+        """Queue the file of ``key`` (``parts``: buffers written in order); a write of the
+        same key still queued is replaced."""
         with self._cond:
             if self.error is not None:
                 return
-            self._queue[key] = (path, data)
+            self._queue[key] = (path, parts)
             self._queue.move_to_end(key)
             if self._thread is None:
                 self._thread = threading.Thread(target=self._run, daemon=True,
@@ -295,8 +340,8 @@ class _Writer:
                 self._thread.start()
         _writers.add(self)
 
-    def pending(self, key: str) -> bytes | None:
-        """The data of a write of ``key`` not yet on disk, or None."""
+    def pending(self, key: str) -> list | None:
+        """The parts of a write of ``key`` not yet on disk, or None."""
         with self._cond:
             item = self._queue.get(key)
             if item is not None:
@@ -406,8 +451,7 @@ class TrajectoryCache:
         self.writable = self.directory is not None
         self.max_memory = int(max_memory)
         self.max_bytes = int(max_bytes)
-        self._mem: OrderedDict[str, Trajectory] = OrderedDict()
-        self._verdict: dict[str, str | None] = {}
+        self._mem: OrderedDict[str, _Entry] = OrderedDict()
         self._bytes = 0
         self.hits = 0
         self.misses = 0
@@ -437,17 +481,16 @@ class TrajectoryCache:
         and deleted when it carries the cache's header), or None for no entry. Counts a hit
         or a miss."""
         self._poll()
-        traj = self._mem.get(key)
-        if traj is not None:
+        e = self._mem.get(key)
+        if e is not None:
             self._mem.move_to_end(key)
             self.hits += 1
-            return traj, self._verdict.get(key), "memory"
+            return e.traj, e.verdict, "memory"
         pending = None if self._writer is None else self._writer.pending(key)
         if pending is not None:             # this cache's own bytes, on their way to disk
-            _, traj, verdict = decode_entry(pending, key, check_digest=False)
-            self._remember(key, traj, verdict)
+            e = self._remember(key, b"".join(pending), check_digest=False)
             self.hits += 1
-            return traj, verdict, "memory"
+            return e.traj, e.verdict, "memory"
         if self.directory is not None:
             try:
                 data = read_entry_file(self.path(key))
@@ -455,18 +498,15 @@ class TrajectoryCache:
                 data = None
             if data is not None:
                 try:
-                    _, traj, verdict = decode_entry(data, key)
-                    if n is not None and (traj.q.ndim != 2 or traj.q.shape[1] != n):
-                        raise CacheEntryError(f"it has {traj.q.shape[-1]} joints, the robot {n}")
+                    e = self._remember(key, data, check_digest=True, n=n)
                 except CacheEntryError as exc:
                     self.misses += 1
                     self.bad_files += 1
                     if data[:16] in (MAGIC, OLD_MAGIC):
                         self._unlink(key)
                     return None, None, str(exc)
-                self._remember(key, traj, verdict)
                 self.hits += 1
-                return traj, verdict, "disk"
+                return e.traj, e.verdict, "disk"
         self.misses += 1
         return None
 
@@ -475,26 +515,30 @@ class TrajectoryCache:
         found = self.lookup(key, n)
         return None if found is None else found[0]
 
+    def scenes(self, key: str) -> tuple:
+        """The scene verdicts stored with the entry of ``key`` in memory (after a
+        :meth:`lookup`), else ``()``."""
+        e = self._mem.get(key)
+        return () if e is None else e.scenes
+
     def put(self, key: str, traj: Trajectory, verdict: str | None = None) -> Trajectory:
         """Store a trajectory (that passed the check of ``verdict``) in memory and, with a
         directory, on disk; returns the stored (read-only) trajectory."""
-        data = encode_entry(key, traj, verdict)
-        _, stored, _ = decode_entry(data, key, check_digest=False)
-        self._remember(key, stored, verdict)
-        self._poll()
-        if self.directory is not None and self.writable:
-            try:
-                final = self.path(key)
-                # here, not in the background: a directory that cannot be made is told at
-                # once, in the order of the run's messages
-                final.parent.mkdir(parents=True, exist_ok=True)
-                if self._writer is not None:
-                    self._writer.submit(key, final, data)
-                else:
-                    self._write_file(final, data)
-            except OSError as exc:
-                self._unwritable(exc)
-        return stored
+        e = self._remember(key, encode_entry(key, traj, verdict), check_digest=False)
+        self._store(key, e.parts)
+        return e.traj
+
+    def add_scene(self, key: str, scene: str) -> None:
+        """Record that the entry of ``key`` (in memory) passed the collision check of the
+        cell ``scene`` (:meth:`robolang.control.cell.Cell.verdict_key`): kept with the
+        entry, the latest :data:`MAX_SCENES`, and written to its file (the arrays as they
+        are, a new header and digest)."""
+        e = self._mem.get(key)
+        if e is None or scene in e.scenes:
+            return
+        e.scenes = (e.scenes + (scene,))[-MAX_SCENES:]
+        e.parts = _parts(_header(key, e.verdict, e.scenes, e.arrays), [e.body])
+        self._store(key, e.parts)
 
     def flush(self, timeout: float = FLUSH_S) -> bool:
         """Wait (at most ``timeout`` s) until the background writes are on disk; report a
@@ -522,7 +566,6 @@ class TrajectoryCache:
         """Forget every entry, in memory and on disk; return the number of files removed."""
         self.flush()
         self._mem.clear()
-        self._verdict.clear()
         self._bytes = 0
         return 0 if self.directory is None else clear_cache_dir(self.directory)
 
@@ -535,11 +578,27 @@ class TrajectoryCache:
         return scan_cache_dir(self.directory, verify=False)["entries"]
 
     # ------------------------------------------------------------------ internals
+    def _store(self, key: str, parts: list) -> None:
+        """Write an entry's file (in the background, or here)."""
+        self._poll()
+        if self.directory is None or not self.writable:
+            return
+        try:
+            final = self.path(key)
+            # here, not in the background: a directory that cannot be made is told at once,
+            # in the order of the run's messages
+            final.parent.mkdir(parents=True, exist_ok=True)
+            if self._writer is not None:
+                self._writer.submit(key, final, parts)
+            else:
+                self._write_file(final, parts)
+        except OSError as exc:
+            self._unwritable(exc)
+
     def _forget(self, key: str) -> None:
         old = self._mem.pop(key, None)
-        self._verdict.pop(key, None)
         if old is not None:
-            self._bytes -= _nbytes(old)
+            self._bytes -= old.nbytes
 
     def _unlink(self, key: str) -> None:
         if self.directory is not None:
@@ -548,19 +607,34 @@ class TrajectoryCache:
             except OSError:
                 pass
 
-    def _remember(self, key: str, traj: Trajectory, verdict: str | None) -> None:
+    def _remember(self, key: str, data: bytes, *, check_digest: bool,
+                  n: int | None = None) -> "_Entry":
+        """Decode ``data`` (an entry's bytes) and keep it in memory as the entry of
+        ``key``; LRU eviction beyond the bounds.
+
+        Raises
+        ------
+        CacheEntryError
+            (Only with ``check_digest``, or ``n`` joints the entry does not have.)
+        """
+        _, traj, verdict, scenes, (arrays, body) = _decode(data, key, check_digest)
+        if n is not None and (traj.q.ndim != 2 or traj.q.shape[1] != n):
+            raise CacheEntryError(f"it has {traj.q.shape[-1]} joints, the robot {n}")
+        e = _Entry(traj, verdict, scenes, arrays, body, [data], len(data))
         self._forget(key)
-        self._mem[key] = traj
-        self._verdict[key] = verdict
-        self._bytes += _nbytes(traj)
+        self._mem[key] = e
+        self._bytes += e.nbytes
         while len(self._mem) > 1 and (len(self._mem) > self.max_memory
                                       or self._bytes > self.max_bytes):
-            old, dropped = self._mem.popitem(last=False)
-            self._verdict.pop(old, None)
-            self._bytes -= _nbytes(dropped)
+            _, dropped = self._mem.popitem(last=False)
+            self._bytes -= dropped.nbytes
+        return e
 
-    def _write_file(self, final: Path, data: bytes) -> None:
-        atomic_write(final, lambda fh: fh.write(data), follow_symlinks=False)
+    def _write_file(self, final: Path, parts: list) -> None:
+        def write(fh):
+            for p in parts:
+                fh.write(p)
+        atomic_write(final, write, follow_symlinks=False)
 
     def _poll(self) -> None:
         """Report a background write that failed (once; the cache goes on in memory)."""
@@ -576,8 +650,16 @@ class TrajectoryCache:
                       f"{self.directory}: {exc.strerror or exc}")
 
 
-def _nbytes(traj: Trajectory) -> int:
-    return sum(getattr(traj, f).nbytes for f in _FIELDS if getattr(traj, f) is not None)
+class _Entry:
+    """An entry in memory: its trajectory (read-only views of the entry's bytes), verdict,
+    scene verdicts, the header's array list and the bytes of the arrays (``body``), and the
+    pieces of its file (``parts``: the entry's bytes, or a new header and the same body)."""
+
+    __slots__ = ("traj", "verdict", "scenes", "arrays", "body", "parts", "nbytes")
+
+    def __init__(self, traj, verdict, scenes, arrays, body, parts, nbytes):
+        self.traj, self.verdict, self.scenes = traj, verdict, scenes
+        self.arrays, self.body, self.parts, self.nbytes = arrays, body, parts, nbytes
 
 
 def _classify(f: Path, verify: bool = True) -> str:

@@ -5,14 +5,17 @@ The :class:`Cell` takes the scene statements in language units (mm, degrees) and
 a :class:`robolang.scene.Scene` in SI units; the Controller calls it at its units
 boundary. Every trajectory the controller accepts — from the cache, the compute server,
 the fallback or the trapezoid — passes :meth:`Cell.check` before it may move the robot
-(the verdict is never cached: the trajectory cache is keyed by the motion, not by the
-scene, so the check runs again on every hit). :meth:`Cell.plan` plans in the controller's
+(a trajectory from the cache that passed the check of the same cell before — the same
+scene, gripper state, robot and check code, :meth:`Cell.verdict_key` — carries that
+verdict and is not checked again; a cell that differs in anything is checked afresh). :meth:`Cell.plan` plans in the controller's
 process: before IPRETRAJ, or when the compute server (which plans after IPRETRAJ, the scene
 in the request) cannot be used; docs/scene.md, *Planning on the compute server*.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import threading
 
@@ -51,6 +54,7 @@ class Cell:
         self._models: dict = {}           # grip state -> CollisionModel
         self._building: dict = {}         # grip state -> (thread, result box): prepare()
         self._worlds: dict = {}           # (scene, grip) -> World (the last few)
+        self._verdicts: dict = {}         # (scene, grip) -> verdict key (the last few)
 
     # ---------------------------------------------------------------- statements
     def box(self, name, x, y, z, dx, dy, dz, a=0.0) -> str:
@@ -161,6 +165,26 @@ class Cell:
                 self._worlds.pop(next(iter(self._worlds)))
             w = self._worlds[key] = World(model, self.scene)
         return w
+
+    def verdict_key(self, grip: float) -> str:
+        """What a stored "passed the collision check of this cell" depends on (64 hex
+        digits): the check's code (:func:`robolang.control.cache.scene_check_hash`), the
+        robot (its fingerprint), the gripper state and the scene — obstacles, floor and
+        clearance, as :func:`robolang.server.messages.scene_to_arrays` writes them."""
+        key = (self.scene, float(grip))
+        got = self._verdicts.get(key)
+        if got is None:
+            from ..server.messages import scene_to_arrays
+            from .cache import scene_check_hash
+            params, arrays = scene_to_arrays(self.scene)
+            h = hashlib.sha256(f"robolang-scene-verdict-v1|{scene_check_hash()}|"
+                               f"{self.robot.fingerprint()}|{float(grip)!r}|".encode())
+            h.update(json.dumps(params, sort_keys=True).encode())
+            h.update(np.ascontiguousarray(arrays["obstacles"], dtype="<f8").tobytes())
+            if len(self._verdicts) >= 8:
+                self._verdicts.pop(next(iter(self._verdicts)))
+            got = self._verdicts[key] = h.hexdigest()
+        return got
 
     def check(self, q, t, grip: float) -> None:
         """Refuse a motion (samples ``q`` (m, n) at times ``t`` (m,), s) that touches an

@@ -1145,9 +1145,20 @@ class Controller:
                        f"and computed again", str(exc))
         self.precompute.discard(request)
         ans = self.precompute.trajectory(request, points)
-        self.cell.check(ans.traj.q, ans.traj.t, self._grip)
+        self._scene_check(ans)
         guard_setpoints(self.robot, self._q_end, ans.traj.q, self.dt)
         return ans
+
+    def _scene_check(self, ans) -> None:
+        """The cell's collision check of an answer, unless it is a cache entry that passed
+        the check of this very cell before (its stored scene verdict); a cache entry that
+        passes it now keeps the verdict (docs/control.md, "Checks before the servos")."""
+        cell = None if ans.key is None else self.cell.verdict_key(self._grip)
+        if cell is not None and cell in ans.scenes:
+            return
+        self.cell.check(ans.traj.q, ans.traj.t, self._grip)
+        if cell is not None:
+            self.cache.add_scene(ans.key, cell)
 
     def _run_motion(self, op, request, points, vias, tg, chosen="", *, answer=None) -> None:
         if self.precompute.state == "off" and not self._noticed_trapezoid:
@@ -1160,7 +1171,7 @@ class Controller:
             # checked when timed; the compute server's is checked again)
             ans = answer if answer is not None else self.precompute.trajectory(request, points)
             if not ans.scene_checked:
-                self.cell.check(ans.traj.q, ans.traj.t, self._grip)
+                self._scene_check(ans)
             ans = self._guarded(op, request, points, ans)
         except RobolangError as exc:
             self._sync()

@@ -136,7 +136,9 @@ class Answer:
     ``compute_s``: wall time spent getting it (not deterministic, report only);
     ``notes``: warnings about this motion (e.g. a trapezoid slowed to its limits);
     ``scene_checked``: already checked against the scene in this process (a plan of the
-    controller's own), so the Controller does not check it twice.
+    controller's own), so the Controller does not check it twice;
+    ``key``: its cache key when it is (or now is) a cache entry; ``scenes``: the scene
+    verdicts stored with that entry (:meth:`robolang.control.cell.Cell.verdict_key`).
     """
 
     traj: Trajectory
@@ -145,6 +147,8 @@ class Answer:
     compute_s: float
     notes: tuple = ()
     scene_checked: bool = False
+    key: str | None = None
+    scenes: tuple = ()
 
 
 class Precompute:
@@ -376,7 +380,8 @@ class Precompute:
         key = cache_key(self.robot, request, fingerprint=self.fingerprint)
         hit = self._cache_hit(key, request, points)
         if hit is not None:
-            return Answer(hit, "cache", "hit", time.perf_counter() - start)
+            return Answer(hit, "cache", "hit", time.perf_counter() - start, key=key,
+                          scenes=self.cache.scenes(key))
         attempts = 2 if self.require else 1  # --require-server: retry once, never fall back
         while (self.state == "up" and attempts > 0
                and (self.client is not None or self._link_client())):
@@ -399,7 +404,7 @@ class Precompute:
                 traj = self.cache.put(key, traj, self.verdict_key(request))
                 dt = time.perf_counter() - start
                 self.compute_s += dt
-                return Answer(traj, "server", "miss", dt)
+                return Answer(traj, "server", "miss", dt, key=key)
         self.fallbacks += 1
         ans = self.fallback(request, points, source="fallback")
         ans.cache = "miss"
