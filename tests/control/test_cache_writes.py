@@ -204,3 +204,76 @@ def test_a_kill_during_a_background_write_leaves_no_torn_entry(tmp_path, writes_
     fresh = TrajectoryCache(tmp_path)
     assert (fresh.get(KEY) is not None) == bool(writes_done)
     assert fresh.get(OTHER) is None and fresh.bad_files == 0
+
+
+# ------------------------------------------------------------------ stored scene verdicts
+def _counting_checks(monkeypatch):
+    from robolang.control import cell as cell_mod
+    calls = []
+    real = cell_mod.first_collision
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(cell_mod, "first_collision", counted)
+    return calls
+
+
+def _one_motion(robot, server, directory, *, before=None, grip=None):
+    c = Controller(robot, server=server, cache_dir=directory)
+    try:
+        c.ipretraj()
+        if before is not None:
+            before(c)
+        if grip is not None:
+            c.grip(grip)
+        c.jpos(A, 2.0)
+        return c.report()["motions"][-1], c
+    finally:
+        c.close()
+
+
+def test_a_hit_in_the_same_cell_is_not_collision_checked_again(robot, server, tmp_path,
+                                                               monkeypatch):
+    calls = _counting_checks(monkeypatch)
+    first, _ = _one_motion(robot, server, tmp_path)
+    assert first["cache"] == "miss" and len(calls) == 1
+    again, _ = _one_motion(robot, server, tmp_path)      # a new process would read the same
+    assert again["cache"] == "hit" and len(calls) == 1   # the stored verdict is this cell's
+    # another cell (an obstacle far away, the gripper closed): checked again, and the entry
+    # then keeps both verdicts
+    far = lambda c: c.sphere("far", -1500, -1500, 300, 50)
+    other, _ = _one_motion(robot, server, tmp_path, before=far)
+    assert other["cache"] == "hit" and len(calls) == 2
+    _one_motion(robot, server, tmp_path, before=far)
+    _one_motion(robot, server, tmp_path)
+    assert len(calls) == 2
+    _one_motion(robot, server, tmp_path, grip=True)
+    assert len(calls) == 3
+
+
+def test_a_cached_trajectory_through_a_new_obstacle_is_refused(robot, server, tmp_path):
+    from robolang.scene import CollisionRefused
+    first, c = _one_motion(robot, server, tmp_path)
+    traj = c.recording()
+    mid = robot.fkine(traj.q_ref[len(traj.q_ref) // 2])[:3, 3] * 1000.0     # mm
+    with pytest.raises(CollisionRefused):
+        _one_motion(robot, server, tmp_path,
+                    before=lambda c: c.sphere("in_the_way", *mid, 80))
+    again, _ = _one_motion(robot, server, tmp_path)      # the cell without it: a hit
+    assert again["cache"] == "hit"
+
+
+def test_scene_verdicts_are_covered_by_the_digest(tmp_path):
+    """A scene verdict added to an entry is written with a new digest: the file decodes
+    with it; a changed verdict in the file is a damaged entry (a miss)."""
+    cache = TrajectoryCache(tmp_path)
+    cache.put(KEY, _traj(), "v")
+    cache.add_scene(KEY, "s" * 64)
+    data = cache.path(KEY).read_bytes()
+    fresh = TrajectoryCache(tmp_path)
+    assert fresh.lookup(KEY) is not None and fresh.scenes(KEY) == ("s" * 64,)
+    cache.path(KEY).write_bytes(data.replace(b"s" * 64, b"t" * 64))
+    found = TrajectoryCache(tmp_path).lookup(KEY)
+    assert found[0] is None and "digest" in found[2]

@@ -110,7 +110,8 @@ def test_a_cached_trajectory_in_memory_cannot_be_changed(robot, server, sink):
         c.ipretraj()
         c.jpos(A, 3.0)
         c.jpos(B, 3.0)
-        (key, traj), = [(k, v) for k, v in c.cache._mem.items()][:1]
+        (key, entry), = [(k, v) for k, v in c.cache._mem.items()][:1]
+        traj = entry.traj
         for name in ("t", "q", "qd", "qdd", "tau", "T"):
             a = getattr(traj, name)
             with pytest.raises(ValueError):
