@@ -12,8 +12,13 @@ motion at 1 kHz (10 001 samples, q/qd/qdd/τ and tool poses: 2.96 MB):
 * **miss**: ``Precompute.trajectory`` with an empty cache and a real server process
   (round trip, validation, check, storing the entry);
 * **hit, memory**: ``Precompute.trajectory`` again (key, lookup; nothing re-derived);
-* **hit, disk**: a fresh cache object on the same directory each time (read, CRC-32 of
-  header and arrays, the sampled re-derivation; file in the page cache).
+* **hit, disk**: a fresh cache object on the same directory each time (read, XXH3-64 digest
+  of header and arrays, the sampled re-derivation; file in the page cache);
+* **pieces** of one disk hit, each measured alone: the key, the read, the digest, the rest
+  of the decoding, the sampled re-derivation (and its finite test);
+* **store**: ``TrajectoryCache.put`` of the entry — what the motion waits for — with the
+  file written in the call (fsync, rename) and with the background writer the controller
+  uses (the write then follows off the motion's path).
 
 Whole command (`python -m robolang check`, a subprocess each, wall time):
 
@@ -26,7 +31,9 @@ The same three in this process through ``robolang.cli.main`` with ``--server`` p
 the running server (no process start, so far less noise above the floor).
 
 Best of ``--repeat`` (20× that for the in-process figures), with the spread (best /
-median) printed; the machine's load is printed with the table.
+median) printed; the machine's load is printed with the table. The process keeps freed
+memory for reuse (:func:`robolang.memory.retain_freed_memory`), as ``robolang``'s own
+processes do.
 """
 
 from __future__ import annotations
@@ -46,9 +53,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from robolang.control.cache import TrajectoryCache  # noqa: E402
+from robolang.control import cache as cache_mod  # noqa: E402
+from robolang.control.cache import TrajectoryCache, cache_key  # noqa: E402
 from robolang.control.experiments import thesis_robot  # noqa: E402
-from robolang.control.precompute import Precompute  # noqa: E402
+from robolang.control.precompute import Precompute, verify_sampled  # noqa: E402
+from robolang.memory import retain_freed_memory  # noqa: E402
 from robolang.motion import CartesianRequest, JointRequest, compute  # noqa: E402
 from robolang.server import start_local_server  # noqa: E402
 
@@ -127,6 +136,55 @@ def in_process(robot, server, repeat):
     return rows
 
 
+def _best(f, n):
+    """``(best, median)`` wall seconds of ``n`` calls of ``f``."""
+    ts = []
+    for _ in range(n):
+        t = time.perf_counter()
+        f()
+        ts.append(time.perf_counter() - t)
+    return min(ts), statistics.median(ts)
+
+
+def pieces(robot, repeat):
+    """The pieces of one disk hit of the JPOS entry, each alone (best of ``repeat``), and
+    the store: ``{name: (best, median)}`` s."""
+    req, points = motions(robot)["10 s JPOS"]
+    traj = compute(robot, req)
+    out = {}
+    with tempfile.TemporaryDirectory() as d:
+        pc = Precompute(robot, cache=TrajectoryCache(d))
+        key = cache_key(robot, req)
+        verdict = pc.verdict_key(req)
+        pc.cache.put(key, traj, verdict)
+        path = pc.cache.path(key)
+        data = cache_mod.read_entry_file(path)
+        _, stored, _ = cache_mod.decode_entry(data, key)
+        rng = np.random.default_rng()
+        view = memoryview(data)[24:]
+        fields = [getattr(stored, f) for f in ("t", "q", "qd", "qdd", "tau", "T")]
+        out["key"] = _best(lambda: cache_key(robot, req, fingerprint=pc.fingerprint), repeat)
+        out["read"] = _best(lambda: cache_mod.read_entry_file(path), repeat)
+        out["digest"] = _best(lambda: cache_mod._digest(view), repeat)
+        out["decode"] = _best(lambda: cache_mod.decode_entry(data, key, check_digest=False),
+                              repeat)
+        out["finite test"] = _best(lambda: [np.add.reduce(a, axis=None) for a in fields],
+                                   repeat)
+        out["re-derivation"] = _best(lambda: verify_sampled(robot, stored, req, points, rng),
+                                     repeat)
+        for name, background in (("store, write in the call", False),
+                                 ("store, background write", True)):
+            c = TrajectoryCache(Path(d) / name[:5] / str(background), background=background)
+            ts = []
+            for i in range(max(5, repeat // 5)):
+                t = time.perf_counter()
+                c.put(f"{i % 100:02d}" + key[2:], traj, verdict)
+                ts.append(time.perf_counter() - t)
+                c.flush()
+            out[name] = (min(ts), statistics.median(ts))
+    return out
+
+
 def _check(path, cache_dir):
     """Wall time and CPU time (user + system of the command and of the server process it
     starts and waits for) of one ``robolang check``."""
@@ -190,11 +248,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args(argv)
+    retain_freed_memory()
     load0 = os.getloadavg()
     robot = thesis_robot()
     proc, host, port = start_local_server(timeout=30)
     try:
         rows = in_process(robot, f"{host}:{port}", 20 * args.repeat)
+        parts = pieces(robot, 10 * args.repeat)
         inproc = check_in_process(f"{host}:{port}", 4 * args.repeat)
     finally:
         proc.stop()
@@ -217,6 +277,14 @@ def main(argv=None) -> int:
               f"{comp[0] / max(mem[0], 1e-9):.0f}× | {comp[0] / max(disk[0], 1e-9):.1f}× |")
     print("\n(CPU time: what other processes take of the machine is left out; "
           "`time.process_time`, coarse for the memory hit)\n")
+    print(f"| one disk hit of the 10 s JPOS, piece by piece, each alone (best of "
+          f"{10 * args.repeat}, median) | wall |")
+    print("|---|---|")
+    for k, v in parts.items():
+        print(f"| {k} | {ms(v)} |")
+    print("\n(the finite test is part of the re-derivation; a store is the motion's wait for "
+          "its entry: the in-memory copy, and the file's write and fsync when not in the "
+          "background)\n")
     print(f"| `robolang check`, six 10 s motions (best of {args.repeat}, median) | wall | CPU |")
     print("|---|---|---|")
     s = lambda p: f"{p[0]:.3f} s ({p[1]:.3f} s)"

@@ -154,7 +154,12 @@ def default_cache_dir() -> Path:
 
 
 class CacheEntryError(Exception):
-    """An entry file the cache refuses (internal: a miss with a reason)."""
+    """An entry file the cache refuses (internal: a miss with a reason). ``ours``: the file
+    carries the cache's header (so the cache may delete it)."""
+
+    def __init__(self, message: str, *, ours: bool = True):
+        super().__init__(message)
+        self.ours = ours
 
 
 def _digest(*parts) -> int:
@@ -306,6 +311,80 @@ def read_entry_file(path) -> bytes:
     if len(data) > st.st_size:
         raise OSError(f"{path}: grew while read")
     return data
+
+
+#: Bytes read at a time by :func:`read_entry`: each piece is hashed and tested while it is
+#: in the CPU cache (one pass over the entry's memory instead of three).
+READ_CHUNK = 512 * 1024
+
+
+def read_entry(path) -> memoryview:
+    """An entry file's bytes, its digest verified and every float after its header finite.
+
+    Opened as :func:`read_entry_file` opens it (no symbolic link, no FIFO, at most
+    :data:`MAX_ENTRY_BYTES`); read in pieces of :data:`READ_CHUNK` into one buffer, each
+    piece fed to the XXH3-64 digest and summed (a NaN or an infinity makes the sum
+    non-finite) while it is in the CPU cache. Returns a read-only view of a buffer nothing
+    else holds (decoded arrays are views of it and cannot be written).
+
+    Raises
+    ------
+    OSError
+        Missing, a link, a FIFO or device, too large, unreadable, grew while read.
+    CacheEntryError
+        Not an entry (magic), a digest that does not match, a non-finite value.
+    """
+    import xxhash
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+    fd = os.open(path, flags)
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise OSError(f"{path}: not a regular file")
+        size = st.st_size
+        if size > MAX_ENTRY_BYTES:
+            raise OSError(f"{path}: larger than {MAX_ENTRY_BYTES} bytes")
+        raw = np.empty(size, dtype=np.uint8)        # not zeroed: every byte is read into
+        mv = memoryview(raw)
+        done = 0
+        while done < min(size, PREFIX):
+            got = os.readv(fd, [mv[done:min(size, READ_CHUNK)]])
+            if got == 0:
+                break
+            done += got
+        if done < PREFIX or mv[:16] != MAGIC:
+            raise CacheEntryError("not a robolang cache entry",
+                                  ours=done >= 16 and mv[:16] == OLD_MAGIC)
+        base = PREFIX + int.from_bytes(mv[24:32], "little")
+        floats = raw[base:base + max(0, size - base) // 8 * 8].view("<f8") \
+            if base < size else raw[:0].view("<f8")
+        h = xxhash.xxh3_64()
+        h.update(mv[24:done])
+        total, summed = 0.0, 0
+        with np.errstate(over="ignore", invalid="ignore"):
+            while True:
+                upto = max(0, (done - base) // 8)
+                if upto > summed:
+                    total += float(np.add.reduce(floats[summed:upto]))
+                    summed = upto
+                if done >= size:
+                    break
+                got = os.readv(fd, [mv[done:done + READ_CHUNK]])
+                if got == 0:
+                    raise OSError(f"{path}: shorter than its size")
+                h.update(mv[done:done + got])
+                done += got
+        if os.read(fd, 1):
+            raise OSError(f"{path}: grew while read")
+    finally:
+        os.close(fd)
+    if h.intdigest() != int.from_bytes(mv[16:24], "little"):
+        raise CacheEntryError("its digest does not match its content (a changed or damaged "
+                              "file)")
+    if not math.isfinite(total):
+        raise CacheEntryError("it has non-finite values")
+    raw.flags.writeable = False
+    return memoryview(raw)
 
 
 class _Writer:
@@ -476,7 +555,8 @@ class TrajectoryCache:
 
     def lookup(self, key: str, n: int | None = None):
         """The entry of ``key``: ``(trajectory, verdict, origin)`` with ``origin`` ``"memory"``
-        or ``"disk"`` (just read and decoded: the caller verifies what it re-derives), or
+        or ``"disk"`` (just read, its digest verified, every value finite, decoded: the
+        caller verifies what it re-derives), or
         ``(None, None, reason)`` for a file that was refused (a miss; counted as a bad file
         and deleted when it carries the cache's header), or None for no entry. Counts a hit
         or a miss."""
@@ -493,18 +573,17 @@ class TrajectoryCache:
             return e.traj, e.verdict, "memory"
         if self.directory is not None:
             try:
-                data = read_entry_file(self.path(key))
+                data = read_entry(self.path(key))
+                e = self._remember(key, data, check_digest=False, n=n)
             except OSError:
-                data = None
-            if data is not None:
-                try:
-                    e = self._remember(key, data, check_digest=True, n=n)
-                except CacheEntryError as exc:
-                    self.misses += 1
-                    self.bad_files += 1
-                    if data[:16] in (MAGIC, OLD_MAGIC):
-                        self._unlink(key)
-                    return None, None, str(exc)
+                pass
+            except CacheEntryError as exc:
+                self.misses += 1
+                self.bad_files += 1
+                if exc.ours:
+                    self._unlink(key)
+                return None, None, str(exc)
+            else:
                 self.hits += 1
                 return e.traj, e.verdict, "disk"
         self.misses += 1

@@ -525,8 +525,8 @@ class Precompute:
         try:
             if verdict != verdict_now:
                 self.accept(traj, request, points, who="cached")
-            elif origin == "disk":
-                verify_sampled(self.robot, traj, request, points, self._rng)
+            elif origin == "disk":          # digest and finite values: tested by the cache
+                verify_sampled(self.robot, traj, request, points, self._rng, finite=False)
         except (ProtocolError, MotionRefused, InputError) as exc:
             self.cache.reject(key)
             self._warn(why, str(exc))
@@ -920,12 +920,14 @@ VERIFY_SAMPLES = 16
 
 
 def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
-                   samples: int = VERIFY_SAMPLES) -> None:
+                   samples: int = VERIFY_SAMPLES, finite: bool = True) -> None:
     """The cheap re-derivation of a cache entry read from disk (docs/control.md, "What the
     cache guarantees").
 
     In full (every sample): shape, every value finite (one sum per array: a NaN or an
-    infinity makes it non-finite). Exactly: the duration is the request's, ``q[0]`` its
+    infinity makes it non-finite; ``finite=False`` leaves this to the caller — the cache
+    tests it as it reads an entry, :func:`robolang.control.cache.read_entry`). Exactly: the
+    duration is the request's, ``q[0]`` its
     start, a joint motion ends on its end point, a Cartesian one with ``fkine(q[-1])`` on its
     end position. At the first and last two samples and ``samples`` random interior ones
     (drawn from ``rng`` on each read, so whoever wrote the file cannot know them): the time
@@ -947,25 +949,24 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     if (traj.tau is None or traj.T is None or traj.q.ndim != 2 or traj.q.shape[1] != n
             or m < 2):
         raise ProtocolError(f"{name} lacks torques or tool poses or has the wrong shape")
-    total = 0.0
-    with np.errstate(over="ignore", invalid="ignore"):
-        for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T):
-            total += float(np.add.reduce(a, axis=None))
-    if not math.isfinite(total):        # a NaN or an infinity anywhere makes it non-finite
-        raise ProtocolError(f"{name} has non-finite values")
+    if finite:
+        total = 0.0
+        with np.errstate(over="ignore", invalid="ignore"):
+            for a in (traj.t, traj.q, traj.qd, traj.qdd, traj.tau, traj.T):
+                total += float(np.add.reduce(a, axis=None))
+        if not math.isfinite(total):    # a NaN or an infinity anywhere makes it non-finite
+            raise ProtocolError(f"{name} has non-finite values")
     dt = request.dt
-    expected = float(np.sum(_segment_times(request)))
+    expected = math.fsum(map(float, _segment_times(request)))
     t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
     if t[0] != 0.0 or not math.isclose(float(t[-1]), expected, rel_tol=0, abs_tol=dt):
         raise ProtocolError(f"{name} lasts {traj.duration:.3f} s, the request {expected:.3f} s")
-    ends = np.abs(q[[0, -1]] - points[[0, -1]]).max(axis=1)
-    if ends[0] > _END_TOL:
+    if np.abs(q[0] - points[0]).max() > _END_TOL:
         raise ProtocolError(f"{name} does not start at the requested start")
-    if isinstance(request, JointRequest) and ends[1] > _END_TOL:
+    if isinstance(request, JointRequest) and np.abs(q[-1] - points[-1]).max() > _END_TOL:
         raise ProtocolError(f"{name} does not end at the requested point")
     if m > 4:       # a sample drawn twice is harmless: it is compared twice
-        idx = np.concatenate([np.array([m - 1, 0, m - 2], dtype=np.intp),
-                              np.asarray(rng.integers(2, m - 2, size=samples), dtype=np.intp)])
+        idx = np.concatenate(((m - 1, 0, m - 2), rng.integers(2, m - 2, size=samples)))
     else:
         idx = np.unique(np.array([0, m - 2, m - 1] if m > 2 else [0, m - 1], dtype=np.intp))[::-1]
     # idx[0] is the last sample (its pose is the end of a Cartesian motion)
