@@ -5,7 +5,7 @@ code that computes it, the robot's description and the canonical request
 (:func:`robolang.motion.request_to_arrays` — start state, points/poses, times, tacc, dt, IK
 settings)::
 
-    key = SHA-256( "robolang-trajectory-v2" | robolang.__version__ | code_hash()
+    key = SHA-256( "robolang-trajectory-v3" | robolang.__version__ | code_hash()
                    | robot.fingerprint() | kind
                    | JSON(params, sorted) | for each array (sorted): name, shape, dtype, bytes )
 
@@ -14,18 +14,24 @@ planners) and ``robolang.robot`` (IK, dynamics), computed once per process: a ch
 planner never serves a trajectory computed by the old one.
 
 On disk an entry is ``<dir>/<key[:2]>/<key>.traj`` in the cache's own format
-(:func:`encode_entry`): a 32-byte prefix (:data:`MAGIC`, the header length, the CRC-32 of
-the whole file but the CRC itself), a JSON header (format, key, the check's verdict, array
-names, shapes and offsets) and the raw little-endian float64 arrays. The digest covers the
-prefix, the header and every array; a file whose digest, magic, header or shapes do not match is refused.
-Nothing is unpickled. A write goes through :func:`robolang.atomic.atomic_write` (an unnamed
-temporary file, renamed over the final name): a crash or kill mid-write leaves either no
-entry or a complete one, and no temporary file. A directory that cannot be written (not a
-directory, no permission, disk full) is reported once through ``warn`` and the cache goes
-on in memory only.
+(:func:`encode_entry`): a 32-byte prefix (:data:`MAGIC`, the XXH3-64 digest of everything
+after it, the header length), a JSON header (format, key, the check's verdict, the scene
+verdicts, array names, shapes and offsets) and the raw little-endian float64 arrays. The
+digest covers the header length, the header and every array; a file whose magic, digest,
+header or shapes do not match, or with a value that is not finite, is refused
+(:func:`read_entry` reads, hashes and tests the file in one pass). Nothing is unpickled. A
+write goes through :func:`robolang.atomic.atomic_write` (an unnamed temporary file, named
+only once complete): a crash or kill mid-write leaves either no entry or a complete one,
+and no temporary file. The controller's cache writes on a background thread
+(``background=True``): the motion does not wait for the fsync; a lookup in the same cache
+sees a pending entry; :meth:`TrajectoryCache.flush` and the process's exit wait for the
+writes (at most :data:`EXIT_FLUSH_S`, then they are abandoned: an unnamed file leaves
+nothing). A directory that cannot be written (not a directory, no permission, disk full)
+is reported once through ``warn`` and the cache goes on in memory only.
 
-In memory an entry's arrays are read-only views of one immutable ``bytes`` object (the
-entry's encoding): nothing can change a cached trajectory after it was stored or verified.
+In memory an entry's arrays are read-only views of one buffer nothing else holds (the
+entry's encoding, or the file as read): nothing can change a cached trajectory after it
+was stored or verified.
 
 A hit is a candidate: :class:`robolang.control.precompute.Precompute` decides what it
 re-derives (docs/control.md, "What the cache guarantees").
