@@ -130,9 +130,17 @@ def in_process(robot, server, repeat):
                 ans = fresh.trajectory(req, points)
                 disk.append([c() - t0 for c, t0 in zip(clocks, t)])
                 assert ans.source == "cache"
+            alone = []                   # the disk hit again and again, nothing between
+            for _ in range(repeat):
+                fresh = Precompute(robot, cache=TrajectoryCache(d))
+                fresh.state = "down"
+                t = time.perf_counter()
+                fresh.trajectory(req, points)
+                alone.append(time.perf_counter() - t)
         best = lambda x, j=0: (min(v[j] for v in x), statistics.median(v[j] for v in x))
         rows.append((name, best(comp), (min(misses), statistics.median(misses)), best(mem),
-                     best(disk), best(comp, 1), best(mem, 1), best(disk, 1)))
+                     best(disk), best(comp, 1), best(mem, 1), best(disk, 1),
+                     (min(alone), statistics.median(alone))))
     return rows
 
 
@@ -269,10 +277,15 @@ def main(argv=None) -> int:
         print(f"| {name} | {ms(comp)} | {ms(miss)} | {ms(mem)} | {ms(disk)} | "
               f"{comp[0] / mem[0]:.0f}× | {comp[0] / disk[0]:.1f}× |")
     print(f"\n(wall time, best of {20 * args.repeat}, median in parentheses)\n")
+    print("| motion | hit, disk, one after another (no compute between) | compute / that |")
+    print("|---|---|---|")
+    for name, comp, *_, alone in rows:
+        print(f"| {name} | {ms(alone)} | {comp[0] / alone[0]:.1f}× |")
+    print("\n(the same disk hit without a compute before it that evicts the CPU caches)\n")
     print("| motion, CPU time of this process | compute | hit, memory | hit, disk | "
           "compute / memory hit | compute / disk hit |")
     print("|---|---|---|---|---|---|")
-    for name, *_, comp, mem, disk in rows:
+    for name, *_, comp, mem, disk, _alone in rows:
         print(f"| {name} | {ms(comp)} | {ms(mem)} | {ms(disk)} | "
               f"{comp[0] / max(mem[0], 1e-9):.0f}× | {comp[0] / max(disk[0], 1e-9):.1f}× |")
     print("\n(CPU time: what other processes take of the machine is left out; "
