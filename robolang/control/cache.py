@@ -530,7 +530,7 @@ class TrajectoryCache:
     def __init__(self, directory=None, *, max_memory: int = 256, max_bytes: int = 128 << 20,
                  warn=None, background: bool = False):
         self.directory = None if directory is None else Path(directory)
-        self._writer = (_Writer(self._write_file)
+        self._writer = (_Writer(_write_file)
                         if background and self.directory is not None else None)
         self.warn = warn
         self.writable = self.directory is not None
@@ -676,7 +676,7 @@ class TrajectoryCache:
             if self._writer is not None:
                 self._writer.submit(key, final, parts)
             else:
-                self._write_file(final, parts)
+                _write_file(final, parts)
         except OSError as exc:
             self._unwritable(exc)
 
@@ -715,12 +715,6 @@ class TrajectoryCache:
             self._bytes -= dropped.nbytes
         return e
 
-    def _write_file(self, final: Path, parts: list) -> None:
-        def write(fh):
-            for p in parts:
-                fh.write(p)
-        atomic_write(final, write, follow_symlinks=False)
-
     def _poll(self) -> None:
         """Report a background write that failed (once; the cache goes on in memory)."""
         w = self._writer
@@ -733,6 +727,15 @@ class TrajectoryCache:
             self.warn("cannot write the trajectory cache directory; this run caches "
                       "trajectories in memory only",
                       f"{self.directory}: {exc.strerror or exc}")
+
+
+def _write_file(final: Path, parts: list) -> None:
+    """Write an entry's file atomically (``parts``: its buffers, in order); a link at its
+    name is replaced, never followed."""
+    def write(fh):
+        for p in parts:
+            fh.write(p)
+    atomic_write(final, write, follow_symlinks=False)
 
 
 class _Entry:

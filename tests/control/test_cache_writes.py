@@ -277,3 +277,17 @@ def test_scene_verdicts_are_covered_by_the_digest(tmp_path):
     cache.path(KEY).write_bytes(data.replace(b"s" * 64, b"t" * 64))
     found = TrajectoryCache(tmp_path).lookup(KEY)
     assert found[0] is None and "digest" in found[2]
+
+
+def test_entries_of_the_previous_format_are_counted_old_and_cleared(tmp_path):
+    """An entry of the CRC-32 format (magic ``robolang-cache\\0\\3``) is never read (its key is
+    of the previous key format); ``cache info`` counts it apart and ``cache clear`` removes
+    it."""
+    from robolang.control.cache import clear_cache_dir, scan_cache_dir
+    old = tmp_path / "ab" / f"{KEY}.traj"
+    old.parent.mkdir()
+    old.write_bytes(b"robolang-cache\x00\x03" + bytes(64))
+    TrajectoryCache(tmp_path).put(OTHER, _traj())
+    s = scan_cache_dir(tmp_path)
+    assert (s["entries"], s["old"], s["damaged"], s["other"]) == (1, 1, 0, 0)
+    assert clear_cache_dir(tmp_path) == 2 and _files(tmp_path) == []
