@@ -29,8 +29,8 @@ def atomic_write(path, write: Callable[[BinaryIO], None], *,
     Where the system has them (Linux), the temporary file is created unnamed
     (``O_TMPFILE``) and given its name only once it is complete — directly the destination's
     when there is no file of that name yet, else a temporary name just before the rename: a
-    process killed while it writes (even by SIGKILL) leaves no temporary file behind. Elsewhere a named temporary
-    file (``.NAME.XXXX.tmp``) is removed on any exception. On any failure the exception
+    process killed while it writes (even by SIGKILL) leaves no temporary file behind.
+    Elsewhere a named temporary file (``.NAME.XXXX.tmp``) is removed on any exception. On any failure the exception
     propagates (``OSError`` for file-system problems) and the destination is untouched.
 
     Parameters

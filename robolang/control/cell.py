@@ -7,8 +7,8 @@ boundary. Every trajectory the controller accepts — from the cache, the comput
 the fallback or the trapezoid — passes :meth:`Cell.check` before it may move the robot
 (a trajectory from the cache that passed the check of the same cell before — the same
 scene, gripper state, robot and check code, :meth:`Cell.verdict_key` — carries that
-verdict and is not checked again; a cell that differs in anything is checked afresh). :meth:`Cell.plan` plans in the controller's
-process: before IPRETRAJ, or when the compute server (which plans after IPRETRAJ, the scene
+verdict and is not checked again; in a cell that differs in anything it is checked
+afresh). :meth:`Cell.plan` plans in the controller's process: before IPRETRAJ, or when the compute server (which plans after IPRETRAJ, the scene
 in the request) cannot be used; docs/scene.md, *Planning on the compute server*.
 """
 

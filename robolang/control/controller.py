@@ -1152,7 +1152,7 @@ class Controller:
     def _scene_check(self, ans) -> None:
         """The cell's collision check of an answer, unless it is a cache entry that passed
         the check of this very cell before (its stored scene verdict); a cache entry that
-        passes it now keeps the verdict (docs/control.md, "Checks before the servos")."""
+        passes it now keeps the verdict (docs/control.md, "Scene verdicts")."""
         cell = None if ans.key is None else self.cell.verdict_key(self._grip)
         if cell is not None and cell in ans.scenes:
             return
