@@ -254,6 +254,8 @@ def test_a_hit_in_the_same_cell_is_not_collision_checked_again(robot, server, tm
 
 
 def test_a_cached_trajectory_through_a_new_obstacle_is_refused(robot, server, tmp_path):
+    """Guard (not a regression): a hit in a cell with an obstacle on its path is checked and
+    refused; the cell without it then hits again."""
     from robolang.scene import CollisionRefused
     first, c = _one_motion(robot, server, tmp_path)
     traj = c.recording()
@@ -291,3 +293,17 @@ def test_entries_of_the_previous_format_are_counted_old_and_cleared(tmp_path):
     s = scan_cache_dir(tmp_path)
     assert (s["entries"], s["old"], s["damaged"], s["other"]) == (1, 1, 0, 0)
     assert clear_cache_dir(tmp_path) == 2 and _files(tmp_path) == []
+
+
+def test_a_trajectory_read_from_disk_cannot_be_changed(tmp_path):
+    """Guard (not a regression): the arrays of an entry read from disk are views of a
+    read-only buffer (docs/control.md): writing into them or making them writable fails."""
+    TrajectoryCache(tmp_path).put(KEY, _traj())
+    traj, _, origin = TrajectoryCache(tmp_path).lookup(KEY)
+    assert origin == "disk"
+    for name in ("t", "q", "qd", "qdd"):
+        a = getattr(traj, name)
+        with pytest.raises(ValueError):
+            a[..., 0] += 0.01
+        with pytest.raises(ValueError):
+            a.setflags(write=True)
