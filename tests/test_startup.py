@@ -60,6 +60,16 @@ def test_the_controllers_modules_load_no_toml_parser():
     assert p.stdout.strip() == "False"
 
 
+def test_building_a_controller_imports_no_random_generator():
+    """numpy.random (≈ 7 ms) is imported by the first disk hit's sampled re-derivation
+    (docs/control.md, "What the cache guarantees"), not by every start."""
+    p = python("import sys\nfrom robolang.control.controller import Controller\n"
+               "import tempfile\nc = Controller(cache_dir=tempfile.mkdtemp())\nc.close()\n"
+               "print('numpy.random' in sys.modules)")
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip().splitlines()[-1] == "False"
+
+
 def test_the_allocator_setting_spawns_no_process():
     """retain_freed_memory finds mallopt among the interpreter's own symbols: no
     ``ldconfig -p`` subprocess (ctypes.util.find_library) at every start."""

@@ -211,7 +211,7 @@ class Precompute:
         self.compute_s = 0.0
         self._verdicts: dict[str, str] = {}
         #: Chooses the samples a disk hit re-derives (unpredictable to whoever wrote the file).
-        self._rng = np.random.default_rng()
+        self._rng = None    # drawn from the OS's entropy at the first disk hit
 
     # ------------------------------------------------------------------ link
     @property
@@ -378,6 +378,13 @@ class Precompute:
             proc.retire()
 
     # ------------------------------------------------------------------ trajectories
+    def _sample_rng(self):
+        """The generator of the re-derived samples, made at the first disk hit: importing
+        ``numpy.random`` costs ≈ 7 ms, which a program without one never pays."""
+        if self._rng is None:
+            self._rng = np.random.default_rng()
+        return self._rng
+
     def trajectory(self, request, points: np.ndarray) -> Answer:
         """The checked trajectory of ``request``.
 
@@ -545,7 +552,8 @@ class Precompute:
             if verdict != verdict_now:
                 self.accept(traj, request, points, who="cached")
             elif origin == "disk":          # digest and finite values: tested by the cache
-                verify_sampled(self.robot, traj, request, points, self._rng, finite=False)
+                verify_sampled(self.robot, traj, request, points, self._sample_rng(),
+                               finite=False)
         except (ProtocolError, MotionRefused, InputError) as exc:
             self.cache.reject(key)
             self._warn(why, str(exc))
