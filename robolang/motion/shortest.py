@@ -288,20 +288,23 @@ def _line_interval(D, w_prev, w_next, vmax, amax, tacc, tacc_next=None):
     """
     tn = tacc if tacc_next is None else tacc_next
     u_lo, u_hi = 0.0, 1.0 / (2.0 * tacc) if tacc_next is None else 1.0 / (tacc + tn)
-    moving = np.abs(D) > 0
-    if moving.any():
-        u_hi = min(u_hi, float(np.min(vmax[moving] / np.abs(D[moving]))))
-    b = (4.0 / 3.0) * tacc * amax
-    for w, tw in ((w_prev, tacc), (w_next, tn)):
-        if tw is not tacc:
-            b = (4.0 / 3.0) * tw * amax
-        if np.any(np.abs(w[~moving]) > b[~moving]):
-            return 1.0, 0.0                          # the fixed neighbour alone breaks it
+    # a tiny displacement (down to subnormals) bounds u by a huge or infinite value: that is
+    # its right answer, so the overflow is not reported
+    with np.errstate(over="ignore"):
+        moving = np.abs(D) > 0
         if moving.any():
-            Dm, wm, bm = D[moving], w[moving], b[moving]
-            a1, a2 = (wm - bm) / Dm, (wm + bm) / Dm
-            u_lo = max(u_lo, float(np.max(np.minimum(a1, a2))))
-            u_hi = min(u_hi, float(np.min(np.maximum(a1, a2))))
+            u_hi = min(u_hi, float(np.min(vmax[moving] / np.abs(D[moving]))))
+        b = (4.0 / 3.0) * tacc * amax
+        for w, tw in ((w_prev, tacc), (w_next, tn)):
+            if tw is not tacc:
+                b = (4.0 / 3.0) * tw * amax
+            if np.any(np.abs(w[~moving]) > b[~moving]):
+                return 1.0, 0.0                          # the fixed neighbour alone breaks it
+            if moving.any():
+                Dm, wm, bm = D[moving], w[moving], b[moving]
+                a1, a2 = (wm - bm) / Dm, (wm + bm) / Dm
+                u_lo = max(u_lo, float(np.max(np.minimum(a1, a2))))
+                u_hi = min(u_hi, float(np.min(np.maximum(a1, a2))))
     return u_lo, u_hi
 
 
