@@ -45,11 +45,30 @@ def batch_vectors(x, n: int, name: str = "q") -> tuple[np.ndarray, bool]:
     return a, single
 
 
+#: The last row of a homogeneous transform, as a column.
+_BOTTOM = np.array([[0.0], [0.0], [0.0], [1.0]])
+
+
 def batch_poses(T, name: str = "T") -> tuple[np.ndarray, bool]:
     """Return ``T`` as a float64 ``(N, 4, 4)`` array and whether it was one pose.
 
     Checks that each pose is a homogeneous transform (orthonormal rotation with
     determinant +1 to 1e-6, last row ``[0 0 0 1]``).
+    """
+    a, _, single = batch_pose_rows(T, name)
+    return a, single
+
+
+def batch_pose_rows(T, name: str = "T") -> tuple[np.ndarray, np.ndarray, bool]:
+    """:func:`batch_poses`, and the poses' top three rows entry by entry.
+
+    Returns
+    -------
+    a : (N, 4, 4) float64 array
+    E : (3, 4, N) array
+        ``E[i, j] = a[:, i, j]``, every entry a contiguous ``(N,)`` row (what the
+        per-entry formulas of a closed-form IK work on; docs/performance.md).
+    single : bool
     """
     try:
         a = np.asarray(T, dtype=np.float64)
@@ -61,28 +80,33 @@ def batch_poses(T, name: str = "T") -> tuple[np.ndarray, bool]:
         single = False
     else:
         raise InputError(f"{name} must have shape (4, 4) or (N, 4, 4), got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    N = a.shape[0]
+    flat = a.reshape(N, 16)
+    if not np.isfinite(flat.sum()) and not np.all(np.isfinite(a)):
         raise InputError(f"{name} contains a non-finite value")
-    # entries as contiguous (N,) rows: R[i, j] is E[i, j] (no batched 3×3 products)
-    E = np.ascontiguousarray(a[:, :3, :3].transpose(1, 2, 0))
-    ortho = np.zeros(a.shape[0])
-    for i in range(3):                  # max |R·Rᵀ − I| over the six distinct entries
-        for j in range(i, 3):
-            g = E[i, 0] * E[j, 0] + E[i, 1] * E[j, 1] + E[i, 2] * E[j, 2]
-            if i == j:
-                g -= 1.0
-            np.maximum(ortho, np.abs(g), out=ortho)
+    # one transposed copy: E[i, j] is the contiguous (N,) row of entry (i, j)
+    E = flat.T.copy().reshape(4, 4, N)
+    R = E[:3, :3]
+    # R·Rᵀ − I and det R from the rows, no batched 3×3 products: the Gram matrix's nine
+    # entries in one contraction (the six distinct ones and their mirrors)
+    G = np.einsum("ikn,jkn->ijn", R, R)
+    G[0, 0] -= 1.0
+    G[1, 1] -= 1.0
+    G[2, 2] -= 1.0
+    ortho = np.abs(G.reshape(9, N)).max(axis=0)
     # the 3×3 determinant written out (np.linalg.det is a LAPACK call per matrix)
-    det = (E[0, 0] * (E[1, 1] * E[2, 2] - E[1, 2] * E[2, 1])
-           - E[0, 1] * (E[1, 0] * E[2, 2] - E[1, 2] * E[2, 0])
-           + E[0, 2] * (E[1, 0] * E[2, 1] - E[1, 1] * E[2, 0]))
-    bottom = np.abs(a[:, 3, :] - [0.0, 0.0, 0.0, 1.0]).max(axis=1)
-    bad = (ortho > 1e-6) | (np.abs(det - 1.0) > 1e-6) | (bottom > 1e-12)
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+           - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    bad = (ortho > 1e-6) | (np.abs(det - 1.0) > 1e-6)
+    bottom = np.abs(E[3].reshape(4, N) - _BOTTOM)
+    if bottom.max() > 1e-12:            # per pose only then
+        bad |= bottom.max(axis=0) > 1e-12
     if np.any(bad):
         i = int(np.argmax(bad))
         raise InputError(f"{name}[{i}] is not a homogeneous transform (rotation not orthonormal "
                          f"or last row not [0 0 0 1])")
-    return a, single
+    return a, E[:3], single
 
 
 def unbatch(x: np.ndarray, single: bool) -> np.ndarray:

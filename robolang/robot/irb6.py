@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from ..errors import InputError, ModelError, UnreachableError
-from ._arrays import batch_poses, batch_vectors, unbatch
+from ._arrays import batch_pose_rows, batch_vectors, unbatch
 from .dh import rotx, rotz, transl
 from .pose import TargetForm
 from .robot import LimitCoordinates, Robot
@@ -407,23 +407,110 @@ class IRB6(Robot):
             When the wrist centre is beyond the arm's reach or the tool axis is
             perpendicular to the arm plane.
         """
-        Tb, single = batch_poses(T)
+        Tb, E, single = batch_pose_rows(T)
         q0 = self.home() if q0 is None else batch_vectors(q0, 5, "q0")[0][0]
-        l1, l2, l3 = self.lengths
         N = Tb.shape[0]
-        p = Tb[:, :3, 3]
-        R = Tb[:, :3, :3]
-        Z = R[:, :, 2]
+        # every quantity below is a contiguous (N,) row per vector component
+        # (docs/performance.md, "Trajectory engine": per-entry formulas, no batched 3×3
+        # products, no trig of angles whose sine and cosine are already known)
         if self.tcp_xy != (0.0, 0.0):
-            q1, er, Zp, Rp, W = self._off_axis_plane(p, R, Z, q0, N, single)
+            q1, er, Zp, Rp, W = self._off_axis_plane(Tb[:, :3, 3], Tb[:, :3, :3],
+                                                    Tb[:, :3, 2], q0, N, single)
+            c1, s1 = er[:, 0], er[:, 1]
+            zpx, zpy, zpz = Zp[:, 0], Zp[:, 1], Zp[:, 2]
+            wx, wy, wz = W[:, 0], W[:, 1], W[:, 2]
+            # first column of the wrist frame R5 = Rp·Rz(−tool_roll)
+            cr, sr = math.cos(-self.tool_roll), math.sin(-self.tool_roll)
+            X5 = Rp[:, :, 0] * cr + Rp[:, :, 1] * sr
+            x5x, x5y, x5z = X5[:, 0], X5[:, 1], X5[:, 2]
         else:
-            r_p = np.hypot(p[:, 0], p[:, 1])
-            on_axis = r_p < 1e-9
-            q1 = np.where(on_axis, q0[0], np.arctan2(p[:, 1], p[:, 0]))
-            er, Zp, Rp = self._project(q1, R, Z, N, single)
-            W = p - self.tool_length * Zp
-        r = np.einsum("ij,ij->i", W, er)
-        h = W[:, 2] - l1
+            q1, c1, s1, zpx, zpy, zpz, (x5x, x5y, x5z) = self._arm_plane(E, q0, N, single)
+            d = self.tool_length                     # W = p − d·Z'
+            wx, wy, wz = E[0, 3] - d * zpx, E[1, 3] - d * zpy, E[2, 3] - d * zpz
+        return self._planar(q0, q1, c1, s1, zpx, zpy, zpz, wx, wy, wz, x5x, x5y, x5z,
+                            N, single)
+
+    def _arm_plane(self, E, q0, N, single):
+        """The arm plane of a TCP on the tool axis and the orientation projected into it.
+
+        ``q1 = atan2(p_y, p_x)`` (``q0``'s waist angle on the base axis), the plane's radial
+        unit vector ``er = (cos q1, sin q1, 0) = (p_x, p_y, 0)/r``, its normal
+        ``M = (−sin q1, cos q1, 0)``; the approach ``Z`` projected into the plane,
+        ``Z' = (Z − (Z·M)·M)/|…|``, and the first column of the wrist frame ``R5``: ``R``'s
+        ``R·Rz(−tool_roll)`` column turned with the approach by the smallest rotation taking
+        ``Z`` to ``Z'`` (Rodrigues: ``v + k × v + f·k × (k × v)``, ``k = Z × Z'``,
+        ``f = (1 − Z·Z')/|k|²``).
+
+        Parameters
+        ----------
+        E : (3, 4, N) array
+            The poses' top rows entry by entry (:func:`batch_pose_rows`).
+
+        Returns
+        -------
+        q1, cos q1, sin q1, Z'x, Z'y, Z'z : (N,) arrays
+        x5 : three (N,) arrays
+        """
+        px, py = E[0, 3], E[1, 3]
+        Zx, Zy, Zz = E[0, 2], E[1, 2], E[2, 2]
+        r_p = np.sqrt(px * px + py * py)
+        on_axis = r_p < 1e-9
+        q1 = np.arctan2(py, px)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c1 = px / r_p
+            s1 = py / r_p
+        if on_axis.any():
+            q1[on_axis] = q0[0]
+            c1[on_axis] = math.cos(q0[0])
+            s1[on_axis] = math.sin(q0[0])
+        zm = Zy * c1 - Zx * s1                      # Z·M
+        zpx = Zx + zm * s1
+        zpy = Zy - zm * c1
+        nz = np.sqrt(zpx * zpx + zpy * zpy + Zz * Zz)
+        if not nz.min(initial=np.inf) >= 1e-9:
+            i = int(np.argmax(~(nz >= 1e-9)))
+            raise UnreachableError(_where(i, N, single) + " has its tool axis perpendicular "
+                                   "to the arm plane; a 5-axis IRB-6 cannot point it there",
+                                   index=None if single else i)
+        zpx /= nz
+        zpy /= nz
+        zpz = Zz / nz
+        # k = Z × Z', c = Z·Z'
+        kx = Zy * zpz - Zz * zpy
+        ky = Zz * zpx - Zx * zpz
+        kz = Zx * zpy - Zy * zpx
+        c = Zx * zpx + Zy * zpy + Zz * zpz
+        s2 = kx * kx + ky * ky + kz * kz
+        with np.errstate(invalid="ignore", divide="ignore"):
+            f = np.where(s2 > 1e-30, (1.0 - c) / s2, 0.5)
+        if self.tool_roll == 0.0:
+            vx, vy, vz = E[0, 0], E[1, 0], E[2, 0]
+        else:
+            cr, sr = math.cos(-self.tool_roll), math.sin(-self.tool_roll)
+            vx, vy, vz = (E[0, 0] * cr + E[0, 1] * sr, E[1, 0] * cr + E[1, 1] * sr,
+                          E[2, 0] * cr + E[2, 1] * sr)
+        ux = ky * vz - kz * vy                      # k × v
+        uy = kz * vx - kx * vz
+        uz = kx * vy - ky * vx
+        wx = ky * uz - kz * uy                      # k × (k × v)
+        wy = kz * ux - kx * uz
+        wz = kx * uy - ky * ux
+        x5 = (vx + ux + wx * f, vy + uy + wy * f, vz + uz + wz * f)
+        return q1, c1, s1, zpx, zpy, zpz, x5
+
+    def _planar(self, q0, q1, c1, s1, zpx, zpy, zpz, wx, wy, wz, x5x, x5y, x5z, N, single):
+        """Joints 2–5 from the arm plane (``er = (c1, s1, 0)``), the projected approach Z',
+        the wrist centre W and the wrist frame's first column x5 (all ``(N,)`` rows), and
+        the solutions made continuous with ``q0`` and along the batch.
+
+        ``q2 + q3 + q4 = β − 90°`` makes the frame of joint 4 ``R04 = Rz(q1)·Ry(90° − β)``,
+        whose first two columns are ``(sin β·er + cos β·(−ez))`` — with ``(cos β, sin β) =
+        (Z'·er, Z'z)``, Z' a unit vector in the plane — and ``M``; q5 is the angle of x5
+        in those two.
+        """
+        l1, l2, l3 = self.lengths
+        r = wx * c1 + wy * s1
+        h = wz - l1
         with np.errstate(over="ignore", invalid="ignore"):  # huge targets: D is inf, refused
             D = (r ** 2 + h ** 2 - l2 ** 2 - l3 ** 2) / (2 * l2 * l3)
         bad = ~(np.abs(D) <= 1 + 1e-12)
@@ -437,17 +524,27 @@ class IRB6(Robot):
                 f"{_where(i, N, single)} is out of reach: the wrist centre is {shown} "
                 f"from the shoulder axis, {side} ({lim * 1000:.1f} mm)",
                 index=None if single else i)
-        q3 = -np.arccos(np.clip(D, -1.0, 1.0))
-        q2 = np.arctan2(h, r) - np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
-        beta = np.arctan2(Zp[:, 2], np.einsum("ij,ij->i", Zp, er))
-        q4 = beta - _H - q2 - q3
-        R04 = (rotz(q1) @ rotx(_H) @ rotz(q2 + q3 + q4) @ rotx(-_H))[:, :3, :3]
-        R5 = Rp @ rotz(-self.tool_roll)[:3, :3]
-        R45 = np.swapaxes(R04, 1, 2) @ R5
-        q5 = np.arctan2(R45[:, 1, 0], R45[:, 0, 0])
-        q = np.stack([q1, q2, q3, q4, q5], axis=1)
-        path = np.vstack([q0[None], q])
-        path = np.unwrap(path, axis=0)
+        np.clip(D, -1.0, 1.0, out=D)
+        path = np.empty((N + 1, 5))       # q0, then the solutions (made continuous below)
+        path[0] = q0
+        q = path[1:]
+        q[:, 0] = q1
+        q3 = q[:, 2]
+        np.arccos(D, out=q3)
+        np.negative(q3, out=q3)
+        # sin q3 = −√((1 − D)(1 + D)) (no cancellation at D = ±1), cos q3 = D
+        s3 = np.sqrt((1.0 - D) * (1.0 + D))
+        q2 = np.arctan2(h, r) - np.arctan2(-l3 * s3, l2 + l3 * D)
+        q[:, 1] = q2
+        zr = zpx * c1 + zpy * s1                    # Z'·er = cos β, Z'z = sin β
+        q[:, 3] = np.arctan2(zpz, zr) - _H - q2 - q[:, 2]
+        # x5 in R04's first column (zpz·er − zr·ez) and second (M)
+        xa = (x5x * c1 + x5y * s1) * zpz - x5z * zr
+        ya = x5y * c1 - x5x * s1
+        q[:, 4] = np.arctan2(ya, xa)
+        # continuity (np.unwrap along the batch from q0), only where a step reaches π
+        if not np.abs(np.diff(path, axis=0)).max(initial=0.0) < np.pi:
+            path = np.unwrap(path, axis=0)
         return unbatch(path[1:], single)
 
     def _project(self, q1, R, Z, N, single):
