@@ -24,7 +24,7 @@ import re
 import numpy as np
 
 from robolang.errors import InputError, MotionRefused, UnreachableError
-from robolang.motion.drive import check_pose, drive_matrix, drive_params
+from robolang.motion.drive import check_pose, drive_matrix, drive_params, drive_rows, rows_to_poses
 from robolang.motion.paul import (check_blends, check_timing, corner_tacc, corner_times,
                                   joint_via, nearest_corner, quartic)
 from robolang.motion.trajectory import Trajectory, differentiate, sample_times
@@ -101,10 +101,26 @@ def via_poses(poses, times, tacc, t, blends=None):
     c = nearest_corner(t, s, tc)
     tau = t - s[c]
     ts = tc[c] if isinstance(tc, np.ndarray) else tc
-    off, _, _ = quartic(tau, Vin[c], Vout[c], ts)
+    # Paul's offset (robolang.motion.paul.quartic, its position only) on (5, m) rows
     h = np.clip((tau + ts) / (2.0 * ts), 0.0, 1.0)
+    vin = np.take(Vin.T, c, axis=1)
+    g = ts * (2.0 - h) * h ** 3 + np.maximum(tau - ts, 0.0)
+    off = vin * tau
+    off += (np.take(Vout.T, c, axis=1) - vin) * g
     psi = psiA[c] + (psiC[c] - psiA[c]) * _smoothstep5(h)
-    out = poses[c] @ drive_matrix(off, psi)
+    D = drive_rows(off, psi)
+    # poses[c]·D entry by entry: rotation rows times D's columns, plus the corner's origin
+    P = np.take(np.ascontiguousarray(poses[:, :3, :].transpose(1, 2, 0)), c, axis=2)
+    E = np.empty_like(D)
+    tmp = np.empty_like(t)
+    for i in range(3):                  # 3 × 4 entries, each an (m,) row
+        for j in range(4):
+            e = E[i, j]
+            np.multiply(P[i, 0], D[0, j], out=e)
+            e += np.multiply(P[i, 1], D[1, j], out=tmp)
+            e += np.multiply(P[i, 2], D[2, j], out=tmp)
+        E[i, 3] += P[i, 3]
+    out = rows_to_poses(E)
     out[0], out[-1] = poses[0], poses[-1]
     return out
 

@@ -15,7 +15,8 @@ import numpy as np
 
 from robolang.errors import InputError
 
-__all__ = ["drive_params", "drive_transform", "drive_matrix", "check_pose"]
+__all__ = ["drive_params", "drive_transform", "drive_matrix", "drive_rows", "rows_to_poses",
+           "check_pose"]
 
 
 def check_pose(T, name="pose", *, batch=False) -> np.ndarray:
@@ -52,23 +53,75 @@ def check_pose(T, name="pose", *, batch=False) -> np.ndarray:
     return np.ascontiguousarray(A)
 
 
-def _rodrigues(axis, angle):
-    """Rotation matrices about unit axes: ``R = I + sin a·K + (1 − cos a)·K²`` .
+def _sincos(x):
+    """``sin x, cos x`` of an ``(m,)`` array; once for all samples when they hold one angle
+    (a line of constant orientation: docs/performance.md, "Trajectory engine")."""
+    x0 = x[:1]
+    if x.size and (x == x0).all():
+        return np.broadcast_to(np.sin(x0), x.shape), np.broadcast_to(np.cos(x0), x.shape)
+    return np.sin(x), np.cos(x)
 
-    axis (m, 3) unit vectors, angle (m,) rad -> (m, 3, 3).
+
+def drive_rows(off, psi) -> np.ndarray:
+    """Drive transforms for explicit parameters, entry by entry.
+
+    ``Ra`` is the Rodrigues rotation ``I + sin θ·K + (1 − cos θ)·K²`` about the unit axis
+    ``k = (−sin ψ, cos ψ, 0)`` (``K = [k]×``, so ``K² = k·kᵀ − |k|²·I`` with ``k_z = 0``),
+    ``Ro = Rz(φ)``; the rotation of D is ``Ra·Ro``: its columns are
+    ``cos φ·a₀ + sin φ·a₁``, ``cos φ·a₁ − sin φ·a₀`` and ``a₂`` (``a_j`` the columns of Ra).
+
+    Parameters
+    ----------
+    off : (5, m) array
+        ``[x, y, z, θ, φ]`` rows (already scaled by r).
+    psi : (m,) array
+        Axis direction ψ of the approach rotation.
+
+    Returns
+    -------
+    (3, 4, m) array
+        The top three rows of ``Tr(x, y, z)·Ra(θ about k(ψ))·Ro(φ about z)``, ``[i, j]`` the
+        ``(m,)`` row of entry (i, j) (the last row is ``[0 0 0 1]``).
     """
-    m = angle.shape[0]
-    K = np.zeros((m, 3, 3))
-    K[:, 0, 1], K[:, 0, 2] = -axis[:, 2], axis[:, 1]
-    K[:, 1, 0], K[:, 1, 2] = axis[:, 2], -axis[:, 0]
-    K[:, 2, 0], K[:, 2, 1] = -axis[:, 1], axis[:, 0]
-    s = np.sin(angle)[:, None, None]
-    c = (1.0 - np.cos(angle))[:, None, None]
-    return np.eye(3) + s * K + c * (K @ K)
+    m = psi.shape[0]
+    sp, cp = _sincos(psi)
+    kx, ky = -sp, cp
+    s, c = _sincos(off[3])
+    v = 1.0 - c
+    sf, cf = _sincos(off[4])
+    vx, vy = v * kx, v * ky
+    vxy = vx * ky
+    a00 = 1.0 - vy * ky
+    a11 = 1.0 - vx * kx
+    D = np.empty((3, 4, m))
+    D[0, 0] = a00 * cf + vxy * sf
+    D[1, 0] = vxy * cf + a11 * sf
+    D[0, 1] = vxy * cf - a00 * sf
+    D[1, 1] = a11 * cf - vxy * sf
+    sx, sy = s * kx, s * ky
+    np.multiply(-sy, cf, out=D[2, 0])
+    D[2, 0] += sx * sf
+    np.multiply(sx, cf, out=D[2, 1])
+    D[2, 1] += sy * sf
+    D[0, 2] = sy
+    np.negative(sx, out=D[1, 2])
+    D[2, 2] = 1.0 - v * (kx * kx + ky * ky)
+    D[:, 3] = off[:3]
+    return D
+
+
+def rows_to_poses(E) -> np.ndarray:
+    """Homogeneous transforms ``(m, 4, 4)`` from their top rows ``E (3, 4, m)``."""
+    m = E.shape[2]
+    T = np.empty((m, 4, 4))
+    T[:, :3, :] = E.transpose(2, 0, 1)
+    T[:, 3, :3] = 0.0
+    T[:, 3, 3] = 1.0
+    return T
 
 
 def drive_matrix(p, psi) -> np.ndarray:
-    """Drive transforms for explicit parameters.
+    """Drive transforms for explicit parameters (:func:`drive_rows`).
 
     Parameters
     ----------
@@ -84,17 +137,7 @@ def drive_matrix(p, psi) -> np.ndarray:
     """
     p = np.asarray(p, dtype=np.float64)
     psi = np.asarray(psi, dtype=np.float64)
-    m = p.shape[0]
-    k = np.stack([-np.sin(psi), np.cos(psi), np.zeros(m)], axis=1)
-    Ra = _rodrigues(k, p[:, 3])
-    c, s = np.cos(p[:, 4]), np.sin(p[:, 4])
-    Ro = np.zeros((m, 3, 3))
-    Ro[:, 0, 0], Ro[:, 0, 1], Ro[:, 1, 0], Ro[:, 1, 1], Ro[:, 2, 2] = c, -s, s, c, 1.0
-    D = np.zeros((m, 4, 4))
-    D[:, :3, :3] = Ra @ Ro
-    D[:, :3, 3] = p[:, :3]
-    D[:, 3, 3] = 1.0
-    return D
+    return rows_to_poses(drive_rows(np.ascontiguousarray(p.T), psi))
 
 
 def drive_params(TA, TB) -> np.ndarray:

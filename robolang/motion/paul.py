@@ -168,13 +168,19 @@ def quartic(tau, vin, vout, tacc):
         ``off = v_in·τ + Δv·(tacc·(2 − h)·h³ + max(τ − tacc, 0))`` with h clipped to [0, 1],
         so that ``off = v_out·τ`` after the transition.
     """
-    h = np.clip((tau + tacc) / (2.0 * tacc), 0.0, 1.0)[:, None]
-    tcol = tau[:, None]
-    tc = tacc[:, None] if isinstance(tacc, np.ndarray) else tacc
+    # the per-sample factors on (m,) rows, then one pass per (m, d) result (same
+    # operations in the same order as the formulas above: bit-equal to writing them out)
+    h = np.clip((tau + tacc) / (2.0 * tacc), 0.0, 1.0)
+    g = tacc * (2.0 - h) * h ** 3 + np.maximum(tau - tacc, 0.0)
+    w = h * h * (3.0 - 2.0 * h)
+    a = 3.0 * h * (1.0 - h) / tacc
     dv = vout - vin
-    off = vin * tcol + dv * (tc * (2.0 - h) * h ** 3 + np.maximum(tcol - tc, 0.0))
-    vel = vin + dv * (h * h * (3.0 - 2.0 * h))
-    acc = dv * (3.0 * h * (1.0 - h) / tc)
+    tmp = np.empty_like(dv)
+    off = np.multiply(vin, tau[:, None])
+    off += np.multiply(dv, g[:, None], out=tmp)
+    vel = np.multiply(dv, w[:, None])
+    vel += vin
+    acc = np.multiply(dv, a[:, None], out=tmp)
     return off, vel, acc
 
 
@@ -239,8 +245,10 @@ def joint_via(points, times, *, tacc=0.2, dt=0.001, blends=None) -> Trajectory:
     t = sample_times(float(times.sum()), dt)
     c = nearest_corner(t, s, tc)
     tcs = tc[c] if isinstance(tc, np.ndarray) else tc
-    off, qd, qdd = quartic(t - s[c], V[c], V[c + 1], tcs)
-    q = P[c] + off
+    # np.take: the same rows as V[c], gathered several times faster
+    off, qd, qdd = quartic(t - np.take(s, c), np.take(V, c, axis=0),
+                           np.take(V, c + 1, axis=0), tcs)
+    q = np.add(off, np.take(P, c, axis=0), out=off)
     q[0], qd[0], qdd[0] = P[0], 0.0, 0.0
     q[-1], qd[-1], qdd[-1] = P[-1], 0.0, 0.0
     return Trajectory(t, q, qd, qdd)

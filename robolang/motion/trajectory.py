@@ -146,8 +146,22 @@ def differentiate(t, q):
     h1 = (t[1:-1] - t[:-2])[:, None]
     h2 = (t[2:] - t[1:-1])[:, None]
     qm, q0, qp = q[:-2], q[1:-1], q[2:]
-    qd[1:-1] = (h1 * h1 * qp - h2 * h2 * qm + (h2 * h2 - h1 * h1) * q0) / (h1 * h2 * (h1 + h2))
-    qdd[1:-1] = 2.0 * ((qp - q0) / h2 - (q0 - qm) / h1) / (h1 + h2)
+    # the formulas above, each product once, into reused buffers (bit-equal to writing
+    # them out as one expression)
+    a, b, hs = h1 * h1, h2 * h2, h1 + h2
+    v, tmp = qd[1:-1], np.empty_like(q0)
+    np.multiply(a, qp, out=v)
+    v -= np.multiply(b, qm, out=tmp)
+    v += np.multiply(b - a, q0, out=tmp)
+    v /= h1 * h2 * hs
+    acc = qdd[1:-1]
+    np.subtract(qp, q0, out=acc)
+    acc /= h2
+    np.subtract(q0, qm, out=tmp)
+    tmp /= h1
+    acc -= tmp
+    acc *= 2.0
+    acc /= hs
     return qd, qdd
 
 
