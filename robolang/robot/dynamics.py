@@ -18,11 +18,16 @@ import pinocchio as pin
 
 from .constants import GRAVITY
 from .dh import rotx, rotz, transl
+from .rnea_program import rnea_program
 
 # Batches at least this long are split over two threads. A second thread pays for its
 # wake-up only on long batches: with the other core busy, a 2,000-sample batch took 10 µs
 # per sample on two threads against 0.6 µs on one (docs/performance.md, trajectory engine).
 _PARALLEL_MIN = 8192
+# Batches at least this long go through the model's generated RNEA program (its fixed
+# cost, ≈ 0.1–0.3 ms of dispatch, is repaid from about a thousand samples on;
+# docs/performance.md, "Trajectory engine").
+_PROGRAM_MIN = 1024
 
 
 def link_fixed_transforms(dh: np.ndarray, convention: str) -> tuple[np.ndarray, np.ndarray]:
@@ -117,15 +122,31 @@ class Dynamics:
         return model, data, pool, threads
 
     def rnea(self, q, qd, qdd, *, gravity) -> np.ndarray:
-        """Rigid-body inverse dynamics (no drive terms), ``(N, n)`` in and out."""
+        """Rigid-body inverse dynamics (no drive terms), ``(N, n)`` in and out.
+
+        From :data:`_PROGRAM_MIN` samples on, the model's folded straight-line RNEA over
+        all samples (:mod:`robolang.robot.rnea_program`, ≈ 2.5–3× faster than Pinocchio's
+        one thread here), when the model has one; else Pinocchio's batched RNEA.
+        """
         model, data, pool, threads = self._get(False, gravity)
         N = q.shape[0]
         if N == 1:
             return pin.rnea(model, data, q[0], qd[0], qdd[0]).copy()[np.newaxis]
+        if N >= _PROGRAM_MIN:
+            program = self._program(model, gravity)
+            if program is not None:
+                return program(q, qd, qdd)
         tau = np.empty((model.nv, N), order="F")
         nt = threads if N >= _PARALLEL_MIN else 1
         pin.rneaInParallel(nt, pool, _f(q), _f(qd), _f(qdd), tau)
         return tau.T
+
+    def _program(self, model, gravity):
+        """The folded RNEA of the model without armature for this gravity (built once)."""
+        key = ("program", tuple(float(g) for g in gravity))
+        if key not in self._cache:
+            self._cache[key] = rnea_program(model)
+        return self._cache[key]
 
     def crba(self, q, *, armature: bool) -> np.ndarray:
         """Joint-space inertia matrices ``(N, n, n)`` (symmetrised)."""
