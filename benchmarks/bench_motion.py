@@ -19,7 +19,9 @@ same 20-column table (DH, masses, centres, inertias, Jm, G, B, Tc) and the same 
 Minor page faults per call (``resource.getrusage``) are printed for ours.
 
 Sample counts are set by dt on the same motion (N = duration/dt). Timing: best of a few
-repeats with ``time.perf_counter``; printed, never asserted.
+repeats with ``time.perf_counter``; the headline cases in interleaved rounds, each round the
+time per call over a loop of at least 50 ms, wall and process CPU time (a single call of a
+few ms can miss a second thread's CPU time: see ``per_call``); printed, never asserted.
 """
 
 from __future__ import annotations
@@ -62,18 +64,6 @@ def best_of(fn, repeats):
     return best, out
 
 
-def timed(fn, repeats):
-    """Best, median and worst wall time and best CPU time of this process (``process_time``:
-    what the other sessions take of the machine left out; both of our rne threads counted)."""
-    wall, cpu, out = [], [], None
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        out = fn()
-        cpu.append(time.process_time() - c0)
-        wall.append(time.perf_counter() - t0)
-    return np.min(wall), np.median(wall), np.max(wall), np.min(cpu), out
-
-
 def jpos_case(robot):
     deg = np.radians
     pts = abb_to_dh(deg(np.array([[0, 0, 0, 0, 0], [40, 10, 10, 20, 30], [-30, 20, -10, 40, -60],
@@ -105,24 +95,44 @@ def ours_cpos(robot, T0, T1, T, dt, poses=True):
                                               dt=dt), poses=poses)
 
 
+def per_call(fn, min_time=0.05):
+    """Wall and CPU time per call of ``fn``, over as many calls as fill ``min_time`` s.
+
+    The CPU time is that of the whole process (``time.process_time``: what the other
+    sessions take of the machine left out, every thread counted). Linux adds a thread's
+    CPU time running on the other core to the process' only at a scheduler tick or a
+    switch, so a single call of a few ms can miss a second thread's share (or be charged
+    a previous call's idle spinning): a loop of ≥ 50 ms averages that out."""
+    calls, t0, c0 = 0, time.perf_counter(), time.process_time()
+    while True:
+        fn()
+        calls += 1
+        wall = time.perf_counter() - t0
+        if wall >= min_time:
+            return wall / calls, (time.process_time() - c0) / calls
+
+
 def headline(label, cases, repeats):
-    """Interleaved rounds of every case (name, fn); best/median/worst wall and best CPU, and
-    the ratios of the peer (the last case) to each of ours."""
+    """Interleaved rounds of every case (name, fn): per round, the time per call over a
+    ≥ 50 ms loop (:func:`per_call`); best/median/worst wall and best/median CPU over the
+    rounds, and the ratios of the peer (the last case) to each of ours."""
     res = {name: ([], []) for name, _ in cases}
     for _ in range(repeats):
         for name, fn in cases:
-            w, _, _, c, _ = timed(fn, 1)
+            w, c = per_call(fn)
             res[name][0].append(w)
             res[name][1].append(c)
     peer = cases[-1][0]
     pw, pc = min(res[peer][0]), min(res[peer][1])
-    print(f"{label} (best of {repeats}, interleaved; ms wall best [median, worst], CPU best):")
+    print(f"{label} (best of {repeats} interleaved rounds of >= 50 ms loops; ms per call, "
+          f"wall best [median, worst], CPU best [median]):")
     for name, _ in cases:
         w, c = np.array(res[name][0]), np.array(res[name][1])
         ratio = "" if name == peer else (f"  -> {pw / w.min():5.1f}x wall, "
                                          f"{pc / c.min():5.1f}x CPU")
         print(f"  {name:<34} {w.min() * 1e3:8.2f} [{np.median(w) * 1e3:8.2f}, "
-              f"{w.max() * 1e3:8.2f}]  CPU {c.min() * 1e3:8.2f}{ratio}")
+              f"{w.max() * 1e3:8.2f}]  CPU {c.min() * 1e3:8.2f} [{np.median(c) * 1e3:8.2f}]"
+              f"{ratio}")
 
 
 def tb_cpos(tb, T0, T1, T, dt, q0, ets=None):
@@ -154,12 +164,49 @@ def breakdown(robot, tb, pts, times, repeats):
     t_ms, m = best_of(lambda: rtb.mstraj(pts[1:], dt=0.001, tacc=0.4, tsegment=list(times),
                                          q0=pts[0]), repeats)
     t_trne, _ = best_of(lambda: tb.rne(m.q, m.qd, m.qdd), repeats)
+    t_pin = rnea_pinocchio(robot, tr, repeats)
     print(f"  breakdown: joint_via {t_plan * 1e3:.2f} ms vs mstraj {t_ms * 1e3:.1f} ms "
-          f"({t_ms / t_plan:.0f}x); our rne {t_rne * 1e3:.2f} ms vs Toolbox rne "
+          f"({t_ms / t_plan:.0f}x); our rne (generated RNEA + drive terms) "
+          f"{t_rne * 1e3:.2f} ms vs Toolbox rne "
           f"{t_trne * 1e3:.2f} ms ({t_trne / t_rne:.1f}x); our fkine (T, no Toolbox "
           f"counterpart) {t_fk * 1e3:.2f} ms")
+    t_prog, _ = best_of(lambda: robot._dynamics.rnea(tr.q, tr.qd, tr.qdd,
+                                                     gravity=(0.0, 0.0, -9.81)), repeats)
+    print(f"  rigid-body part alone: generated RNEA {t_prog * 1e3:.2f} ms vs Pinocchio's "
+          f"rneaInParallel on one thread {t_pin * 1e3:.2f} ms ({t_pin / t_prog:.1f}x)")
     print(f"  without the poses: ours {(t_plan + t_rne) * 1e3:.1f} ms vs "
           f"{(t_ms + t_trne) * 1e3:.1f} ms -> {(t_ms + t_trne) / (t_plan + t_rne):.1f}x")
+
+
+def cpos_breakdown(robot, T0, T1, T, repeats):
+    """Where the CPOS time goes at 1 kHz: the Cartesian poses (drive transform), the IK at
+    every sample (with its pose validation), differences, torques."""
+    from robolang.motion.cartesian import via_poses
+    from robolang.motion.trajectory import differentiate, sample_times
+    from robolang.robot._arrays import batch_poses
+    q0 = robot.ikine(T0)
+    t = sample_times(T, 0.001)
+    P, times = np.array([T0, T1]), np.array([T])
+    t_pose, poses = best_of(lambda: via_poses(P, times, 0.2, t), repeats)
+    t_val, _ = best_of(lambda: batch_poses(poses), repeats)
+    t_ik, q = best_of(lambda: robot.ikine(poses, q0=q0), repeats)
+    t_diff, (qd, qdd) = best_of(lambda: differentiate(t, q), repeats)
+    t_rne, _ = best_of(lambda: robot.rne(q, qd, qdd, armature=True, friction=True), repeats)
+    t_all, _ = best_of(lambda: ours_cpos(robot, T0, T1, T, 0.001, poses=False), repeats)
+    print(f"  CPOS breakdown ({t.size} samples): drive transform (poses) {t_pose * 1e3:.2f} ms, "
+          f"IK {t_ik * 1e3:.2f} ms (of which pose validation {t_val * 1e3:.2f}), "
+          f"differentiate {t_diff * 1e3:.2f} ms, rne {t_rne * 1e3:.2f} ms; whole "
+          f"{t_all * 1e3:.2f} ms")
+
+
+def rnea_pinocchio(robot, tr, repeats):
+    """Pinocchio's batched RNEA of the same samples on one thread (no drive terms)."""
+    import pinocchio as pin
+    model, _, pool, _ = robot._dynamics._get(False, (0.0, 0.0, -9.81))
+    tau = np.empty((model.nv, len(tr)), order="F")
+    t, _ = best_of(lambda: pin.rneaInParallel(1, pool, tr.q.T, tr.qd.T, tr.qdd.T, tau),
+                   repeats)
+    return t
 
 
 def overshoot(robot):
@@ -251,18 +298,22 @@ def main():
         ("ours cartesian_via + rne + fkine", lambda: ours_cpos(robot, T0, T1, Tc, 0.001)),
         ("Toolbox ctraj + ETS.ik_LM + rne", lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0, ets))],
         max(args.repeats, 5))
-    tj, _ = best_of(lambda: ours_jpos(robot, pts, times, 0.001), args.repeats)
+    # single-call wall times (best of repeats), the peer's output: q, qd, qdd, tau
+    tj, _ = best_of(lambda: ours_jpos(robot, pts, times, 0.001, poses=False), args.repeats)
     tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, 0.001), args.repeats)
-    tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, 0.001), args.repeats)
+    tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, 0.001, poses=False), args.repeats)
     tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0, ets), args.repeats)
-    print(f"\nJPOS-like 10 s at 1 kHz with torques: ours {tj * 1e3:.1f} ms, mstraj+rne "
-          f"{tbj * 1e3:.1f} ms -> {tbj / tj:.1f}x (goal >= 10x)")
+    print(f"\nJPOS-like 10 s at 1 kHz with torques (single calls, wall): ours {tj * 1e3:.1f} ms, "
+          f"mstraj+rne {tbj * 1e3:.1f} ms -> {tbj / tj:.1f}x (goal >= 10x)")
     breakdown(robot, tb, pts, times, args.repeats)
-    print(f"CPOS-like 4 s at 1 kHz with IK and torques: ours {tc * 1e3:.1f} ms, "
-          f"ctraj+ETS.ik_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x (goal >= 40x)")
+    print(f"CPOS-like 4 s at 1 kHz with IK and torques (single calls, wall): ours "
+          f"{tc * 1e3:.1f} ms, ctraj+ETS.ik_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x "
+          f"(goal >= 40x)")
+    cpos_breakdown(robot, T0, T1, Tc, args.repeats)
     dev = np.abs(tb.fkine(qtb[-1]).A[:3, 3] - T1[:3, 3]).max()
+    end = robot.fkine(tr.q[-1])[:3, 3]
     print(f"  (Toolbox IK end-point error {dev * 1e3:.2e} mm; ours "
-          f"{np.abs(tr.T[-1][:3, 3] - T1[:3, 3]).max() * 1e3:.2e} mm)")
+          f"{np.abs(end - T1[:3, 3]).max() * 1e3:.2e} mm)")
 
     r_ours, T_ours, r_mst, T_mst, end_err = overshoot(robot)
     print(f"\nOne rest-to-rest segment of 2 s, blends 0.4 s long: peak speed / line speed: "

@@ -24,9 +24,10 @@ import re
 import numpy as np
 
 from robolang.errors import InputError, MotionRefused, UnreachableError
-from robolang.motion.drive import check_pose, drive_matrix, drive_params, drive_rows, rows_to_poses
+from robolang.motion.drive import (check_pose, drive_matrix, drive_params, drive_rows,
+                                   rows_to_poses)
 from robolang.motion.paul import (check_blends, check_timing, corner_tacc, corner_times,
-                                  joint_via, nearest_corner, quartic)
+                                  joint_via, nearest_corner)
 from robolang.motion.trajectory import Trajectory, differentiate, sample_times
 
 __all__ = ["cartesian_via", "circular", "via_poses", "arc_poses", "solve_path"]

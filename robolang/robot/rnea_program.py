@@ -251,7 +251,7 @@ class RneaProgram:
     def __call__(self, q, qd, qdd) -> np.ndarray:
         """Joint torques ``(N, nv)`` of samples ``q, qd, qdd (N, nv)``."""
         N = q.shape[0]
-        tau = np.empty((self.nv, N))
+        tau = np.empty((N, self.nv))          # C order, as Pinocchio's batch gives it
         src = (q, qd, qdd)
         # equal chunks of at most CHUNK samples, their length rounded up to 256 (few
         # distinct buffer sets; the padding, zeros, is computed and dropped)
@@ -273,8 +273,8 @@ class RneaProgram:
                 else:
                     call[0](call[1], call[2], out=call[3])
             for j, o in enumerate(outs):
-                tau[j, lo:hi] = o[:n] if isinstance(o, np.ndarray) else o
-        return tau.T
+                tau[lo:hi, j] = o[:n] if isinstance(o, np.ndarray) else o
+        return tau
 
 
 def rnea_program(model):
