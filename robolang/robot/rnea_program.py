@@ -29,6 +29,8 @@ taken as exactly 0 or ±1.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 __all__ = ["RneaProgram", "rnea_program"]
@@ -190,6 +192,9 @@ class RneaProgram:
         self.n_ops = len(code)
         self._alloc()
         self._plans = {}
+        # the buffers are shared by every call: one call at a time (a controller's mover
+        # thread and its planning may use one robot)
+        self._lock = threading.Lock()
 
     def _alloc(self):
         """Buffer rows by liveness: a register's row is reused after its last read."""
@@ -250,6 +255,10 @@ class RneaProgram:
 
     def __call__(self, q, qd, qdd) -> np.ndarray:
         """Joint torques ``(N, nv)`` of samples ``q, qd, qdd (N, nv)``."""
+        with self._lock:
+            return self._run(q, qd, qdd)
+
+    def _run(self, q, qd, qdd):
         N = q.shape[0]
         tau = np.empty((N, self.nv))          # C order, as Pinocchio's batch gives it
         src = (q, qd, qdd)
