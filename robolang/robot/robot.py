@@ -370,7 +370,9 @@ class Robot:
     def rne(self, q, qd, qdd, *, armature=False, friction=False, gravity=GRAVITY) -> np.ndarray:
         """Inverse dynamics ``τ = M(q)·q̈ + C(q,q̇)·q̇ + g(q) [+ G²Jm·q̈] [+ F(q̇)]``.
 
-        Recursive Newton–Euler on Pinocchio (batched with ``rneaInParallel``).
+        Recursive Newton–Euler: on long batches the model's generated straight-line
+        RNEA (:mod:`robolang.robot.rnea_program`), else Pinocchio's (batched with
+        ``rneaInParallel``); both the same to rounding (docs/performance.md).
         With ``armature`` and ``friction`` it equals the Robotics Toolbox's ``rne``.
 
         Parameters
