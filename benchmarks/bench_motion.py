@@ -55,12 +55,13 @@ def toolbox_robot(robot):
                        base=SE3(robot.base, check=False))
 
 
-def best_of(fn, repeats):
+def best_of(fn, repeats, clock=time.perf_counter):
+    """Best time of ``repeats`` calls (wall by default; ``time.process_time`` for CPU)."""
     best, out = np.inf, None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -254,8 +255,9 @@ def main():
     d_rne = np.abs(robot.rne(q, q, q, armature=True, friction=True) - tb.rne(q, q, q)).max()
     print(f"rne agreement ours vs Toolbox on 50 random states: max |dtau| = {d_rne:.2e} N·m")
 
-    print("\nJPOS-like: 4 segments, 10 s; CPOS-like: 1 line, 4 s. Times in ms (best of "
-          f"{args.repeats}); Toolbox CPOS with one ETS.ik_LM (C++) call per pose.")
+    print("\nJPOS-like: 4 segments, 10 s; CPOS-like: 1 line, 4 s. CPU times of the process in "
+          f"ms (best of {args.repeats}, so the other sessions on the machine count less); ours "
+          "with the tool poses too; Toolbox CPOS with one ETS.ik_LM (C++) call per pose.")
     print(f"{'samples':>8} | {'ours JPOS':>10} {'mstraj+rne':>11} {'ratio':>6} | "
           f"{'ours CPOS':>10} {'ctraj+ik_LM+rne':>15} {'ratio':>6} | faults/call J C")
     sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
@@ -267,16 +269,17 @@ def main():
         dtc = Tc / N
         big = N > 100_000
         rep = 1 if big else args.repeats
-        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), rep)
-        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep)
+        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), rep, time.process_time)
+        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep, time.process_time)
         fj = faults_per_call(lambda: ours_jpos(robot, pts, times, dtj), 1 if big else 3)
         fc = faults_per_call(lambda: ours_cpos(robot, T0, T1, Tc, dtc), 1 if big else 3)
         if big:
             tbj = tbc = None
             peer = f"{'(not run)':>11} {'':>6} | {tc * 1e3:10.2f} {'(not run)':>15} {'':>6}"
         else:
-            tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, dtj), 1 if N > 10_000 else rep)
-            tbc, _ = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0, ets), 1)
+            tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, dtj), 1 if N > 10_000 else rep,
+                             time.process_time)
+            tbc, _ = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0, ets), 1, time.process_time)
             peer = (f"{tbj * 1e3:11.1f} {tbj / tj:6.1f} | {tc * 1e3:10.2f} {tbc * 1e3:15.1f} "
                     f"{tbc / tc:6.1f}")
         rows.append((N, tj, tbj, tc, tbc))
