@@ -29,6 +29,10 @@ import numpy as np
 from robolang.errors import InputError, MotionRefused
 from robolang.motion.trajectory import Trajectory, sample_times
 
+#: Samples per chunk of :func:`joint_via`'s evaluation (its temporaries, a few (chunk, n)
+#: arrays, stay within the cache).
+_CHUNK = 16384
+
 __all__ = ["joint_via", "corner_times", "corner_tacc", "quartic", "check_timing",
            "check_blends", "segment_need"]
 
@@ -150,7 +154,7 @@ def _corner_times_per_via(times, tc):
     return s
 
 
-def quartic(tau, vin, vout, tacc):
+def quartic(tau, vin, vout, tacc, out=None):
     """Offset, velocity and acceleration of Paul's transition about a corner.
 
     Parameters
@@ -161,6 +165,8 @@ def quartic(tau, vin, vout, tacc):
         Line velocities before and after the corner.
     tacc : float or (m,) array
         Half-width of the transition (per sample when the corners differ).
+    out : three (m, d) arrays, optional
+        Where to write ``off, vel, acc`` (default: new arrays).
 
     Returns
     -------
@@ -175,12 +181,13 @@ def quartic(tau, vin, vout, tacc):
     w = h * h * (3.0 - 2.0 * h)
     a = 3.0 * h * (1.0 - h) / tacc
     dv = vout - vin
+    off, vel, acc = (np.empty_like(dv) for _ in range(3)) if out is None else out
     tmp = np.empty_like(dv)
-    off = np.multiply(vin, tau[:, None])
+    np.multiply(vin, tau[:, None], out=off)
     off += np.multiply(dv, g[:, None], out=tmp)
-    vel = np.multiply(dv, w[:, None])
+    np.multiply(dv, w[:, None], out=vel)
     vel += vin
-    acc = np.multiply(dv, a[:, None], out=tmp)
+    np.multiply(dv, a[:, None], out=acc)
     return off, vel, acc
 
 
@@ -244,11 +251,19 @@ def joint_via(points, times, *, tacc=0.2, dt=0.001, blends=None) -> Trajectory:
     V[1:-1] = np.diff(P, axis=0) / np.diff(s)[:, None]
     t = sample_times(float(times.sum()), dt)
     c = nearest_corner(t, s, tc)
-    tcs = tc[c] if isinstance(tc, np.ndarray) else tc
-    # np.take: the same rows as V[c], gathered several times faster
-    off, qd, qdd = quartic(t - np.take(s, c), np.take(V, c, axis=0),
-                           np.take(V, c + 1, axis=0), tcs)
-    q = np.add(off, np.take(P, c, axis=0), out=off)
+    tcs = np.take(tc, c) if isinstance(tc, np.ndarray) else tc
+    m = t.size
+    q, qd, qdd = np.empty((m, n)), np.empty((m, n)), np.empty((m, n))
+    # in chunks of samples whose temporaries stay in the cache (the cost per sample stays
+    # that of a short motion up to MAX_SAMPLES); np.take gathers the same rows as V[c],
+    # several times faster
+    for lo in range(0, m, _CHUNK):
+        hi = min(lo + _CHUNK, m)
+        cs = c[lo:hi]
+        quartic(t[lo:hi] - np.take(s, cs), np.take(V, cs, axis=0), np.take(V, cs + 1, axis=0),
+                tcs[lo:hi] if isinstance(tcs, np.ndarray) else tcs,
+                out=(q[lo:hi], qd[lo:hi], qdd[lo:hi]))
+        q[lo:hi] += np.take(P, cs, axis=0)
     q[0], qd[0], qdd[0] = P[0], 0.0, 0.0
     q[-1], qd[-1], qdd[-1] = P[-1], 0.0, 0.0
     return Trajectory(t, q, qd, qdd)

@@ -33,6 +33,10 @@ DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
 STANDSTILL = 1e-9
 
 
+#: Samples per chunk of :meth:`Robot.fkine` (its temporaries stay within the cache).
+_FK_CHUNK = 16384
+
+
 @dataclass(frozen=True)
 class LimitCoordinates:
     """How a robot's joint limits are expressed: names and units of the coordinates."""
@@ -297,9 +301,16 @@ class Robot:
         qb, single = batch_vectors(q, self.n)
         alpha, a, theta, d = self.dh.T
         rev = self.sigma == 0
-        th = np.where(rev, qb + theta, theta)
-        dd = np.where(rev, d, qb + d)
-        T = chain(self.base, th, dd, a, alpha, self.convention) @ self.tool
+        N = qb.shape[0]
+        T = np.empty((N, 4, 4))
+        # in chunks whose temporaries stay in the cache (the cost per sample of a long
+        # batch stays that of a short one; every sample's arithmetic is the same)
+        for lo in range(0, N, _FK_CHUNK):
+            qc = qb[lo:lo + _FK_CHUNK]
+            th = np.where(rev, qc + theta, theta)
+            dd = np.where(rev, d, qc + d)
+            np.matmul(chain(self.base, th, dd, a, alpha, self.convention), self.tool,
+                      out=T[lo:lo + _FK_CHUNK])
         return unbatch(T, single)
 
     def jacob0(self, q) -> np.ndarray:

@@ -99,3 +99,26 @@ def test_joint_via_takes_the_rows_of_its_corners():
     assert np.array_equal(tr.q[0], P[0]) and np.array_equal(tr.q[-1], P[-1])
     mid = np.searchsorted(tr.t, 1.0)                  # on the first line, halfway
     assert np.allclose(tr.q[mid], P[0] + (P[1] - P[0]) * (1.0 - 0.2) / (2.0 - 0.2), atol=1e-12)
+
+
+def test_joint_via_in_chunks_is_bit_equal(monkeypatch):
+    """Evaluated chunk by chunk (here 7 samples) the motion is the one evaluated at once."""
+    import robolang.motion.paul as paul
+    P = np.array([[0.0, 0.0, 0.1], [1.0, -1.0, 0.3], [0.5, 2.0, -0.2], [0.0, 0.5, 0.0]])
+    whole = joint_via(P, [1.0, 1.5, 1.2], tacc=0.2, dt=0.01, blends=[0.1, 0.25])
+    monkeypatch.setattr(paul, "_CHUNK", 7)
+    parts = joint_via(P, [1.0, 1.5, 1.2], tacc=0.2, dt=0.01, blends=[0.1, 0.25])
+    for name in ("t", "q", "qd", "qdd"):
+        assert np.array_equal(getattr(parts, name), getattr(whole, name))
+
+
+def test_fkine_in_chunks_is_bit_equal(monkeypatch):
+    import robolang.robot.robot as robot_mod
+    from robolang.robot import load
+    for name in ("irb6", "stanford"):
+        robot = load(name)
+        q = np.random.default_rng(3).uniform(0.1, 1.0, (50, robot.n))
+        whole = robot.fkine(q)
+        monkeypatch.setattr(robot_mod, "_FK_CHUNK", 8)
+        assert np.array_equal(robot.fkine(q), whole)
+        monkeypatch.undo()
