@@ -248,7 +248,7 @@ class RneaProgram:
         inputs = [(kind, j, rows[i]) for kind, j, i in self._input_rows]
         trig = [(rows[qi], rows[i], fn) for qi, i, fn in self._trig_rows]
         outs = [rows[o] if isinstance(o, int) else o for o in self._out_rows]
-        if len(self._plans) >= 4:
+        if len(self._plans) >= 2:          # a few MB each: keep the last lengths only
             self._plans.clear()
         plan = self._plans[m] = (inputs, trig, calls, outs)
         return plan
