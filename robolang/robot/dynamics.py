@@ -12,6 +12,7 @@ Robotics Toolbox convention puts on top (docs/architecture.md, docs/control.md "
 from __future__ import annotations
 
 import os
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -102,6 +103,40 @@ def build_model(robot, *, armature: bool, gravity=GRAVITY) -> pin.Model:
     return model
 
 
+class DriveTerms(NamedTuple):
+    """The drive terms ``rne`` adds to the rigid-body torque, per joint ``(n,)`` arrays.
+
+    ``armature`` is ``G²·Jm`` (added as ``armature·q̈``) or None; ``friction`` is
+    ``(viscous G²·B, |G|·Tc+, |G|·Tc−)`` or None: ``viscous·q̇`` plus ``|G|·Tc+`` where
+    ``q̇ > standstill``, ``|G|·Tc−`` where ``q̇ < −standstill`` (docs/control.md).
+    """
+
+    armature: np.ndarray | None
+    friction: tuple | None
+    standstill: float
+
+
+def add_drive_terms(tau, qd, qdd, drive):
+    """``tau (N, n)`` plus the drive terms, in place where ``tau`` is writeable, with the
+    same operations (and roundings) as ``tau += G²·Jm·q̈`` then ``tau += viscous·q̇ +
+    coulomb``, the Coulomb term ``up·|G|Tc+ + down·|G|Tc−``; returns ``tau``."""
+    if drive is None or (drive.armature is None and drive.friction is None):
+        return tau
+    if not tau.flags.writeable:
+        tau = tau.copy()
+    tmp = np.empty_like(tau)        # one reused temporary
+    if drive.armature is not None:
+        tau += np.multiply(drive.armature, qdd, out=tmp)
+    if drive.friction is not None:
+        visc, cp, cm = drive.friction
+        up = np.greater(qd, drive.standstill)
+        down = np.less(qd, -drive.standstill)
+        coulomb = np.multiply(up, cp, out=tmp)
+        coulomb += down * cm                               # |G|·Tc± (or 0 at standstill)
+        tau += np.multiply(visc, qd) + coulomb
+    return tau
+
+
 class Dynamics:
     """Pinocchio models and batch pools of one robot, built lazily, one per setting.
 
@@ -121,25 +156,29 @@ class Dynamics:
         model, data, pool, threads = self._cache[key]
         return model, data, pool, threads
 
-    def rnea(self, q, qd, qdd, *, gravity) -> np.ndarray:
-        """Rigid-body inverse dynamics (no drive terms), ``(N, n)`` in and out.
+    def rnea(self, q, qd, qdd, *, gravity, drive: DriveTerms | None = None) -> np.ndarray:
+        """Inverse dynamics ``(N, n)`` in and out: rigid body, plus ``drive``'s terms.
 
         From :data:`_PROGRAM_MIN` samples on, the model's folded straight-line RNEA over
         all samples (:mod:`robolang.robot.rnea_program`, ≈ 2.5–3× faster than Pinocchio's
-        one thread here), when the model has one; else Pinocchio's batched RNEA.
+        one thread here), when the model has one, the drive terms added row by row; else
+        Pinocchio's batched RNEA and :func:`add_drive_terms`. The two give the drive terms
+        bit for bit alike.
         """
         model, data, pool, threads = self._get(False, gravity)
         N = q.shape[0]
-        if N == 1:
-            return pin.rnea(model, data, q[0], qd[0], qdd[0]).copy()[np.newaxis]
         if N >= _PROGRAM_MIN:
             program = self._program(model, gravity)
             if program is not None:
-                return program(q, qd, qdd)
-        tau = np.empty((model.nv, N), order="F")
-        nt = threads if N >= _PARALLEL_MIN else 1
-        pin.rneaInParallel(nt, pool, _f(q), _f(qd), _f(qdd), tau)
-        return tau.T
+                return program(q, qd, qdd, drive)
+        if N == 1:
+            tau = pin.rnea(model, data, q[0], qd[0], qdd[0]).copy()[np.newaxis]
+        else:
+            tau = np.empty((model.nv, N), order="F")
+            nt = threads if N >= _PARALLEL_MIN else 1
+            pin.rneaInParallel(nt, pool, _f(q), _f(qd), _f(qdd), tau)
+            tau = tau.T
+        return add_drive_terms(tau, qd, qdd, drive)
 
     def _program(self, model, gravity):
         """The folded RNEA of the model without armature for this gravity (built once)."""

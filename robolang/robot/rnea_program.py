@@ -248,17 +248,23 @@ class RneaProgram:
         inputs = [(kind, j, rows[i]) for kind, j, i in self._input_rows]
         trig = [(rows[qi], rows[i], fn) for qi, i, fn in self._trig_rows]
         outs = [rows[o] if isinstance(o, int) else o for o in self._out_rows]
+        # per joint its q̇ and q̈ rows, for the drive terms
+        rates = [(next(r for k, jj, r in inputs if k == 1 and jj == j),
+                  next(r for k, jj, r in inputs if k == 2 and jj == j)) for j in range(self.nv)]
         if len(self._plans) >= 2:          # a few MB each: keep the last lengths only
             self._plans.clear()
-        plan = self._plans[m] = (inputs, trig, calls, outs)
+        plan = self._plans[m] = (inputs, trig, calls, outs, rates, np.empty((2, m)))
         return plan
 
-    def __call__(self, q, qd, qdd) -> np.ndarray:
-        """Joint torques ``(N, nv)`` of samples ``q, qd, qdd (N, nv)``."""
+    def __call__(self, q, qd, qdd, drive=None) -> np.ndarray:
+        """Joint torques ``(N, nv)`` of samples ``q, qd, qdd (N, nv)``, plus the drive
+        terms of ``drive`` (:class:`robolang.robot.dynamics.DriveTerms`) when given, with
+        the operations of :func:`robolang.robot.dynamics.add_drive_terms` on each joint's
+        row (the same floats)."""
         with self._lock:
-            return self._run(q, qd, qdd)
+            return self._run(q, qd, qdd, drive)
 
-    def _run(self, q, qd, qdd):
+    def _run(self, q, qd, qdd, drive):
         N = q.shape[0]
         tau = np.empty((N, self.nv))          # C order, as Pinocchio's batch gives it
         src = (q, qd, qdd)
@@ -269,7 +275,7 @@ class RneaProgram:
         for lo in range(0, N, step):
             hi = min(lo + step, N)
             n = hi - lo
-            inputs, trig, calls, outs = self._plan(step)
+            inputs, trig, calls, outs, rates, scratch = self._plan(step)
             for kind, j, row in inputs:
                 row[:n] = src[kind][lo:hi, j]
                 if n < step:
@@ -281,8 +287,22 @@ class RneaProgram:
                     call[0](call[1], out=call[2])
                 else:
                     call[0](call[1], call[2], out=call[3])
+            if drive is None or (drive.armature is None and drive.friction is None):
+                for j, o in enumerate(outs):
+                    tau[lo:hi, j] = o[:n] if isinstance(o, np.ndarray) else o
+                continue
+            t, tmp = scratch
             for j, o in enumerate(outs):
-                tau[lo:hi, j] = o[:n] if isinstance(o, np.ndarray) else o
+                vel, acc = rates[j]
+                t[:] = o
+                if drive.armature is not None:
+                    t += np.multiply(drive.armature[j], acc, out=tmp)
+                if drive.friction is not None:
+                    visc, cp, cm = drive.friction
+                    coulomb = np.multiply(np.greater(vel, drive.standstill), cp[j], out=tmp)
+                    coulomb += np.less(vel, -drive.standstill) * cm[j]
+                    t += np.multiply(visc[j], vel) + coulomb
+                tau[lo:hi, j] = t[:n]
         return tau
 
 

@@ -22,7 +22,7 @@ from ..errors import InputError, ModelError
 from ._arrays import batch_poses, batch_vectors, unbatch
 from .constants import GRAVITY
 from .dh import chain, dh_modified, dh_standard
-from .dynamics import Dynamics
+from .dynamics import DriveTerms, Dynamics
 from .pose import XYZABC, pose_from_xyzabc, xyzabc_from_pose
 
 #: Column names of the 20-column robot matrix (docs/architecture.md, "robolang.robot").
@@ -403,22 +403,12 @@ class Robot:
             from ..errors import InputError
             raise InputError(f"q, qd, qdd must have the same shape, got {qb.shape}, "
                              f"{qdb.shape}, {qddb.shape}")
-        tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity))
-        if (armature or friction) and not tau.flags.writeable:
-            tau = tau.copy()                # the drive terms are added in place below
-        # the drive terms in place, with the same operations (and roundings) as
-        # ``tau += G²·Jm·q̈`` and ``tau += friction(q̇)``, into one reused temporary
-        tmp = np.empty_like(tau) if armature or friction else None
         G = self.G
-        if armature:
-            tau += np.multiply(G ** 2 * self.Jm, qddb, out=tmp)
-        if friction:
-            up = np.greater(qdb, STANDSTILL)
-            down = np.less(qdb, -STANDSTILL)
-            Gabs = np.abs(G)
-            coulomb = np.multiply(up, Gabs * self.Tc[:, 0], out=tmp)
-            coulomb += down * (Gabs * self.Tc[:, 1])      # |G|·Tc± (or 0 at standstill)
-            tau += np.multiply(G ** 2 * self.B, qdb) + coulomb
+        Gabs = np.abs(G)
+        drive = DriveTerms(G ** 2 * self.Jm if armature else None,
+                           (G ** 2 * self.B, Gabs * self.Tc[:, 0], Gabs * self.Tc[:, 1])
+                           if friction else None, STANDSTILL)
+        tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity), drive=drive)
         return unbatch(tau, single)
 
     def torque_bound(self, qd_abs, qdd_abs, *, gravity=GRAVITY) -> np.ndarray:

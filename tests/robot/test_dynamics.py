@@ -73,20 +73,21 @@ def test_coulomb_friction_ignores_rounding_noise(robots):
     assert np.isclose(f[1], -r.G[1] ** 2 * r.B[1] * 1e-3 + abs(r.G[1]) * r.Tc[1, 1])
 
 
+@pytest.mark.parametrize("N", [500, 3000])        # Pinocchio's RNEA, the generated one
 @pytest.mark.parametrize("name", ["irb6", "puma560"])
-def test_drive_terms_are_the_documented_sums_bit_for_bit(robots, name):
+def test_drive_terms_are_the_documented_sums_bit_for_bit(robots, name, N):
     """``rne(armature, friction)`` is the rigid-body torque plus ``G²·Jm·q̈`` plus
     ``friction(q̇)``, added in that order (docs/control.md): the same floats exactly,
     standstill, the standstill band's edges and both signs included."""
     r = robots[name]
     rng = np.random.default_rng(11)
-    q = rng.uniform(-2, 2, (3000, r.n))
-    qd = rng.uniform(-1, 1, (3000, r.n))
+    q = rng.uniform(-2, 2, (N, r.n))
+    qd = rng.uniform(-1, 1, (N, r.n))
     qd[::5] = 0.0
     qd[1::7] = 2e-9
     qd[2::9] = -2e-9
     qd[3::11] = 5e-10
-    qdd = rng.uniform(-3, 3, (3000, r.n))
+    qdd = rng.uniform(-3, 3, (N, r.n))
     expected = r.rne(q, qd, qdd)
     expected = expected + r.G ** 2 * r.Jm * qdd
     expected = expected + r.friction(qd)
