@@ -436,9 +436,9 @@ class IRB6(Robot):
         ``q1 = atan2(p_y, p_x)`` (``q0``'s waist angle on the base axis), the plane's radial
         unit vector ``er = (cos q1, sin q1, 0) = (p_x, p_y, 0)/r``, its normal
         ``M = (−sin q1, cos q1, 0)``; the approach ``Z`` projected into the plane,
-        ``Z' = (Z − (Z·M)·M)/|…|``, and the first column of the wrist frame ``R5``: ``R``'s
-        ``R·Rz(−tool_roll)`` column turned with the approach by the smallest rotation taking
-        ``Z`` to ``Z'`` (Rodrigues: ``v + k × v + f·k × (k × v)``, ``k = Z × Z'``,
+        ``Z' = (Z − (Z·M)·M)/|…|``, and the first column of the wrist frame ``R5``: the first
+        column v of ``R·Rz(−tool_roll)`` turned with the approach by the smallest rotation
+        taking ``Z`` to ``Z'`` (Rodrigues: ``v + k × v + f·k × (k × v)``, ``k = Z × Z'``,
         ``f = (1 − Z·Z')/|k|²``).
 
         Parameters
