@@ -55,6 +55,10 @@ def toolbox_robot(robot):
                        base=SE3(robot.base, check=False))
 
 
+#: The clock of the breakdowns: CPU time of the process (steadier than wall under load).
+CPU = time.process_time
+
+
 def best_of(fn, repeats, clock=time.perf_counter):
     """Best time of ``repeats`` calls (wall by default; ``time.process_time`` for CPU)."""
     best, out = np.inf, None
@@ -156,23 +160,23 @@ def tb_cpos(tb, T0, T1, T, dt, q0, ets=None):
 
 
 def breakdown(robot, tb, pts, times, repeats):
-    """Where the JPOS time goes, ours and the Toolbox's, at 1 kHz (10 000 samples)."""
+    """Where the JPOS time goes, ours and the Toolbox's, at 1 kHz (10 000 samples); CPU."""
     import roboticstoolbox as rtb
-    t_plan, tr = best_of(lambda: joint_via(pts, times, tacc=0.2, dt=0.001), repeats)
+    t_plan, tr = best_of(lambda: joint_via(pts, times, tacc=0.2, dt=0.001), repeats, CPU)
     t_rne, _ = best_of(lambda: robot.rne(tr.q, tr.qd, tr.qdd, armature=True, friction=True),
-                       repeats)
-    t_fk, _ = best_of(lambda: robot.fkine(tr.q), repeats)
+                       repeats, CPU)
+    t_fk, _ = best_of(lambda: robot.fkine(tr.q), repeats, CPU)
     t_ms, m = best_of(lambda: rtb.mstraj(pts[1:], dt=0.001, tacc=0.4, tsegment=list(times),
-                                         q0=pts[0]), repeats)
-    t_trne, _ = best_of(lambda: tb.rne(m.q, m.qd, m.qdd), repeats)
+                                         q0=pts[0]), repeats, CPU)
+    t_trne, _ = best_of(lambda: tb.rne(m.q, m.qd, m.qdd), repeats, CPU)
     t_pin = rnea_pinocchio(robot, tr, repeats)
-    print(f"  breakdown: joint_via {t_plan * 1e3:.2f} ms vs mstraj {t_ms * 1e3:.1f} ms "
+    print(f"  breakdown (CPU): joint_via {t_plan * 1e3:.2f} ms vs mstraj {t_ms * 1e3:.1f} ms "
           f"({t_ms / t_plan:.0f}x); our rne (generated RNEA + drive terms) "
           f"{t_rne * 1e3:.2f} ms vs Toolbox rne "
           f"{t_trne * 1e3:.2f} ms ({t_trne / t_rne:.1f}x); our fkine (T, no Toolbox "
           f"counterpart) {t_fk * 1e3:.2f} ms")
     t_prog, _ = best_of(lambda: robot._dynamics.rnea(tr.q, tr.qd, tr.qdd,
-                                                     gravity=(0.0, 0.0, -9.81)), repeats)
+                                                     gravity=(0.0, 0.0, -9.81)), repeats, CPU)
     print(f"  rigid-body part alone: generated RNEA {t_prog * 1e3:.2f} ms vs Pinocchio's "
           f"rneaInParallel on one thread {t_pin * 1e3:.2f} ms ({t_pin / t_prog:.1f}x)")
     print(f"  without the poses: ours {(t_plan + t_rne) * 1e3:.1f} ms vs "
@@ -181,20 +185,22 @@ def breakdown(robot, tb, pts, times, repeats):
 
 def cpos_breakdown(robot, T0, T1, T, repeats):
     """Where the CPOS time goes at 1 kHz: the Cartesian poses (drive transform), the IK at
-    every sample (with its pose validation), differences, torques."""
+    every sample (with its pose validation), differences, torques; CPU."""
     from robolang.motion.cartesian import via_poses
     from robolang.motion.trajectory import differentiate, sample_times
     from robolang.robot._arrays import batch_poses
     q0 = robot.ikine(T0)
     t = sample_times(T, 0.001)
     P, times = np.array([T0, T1]), np.array([T])
-    t_pose, poses = best_of(lambda: via_poses(P, times, 0.2, t), repeats)
-    t_val, _ = best_of(lambda: batch_poses(poses), repeats)
-    t_ik, q = best_of(lambda: robot.ikine(poses, q0=q0), repeats)
-    t_diff, (qd, qdd) = best_of(lambda: differentiate(t, q), repeats)
-    t_rne, _ = best_of(lambda: robot.rne(q, qd, qdd, armature=True, friction=True), repeats)
-    t_all, _ = best_of(lambda: ours_cpos(robot, T0, T1, T, 0.001, poses=False), repeats)
-    print(f"  CPOS breakdown ({t.size} samples): drive transform (poses) {t_pose * 1e3:.2f} ms, "
+    t_pose, poses = best_of(lambda: via_poses(P, times, 0.2, t), repeats, CPU)
+    t_val, _ = best_of(lambda: batch_poses(poses), repeats, CPU)
+    t_ik, q = best_of(lambda: robot.ikine(poses, q0=q0), repeats, CPU)
+    t_diff, (qd, qdd) = best_of(lambda: differentiate(t, q), repeats, CPU)
+    t_rne, _ = best_of(lambda: robot.rne(q, qd, qdd, armature=True, friction=True), repeats,
+                       CPU)
+    t_all, _ = best_of(lambda: ours_cpos(robot, T0, T1, T, 0.001, poses=False), repeats,
+                       CPU)
+    print(f"  CPOS breakdown (CPU, {t.size} samples): drive transform (poses) {t_pose * 1e3:.2f} ms, "
           f"IK {t_ik * 1e3:.2f} ms (of which pose validation {t_val * 1e3:.2f}), "
           f"differentiate {t_diff * 1e3:.2f} ms, rne {t_rne * 1e3:.2f} ms; whole "
           f"{t_all * 1e3:.2f} ms")
@@ -206,7 +212,7 @@ def rnea_pinocchio(robot, tr, repeats):
     model, _, pool, _ = robot._dynamics._get(False, (0.0, 0.0, -9.81))
     tau = np.empty((model.nv, len(tr)), order="F")
     t, _ = best_of(lambda: pin.rneaInParallel(1, pool, tr.q.T, tr.qd.T, tr.qdd.T, tau),
-                   repeats)
+                   repeats, CPU)
     return t
 
 
