@@ -200,7 +200,8 @@ def cpos_breakdown(robot, T0, T1, T, repeats):
                        CPU)
     t_all, _ = best_of(lambda: ours_cpos(robot, T0, T1, T, 0.001, poses=False), repeats,
                        CPU)
-    print(f"  CPOS breakdown (CPU, {t.size} samples): drive transform (poses) {t_pose * 1e3:.2f} ms, "
+    print(f"  CPOS breakdown (CPU, {t.size} samples): drive transform (poses) "
+          f"{t_pose * 1e3:.2f} ms, "
           f"IK {t_ik * 1e3:.2f} ms (of which pose validation {t_val * 1e3:.2f}), "
           f"differentiate {t_diff * 1e3:.2f} ms, rne {t_rne * 1e3:.2f} ms; whole "
           f"{t_all * 1e3:.2f} ms")
