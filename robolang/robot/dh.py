@@ -122,29 +122,9 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
     return out
 
 
-def _unit_clean(x) -> float:
-    """A sine or cosine of a constant angle, exactly 0 or ±1 within 1e-15 of it (cos 90° is
-    6e-17: the rounding residue of a right angle)."""
-    x = float(x)
-    for v in (0.0, 1.0, -1.0):
-        if abs(x - v) <= 1e-15:
-            return v
-    return x
-
-
-def _comb(ca, u, sa, v):
-    """``ca·u + sa·v`` of (3, N) columns with constant ``ca, sa``, the products by 0 and ±1
-    left out."""
-    terms = [w if c == 1.0 else -w if c == -1.0 else c * w
-             for c, w in ((ca, u), (sa, v)) if c != 0.0]
-    if not terms:
-        return np.zeros_like(u)
-    return terms[0] if len(terms) == 1 else terms[0] + terms[1]
-
-
 def chain(base: np.ndarray, theta: np.ndarray, d: np.ndarray, a: np.ndarray, alpha: np.ndarray,
-          convention: str = "standard", tool: np.ndarray | None = None) -> np.ndarray:
-    """``base·A_1·…·A_n [·tool]`` for a batch, without forming the link matrices.
+          convention: str = "standard") -> np.ndarray:
+    """``base·A_1·…·A_n`` for a batch, without forming the link matrices.
 
     Parameters
     ----------
@@ -153,8 +133,6 @@ def chain(base: np.ndarray, theta: np.ndarray, d: np.ndarray, a: np.ndarray, alp
         Joint angles and offsets of every link (joint variables included).
     a, alpha : (n,) arrays
     convention : "standard" or "modified"
-    tool : (4, 4) array, optional
-        Folded into the last link's update (no separate 4×4 product).
 
     Returns
     -------
@@ -167,53 +145,27 @@ def chain(base: np.ndarray, theta: np.ndarray, d: np.ndarray, a: np.ndarray, alp
     ``x = cθ·r0 + sθ·r1``, ``y' = −sθ·r0 + cθ·r1``, ``p += a·x + d·r2``,
     ``(r0, r1, r2) = (x, cα·y' + sα·r2, −sα·y' + cα·r2)``; modified DH
     ``Rx(α)·Tx(a)·Rz(θ)·Tz(d)`` the same in the other order. About ten times faster
-    than chained ``matmul`` of ``(N, 4, 4)`` arrays, and memory-light. Terms with a zero
-    ``a``, a zero ``d`` (of every sample) or a zero ``cos α``/``sin α`` (cleaned as
-    :func:`_unit_clean` does) are left out, and so are the tool's zero and unit entries.
+    than chained ``matmul`` of ``(N, 4, 4)`` arrays, and memory-light.
     """
     N, n = theta.shape
     # (3, N) columns and (n, N) trig tables keep every operation contiguous
     ct, st = np.ascontiguousarray(np.cos(theta).T), np.ascontiguousarray(np.sin(theta).T)
     dT = np.ascontiguousarray(np.broadcast_to(d, (N, n)).T)
-    ca = [_unit_clean(v) for v in np.cos(alpha)]
-    sa = [_unit_clean(v) for v in np.sin(alpha)]
+    ca, sa = np.cos(alpha), np.sin(alpha)
     r0, r1, r2, p = (np.repeat(base[:3, k:k + 1], N, axis=1) for k in range(4))
     for i in range(n):
         c, s = ct[i], st[i]
-        ai = float(a[i])
-        di = dT[i] if dT[i].any() else None
         if convention == "standard":
             x = c * r0 + s * r1
             y = c * r1 - s * r0
-            if ai != 0.0:
-                p = p + ai * x
-            if di is not None:
-                p = p + di * r2
-            r0, r1, r2 = x, _comb(ca[i], y, sa[i], r2), _comb(ca[i], r2, -sa[i], y)
+            p = p + a[i] * x + dT[i] * r2
+            r0, r1, r2 = x, ca[i] * y + sa[i] * r2, ca[i] * r2 - sa[i] * y
         else:
-            if ai != 0.0:
-                p = p + ai * r0
-            u1 = _comb(ca[i], r1, sa[i], r2)
-            u2 = _comb(ca[i], r2, -sa[i], r1)
-            if di is not None:
-                p = p + di * u2
+            p = p + a[i] * r0
+            u1 = ca[i] * r1 + sa[i] * r2
+            u2 = ca[i] * r2 - sa[i] * r1
+            p = p + dT[i] * u2
             r0, r1, r2 = c * r0 + s * u1, c * u1 - s * r0, u2
-    if tool is not None:
-        E = np.asarray(tool, dtype=float)
-        cols = (r0, r1, r2)
-
-        def through(v, origin=None):
-            """``Σ_k v_k·r_k`` (+ origin), the zero and unit entries of v left out."""
-            out = origin
-            for vk, rk in zip(v, cols):
-                vk = float(vk)
-                if vk != 0.0:
-                    term = rk if vk == 1.0 else -rk if vk == -1.0 else vk * rk
-                    out = term if out is None else out + term
-            return np.zeros_like(r0) if out is None else out
-
-        p = through(E[:3, 3], p)
-        r0, r1, r2 = (through(E[:3, j]) for j in range(3))
     T = np.empty((N, 4, 4))
     T[:, :3, 0], T[:, :3, 1], T[:, :3, 2], T[:, :3, 3] = r0.T, r1.T, r2.T, p.T
     T[:, 3, :3] = 0.0

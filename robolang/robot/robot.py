@@ -309,8 +309,8 @@ class Robot:
             qc = qb[lo:lo + _FK_CHUNK]
             th = np.where(rev, qc + theta, theta)
             dd = np.where(rev, d, qc + d)
-            T[lo:lo + _FK_CHUNK] = chain(self.base, th, dd, a, alpha, self.convention,
-                                         tool=self.tool)
+            np.matmul(chain(self.base, th, dd, a, alpha, self.convention), self.tool,
+                      out=T[lo:lo + _FK_CHUNK])
         return unbatch(T, single)
 
     def jacob0(self, q) -> np.ndarray:

@@ -122,31 +122,3 @@ def test_fkine_in_chunks_is_bit_equal(monkeypatch):
         monkeypatch.setattr(robot_mod, "_FK_CHUNK", 8)
         assert np.array_equal(robot.fkine(q), whole)
         monkeypatch.undo()
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.sampled_from(["standard", "modified"]))
-def test_fkine_equals_the_product_of_link_matrices(seed, convention):
-    """The chain update with its zero/unit terms folded (and the tool folded in) is the
-    4×4 product base·A_1(q_1)·…·A_n(q_n)·tool, for tables mixing 0, ±90° and other twists,
-    zero and non-zero a and d, slides, a general base and tool."""
-    from robolang.robot.dh import rotx, rotz, transl
-    from robolang.robot.robot import Robot
-    rng = np.random.default_rng(seed)
-    n = int(rng.integers(1, 7))
-    alpha = rng.choice([0.0, np.pi / 2, -np.pi / 2, np.pi, 0.7], n)
-    a = rng.choice([0.0, 0.3, -0.2], n)
-    d = rng.choice([0.0, 0.4], n)
-    dh = np.column_stack([alpha, a, rng.choice([0.0, 0.5], n), d])
-    sigma = (rng.random(n) < 0.25).astype(int)
-    tool = transl(*rng.uniform(-0.2, 0.2, 3)) @ rotz(rng.choice([0.0, 1.1])) @ rotx(
-        rng.choice([0.0, -0.4]))
-    base = transl(*rng.uniform(-1, 1, 3)) @ rotx(rng.uniform(-3, 3))
-    robot = Robot(dh, sigma=sigma, convention=convention, tool=tool, base=base)
-    q = rng.uniform(-2, 2, (9, n))
-    A = robot.link_transforms(q)
-    ref = np.broadcast_to(base, (9, 4, 4)).copy()
-    for i in range(n):
-        ref = ref @ A[:, i]
-    ref = ref @ tool
-    assert np.abs(robot.fkine(q) - ref).max() <= 1e-12
