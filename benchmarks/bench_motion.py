@@ -19,7 +19,9 @@ same 20-column table (DH, masses, centres, inertias, Jm, G, B, Tc) and the same 
 Minor page faults per call (``resource.getrusage``) are printed for ours.
 
 Sample counts are set by dt on the same motion (N = duration/dt). Timing: best of a few
-repeats with ``time.perf_counter``; printed, never asserted.
+repeats with ``time.perf_counter``; the headline cases in interleaved rounds, each round the
+time per call over a loop of at least 50 ms, wall and process CPU time (a single call of a
+few ms can miss a second thread's CPU time: see ``per_call``); printed, never asserted.
 """
 
 from __future__ import annotations
@@ -53,25 +55,18 @@ def toolbox_robot(robot):
                        base=SE3(robot.base, check=False))
 
 
-def best_of(fn, repeats):
+#: The clock of the breakdowns: CPU time of the process (steadier than wall under load).
+CPU = time.process_time
+
+
+def best_of(fn, repeats, clock=time.perf_counter):
+    """Best time of ``repeats`` calls (wall by default; ``time.process_time`` for CPU)."""
     best, out = np.inf, None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
-
-
-def timed(fn, repeats):
-    """Best, median and worst wall time and best CPU time of this process (``process_time``:
-    what the other sessions take of the machine left out; both of our rne threads counted)."""
-    wall, cpu, out = [], [], None
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        out = fn()
-        cpu.append(time.process_time() - c0)
-        wall.append(time.perf_counter() - t0)
-    return np.min(wall), np.median(wall), np.max(wall), np.min(cpu), out
 
 
 def jpos_case(robot):
@@ -105,24 +100,44 @@ def ours_cpos(robot, T0, T1, T, dt, poses=True):
                                               dt=dt), poses=poses)
 
 
+def per_call(fn, min_time=0.05):
+    """Wall and CPU time per call of ``fn``, over as many calls as fill ``min_time`` s.
+
+    The CPU time is that of the whole process (``time.process_time``: what the other
+    sessions take of the machine left out, every thread counted). Linux adds a thread's
+    CPU time running on the other core to the process' only at a scheduler tick or a
+    switch, so a single call of a few ms can miss a second thread's share (or be charged
+    a previous call's idle spinning): a loop of ≥ 50 ms averages that out."""
+    calls, t0, c0 = 0, time.perf_counter(), time.process_time()
+    while True:
+        fn()
+        calls += 1
+        wall = time.perf_counter() - t0
+        if wall >= min_time:
+            return wall / calls, (time.process_time() - c0) / calls
+
+
 def headline(label, cases, repeats):
-    """Interleaved rounds of every case (name, fn); best/median/worst wall and best CPU, and
-    the ratios of the peer (the last case) to each of ours."""
+    """Interleaved rounds of every case (name, fn): per round, the time per call over a
+    ≥ 50 ms loop (:func:`per_call`); best/median/worst wall and best/median CPU over the
+    rounds, and the ratios of the peer (the last case) to each of ours."""
     res = {name: ([], []) for name, _ in cases}
     for _ in range(repeats):
         for name, fn in cases:
-            w, _, _, c, _ = timed(fn, 1)
+            w, c = per_call(fn)
             res[name][0].append(w)
             res[name][1].append(c)
     peer = cases[-1][0]
     pw, pc = min(res[peer][0]), min(res[peer][1])
-    print(f"{label} (best of {repeats}, interleaved; ms wall best [median, worst], CPU best):")
+    print(f"{label} (best of {repeats} interleaved rounds of >= 50 ms loops; ms per call, "
+          f"wall best [median, worst], CPU best [median]):")
     for name, _ in cases:
         w, c = np.array(res[name][0]), np.array(res[name][1])
         ratio = "" if name == peer else (f"  -> {pw / w.min():5.1f}x wall, "
                                          f"{pc / c.min():5.1f}x CPU")
         print(f"  {name:<34} {w.min() * 1e3:8.2f} [{np.median(w) * 1e3:8.2f}, "
-              f"{w.max() * 1e3:8.2f}]  CPU {c.min() * 1e3:8.2f}{ratio}")
+              f"{w.max() * 1e3:8.2f}]  CPU {c.min() * 1e3:8.2f} [{np.median(c) * 1e3:8.2f}]"
+              f"{ratio}")
 
 
 def tb_cpos(tb, T0, T1, T, dt, q0, ets=None):
@@ -145,21 +160,61 @@ def tb_cpos(tb, T0, T1, T, dt, q0, ets=None):
 
 
 def breakdown(robot, tb, pts, times, repeats):
-    """Where the JPOS time goes, ours and the Toolbox's, at 1 kHz (10 000 samples)."""
+    """Where the JPOS time goes, ours and the Toolbox's, at 1 kHz (10 000 samples); CPU."""
     import roboticstoolbox as rtb
-    t_plan, tr = best_of(lambda: joint_via(pts, times, tacc=0.2, dt=0.001), repeats)
+    t_plan, tr = best_of(lambda: joint_via(pts, times, tacc=0.2, dt=0.001), repeats, CPU)
     t_rne, _ = best_of(lambda: robot.rne(tr.q, tr.qd, tr.qdd, armature=True, friction=True),
-                       repeats)
-    t_fk, _ = best_of(lambda: robot.fkine(tr.q), repeats)
+                       repeats, CPU)
+    t_fk, _ = best_of(lambda: robot.fkine(tr.q), repeats, CPU)
     t_ms, m = best_of(lambda: rtb.mstraj(pts[1:], dt=0.001, tacc=0.4, tsegment=list(times),
-                                         q0=pts[0]), repeats)
-    t_trne, _ = best_of(lambda: tb.rne(m.q, m.qd, m.qdd), repeats)
-    print(f"  breakdown: joint_via {t_plan * 1e3:.2f} ms vs mstraj {t_ms * 1e3:.1f} ms "
-          f"({t_ms / t_plan:.0f}x); our rne {t_rne * 1e3:.2f} ms vs Toolbox rne "
+                                         q0=pts[0]), repeats, CPU)
+    t_trne, _ = best_of(lambda: tb.rne(m.q, m.qd, m.qdd), repeats, CPU)
+    t_pin = rnea_pinocchio(robot, tr, repeats)
+    print(f"  breakdown (CPU): joint_via {t_plan * 1e3:.2f} ms vs mstraj {t_ms * 1e3:.1f} ms "
+          f"({t_ms / t_plan:.0f}x); our rne (generated RNEA + drive terms) "
+          f"{t_rne * 1e3:.2f} ms vs Toolbox rne "
           f"{t_trne * 1e3:.2f} ms ({t_trne / t_rne:.1f}x); our fkine (T, no Toolbox "
           f"counterpart) {t_fk * 1e3:.2f} ms")
+    t_prog, _ = best_of(lambda: robot._dynamics.rnea(tr.q, tr.qd, tr.qdd,
+                                                     gravity=(0.0, 0.0, -9.81)), repeats, CPU)
+    print(f"  rigid-body part alone: generated RNEA {t_prog * 1e3:.2f} ms vs Pinocchio's "
+          f"rneaInParallel on one thread {t_pin * 1e3:.2f} ms ({t_pin / t_prog:.1f}x)")
     print(f"  without the poses: ours {(t_plan + t_rne) * 1e3:.1f} ms vs "
           f"{(t_ms + t_trne) * 1e3:.1f} ms -> {(t_ms + t_trne) / (t_plan + t_rne):.1f}x")
+
+
+def cpos_breakdown(robot, T0, T1, T, repeats):
+    """Where the CPOS time goes at 1 kHz: the Cartesian poses (drive transform), the IK at
+    every sample (with its pose validation), differences, torques; CPU."""
+    from robolang.motion.cartesian import via_poses
+    from robolang.motion.trajectory import differentiate, sample_times
+    from robolang.robot._arrays import batch_poses
+    q0 = robot.ikine(T0)
+    t = sample_times(T, 0.001)
+    P, times = np.array([T0, T1]), np.array([T])
+    t_pose, poses = best_of(lambda: via_poses(P, times, 0.2, t), repeats, CPU)
+    t_val, _ = best_of(lambda: batch_poses(poses), repeats, CPU)
+    t_ik, q = best_of(lambda: robot.ikine(poses, q0=q0), repeats, CPU)
+    t_diff, (qd, qdd) = best_of(lambda: differentiate(t, q), repeats, CPU)
+    t_rne, _ = best_of(lambda: robot.rne(q, qd, qdd, armature=True, friction=True), repeats,
+                       CPU)
+    t_all, _ = best_of(lambda: ours_cpos(robot, T0, T1, T, 0.001, poses=False), repeats,
+                       CPU)
+    print(f"  CPOS breakdown (CPU, {t.size} samples): drive transform (poses) "
+          f"{t_pose * 1e3:.2f} ms, "
+          f"IK {t_ik * 1e3:.2f} ms (of which pose validation {t_val * 1e3:.2f}), "
+          f"differentiate {t_diff * 1e3:.2f} ms, rne {t_rne * 1e3:.2f} ms; whole "
+          f"{t_all * 1e3:.2f} ms")
+
+
+def rnea_pinocchio(robot, tr, repeats):
+    """Pinocchio's batched RNEA of the same samples on one thread (no drive terms)."""
+    import pinocchio as pin
+    model, _, pool, _ = robot._dynamics._get(False, (0.0, 0.0, -9.81))
+    tau = np.empty((model.nv, len(tr)), order="F")
+    t, _ = best_of(lambda: pin.rneaInParallel(1, pool, tr.q.T, tr.qd.T, tr.qdd.T, tau),
+                   repeats, CPU)
+    return t
 
 
 def overshoot(robot):
@@ -207,8 +262,9 @@ def main():
     d_rne = np.abs(robot.rne(q, q, q, armature=True, friction=True) - tb.rne(q, q, q)).max()
     print(f"rne agreement ours vs Toolbox on 50 random states: max |dtau| = {d_rne:.2e} N·m")
 
-    print("\nJPOS-like: 4 segments, 10 s; CPOS-like: 1 line, 4 s. Times in ms (best of "
-          f"{args.repeats}); Toolbox CPOS with one ETS.ik_LM (C++) call per pose.")
+    print("\nJPOS-like: 4 segments, 10 s; CPOS-like: 1 line, 4 s. CPU times of the process in "
+          f"ms (best of {args.repeats}, so the other sessions on the machine count less); ours "
+          "with the tool poses too; Toolbox CPOS with one ETS.ik_LM (C++) call per pose.")
     print(f"{'samples':>8} | {'ours JPOS':>10} {'mstraj+rne':>11} {'ratio':>6} | "
           f"{'ours CPOS':>10} {'ctraj+ik_LM+rne':>15} {'ratio':>6} | faults/call J C")
     sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
@@ -220,16 +276,17 @@ def main():
         dtc = Tc / N
         big = N > 100_000
         rep = 1 if big else args.repeats
-        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), rep)
-        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep)
+        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), rep, time.process_time)
+        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep, time.process_time)
         fj = faults_per_call(lambda: ours_jpos(robot, pts, times, dtj), 1 if big else 3)
         fc = faults_per_call(lambda: ours_cpos(robot, T0, T1, Tc, dtc), 1 if big else 3)
         if big:
             tbj = tbc = None
             peer = f"{'(not run)':>11} {'':>6} | {tc * 1e3:10.2f} {'(not run)':>15} {'':>6}"
         else:
-            tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, dtj), 1 if N > 10_000 else rep)
-            tbc, _ = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0, ets), 1)
+            tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, dtj), 1 if N > 10_000 else rep,
+                             time.process_time)
+            tbc, _ = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0, ets), 1, time.process_time)
             peer = (f"{tbj * 1e3:11.1f} {tbj / tj:6.1f} | {tc * 1e3:10.2f} {tbc * 1e3:15.1f} "
                     f"{tbc / tc:6.1f}")
         rows.append((N, tj, tbj, tc, tbc))
@@ -251,18 +308,22 @@ def main():
         ("ours cartesian_via + rne + fkine", lambda: ours_cpos(robot, T0, T1, Tc, 0.001)),
         ("Toolbox ctraj + ETS.ik_LM + rne", lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0, ets))],
         max(args.repeats, 5))
-    tj, _ = best_of(lambda: ours_jpos(robot, pts, times, 0.001), args.repeats)
+    # single-call wall times (best of repeats), the peer's output: q, qd, qdd, tau
+    tj, _ = best_of(lambda: ours_jpos(robot, pts, times, 0.001, poses=False), args.repeats)
     tbj, _ = best_of(lambda: tb_jpos(tb, pts, times, 0.001), args.repeats)
-    tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, 0.001), args.repeats)
+    tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, 0.001, poses=False), args.repeats)
     tbc, (qtb, _) = best_of(lambda: tb_cpos(tb, T0, T1, Tc, 0.001, q0, ets), args.repeats)
-    print(f"\nJPOS-like 10 s at 1 kHz with torques: ours {tj * 1e3:.1f} ms, mstraj+rne "
-          f"{tbj * 1e3:.1f} ms -> {tbj / tj:.1f}x (goal >= 10x)")
+    print(f"\nJPOS-like 10 s at 1 kHz with torques (single calls, wall): ours {tj * 1e3:.1f} ms, "
+          f"mstraj+rne {tbj * 1e3:.1f} ms -> {tbj / tj:.1f}x (goal >= 10x)")
     breakdown(robot, tb, pts, times, args.repeats)
-    print(f"CPOS-like 4 s at 1 kHz with IK and torques: ours {tc * 1e3:.1f} ms, "
-          f"ctraj+ETS.ik_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x (goal >= 40x)")
+    print(f"CPOS-like 4 s at 1 kHz with IK and torques (single calls, wall): ours "
+          f"{tc * 1e3:.1f} ms, ctraj+ETS.ik_LM+rne {tbc * 1e3:.0f} ms -> {tbc / tc:.0f}x "
+          f"(goal >= 40x)")
+    cpos_breakdown(robot, T0, T1, Tc, args.repeats)
     dev = np.abs(tb.fkine(qtb[-1]).A[:3, 3] - T1[:3, 3]).max()
+    end = robot.fkine(tr.q[-1])[:3, 3]
     print(f"  (Toolbox IK end-point error {dev * 1e3:.2e} mm; ours "
-          f"{np.abs(tr.T[-1][:3, 3] - T1[:3, 3]).max() * 1e3:.2e} mm)")
+          f"{np.abs(end - T1[:3, 3]).max() * 1e3:.2e} mm)")
 
     r_ours, T_ours, r_mst, T_mst, end_err = overshoot(robot)
     print(f"\nOne rest-to-rest segment of 2 s, blends 0.4 s long: peak speed / line speed: "

@@ -12,17 +12,23 @@ Robotics Toolbox convention puts on top (docs/architecture.md, docs/control.md "
 from __future__ import annotations
 
 import os
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from .constants import GRAVITY
 from .dh import rotx, rotz, transl
+from .rnea_program import rnea_program
 
 # Batches at least this long are split over two threads. A second thread pays for its
 # wake-up only on long batches: with the other core busy, a 2,000-sample batch took 10 µs
 # per sample on two threads against 0.6 µs on one (docs/performance.md, trajectory engine).
 _PARALLEL_MIN = 8192
+# Batches at least this long go through the model's generated RNEA program (its fixed
+# cost, ≈ 0.1–0.3 ms of dispatch, is repaid from about a thousand samples on;
+# docs/performance.md, "Trajectory engine").
+_PROGRAM_MIN = 1024
 
 
 def link_fixed_transforms(dh: np.ndarray, convention: str) -> tuple[np.ndarray, np.ndarray]:
@@ -97,6 +103,40 @@ def build_model(robot, *, armature: bool, gravity=GRAVITY) -> pin.Model:
     return model
 
 
+class DriveTerms(NamedTuple):
+    """The drive terms ``rne`` adds to the rigid-body torque, per joint ``(n,)`` arrays.
+
+    ``armature`` is ``G²·Jm`` (added as ``armature·q̈``) or None; ``friction`` is
+    ``(viscous G²·B, |G|·Tc+, |G|·Tc−)`` or None: ``viscous·q̇`` plus ``|G|·Tc+`` where
+    ``q̇ > standstill``, ``|G|·Tc−`` where ``q̇ < −standstill`` (docs/control.md).
+    """
+
+    armature: np.ndarray | None
+    friction: tuple | None
+    standstill: float
+
+
+def add_drive_terms(tau, qd, qdd, drive):
+    """``tau (N, n)`` plus the drive terms, in place where ``tau`` is writeable, with the
+    same operations (and roundings) as ``tau += G²·Jm·q̈`` then ``tau += viscous·q̇ +
+    coulomb``, the Coulomb term ``up·|G|Tc+ + down·|G|Tc−``; returns ``tau``."""
+    if drive is None or (drive.armature is None and drive.friction is None):
+        return tau
+    if not tau.flags.writeable:
+        tau = tau.copy()
+    tmp = np.empty_like(tau)        # one reused temporary
+    if drive.armature is not None:
+        tau += np.multiply(drive.armature, qdd, out=tmp)
+    if drive.friction is not None:
+        visc, cp, cm = drive.friction
+        up = np.greater(qd, drive.standstill)
+        down = np.less(qd, -drive.standstill)
+        coulomb = np.multiply(up, cp, out=tmp)
+        coulomb += down * cm                               # |G|·Tc± (or 0 at standstill)
+        tau += np.multiply(visc, qd) + coulomb
+    return tau
+
+
 class Dynamics:
     """Pinocchio models and batch pools of one robot, built lazily, one per setting.
 
@@ -116,16 +156,36 @@ class Dynamics:
         model, data, pool, threads = self._cache[key]
         return model, data, pool, threads
 
-    def rnea(self, q, qd, qdd, *, gravity) -> np.ndarray:
-        """Rigid-body inverse dynamics (no drive terms), ``(N, n)`` in and out."""
+    def rnea(self, q, qd, qdd, *, gravity, drive: DriveTerms | None = None) -> np.ndarray:
+        """Inverse dynamics ``(N, n)`` in and out: rigid body, plus ``drive``'s terms.
+
+        From :data:`_PROGRAM_MIN` samples on, the model's folded straight-line RNEA over
+        all samples (:mod:`robolang.robot.rnea_program`, ≈ 2.5–3× faster than Pinocchio's
+        one thread here), when the model has one, the drive terms added row by row; else
+        Pinocchio's batched RNEA and :func:`add_drive_terms`. The two give the drive terms
+        bit for bit alike.
+        """
         model, data, pool, threads = self._get(False, gravity)
         N = q.shape[0]
+        if N >= _PROGRAM_MIN:
+            program = self._program(model, gravity)
+            if program is not None:
+                return program(q, qd, qdd, drive)
         if N == 1:
-            return pin.rnea(model, data, q[0], qd[0], qdd[0]).copy()[np.newaxis]
-        tau = np.empty((model.nv, N), order="F")
-        nt = threads if N >= _PARALLEL_MIN else 1
-        pin.rneaInParallel(nt, pool, _f(q), _f(qd), _f(qdd), tau)
-        return tau.T
+            tau = pin.rnea(model, data, q[0], qd[0], qdd[0]).copy()[np.newaxis]
+        else:
+            tau = np.empty((model.nv, N), order="F")
+            nt = threads if N >= _PARALLEL_MIN else 1
+            pin.rneaInParallel(nt, pool, _f(q), _f(qd), _f(qdd), tau)
+            tau = tau.T
+        return add_drive_terms(tau, qd, qdd, drive)
+
+    def _program(self, model, gravity):
+        """The folded RNEA of the model without armature for this gravity (built once)."""
+        key = ("program", tuple(float(g) for g in gravity))
+        if key not in self._cache:
+            self._cache[key] = rnea_program(model)
+        return self._cache[key]
 
     def crba(self, q, *, armature: bool) -> np.ndarray:
         """Joint-space inertia matrices ``(N, n, n)`` (symmetrised)."""

@@ -22,7 +22,7 @@ from ..errors import InputError, ModelError
 from ._arrays import batch_poses, batch_vectors, unbatch
 from .constants import GRAVITY
 from .dh import chain, dh_modified, dh_standard
-from .dynamics import Dynamics
+from .dynamics import DriveTerms, Dynamics
 from .pose import XYZABC, pose_from_xyzabc, xyzabc_from_pose
 
 #: Column names of the 20-column robot matrix (docs/architecture.md, "robolang.robot").
@@ -31,6 +31,10 @@ DYN_COLUMNS = ("alpha", "a", "theta", "d", "sigma", "m", "rx", "ry", "rz",
 
 #: Joint speeds below this (rad/s or m/s) count as standstill for Coulomb friction.
 STANDSTILL = 1e-9
+
+
+#: Samples per chunk of :meth:`Robot.fkine` (its temporaries stay within the cache).
+_FK_CHUNK = 16384
 
 
 @dataclass(frozen=True)
@@ -297,9 +301,16 @@ class Robot:
         qb, single = batch_vectors(q, self.n)
         alpha, a, theta, d = self.dh.T
         rev = self.sigma == 0
-        th = np.where(rev, qb + theta, theta)
-        dd = np.where(rev, d, qb + d)
-        T = chain(self.base, th, dd, a, alpha, self.convention) @ self.tool
+        N = qb.shape[0]
+        T = np.empty((N, 4, 4))
+        # in chunks whose temporaries stay in the cache (the cost per sample of a long
+        # batch stays that of a short one; every sample's arithmetic is the same)
+        for lo in range(0, N, _FK_CHUNK):
+            qc = qb[lo:lo + _FK_CHUNK]
+            th = np.where(rev, qc + theta, theta)
+            dd = np.where(rev, d, qc + d)
+            np.matmul(chain(self.base, th, dd, a, alpha, self.convention), self.tool,
+                      out=T[lo:lo + _FK_CHUNK])
         return unbatch(T, single)
 
     def jacob0(self, q) -> np.ndarray:
@@ -370,7 +381,9 @@ class Robot:
     def rne(self, q, qd, qdd, *, armature=False, friction=False, gravity=GRAVITY) -> np.ndarray:
         """Inverse dynamics ``τ = M(q)·q̈ + C(q,q̇)·q̇ + g(q) [+ G²Jm·q̈] [+ F(q̇)]``.
 
-        Recursive Newton–Euler on Pinocchio (batched with ``rneaInParallel``).
+        Recursive Newton–Euler: on long batches the model's generated straight-line
+        RNEA (:mod:`robolang.robot.rnea_program`), else Pinocchio's (batched with
+        ``rneaInParallel``); both the same to rounding (docs/performance.md).
         With ``armature`` and ``friction`` it equals the Robotics Toolbox's ``rne``.
 
         Parameters
@@ -390,22 +403,12 @@ class Robot:
             from ..errors import InputError
             raise InputError(f"q, qd, qdd must have the same shape, got {qb.shape}, "
                              f"{qdb.shape}, {qddb.shape}")
-        tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity))
-        if (armature or friction) and not tau.flags.writeable:
-            tau = tau.copy()                # the drive terms are added in place below
-        # the drive terms in place, with the same operations (and roundings) as
-        # ``tau += G²·Jm·q̈`` and ``tau += friction(q̇)``, into one reused temporary
-        tmp = np.empty_like(tau) if armature or friction else None
         G = self.G
-        if armature:
-            tau += np.multiply(G ** 2 * self.Jm, qddb, out=tmp)
-        if friction:
-            up = np.greater(qdb, STANDSTILL)
-            down = np.less(qdb, -STANDSTILL)
-            Gabs = np.abs(G)
-            coulomb = np.multiply(up, Gabs * self.Tc[:, 0], out=tmp)
-            coulomb += down * (Gabs * self.Tc[:, 1])      # |G|·Tc± (or 0 at standstill)
-            tau += np.multiply(G ** 2 * self.B, qdb) + coulomb
+        Gabs = np.abs(G)
+        drive = DriveTerms(G ** 2 * self.Jm if armature else None,
+                           (G ** 2 * self.B, Gabs * self.Tc[:, 0], Gabs * self.Tc[:, 1])
+                           if friction else None, STANDSTILL)
+        tau = self._dynamics.rnea(qb, qdb, qddb, gravity=_gravity(gravity), drive=drive)
         return unbatch(tau, single)
 
     def torque_bound(self, qd_abs, qdd_abs, *, gravity=GRAVITY) -> np.ndarray:
