@@ -33,7 +33,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["RneaProgram", "rnea_program"]
+__all__ = ["RneaProgram", "program_traced", "rnea_program"]
 
 #: Most samples per chunk: memory stays bounded (tens of buffer rows of this length)
 #: whatever the batch length, and the per-operation dispatch is paid once per chunk.
@@ -306,9 +306,48 @@ class RneaProgram:
         return tau
 
 
+#: Programs by model content (:func:`_model_key`), most recent last: a process that builds
+#: the same robot again — every compute-server job builds its robot from the INIT it is
+#: sent — reuses the program traced once (≈ 4–8 ms), e.g. in the server's zygote.
+_PROGRAMS: dict = {}
+MAX_PROGRAMS = 16
+
+
+def _model_key(model) -> bytes:
+    """The model's content: joint kinds, tree, placements, inertias, gravity."""
+    parts = [repr([model.joints[j].shortname() for j in range(1, model.njoints)]).encode(),
+             np.asarray(model.parents, dtype=np.int64).tobytes(),
+             np.asarray(model.gravity.linear, dtype=float).tobytes()]
+    for j in range(1, model.njoints):
+        parts.append(np.asarray(model.jointPlacements[j].homogeneous, dtype=float).tobytes())
+        parts.append(np.asarray(model.inertias[j].toDynamicParameters(), dtype=float).tobytes())
+    return b"\0".join(parts)
+
+
+def program_traced(model) -> bool:
+    """Whether this process has traced the program of ``model``'s content already."""
+    return _model_key(model) in _PROGRAMS
+
+
 def rnea_program(model):
     """The :class:`RneaProgram` of a Pinocchio model, or None when a joint is not an
-    axis-aligned revolute or prismatic one (or a joint has more than one dof)."""
+    axis-aligned revolute or prismatic one (or a joint has more than one dof).
+
+    Traced once per model content in a process (a bounded table of the last
+    :data:`MAX_PROGRAMS`); a program is a pure function of that content, and its calls are
+    serialised by its own lock."""
+    key = _model_key(model)
+    if key in _PROGRAMS:
+        program = _PROGRAMS.pop(key)
+    else:
+        program = _trace(model)
+        if len(_PROGRAMS) >= MAX_PROGRAMS:
+            _PROGRAMS.pop(next(iter(_PROGRAMS)))
+    _PROGRAMS[key] = program
+    return program
+
+
+def _trace(model):
     import pinocchio as pin
     tr = _Tracer()
     njoints = model.njoints

@@ -304,14 +304,35 @@ def _preload() -> None:
     from ..motion import requests  # noqa: F401
 
 
+def _trace_dynamics(name: str) -> None:
+    """Trace robot ``name``'s inverse dynamics program here, so that every job forked
+    later finds it (jobs build their robot from the INIT; the program is kept by model
+    content)."""
+    import numpy as np
+    from ..robot import load
+    from ..robot.dynamics import _TRACE_MIN
+    try:
+        r = load(name)
+    except Exception:       # a robot whose optional package is missing: nothing to trace
+        return
+    z = np.zeros((_TRACE_MIN, r.n))      # long enough to trace at the first call
+    r.rne(z, z, z)
+
+
 def _preload_planner() -> None:
-    """The planner and OMPL's bindings (when installed), imported once the zygote is idle.
+    """The planner and OMPL's bindings (when installed), imported once the zygote is idle,
+    and the built-in robots' inverse dynamics programs traced (``robolang.robot.
+    rnea_program``, ≈ 4–8 ms each: a job then finds its robot's program, which a job's
+    first motion of fewer than 8,192 samples would not trace for itself).
 
     Only a planned motion (``JPOS … AVOID``) needs them and they cost 30–45 ms of CPU, so
     they are kept off the start (the first INIT waits for the zygote); a plan job forked
     before they are loaded imports them itself."""
     from ..scene.plan import ompl_available
     ompl_available()
+    from ..robot import URDF_MODELS
+    for name in ("irb6", "puma560", "stanford") + URDF_MODELS:
+        _trace_dynamics(name)
     gc.collect()
     gc.freeze()
 
