@@ -97,6 +97,8 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if own else list(argv)
     if not argv:
         argv = [DEFAULT_COMMAND]
+    from .blas import single_threaded_blas
+    single_threaded_blas()      # before numpy: no spinning BLAS threads (robolang/blas.py)
     from .memory import retain_freed_memory
     retain_freed_memory()       # batched calls reuse freed blocks (docs/performance.md)
     try:

@@ -178,6 +178,8 @@ def run_server(argv: list[str]) -> int:
 
     Returns the exit status.
     """
+    from ..blas import single_threaded_blas
+    single_threaded_blas()      # before numpy, for the zygote too (robolang/blas.py)
     from ..memory import retain_freed_memory
     retain_freed_memory()
     zygote = None

@@ -319,20 +319,31 @@ def _trace_dynamics(name: str) -> None:
     r.rne(z, z, z)
 
 
-def _preload_planner() -> None:
-    """The planner and OMPL's bindings (when installed), imported once the zygote is idle,
-    and the built-in robots' inverse dynamics programs traced (``robolang.robot.
-    rnea_program``, ≈ 4–8 ms each: a job then finds its robot's program, which a job's
-    first motion of fewer than 8,192 samples would not trace for itself).
+#: Seconds without a job (running or requested) before the zygote does its idle preload.
+IDLE_PRELOAD_S = 0.5
 
-    Only a planned motion (``JPOS … AVOID``) needs them and they cost 30–45 ms of CPU, so
-    they are kept off the start (the first INIT waits for the zygote); a plan job forked
-    before they are loaded imports them itself."""
-    from ..scene.plan import ompl_available
-    ompl_available()
+
+def _idle_steps():
+    """The zygote's idle preload, one step at a time (each ≤ ≈ 45 ms of CPU, so that a job
+    that comes meanwhile waits for one step at most): the planner and OMPL's bindings (when
+    installed) — only a planned motion (``JPOS … AVOID``) needs them, so they are kept off
+    the start, where the first INIT waits for the zygote; a plan job forked before imports
+    them itself — then each built-in robot's inverse dynamics program
+    (``robolang.robot.rnea_program``, ≈ 4–8 ms each: a job then finds its robot's program,
+    which a job's first motion of fewer than 8,192 samples would not trace for itself)."""
+    def planner():
+        from ..scene.plan import ompl_available
+        ompl_available()
+    yield planner
     from ..robot import URDF_MODELS
     for name in ("irb6", "puma560", "stanford") + URDF_MODELS:
-        _trace_dynamics(name)
+        yield lambda name=name: _trace_dynamics(name)
+
+
+def _idle_preload() -> None:
+    """The whole idle preload at once (:func:`_idle_steps`)."""
+    for step in _idle_steps():
+        step()
     gc.collect()
     gc.freeze()
 
@@ -349,20 +360,37 @@ def zygote_main(fd: int) -> int:
     jobs: dict[int, int] = {}  # pid -> job id
     stopped: set[int] = set()  # long jobs paused while a short one runs
     spare = None  # (pid, socket): a child forked ahead, warmed up, waiting for its job
-    planner = False  # the planner imported (after the first idle wait)
+    steps = _idle_steps()  # the idle preload, until it is done (then None)
+    busy = time.monotonic()  # when the zygote last had a job running or requested
     try:
         spare = _fork_spare(ctl)
         ctl.send(json.dumps({"ready": True}).encode())
         while True:
-            idle = 1.0 if planner else 0.25
-            ready, _, _ = select.select([ctl], [], [], 0.02 if jobs else idle)
+            if jobs:
+                timeout = 0.02
+            elif steps is not None:
+                timeout = max(0.0, busy + IDLE_PRELOAD_S - time.monotonic())
+            else:
+                timeout = 1.0
+            ready, _, _ = select.select([ctl], [], [], timeout)
             _reap(ctl, jobs)
             _schedule(jobs, stopped)
+            if jobs or ready:
+                busy = time.monotonic()
             if not ready:
-                if not jobs and not planner:
-                    planner = True
-                    _preload_planner()
-                    spare = _replace_spare(ctl, spare)
+                if (not jobs and steps is not None
+                        and time.monotonic() - busy >= IDLE_PRELOAD_S):
+                    step = next(steps, None)
+                    if step is None:        # all done: freeze, and a spare that has it all
+                        steps = None
+                        gc.collect()
+                        gc.freeze()
+                        spare = _replace_spare(ctl, spare)
+                    else:
+                        try:
+                            step()
+                        except Exception:   # a preload that fails leaves it to the jobs
+                            pass
                 continue
             try:
                 data, fds, _, _ = socket.recv_fds(ctl, 4096, 1)

@@ -187,13 +187,13 @@ def test_the_zygotes_idle_preload_traces_the_built_in_robots():
     is idle, so that its jobs (forked after) find them."""
     import subprocess
     import sys
-    code = ("from robolang.server.worker import _preload, _preload_planner\n"
+    code = ("from robolang.server.worker import _preload, _idle_preload\n"
             "from robolang.robot import load\n"
             "from robolang.robot.rnea_program import program_traced\n"
             "_preload()\n"
             "r = load('irb6'); m = r._dynamics._get(False, (0.0, 0.0, -9.81))[0]\n"
             "before = program_traced(m)\n"
-            "_preload_planner()\n"
+            "_idle_preload()\n"
             "print(before, program_traced(m))\n"
             "import os, sys; sys.stdout.flush(); os._exit(0)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -262,10 +262,10 @@ def test_plans_before_and_after_the_zygote_loads_the_planner_agree(irb6):
     proc, host, port = start_local_server(timeout=30)
     try:
         c = Client(host, port, timeout=20)
-        c.init(irb6)              # answered before the zygote has been idle for 0.25 s
+        c.init(irb6)              # answered before the zygote has been idle for 0.5 s
         first, wp1 = c.plan(QA, QB, SCENE, seed=5, budget=5.0)
         import time
-        time.sleep(0.8)           # idle: the zygote imports the planner, forks a new spare
+        time.sleep(2.0)           # idle: the zygote imports the planner, forks a new spare
         second, wp2 = c.plan(QA, QB, SCENE, seed=5, budget=5.0)
         c.close()
     finally:
