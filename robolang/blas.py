@@ -4,8 +4,9 @@ numpy's OpenBLAS starts a pool of worker threads when numpy is imported, one per
 and they spin waiting for work before they sleep: about 100 ms of CPU per import on the
 project's 2-core machine (``python -c "import numpy, pinocchio"``: 0.27 s of user time
 against 0.17 s with one thread, the same wall time). A cold ``robolang run`` imports numpy
-in three processes at once (the command, the embedded compute server and its zygote), so
-those spins take the cores the start-up needs (docs/performance.md, "Start-up").
+in three processes at once (the command, the embedded compute server and its zygote —
+which has always been started with one thread, ``robolang.server.launch``), so the other
+two processes' spins took the cores the start-up needs (docs/performance.md, "Start-up").
 robolang has no BLAS operation large enough to gain from threads — its batched work is
 elementwise numpy and Pinocchio; its matrix products are of 3×3 to 10×10 matrices, which
 OpenBLAS computes on one thread whatever the setting.

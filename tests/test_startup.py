@@ -598,3 +598,56 @@ def test_a_failed_early_link_falls_back_as_a_failed_connection(robot, tmp_path):
         assert c.report()["motions"][-1]["source"] == "fallback"
         assert c.precompute.state == "down"
     assert any("compute server lost" in w for w in warnings), warnings
+
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_the_command_asks_for_one_blas_thread_and_keeps_the_users(tmp_path):
+    """robolang/blas.py: ``robolang`` sets OPENBLAS_NUM_THREADS=1 (before numpy is
+    imported: the parse imports no numpy, test above) unless the user set a value."""
+    code = ("import os, sys\nfrom robolang import cli\n"
+            "cli.main(['check', 'programs/thesis.rob', '--cache-dir', sys.argv[1]])\n"
+            "print(os.environ.get('OPENBLAS_NUM_THREADS'))\n")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    for value, want in ((None, "1"), ("2", "2")):
+        if value is not None:
+            env["OPENBLAS_NUM_THREADS"] = value
+        p = subprocess.run([sys.executable, "-c", code, str(tmp_path / f"c{want}")],
+                           cwd=ROOT, capture_output=True, text=True, timeout=120, env=env)
+        assert p.returncode == 0, p.stderr
+        assert p.stdout.strip().splitlines()[-1] == want
+
+
+def _server_threads(env) -> int:
+    """Threads of a ``python -m robolang.server`` once its zygote forked its spare."""
+    import time
+    p = subprocess.Popen([sys.executable, "-m", "robolang.server", "--port", "0",
+                          "--watch-stdin"], cwd=ROOT, stdin=subprocess.PIPE,
+                         stdout=subprocess.DEVNULL, env=env)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            with open(f"/proc/{p.pid}/task/{p.pid}/children") as f:
+                kids = [int(x) for x in f.read().split()]
+            if kids:
+                with open(f"/proc/{kids[0]}/task/{kids[0]}/children") as f:
+                    if f.read().split():    # the zygote forked its spare: imports done
+                        time.sleep(0.3)     # the server's own imports too
+                        return len(os.listdir(f"/proc/{p.pid}/task"))
+            time.sleep(0.05)
+        raise AssertionError("the server's zygote forked no spare within 30 s")
+    finally:
+        p.kill()
+        p.wait(timeout=30)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
+                    reason="reads /proc; OpenBLAS starts workers on more than one core")
+def test_the_server_runs_no_blas_worker_threads():
+    """``python -m robolang.server`` (and the embedded server, its fork) asks for one BLAS
+    thread before it imports numpy: it runs as many threads as with
+    OPENBLAS_NUM_THREADS=1 set by hand (OpenBLAS would add a worker per extra core)."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    unset = _server_threads(env)
+    assert unset == _server_threads(dict(env, OPENBLAS_NUM_THREADS="1"))
+    assert unset < _server_threads(dict(env, OPENBLAS_NUM_THREADS="2"))
