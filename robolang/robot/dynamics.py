@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from .constants import GRAVITY
 from .dh import rotx, rotz, transl
-from .rnea_program import program_traced, rnea_program
+from .rnea_program import rnea_program
 
 # Batches at least this long are split over two threads. A second thread pays for its
 # wake-up only on long batches: with the other core busy, a 2,000-sample batch took 10 µs
@@ -29,11 +29,6 @@ _PARALLEL_MIN = 8192
 # cost, ≈ 0.1–0.3 ms of dispatch, is repaid from about a thousand samples on;
 # docs/performance.md, "Trajectory engine").
 _PROGRAM_MIN = 1024
-# Tracing a model's program costs ≈ 4–8 ms, what it saves on ≈ 10,000 samples: a batch this
-# long traces it at once, a shorter one only at the model's second long batch in this
-# process (a compute-server job, which runs one motion, uses Pinocchio then — unless its
-# zygote traced the program already, docs/protocol.md).
-_TRACE_MIN = 8192
 
 
 def link_fixed_transforms(dh: np.ndarray, convention: str) -> tuple[np.ndarray, np.ndarray]:
@@ -173,7 +168,7 @@ class Dynamics:
         model, data, pool, threads = self._get(False, gravity)
         N = q.shape[0]
         if N >= _PROGRAM_MIN:
-            program = self._program(model, gravity, trace=N >= _TRACE_MIN)
+            program = self._program(model, gravity)
             if program is not None:
                 return program(q, qd, qdd, drive)
         if N == 1:
@@ -185,16 +180,13 @@ class Dynamics:
             tau = tau.T
         return add_drive_terms(tau, qd, qdd, drive)
 
-    def _program(self, model, gravity, *, trace: bool):
-        """The folded RNEA of the model without armature for this gravity, or None: the
-        model has none, or it is not traced yet and this is its first long batch of
-        fewer than :data:`_TRACE_MIN` samples (unless ``trace``)."""
+    def _program(self, model, gravity):
+        """The folded RNEA of the model without armature for this gravity (traced once per
+        model content in the process, :func:`robolang.robot.rnea_program.rnea_program`).
+        Whether a batch runs it depends on its length alone, so a motion's torques are
+        the same bits in every process."""
         key = ("program", tuple(float(g) for g in gravity))
         if key not in self._cache:
-            seen = ("long batches", key)
-            if not (trace or self._cache.get(seen) or program_traced(model)):
-                self._cache[seen] = True
-                return None
             self._cache[key] = rnea_program(model)
         return self._cache[key]
 

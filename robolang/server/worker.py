@@ -299,9 +299,12 @@ def _run_job(spec: dict, sock: socket.socket) -> None:
 # ---------------------------------------------------------------------- the zygote
 
 def _preload() -> None:
-    """What every job needs, imported once before the zygote says it is ready."""
+    """What every job needs, imported once before the zygote says it is ready, and the
+    default robot's inverse dynamics program traced (``robolang.robot.rnea_program``,
+    ≈ 5 ms, which every job of that robot would otherwise pay for its first long motion)."""
     from .. import motion, robot  # noqa: F401
     from ..motion import requests  # noqa: F401
+    _trace_dynamics("irb6")
 
 
 def _trace_dynamics(name: str) -> None:
@@ -310,12 +313,12 @@ def _trace_dynamics(name: str) -> None:
     content)."""
     import numpy as np
     from ..robot import load
-    from ..robot.dynamics import _TRACE_MIN
+    from ..robot.dynamics import _PROGRAM_MIN
     try:
         r = load(name)
     except Exception:       # a robot whose optional package is missing: nothing to trace
         return
-    z = np.zeros((_TRACE_MIN, r.n))      # long enough to trace at the first call
+    z = np.zeros((_PROGRAM_MIN, r.n))    # a batch long enough for the program
     r.rne(z, z, z)
 
 
@@ -328,15 +331,15 @@ def _idle_steps():
     that comes meanwhile waits for one step at most): the planner and OMPL's bindings (when
     installed) — only a planned motion (``JPOS … AVOID``) needs them, so they are kept off
     the start, where the first INIT waits for the zygote; a plan job forked before imports
-    them itself — then each built-in robot's inverse dynamics program
-    (``robolang.robot.rnea_program``, ≈ 4–8 ms each: a job then finds its robot's program,
-    which a job's first motion of fewer than 8,192 samples would not trace for itself)."""
+    them itself — then the other built-in robots' inverse dynamics
+    programs (``robolang.robot.rnea_program``, ≈ 4–8 ms each, which a job then finds
+    instead of tracing it for its first long motion)."""
     def planner():
         from ..scene.plan import ompl_available
         ompl_available()
     yield planner
     from ..robot import URDF_MODELS
-    for name in ("irb6", "puma560", "stanford") + URDF_MODELS:
+    for name in ("puma560", "stanford") + URDF_MODELS:
         yield lambda name=name: _trace_dynamics(name)
 
 

@@ -93,7 +93,7 @@ def test_rne_of_a_long_batch_uses_the_program_and_matches_per_sample(models):
     robot, model = models["irb6"]
     N = dynamics._PROGRAM_MIN + 17
     q, qd, qdd = _states(9, N, robot.n)
-    assert robot._dynamics._program(model, (0.0, 0.0, -9.81), trace=True) is not None
+    assert robot._dynamics._program(model, (0.0, 0.0, -9.81)) is not None
     big = robot.rne(q, qd, qdd, armature=True, friction=True)
     one = np.array([robot.rne(q[k], qd[k], qdd[k], armature=True, friction=True)
                     for k in range(N)])
@@ -147,10 +147,11 @@ def test_long_batch_rne_against_the_robotics_toolbox(name):
     assert np.abs(got - ref).max() <= 1e-9 * max(1.0, np.abs(ref).max())
 
 
-def test_a_short_first_batch_uses_pinocchio_and_the_second_traces():
-    """robolang.robot.dynamics: a model's program is traced by a batch of _TRACE_MIN
-    samples or more, or at its second long batch; the first shorter one runs Pinocchio (a
-    compute-server job runs one motion). The torques agree either way."""
+def test_a_batchs_torques_do_not_depend_on_what_the_process_traced_before():
+    """robolang.robot.dynamics: whether a batch runs the program depends on its length
+    alone, so the same motion gives the same bits in a fresh process (a compute-server
+    job) as in one that traced the model before (a run and a prefetched run record the
+    same motion bit for bit)."""
     robot = load("puma560")
     g = (0.0, 0.31, -9.7)          # a gravity no other test uses: a model of its own
     model = robot._dynamics._get(False, g)[0]
@@ -158,44 +159,44 @@ def test_a_short_first_batch_uses_pinocchio_and_the_second_traces():
     N = dynamics._PROGRAM_MIN + 5
     q, qd, qdd = _states(4, N, robot.n)
     first = robot.rne(q, qd, qdd, gravity=g)
-    assert not rp.program_traced(model)
-    second = robot.rne(q, qd, qdd, gravity=g)
     assert rp.program_traced(model)
+    second = load("puma560").rne(q, qd, qdd, gravity=g)
+    assert np.array_equal(first, second)
     want = _pinocchio(model, q, qd, qdd)
-    np.testing.assert_allclose(first, want, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(second, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    np.testing.assert_allclose(first, want, rtol=0, atol=1e-12 * np.abs(want).max())
 
 
-def test_a_long_first_batch_traces_and_a_twin_robot_reuses_the_program():
-    """A batch of _TRACE_MIN samples traces at once; another robot of the same content
-    (a compute-server job builds its robot from the INIT) finds that program."""
+def test_a_twin_robot_reuses_the_program():
+    """Another robot of the same content (a compute-server job builds its robot from the
+    INIT) finds the program traced for the first."""
     g = (0.0, -0.27, -9.75)
     a, b = load("stanford"), load("stanford")
     ma = a._dynamics._get(False, g)[0]
     assert not rp.program_traced(ma)
-    z = np.zeros((dynamics._TRACE_MIN, a.n))
+    z = np.zeros((dynamics._PROGRAM_MIN, a.n))
     a.rne(z, z, z, gravity=g)
     assert rp.program_traced(ma)
     mb = b._dynamics._get(False, g)[0]
     assert mb is not ma and rp.program_traced(mb)
-    assert b._dynamics._program(mb, g, trace=False) is a._dynamics._program(ma, g,
-                                                                          trace=False)
+    assert b._dynamics._program(mb, g) is a._dynamics._program(ma, g)
 
 
-def test_the_zygotes_idle_preload_traces_the_built_in_robots():
-    """docs/protocol.md: the server's zygote traces the built-in robots' programs once it
-    is idle, so that its jobs (forked after) find them."""
+def test_the_zygote_traces_the_default_robot_before_it_is_ready_and_the_rest_when_idle():
+    """docs/protocol.md: the server's zygote traces the IRB-6's program before it says it
+    is ready and the other built-in robots' once it is idle, so that its jobs (forked
+    after) find them."""
     import subprocess
     import sys
     code = ("from robolang.server.worker import _preload, _idle_preload\n"
             "from robolang.robot import load\n"
             "from robolang.robot.rnea_program import program_traced\n"
+            "def model(name):\n"
+            "    return load(name)._dynamics._get(False, (0.0, 0.0, -9.81))[0]\n"
             "_preload()\n"
-            "r = load('irb6'); m = r._dynamics._get(False, (0.0, 0.0, -9.81))[0]\n"
-            "before = program_traced(m)\n"
+            "before = program_traced(model('irb6')), program_traced(model('puma560'))\n"
             "_idle_preload()\n"
-            "print(before, program_traced(m))\n"
+            "print(*before, program_traced(model('puma560')))\n"
             "import os, sys; sys.stdout.flush(); os._exit(0)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True).stdout
-    assert out.split() == ["False", "True"]
+    assert out.split() == ["True", "False", "True"]
