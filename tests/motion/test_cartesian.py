@@ -37,9 +37,13 @@ def assert_on_lines(P, t, poses, times, tacc, atol=1e-6):
     for i in range(len(times)):
         sel = straight & (seg == i)
         a, b = poses[i, :3, 3], poses[i + 1, :3, 3]
-        u = (b - a) / np.linalg.norm(b - a)
+        length = np.linalg.norm(b - a)
         d = P[sel] - a
-        off = d - (d @ u)[:, None] * u
+        if length > 0:
+            u = (b - a) / length
+            off = d - (d @ u)[:, None] * u
+        else:                   # the tool turns on the spot: it stays at a
+            off = d
         worst = max(worst, np.abs(off).max(initial=0.0))
         # and at the right place along the line
         r = (t[sel] - s[i]) / (s[i + 1] - s[i])
