@@ -75,6 +75,12 @@ def _corner_rates(P, prm, d):
     return Vin, Vout, psiA, psiC
 
 
+#: Samples per chunk of a Cartesian path's evaluation (path poses, IK): a chunk's temporaries
+#: (a few dozen ``(chunk,)`` rows) stay in the cache whatever the path's length, so the cost
+#: per sample does not grow with it (docs/performance.md, "Trajectory engine").
+_PATH_CHUNK = 16384
+
+
 def via_poses(poses, times, tacc, t, blends=None):
     """Tool poses of a Cartesian via motion at the sample times.
 
@@ -93,12 +99,38 @@ def via_poses(poses, times, tacc, t, blends=None):
     -------
     (m, 4, 4) array, exactly ``poses[0]`` and ``poses[-1]`` at the ends.
     """
+    return _via_chunks(poses, times, tacc, t, blends)(0, t.size)
+
+
+def _via_chunks(poses, times, tacc, t, blends):
+    """The per-motion part of :func:`via_poses` (corner times, drive parameters and rates),
+    and a function ``(a, b) -> (b − a, 4, 4)`` giving the poses of the samples ``t[a:b]``
+    (every sample's pose depends on its time alone, so chunks give the same floats as the
+    whole path; the first and last sample are ``poses[0]`` and ``poses[-1]`` exactly)."""
     k = times.size
     tc = corner_tacc(tacc, blends, k)
     s = corner_times(times, tc)
     d = np.diff(s)
     prm = np.array([drive_params(poses[i], poses[i + 1]) for i in range(k)])
     Vin, Vout, psiA, psiC = _corner_rates(poses, prm, d)
+    # the corners' top rows entry by entry, (3, 4, k+1)
+    cols = np.ascontiguousarray(poses[:, :3, :].transpose(1, 2, 0))
+    m = t.size
+
+    def poses_of(a, b):
+        out = rows_to_poses(_via_rows(t[a:b], s, tc, Vin, Vout, psiA, psiC, cols))
+        if a == 0:
+            out[0] = poses[0]
+        if b == m:
+            out[-1] = poses[-1]
+        return out
+
+    return poses_of
+
+
+def _via_rows(t, s, tc, Vin, Vout, psiA, psiC, cols):
+    """Top rows ``(3, 4, m)`` of the poses at the sample times ``t (m,)``: the corner's
+    pose times Paul's drive transform of the blended parameters."""
     c = nearest_corner(t, s, tc)
     tau = t - s[c]
     ts = tc[c] if isinstance(tc, np.ndarray) else tc
@@ -111,7 +143,7 @@ def via_poses(poses, times, tacc, t, blends=None):
     psi = psiA[c] + (psiC[c] - psiA[c]) * _smoothstep5(h)
     D = drive_rows(off, psi)
     # poses[c]·D entry by entry: rotation rows times D's columns, plus the corner's origin
-    P = np.take(np.ascontiguousarray(poses[:, :3, :].transpose(1, 2, 0)), c, axis=2)
+    P = np.take(cols, c, axis=2)
     E = np.empty_like(D)
     tmp = np.empty_like(t)
     for i in range(3):                  # 3 × 4 entries, each an (m,) row
@@ -121,9 +153,7 @@ def via_poses(poses, times, tacc, t, blends=None):
             e += np.multiply(P[i, 1], D[1, j], out=tmp)
             e += np.multiply(P[i, 2], D[2, j], out=tmp)
         E[i, 3] += P[i, 3]
-    out = rows_to_poses(E)
-    out[0], out[-1] = poses[0], poses[-1]
-    return out
+    return E
 
 
 def arc_geometry(p1, p2, p3):
@@ -333,6 +363,11 @@ def solve_path(robot, poses, t, q0, *, ik_step=None, tol=1e-4):
             q = _sparse(robot, poses, t, q0, ik_step, tol)
     except UnreachableError as exc:
         _refuse_reach(robot, poses, q0, t, exc)
+    return _check_start(q, q0)
+
+
+def _check_start(q, q0):
+    """``q`` with ``q[0] = q0``, after checking that q0 is the first pose's solution."""
     start_err = np.abs(q[0] - q0).max()
     if start_err > 1e-5:
         raise InputError(
@@ -375,8 +410,47 @@ def _check_q0(robot, q0):
     return q0
 
 
-def _finish(robot, t, poses, q0, ik_step, tol):
-    q = solve_path(robot, poses, t, q0, ik_step=ik_step, tol=tol)
+def _solve_chunked(robot, poses_of, t, q0):
+    """:func:`solve_path` with IK at every sample for a robot whose IK solves every pose on
+    its own (``robot.ik_per_pose``): the path's poses and their solutions chunk by chunk
+    (:data:`_PATH_CHUNK` samples, from ``poses_of(a, b)``), then the robot's continuity step
+    (``robot.ik_unwrap``) over the whole path if a step between neighbouring samples
+    (``q0`` first) reaches π, the one case where it changes anything. The same floats as
+    solving the whole path at once; None if a chunk fails (the caller then solves the whole
+    path, which finds and reports the first failing sample).
+
+    Returns
+    -------
+    q : (m, n) array or None
+    """
+    m = t.size
+    q = np.empty((m, robot.n))
+    prev, jump = q0, False
+    try:
+        for a in range(0, m, _PATH_CHUNK):
+            b = min(a + _PATH_CHUNK, m)
+            qc = q[a:b]
+            qc[...] = _ik(robot, poses_of(a, b), q0, continuous=False)
+            # NaN counts as a jump, as in the robot's own test
+            jump = (jump or not np.abs(qc[0] - prev).max() < np.pi
+                    or not np.abs(np.diff(qc, axis=0)).max(initial=0.0) < np.pi)
+            prev = qc[-1]
+    except (UnreachableError, InputError):
+        return None
+    if jump:
+        q = np.array(robot.ik_unwrap(q0, q), dtype=np.float64)
+    return _check_start(q, q0)
+
+
+def _finish(robot, t, poses_of, q0, ik_step, tol):
+    """IK along the path whose poses of samples ``a..b−1`` are ``poses_of(a, b)``, then the
+    differences: in chunks when the robot's IK allows (:func:`_solve_chunked`), else over
+    the whole path (:func:`solve_path`)."""
+    q = None
+    if (ik_step is None or t.size < 4) and getattr(robot, "ik_per_pose", False):
+        q = _solve_chunked(robot, poses_of, t, q0)
+    if q is None:
+        q = solve_path(robot, poses_of(0, t.size), t, q0, ik_step=ik_step, tol=tol)
     qd, qdd = differentiate(t, q)
     return Trajectory(t, q, qd, qdd, None, None)
 
@@ -419,7 +493,7 @@ def cartesian_via(robot, poses, times, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
     _check_ik_opts(tol, ik_step)
     blends = check_blends(blends, times.size)
     t = sample_times(float(times.sum()), dt)
-    return _finish(robot, t, via_poses(P, times, tacc, t, blends), q0, ik_step, tol)
+    return _finish(robot, t, _via_chunks(P, times, tacc, t, blends), q0, ik_step, tol)
 
 
 def circular(robot, start, via, end, time, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
@@ -452,7 +526,7 @@ def circular(robot, start, via, end, time, *, q0, tacc=0.2, dt=0.001, tol=1e-4,
     q0 = _check_q0(robot, q0)
     _check_ik_opts(tol, ik_step)
     t, poses = arc_poses(S, V, E, float(time), tacc, dt)
-    return _finish(robot, t, poses, q0, ik_step, tol)
+    return _finish(robot, t, lambda a, b: poses[a:b], q0, ik_step, tol)
 
 
 def _check_ik_opts(tol, ik_step):

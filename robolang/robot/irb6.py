@@ -375,7 +375,33 @@ class IRB6(Robot):
         out = {"shoulder axis": np.abs(r), "elbow": elbow}
         return {k: (v[0] if single else v) for k, v in out.items()}
 
-    def ikine(self, T, q0=None, **_ignored) -> np.ndarray:
+    @property
+    def ik_per_pose(self) -> bool:
+        """Every pose is solved on its own (then made continuous along the batch by
+        :meth:`ik_unwrap`) when the TCP is on the tool axis; off it the arm plane is
+        iterated over the whole batch at once (:meth:`_off_axis_plane`)."""
+        return self.tcp_xy == (0.0, 0.0)
+
+    @staticmethod
+    def ik_unwrap(q0, q) -> np.ndarray:
+        """The continuity step of :meth:`ikine`: ``[q0; q]`` unwrapped along the batch
+        (``np.unwrap``, axis 0) when a step between neighbouring rows reaches π; unchanged
+        otherwise (so a caller that found no such step may skip it).
+
+        Parameters
+        ----------
+        q0 : (5,) array
+        q : (N, 5) array
+            Solutions of ``ikine(T, q0, continuous=False)``.
+
+        Returns
+        -------
+        (N, 5) array
+        """
+        return _unwrap_path(np.concatenate([np.asarray(q0, dtype=np.float64)
+                                            .reshape(1, -1), q]))[1:]
+
+    def ikine(self, T, q0=None, *, continuous=True, **_ignored) -> np.ndarray:
         """Closed-form inverse kinematics (after Craig), elbow up, vectorised.
 
         The requested orientation is first rotated into the arm's vertical
@@ -396,6 +422,11 @@ class IRB6(Robot):
         q0 : array_like, shape (5,), optional
             Previous solution (default: home); picks the representative of the
             angles and q1 when the wrist is on the base axis.
+        continuous : bool
+            False: each pose's solution alone (angles in (−π, π], q1 from ``q0`` on the
+            base axis), without the continuity step :meth:`ik_unwrap` (for a TCP on the
+            tool axis, :attr:`ik_per_pose`, ``ikine(T, q0)`` is
+            ``ik_unwrap(q0, ikine(T, q0, continuous=False))``).
 
         Returns
         -------
@@ -428,7 +459,7 @@ class IRB6(Robot):
             d = self.tool_length                     # W = p − d·Z'
             wx, wy, wz = E[0, 3] - d * zpx, E[1, 3] - d * zpy, E[2, 3] - d * zpz
         return self._planar(q0, q1, c1, s1, zpx, zpy, zpz, wx, wy, wz, x5x, x5y, x5z,
-                            N, single)
+                            N, single, continuous)
 
     def _arm_plane(self, E, q0, N, single):
         """The arm plane of a TCP on the tool axis and the orientation projected into it.
@@ -498,7 +529,8 @@ class IRB6(Robot):
         x5 = (vx + ux + wx * f, vy + uy + wy * f, vz + uz + wz * f)
         return q1, c1, s1, zpx, zpy, zpz, x5
 
-    def _planar(self, q0, q1, c1, s1, zpx, zpy, zpz, wx, wy, wz, x5x, x5y, x5z, N, single):
+    def _planar(self, q0, q1, c1, s1, zpx, zpy, zpz, wx, wy, wz, x5x, x5y, x5z, N, single,
+                continuous=True):
         """Joints 2–5 from the arm plane (``er = (c1, s1, 0)``), the projected approach Z',
         the wrist centre W and the wrist frame's first column x5 (all ``(N,)`` rows), and
         the solutions made continuous with ``q0`` and along the batch.
@@ -542,9 +574,8 @@ class IRB6(Robot):
         xa = (x5x * c1 + x5y * s1) * zpz - x5z * zr
         ya = x5y * c1 - x5x * s1
         q[:, 4] = np.arctan2(ya, xa)
-        # continuity (np.unwrap along the batch from q0), only where a step reaches π
-        if not np.abs(np.diff(path, axis=0)).max(initial=0.0) < np.pi:
-            path = np.unwrap(path, axis=0)
+        if continuous:
+            path = _unwrap_path(path)
         return unbatch(path[1:], single)
 
     def _project(self, q1, R, Z, N, single):
@@ -614,6 +645,14 @@ class IRB6(Robot):
 _PLANE_ITERATIONS = 50
 #: The arm plane of a TCP off the tool axis is taken as found when it moves less (rad).
 _PLANE_TOL = 1e-12
+
+
+def _unwrap_path(path: np.ndarray) -> np.ndarray:
+    """Continuity along a batch ``(N+1, 5)`` that starts with q0: ``np.unwrap`` along
+    axis 0, only where a step reaches π (the array itself otherwise)."""
+    if not np.abs(np.diff(path, axis=0)).max(initial=0.0) < np.pi:
+        path = np.unwrap(path, axis=0)
+    return path
 
 
 def _where(i: int, N: int, single: bool) -> str:

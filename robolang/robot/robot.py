@@ -72,6 +72,11 @@ class Robot:
     #: UnreachableError naming its first unreachable pose, so planners need no cheap
     #: probe of reachability before the full solve (docs/motion.md).
     ik_closed_form = False
+    #: Whether :meth:`ikine` solves every pose of a batch on its own and then only makes the
+    #: batch continuous: ``ikine(T, q0, continuous=False)`` gives the solutions before that
+    #: step and :meth:`ik_unwrap` is the step, so a long path can be solved in chunks with
+    #: the same result (docs/performance.md, "Trajectory engine").
+    ik_per_pose = False
     #: :attr:`qlim` is a box on the joint values themselves (numerical IK clamps to it).
     qlim_on_joints = True
     #: Names and SI units of a target's components (docs/robots.md, "Pose convention").
