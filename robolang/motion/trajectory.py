@@ -141,20 +141,36 @@ def differentiate(t, q):
     """
     qd = np.zeros_like(q)
     qdd = np.zeros_like(q)
-    if q.shape[0] < 3:
+    m = q.shape[0]
+    if m < 3:
         return qd, qdd
-    h1 = (t[1:-1] - t[:-2])[:, None]
-    h2 = (t[2:] - t[1:-1])[:, None]
-    qm, q0, qp = q[:-2], q[1:-1], q[2:]
+    # interior samples 1 … m−2 in chunks whose temporaries stay in the cache (every sample's
+    # values depend on its neighbours alone: the same floats as one pass over all samples)
+    for lo in range(1, m - 1, _DIFF_CHUNK):
+        hi = min(lo + _DIFF_CHUNK, m - 1)
+        _differentiate_rows(t, q, qd, qdd, lo, hi)
+    return qd, qdd
+
+
+#: Samples per chunk of :func:`differentiate` (docs/performance.md, "Trajectory engine").
+_DIFF_CHUNK = 16384
+
+
+def _differentiate_rows(t, q, qd, qdd, lo, hi):
+    """:func:`differentiate`'s formulas at the samples ``lo … hi−1`` (``1 ≤ lo < hi ≤ m−1``),
+    written into ``qd`` and ``qdd``."""
+    h1 = (t[lo:hi] - t[lo - 1:hi - 1])[:, None]
+    h2 = (t[lo + 1:hi + 1] - t[lo:hi])[:, None]
+    qm, q0, qp = q[lo - 1:hi - 1], q[lo:hi], q[lo + 1:hi + 1]
     # the formulas above, each product once, into reused buffers (bit-equal to writing
     # them out as one expression)
     a, b, hs = h1 * h1, h2 * h2, h1 + h2
-    v, tmp = qd[1:-1], np.empty_like(q0)
+    v, tmp = qd[lo:hi], np.empty_like(q0)
     np.multiply(a, qp, out=v)
     v -= np.multiply(b, qm, out=tmp)
     v += np.multiply(b - a, q0, out=tmp)
     v /= h1 * h2 * hs
-    acc = qdd[1:-1]
+    acc = qdd[lo:hi]
     np.subtract(qp, q0, out=acc)
     acc /= h2
     np.subtract(q0, qm, out=tmp)
@@ -162,7 +178,6 @@ def differentiate(t, q):
     acc -= tmp
     acc *= 2.0
     acc /= hs
-    return qd, qdd
 
 
 def with_dynamics(robot, traj: Trajectory, *, poses: bool = True) -> Trajectory:
