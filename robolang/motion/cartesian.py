@@ -411,13 +411,14 @@ def _check_q0(robot, q0):
 
 
 def _solve_chunked(robot, poses_of, t, q0):
-    """:func:`solve_path` with IK at every sample for a robot whose IK solves every pose on
-    its own (``robot.ik_per_pose``): the path's poses and their solutions chunk by chunk
-    (:data:`_PATH_CHUNK` samples, from ``poses_of(a, b)``), then the robot's continuity step
-    (``robot.ik_unwrap``) over the whole path if a step between neighbouring samples
-    (``q0`` first) reaches π, the one case where it changes anything. The same floats as
-    solving the whole path at once; None if a chunk fails (the caller then solves the whole
-    path, which finds and reports the first failing sample).
+    """:func:`solve_path` with IK at every sample for a robot whose IK is closed form and
+    solves every pose on its own (``robot.ik_closed_form``, ``robot.ik_per_pose``): the
+    path's poses and their solutions chunk by chunk (:data:`_PATH_CHUNK` samples, from
+    ``poses_of(a, b)``), then the robot's continuity step (``robot.ik_unwrap``) over the
+    whole path if a step between neighbouring samples (``q0`` first) reaches π, the one case
+    where it changes anything. The same floats as solving the whole path at once; None if a
+    chunk fails (the caller then solves the whole path, which finds and reports the first
+    failing sample as before).
 
     Returns
     -------
@@ -447,7 +448,8 @@ def _finish(robot, t, poses_of, q0, ik_step, tol):
     differences: in chunks when the robot's IK allows (:func:`_solve_chunked`), else over
     the whole path (:func:`solve_path`)."""
     q = None
-    if (ik_step is None or t.size < 4) and getattr(robot, "ik_per_pose", False):
+    if ((ik_step is None or t.size < 4) and getattr(robot, "ik_closed_form", False)
+            and getattr(robot, "ik_per_pose", False)):
         q = _solve_chunked(robot, poses_of, t, q0)
     if q is None:
         q = solve_path(robot, poses_of(0, t.size), t, q0, ik_step=ik_step, tol=tol)
