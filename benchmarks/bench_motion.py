@@ -3,6 +3,7 @@
     python benchmarks/bench_motion.py            # the headline cases and the 1k/10k/100k table
     python benchmarks/bench_motion.py --quick    # 1k and 10k only
     python benchmarks/bench_motion.py --million  # and 1M samples (ours only: linearity)
+    python benchmarks/bench_motion.py --million --ours-only   # the linearity check alone
 
 Robot: robolang's IRB-6 (load("irb6")) and a roboticstoolbox ``DHRobot`` built from the
 same 20-column table (DH, masses, centres, inertias, Jm, G, B, Tc) and the same tool.
@@ -67,6 +68,17 @@ def best_of(fn, repeats, clock=time.perf_counter):
         out = fn()
         best = min(best, clock() - t0)
     return best, out
+
+
+def best_cpu_wall(fn, repeats):
+    """Best CPU time (``time.process_time``) and best wall time of ``repeats`` calls."""
+    cpu = wall = np.inf
+    out = None
+    for _ in range(repeats):
+        c0, w0 = time.process_time(), time.perf_counter()
+        out = fn()
+        cpu, wall = min(cpu, time.process_time() - c0), min(wall, time.perf_counter() - w0)
+    return cpu, wall, out
 
 
 def jpos_case(robot):
@@ -246,6 +258,9 @@ def main():
     ap.add_argument("--quick", action="store_true", help="1k and 10k samples only")
     ap.add_argument("--million", action="store_true",
                     help="also 1,000,000 samples (ours only: linearity)")
+    ap.add_argument("--ours-only", action="store_true",
+                    help="only ours in the size table (no Toolbox, no headline cases): the "
+                         "linearity check, quick enough to interleave with another tree's")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} "
@@ -275,12 +290,12 @@ def main():
         dtj = 10.0 / N
         dtc = Tc / N
         big = N > 100_000
-        rep = 1 if big else args.repeats
-        tj, _ = best_of(lambda: ours_jpos(robot, pts, times, dtj), rep, time.process_time)
-        tc, tr = best_of(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep, time.process_time)
+        rep = 2 if big else args.repeats
+        tj, wj, _ = best_cpu_wall(lambda: ours_jpos(robot, pts, times, dtj), rep)
+        tc, wc, tr = best_cpu_wall(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep)
         fj = faults_per_call(lambda: ours_jpos(robot, pts, times, dtj), 1 if big else 3)
         fc = faults_per_call(lambda: ours_cpos(robot, T0, T1, Tc, dtc), 1 if big else 3)
-        if big:
+        if big or args.ours_only:
             tbj = tbc = None
             peer = f"{'(not run)':>11} {'':>6} | {tc * 1e3:10.2f} {'(not run)':>15} {'':>6}"
         else:
@@ -289,13 +304,24 @@ def main():
             tbc, _ = best_of(lambda: tb_cpos(tb, T0, T1, Tc, dtc, q0, ets), 1, time.process_time)
             peer = (f"{tbj * 1e3:11.1f} {tbj / tj:6.1f} | {tc * 1e3:10.2f} {tbc * 1e3:15.1f} "
                     f"{tbc / tc:6.1f}")
-        rows.append((N, tj, tbj, tc, tbc))
+        rows.append((N, tj, tbj, tc, tbc, wj, wc))
         print(f"{N:8d} | {tj * 1e3:10.2f} {peer} | {fj:8.0f} {fc:.0f}")
-    for N, tj, tbj, tc, tbc in rows:
-        print(f"per sample at {N:>7}: ours JPOS {tj / N * 1e6:.2f} us"
+    for N, tj, tbj, tc, tbc, wj, wc in rows:
+        print(f"per sample at {N:>7}: ours JPOS {tj / N * 1e6:.2f} us CPU "
+              f"({wj / N * 1e6:.2f} wall)"
               + (f", mstraj+rne {tbj / N * 1e6:.2f} us" if tbj else "")
-              + f"; ours CPOS {tc / N * 1e6:.2f} us"
+              + f"; ours CPOS {tc / N * 1e6:.2f} us CPU ({wc / N * 1e6:.2f} wall)"
               + (f", Toolbox CPOS {tbc / N * 1e6:.1f} us" if tbc else ""))
+    ref = [r for r in rows if r[0] == 100_000]
+    if ref:                      # linearity: per-sample cost against that at 100k
+        _, tj0, _, tc0, _, wj0, wc0 = ref[0]
+        for N, tj, _, tc, _, wj, wc in rows:
+            print(f"per sample at {N:>7} / at 100k: JPOS {tj / tj0 * 1e5 / N:.2f}x CPU "
+                  f"({wj / wj0 * 1e5 / N:.2f}x wall); CPOS {tc / tc0 * 1e5 / N:.2f}x CPU "
+                  f"({wc / wc0 * 1e5 / N:.2f}x wall)")
+    if args.ours_only:
+        print(f"load average after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+        return
 
     # the two headline cases at 1 kHz, the peer's output (q, qd, qdd, tau) and ours with poses
     print()
