@@ -290,7 +290,9 @@ def main():
         dtj = 10.0 / N
         dtc = Tc / N
         big = N > 100_000
-        rep = 2 if big else args.repeats
+        # best of 3 at 1M too: a call there now and then pays for fresh memory (≈ 0.3 µs per
+        # sample more), whatever the code it runs
+        rep = args.repeats
         tj, wj, _ = best_cpu_wall(lambda: ours_jpos(robot, pts, times, dtj), rep)
         tc, wc, tr = best_cpu_wall(lambda: ours_cpos(robot, T0, T1, Tc, dtc), rep)
         fj = faults_per_call(lambda: ours_jpos(robot, pts, times, dtj), 1 if big else 3)
