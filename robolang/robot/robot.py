@@ -74,8 +74,9 @@ class Robot:
     ik_closed_form = False
     #: Whether :meth:`ikine` solves every pose of a batch on its own and then only makes the
     #: batch continuous: ``ikine(T, q0, continuous=False)`` gives the solutions before that
-    #: step and :meth:`ik_unwrap` is the step, so a long path can be solved in chunks with
-    #: the same result (docs/performance.md, "Trajectory engine").
+    #: step and the robot's ``ik_unwrap(q0, q)`` is the step (changing nothing unless a step
+    #: between neighbouring solutions reaches π), so a long path can be solved in chunks with
+    #: the same result (docs/motion.md, "Joints"; the IRB-6 with its TCP on the tool axis).
     ik_per_pose = False
     #: :attr:`qlim` is a box on the joint values themselves (numerical IK clamps to it).
     qlim_on_joints = True
