@@ -37,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -210,8 +211,6 @@ class Precompute:
         self.fallbacks = 0
         self.compute_s = 0.0
         self._verdicts: dict[str, str] = {}
-        #: Chooses the samples a disk hit re-derives (unpredictable to whoever wrote the file).
-        self._rng = None    # drawn from the OS's entropy at the first disk hit
 
     # ------------------------------------------------------------------ link
     @property
@@ -378,13 +377,6 @@ class Precompute:
             proc.retire()
 
     # ------------------------------------------------------------------ trajectories
-    def _sample_rng(self):
-        """The generator of the re-derived samples, made at the first disk hit: importing
-        ``numpy.random`` costs ≈ 7 ms, which a program without one never pays."""
-        if self._rng is None:
-            self._rng = np.random.default_rng()
-        return self._rng
-
     def trajectory(self, request, points: np.ndarray) -> Answer:
         """The checked trajectory of ``request``.
 
@@ -552,7 +544,7 @@ class Precompute:
             if verdict != verdict_now:
                 self.accept(traj, request, points, who="cached")
             elif origin == "disk":          # digest and finite values: tested by the cache
-                verify_sampled(self.robot, traj, request, points, self._sample_rng(),
+                verify_sampled(self.robot, traj, request, points, SystemSamples(),
                                finite=False)
         except (ProtocolError, MotionRefused, InputError) as exc:
             self.cache.reject(key)
@@ -946,6 +938,19 @@ def _validate_plan(robot, traj: Trajectory, waypoints: np.ndarray, q_start, q_go
 VERIFY_SAMPLES = 16
 
 
+class SystemSamples:
+    """The random interior samples of :func:`verify_sampled`, drawn from the operating
+    system's random source (``os.urandom``) on every call: nothing to seed, no state to
+    learn, and no ``numpy.random`` (its import costs ≈ 7 ms). Has the one method
+    :func:`verify_sampled` uses of a ``numpy.random.Generator``."""
+
+    def integers(self, lo: int, hi: int, size: int) -> np.ndarray:
+        """``size`` integers in ``[lo, hi)`` ``(size,)``, each 64 random bits modulo
+        ``hi − lo`` (a bias below ``(hi − lo)/2⁶⁴``, nothing for sample indices)."""
+        bits = np.frombuffer(os.urandom(8 * size), dtype=np.uint64)
+        return (bits % np.uint64(hi - lo)).astype(np.intp) + lo
+
+
 def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
                    samples: int = VERIFY_SAMPLES, finite: bool = True) -> None:
     """The cheap re-derivation of a cache entry read from disk (docs/control.md, "What the
@@ -957,14 +962,19 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     duration is the request's, ``q[0]`` its
     start, a joint motion ends on its end point, a Cartesian one with ``fkine(q[-1])`` on its
     end position. At the first and last two samples and ``samples`` random interior ones
-    (drawn from ``rng`` on each read, so whoever wrote the file cannot know them): the time
+    (drawn from ``rng`` on each read — :class:`SystemSamples` on a disk hit — so whoever
+    wrote the file cannot know them): the time
     grid (``t_i = i·dt``), the torques ``rne(q, qd, qdd)`` (armature, friction;
     1e-6·max(τmax, 1) N·m), the tool poses ``fkine(q)`` (1 µm), and that ``qd`` and ``qdd``
     are the rates of ``q`` and ``qd``: each lies between the backward and forward difference
     quotients around it, widened by their spread, by ``h²/3·|x3|`` (twice what a peak of
     the rate can leave that bracket by; ``x3`` the third difference quotient of the
-    integrated quantity alone) and by 1e-3 of the largest limit. Speeds and accelerations
-    are compared in one batch, ``(2, k, n)`` for ``k`` interior samples.
+    integrated quantity alone) and by 1e-3 of the largest limit.
+
+    The samples' values are gathered once: ``q`` and ``qd`` at the ``3 + k`` samples and
+    the ``4k`` of the rates' stencils (``i−1 … i+2``) into one ``(2, 3 + 5k, n)`` buffer,
+    ``t`` at the same indices; speeds and accelerations are compared in one batch,
+    ``(2, k, n)`` for the ``k`` interior samples.
 
     Raises
     ------
@@ -986,69 +996,80 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     dt = request.dt
     expected = math.fsum(map(float, _segment_times(request)))
     t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
-    if t[0] != 0.0 or not math.isclose(float(t[-1]), expected, rel_tol=0, abs_tol=dt):
-        raise ProtocolError(f"{name} lasts {traj.duration:.3f} s, the request {expected:.3f} s")
-    if np.abs(q[0] - points[0]).max() > _END_TOL:
-        raise ProtocolError(f"{name} does not start at the requested start")
-    if isinstance(request, JointRequest) and np.abs(q[-1] - points[-1]).max() > _END_TOL:
-        raise ProtocolError(f"{name} does not end at the requested point")
+    last = float(t[-1])
+    if t[0] != 0.0 or not abs(last - expected) <= dt:
+        raise ProtocolError(f"{name} lasts {last:.3f} s, the request {expected:.3f} s")
+    # at[0] is the last sample (its pose is the end of a Cartesian motion), at[1] the first;
+    # the interior samples (2 … m−3) follow the ends, then each one's stencil i−1 … i+2
     if m > 4:       # a sample drawn twice is harmless: it is compared twice
-        idx = np.concatenate(((m - 1, 0, m - 2), rng.integers(2, m - 2, size=samples)))
-    else:
-        idx = np.unique(np.array([0, m - 2, m - 1] if m > 2 else [0, m - 1], dtype=np.intp))[::-1]
-    # idx[0] is the last sample (its pose is the end of a Cartesian motion)
-    grid = idx[idx < m - 1]
-    if np.any(np.abs(t[grid] - grid * dt) > 1e-9 * max(1.0, m * dt)):
+        inner = np.asarray(rng.integers(2, m - 2, size=samples), dtype=np.intp)
+        k = inner.size
+        at = np.concatenate(((m - 1, 0, m - 2), inner,
+                             np.add.outer(inner, (-1, 0, 1, 2)).ravel()))
+        j = 3 + k                                   # at[:j] the samples, at[j:] stencils
+    else:           # no interior sample has a stencil
+        at = np.unique(np.array([0, m - 2, m - 1] if m > 2 else [0, m - 1],
+                                dtype=np.intp))[::-1]
+        k, j = 0, at.size
+    x = np.empty((3, at.size, n))                   # q, qd, qdd at every index of at
+    np.take(q, at, axis=0, out=x[0])
+    np.take(qd, at, axis=0, out=x[1])
+    np.take(qdd, at, axis=0, out=x[2])
+    ends = np.abs(x[0, :2] - points[[-1, 0]]).max(axis=1)
+    if ends[1] > _END_TOL:
+        raise ProtocolError(f"{name} does not start at the requested start")
+    if isinstance(request, JointRequest) and ends[0] > _END_TOL:
+        raise ProtocolError(f"{name} does not end at the requested point")
+    ta = t[at]
+    if np.abs(ta[1:j] - at[1:j] * dt).max() > 1e-9 * max(1.0, m * dt):   # all but m − 1
         raise ProtocolError(f"{name} is not sampled every {dt:g} s from 0")
-    tau = np.asarray(robot.rne(q[idx], qd[idx], qdd[idx], armature=True,
-                               friction=True)).reshape(len(idx), n)
+    sample = at[:j]
+    tau = np.asarray(robot.rne(x[0, :j], x[1, :j], x[2, :j], armature=True,
+                               friction=True)).reshape(j, n)
     tol = 1e-6 * max([1.0] + [float(v) for v in np.ravel(robot.tau_max) if math.isfinite(v)])
-    if np.max(np.abs(tau - traj.tau[idx])) > tol:
+    if np.abs(tau - traj.tau[sample]).max() > tol:
         raise ProtocolError(f"{name}'s torques are not those of its motion")
-    T = np.asarray(robot.fkine(q[idx])).reshape(-1, 4, 4)
-    if np.max(np.abs(T - traj.T[idx])) > _POSE_TOL:
+    T = np.asarray(robot.fkine(x[0, :j])).reshape(j, 4, 4)
+    if np.abs(T - traj.T[sample]).max() > _POSE_TOL:
         raise ProtocolError(f"{name}'s tool poses are not those of its joint angles")
     if not isinstance(request, JointRequest):
         miss = float(np.linalg.norm(T[0, :3, 3] - request.poses[-1][:3, 3]))
         if miss > max(10.0 * request.tol, 1e-4):
             raise ProtocolError(f"{name} ends {miss * 1000:.3f} mm from the requested end")
-    inner = idx[(idx >= 1) & (idx <= m - 3)]
-    if not inner.size:
+    if not k:
         return
     # an acceleration is compared only where the blends span several samples: a blend of
     # 2·tacc < 8·dt turns the acceleration on and off between two samples, where no
     # difference quotient of the speed can bound it (docs/control.md)
     blends = getattr(request, "blends", None)
     both = min(request.tacc, np.inf if blends is None else float(np.min(blends))) >= 4.0 * dt
-    rows = inner[:, None] + np.arange(-1, 3)                       # (k, 4): i-1 … i+2
-    ts = t[rows]
-    h0 = (ts[:, 1] - ts[:, 0])[:, None]
-    h1 = (ts[:, 2] - ts[:, 1])[:, None]
-    h3 = ((ts[:, 3] - ts[:, 0]) / 3.0)[:, None]
-    if both:
-        x = np.stack([q[rows], qd[rows]])                          # (2, k, 4, n)
-        dx = np.stack([qd[inner], qdd[inner]])                     # (2, k, n)
-        lim = np.array([np.max(robot.qd_max), np.max(robot.qdd_max)], dtype=float)
-    else:
-        x, dx = q[rows][None], qd[inner][None]
-        lim = np.array([np.max(robot.qd_max)], dtype=float)
-    x0, x1, x2, x3 = x[:, :, 0], x[:, :, 1], x[:, :, 2], x[:, :, 3]
-    back = (x1 - x0) / h0
-    fwd = (x2 - x1) / h1
-    lo, hi = np.minimum(back, fwd), np.maximum(back, fwd)
-    # a rate may leave [lo, hi] where it peaks, by up to h²/6·|x⁽³⁾| with x⁽³⁾ the third
-    # derivative of x, taken from the third difference of x alone (so a changed dx cannot
-    # widen its own tolerance); twice that is allowed
-    third = (x3 - 3.0 * x2 + 3.0 * x1 - x0) / h3**3
-    slack = (hi - lo) + h3 * h3 / 3.0 * np.abs(third) + 1e-3 * lim[:, None, None]
-    bad = ((dx < lo - slack) | (dx > hi + slack)).any(axis=(1, 2))
+    ts = ta[j:].reshape(k, 4)
+    h = ts[:, 1:] - ts[:, :-1]                                      # (k, 3)
+    h0, h1 = h[:, 0:1], h[:, 1:2]
+    c3 = 1.0 / (ts[:, 3:] - ts[:, :1])                              # 1/(3·h3), (k, 1)
+    r = 2 if both else 1
+    xs = x[:r, j:].reshape(r, k, 4, n)              # q (and qd) at i−1 … i+2
+    dx = x[1:r + 1, 3:j]                            # qd (and qdd) at i, (r, k, n)
+    lim = (np.array([[[robot.qd_max.max()]], [[robot.qdd_max.max()]]]) if both
+           else robot.qd_max.max())
+    d = xs[:, :, 1:] - xs[:, :, :-1]                                # (r, k, 3, n)
+    back = d[:, :, 0] / h0
+    fwd = d[:, :, 1] / h1
+    # a rate may leave [min, max] of the two quotients where it peaks, by up to
+    # h²/6·|x⁽³⁾| with x⁽³⁾ the third derivative of x, taken from the third difference of
+    # x alone (so a changed dx cannot widen its own tolerance); twice that is allowed:
+    # h3²/3·|Δ³x|/h3³ = |Δ³x|/(3·h3). dx lies in [lo − slack, hi + slack] with
+    # slack = (hi − lo) + that + 1e-3·lim ⇔ |dx − (lo + hi)/2| ≤ (hi − lo)/2 + slack
+    third = np.abs(d[:, :, 2] - 2.0 * d[:, :, 1] + d[:, :, 0]) * c3
+    bound = 1.5 * np.abs(fwd - back) + third + 1e-3 * lim
+    bad = (np.abs(dx - 0.5 * (back + fwd)) > bound).any(axis=(1, 2))
     if bad.any():
         what = "speeds" if bad[0] else "accelerations"
         raise ProtocolError(f"{name}'s joint {what} are not the rates of its motion")
 
 
 __all__ = ["Precompute", "Answer", "parse_address", "trapezoid_path", "validate_request",
-           "cartesian_trapezoid", "verify_sampled", "VERIFY_SAMPLES",
+           "cartesian_trapezoid", "verify_sampled", "VERIFY_SAMPLES", "SystemSamples",
            "max_motion_time", "max_wait_time", "link_max_samples", "LINK_REPLY_BYTES",
            "MAX_MOTION_SAMPLES", "MAX_MOTION_S",
            "MAX_WAIT_S", "MAX_WAIT_SAMPLES", "CartesianRequest",
