@@ -398,3 +398,73 @@ def test_a_cached_entry_the_setpoint_guard_refuses_is_discarded_and_recomputed(
     np.testing.assert_array_equal(second.recording().q_ref, first.recording().q_ref)
     _, rep = _thesis(robot, server, tmp_path)
     assert [m["source"] for m in rep["motions"]] == ["cache", "cache"]
+
+
+def test_the_samples_are_drawn_from_the_systems_random_source():
+    """The interior samples of a disk hit come from ``os.urandom`` in the range asked
+    (2 … m−3 for ``integers(2, m − 2)``), fresh on each call: 4,000 draws from 4 values
+    give each (each misses with probability (3/4)⁴⁰⁰⁰), and two draws of 16 from 9,997
+    differ (equal with probability 9,997⁻¹⁶)."""
+    s = pre_mod.SystemSamples()
+    got = np.concatenate([s.integers(2, 6, size=16) for _ in range(250)])
+    assert got.dtype == np.intp and sorted(set(got.tolist())) == [2, 3, 4, 5]
+    assert not np.array_equal(s.integers(2, 9999, size=16), s.integers(2, 9999, size=16))
+
+
+def test_a_disk_hit_does_not_import_numpy_random(tmp_path):
+    """A disk hit draws its samples without ``numpy.random`` (whose import costs ≈ 7 ms,
+    docs/performance.md "Cache"), and the hit is a hit: the samples re-derive."""
+    code = f"""
+import sys
+import numpy as np
+from robolang.control.cache import TrajectoryCache, cache_key
+from robolang.control.experiments import thesis_robot
+from robolang.control.precompute import Precompute
+from robolang.motion import JointRequest, compute
+robot = thesis_robot()
+q0 = np.asarray(robot.home(), dtype=float)
+req = JointRequest(np.stack([q0, q0 + 0.3]), [2.0])
+pc = Precompute(robot, cache=TrajectoryCache({str(tmp_path)!r}))
+pc.cache.put(cache_key(robot, req), compute(robot, req), pc.verdict_key(req))
+pc.cache.flush()
+fresh = Precompute(robot, cache=TrajectoryCache({str(tmp_path)!r}))
+fresh.state = "down"
+ans = fresh.trajectory(req, req.points)
+assert fresh.cache.hits == 1 and ans.source == "cache", ans.source
+print("numpy.random" in sys.modules)
+"""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                       timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("frac,caught", [(0.9, False), (1.1, True)])
+def test_a_speed_off_by_the_limit_slack_at_a_cruise_sample(robot, frac, caught):
+    """Guard of the rate bound (docs/control.md): where ``q`` is linear in time (the cruise
+    of a joint motion) both difference quotients equal the speed, their spread and the
+    third difference vanish, and what is left of the slack is 1e-3 of the largest speed
+    limit: a speed off by 0.9 of that passes, by 1.1 of it is refused (the torque
+    recomputed by rne so that only the speed disagrees)."""
+    from dataclasses import replace
+    from robolang.motion import compute
+    req, _ = _requests(robot)[1]                 # 2 s + 3 s, tacc 0.2: cruise at t = 1 s
+    traj = compute(robot, req)
+    i = int(round(1.0 / req.dt))
+    d = np.diff(traj.q[i - 1:i + 3], axis=0)
+    assert np.allclose(d, d[0], rtol=0, atol=1e-12)      # linear there (the premise)
+    a = {k: np.array(getattr(traj, k)) for k in FIELDS}
+    a["qd"][i, 0] += frac * 1e-3 * float(np.max(robot.qd_max))
+    a["tau"][i] = robot.rne(a["q"][i], a["qd"][i], a["qdd"][i], armature=True, friction=True)
+    bad = replace(traj, **a)
+
+    class _Only:
+        def integers(self, lo, hi, size):
+            return np.array([i])
+
+    if caught:
+        with pytest.raises(pre_mod.ProtocolError, match="speeds"):
+            pre_mod.verify_sampled(robot, bad, req, req.points, _Only())
+    else:
+        pre_mod.verify_sampled(robot, bad, req, req.points, _Only())
