@@ -15,7 +15,8 @@ motion at 1 kHz (10 001 samples, q/qd/qdd/τ and tool poses: 2.96 MB):
 * **hit, disk**: a fresh cache object on the same directory each time (read, XXH3-64 digest
   of header and arrays, the sampled re-derivation; file in the page cache);
 * **pieces** of one disk hit, each measured alone: the key, the read, the digest, the rest
-  of the decoding, the sampled re-derivation (and its finite test);
+  of the decoding, the finite test, the sampled re-derivation (as a disk hit runs it: its
+  samples from ``os.urandom``, without the finite test, which the read does);
 * **store**: ``TrajectoryCache.put`` of the entry — what the motion waits for — with the
   file written in the call (fsync, rename) and with the background writer the controller
   uses (the write then follows off the motion's path).
@@ -56,7 +57,8 @@ sys.path.insert(0, str(ROOT))
 from robolang.control import cache as cache_mod  # noqa: E402
 from robolang.control.cache import TrajectoryCache, cache_key  # noqa: E402
 from robolang.control.experiments import thesis_robot  # noqa: E402
-from robolang.control.precompute import Precompute, verify_sampled  # noqa: E402
+from robolang.control.precompute import (Precompute, SystemSamples,  # noqa: E402
+                                         verify_sampled)
 from robolang.memory import retain_freed_memory  # noqa: E402
 from robolang.motion import CartesianRequest, JointRequest, compute  # noqa: E402
 from robolang.server import start_local_server  # noqa: E402
@@ -168,18 +170,20 @@ def pieces(robot, repeat):
         path = pc.cache.path(key)
         data = cache_mod.read_entry_file(path)
         _, stored, _ = cache_mod.decode_entry(data, key)
-        rng = np.random.default_rng()
+        samples = SystemSamples()
         view = memoryview(data)[24:]
         fields = [getattr(stored, f) for f in ("t", "q", "qd", "qdd", "tau", "T")]
         out["key"] = _best(lambda: cache_key(robot, req, fingerprint=pc.fingerprint), repeat)
         out["read"] = _best(lambda: cache_mod.read_entry_file(path), repeat)
         out["digest"] = _best(lambda: cache_mod._digest(view), repeat)
+        out["read, digest and finite test in one pass (as a hit reads)"] = _best(
+            lambda: cache_mod.read_entry(path), repeat)
         out["decode"] = _best(lambda: cache_mod.decode_entry(data, key, check_digest=False),
                               repeat)
         out["finite test"] = _best(lambda: [np.add.reduce(a, axis=None) for a in fields],
                                    repeat)
-        out["re-derivation"] = _best(lambda: verify_sampled(robot, stored, req, points, rng),
-                                     repeat)
+        out["re-derivation"] = _best(lambda: verify_sampled(robot, stored, req, points, samples,
+                                                            finite=False), repeat)
         for name, background in (("store, write in the call", False),
                                  ("store, background write", True)):
             c = TrajectoryCache(Path(d) / name[:5] / str(background), background=background)
@@ -295,9 +299,9 @@ def main(argv=None) -> int:
     print("|---|---|")
     for k, v in parts.items():
         print(f"| {k} | {ms(v)} |")
-    print("\n(the finite test is part of the re-derivation; a store is the motion's wait for "
-          "its entry: the in-memory copy, and the file's write and fsync when not in the "
-          "background)\n")
+    print("\n(the read, digest and finite test are one pass in a hit, `cache.read_entry`; a "
+          "store is the motion's wait for its entry: the in-memory copy, and the file's write "
+          "and fsync when not in the background)\n")
     print(f"| `robolang check`, six 10 s motions (best of {args.repeat}, median) | wall | CPU |")
     print("|---|---|---|")
     s = lambda p: f"{p[0]:.3f} s ({p[1]:.3f} s)"
