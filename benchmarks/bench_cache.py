@@ -180,8 +180,8 @@ def pieces(robot, repeat):
             lambda: cache_mod.read_entry(path), repeat)
         out["decode"] = _best(lambda: cache_mod.decode_entry(data, key, check_digest=False),
                               repeat)
-        out["finite test"] = _best(lambda: [np.add.reduce(a, axis=None) for a in fields],
-                                   repeat)
+        flat = [np.ravel(a) for a in fields]
+        out["finite test"] = _best(lambda: [np.einsum("i->", a) for a in flat], repeat)
         out["re-derivation"] = _best(lambda: verify_sampled(robot, stored, req, points, samples,
                                                             finite=False), repeat)
         for name, background in (("store, write in the call", False),

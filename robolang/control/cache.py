@@ -329,8 +329,9 @@ def read_entry(path) -> memoryview:
 
     Opened as :func:`read_entry_file` opens it (no symbolic link, no FIFO, at most
     :data:`MAX_ENTRY_BYTES`); read in pieces of :data:`READ_CHUNK` into one buffer, each
-    piece fed to the XXH3-64 digest and summed (a NaN or an infinity makes the sum
-    non-finite) while it is in the CPU cache. Returns a read-only view of a buffer nothing
+    piece fed to the XXH3-64 digest and summed (``np.einsum("i->")``, one SIMD pass; a NaN
+    or an infinity makes the sum non-finite, as does an overflow of finite values beyond
+    1.8e308 — a miss, never a pass) while it is in the CPU cache. Returns a read-only view of a buffer nothing
     else holds (decoded arrays are views of it and cannot be written).
 
     Raises
@@ -370,8 +371,8 @@ def read_entry(path) -> memoryview:
         with np.errstate(over="ignore", invalid="ignore"):
             while True:
                 upto = max(0, (done - base) // 8)
-                if upto > summed:
-                    total += float(np.add.reduce(floats[summed:upto]))
+                if upto > summed:   # einsum's sum: ≈ 1.6× np.add.reduce's (no pairwise)
+                    total += float(np.einsum("i->", floats[summed:upto]))
                     summed = upto
                 if done >= size:
                     break

@@ -468,3 +468,30 @@ def test_a_speed_off_by_the_limit_slack_at_a_cruise_sample(robot, frac, caught):
             pre_mod.verify_sampled(robot, bad, req, req.points, _Only())
     else:
         pre_mod.verify_sampled(robot, bad, req, req.points, _Only())
+
+
+@pytest.mark.parametrize("field", FIELDS)
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, "both"])
+def test_a_non_finite_value_in_a_self_consistent_entry_is_a_miss(tmp_path, field, bad):
+    """Guard of the read's finite test (docs/control.md): one NaN or infinity — or +inf and
+    −inf together, whose sum is NaN — anywhere in any array of an entry whose digest was
+    recomputed is a miss naming it, and the file is deleted."""
+    from robolang.control import cache as cache_mod
+    traj = joint_via(np.array([[0.0, 0.0], [1.0, -0.5]]), np.array([1.0]), dt=0.001)
+    from robolang.motion import Trajectory
+    a = {k: np.array(getattr(traj, k)) for k in ("t", "q", "qd", "qdd")}
+    a["tau"] = np.zeros_like(a["q"])
+    a["T"] = np.broadcast_to(np.eye(4), (len(a["t"]), 4, 4)).copy()
+    flat = a[field].reshape(-1)
+    if bad == "both":
+        flat[len(flat) // 3], flat[2 * len(flat) // 3] = np.inf, -np.inf
+    else:
+        flat[len(flat) // 2] = bad
+    key = "cd" + "1" * 62
+    cache = cache_mod.TrajectoryCache(tmp_path)
+    path = cache.path(key)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(cache_mod.encode_entry(key, Trajectory(**a), None))
+    found = cache_mod.TrajectoryCache(tmp_path).lookup(key)
+    assert found[0] is None and "non-finite" in found[2]
+    assert not path.exists()
