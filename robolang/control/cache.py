@@ -331,8 +331,8 @@ def read_entry(path) -> memoryview:
     :data:`MAX_ENTRY_BYTES`); read in pieces of :data:`READ_CHUNK` into one buffer, each
     piece fed to the XXH3-64 digest and summed (``np.einsum("i->")``, one SIMD pass; a NaN
     or an infinity makes the sum non-finite, as does an overflow of finite values beyond
-    1.8e308 — a miss, never a pass) while it is in the CPU cache. Returns a read-only view of a buffer nothing
-    else holds (decoded arrays are views of it and cannot be written).
+    1.8e308 — a miss, never a pass) while it is in the CPU cache. Returns a read-only view
+    of a buffer nothing else holds (decoded arrays are views of it and cannot be written).
 
     Raises
     ------

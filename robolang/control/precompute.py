@@ -971,10 +971,10 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     the rate can leave that bracket by; ``x3`` the third difference quotient of the
     integrated quantity alone) and by 1e-3 of the largest limit.
 
-    The samples' values are gathered once: ``q`` and ``qd`` at the ``3 + k`` samples and
-    the ``4k`` of the rates' stencils (``i−1 … i+2``) into one ``(2, 3 + 5k, n)`` buffer,
-    ``t`` at the same indices; speeds and accelerations are compared in one batch,
-    ``(2, k, n)`` for the ``k`` interior samples.
+    The samples' values are gathered once: ``q``, ``qd`` and ``qdd`` at the ``3 + k``
+    samples and the ``4k`` of the rates' stencils (``i−1 … i+2``) into one
+    ``(3, 3 + 5k, n)`` buffer, ``t`` at the same indices; speeds and accelerations are
+    compared in one batch, ``(2, k, n)`` for the ``k`` interior samples.
 
     Raises
     ------
@@ -1015,7 +1015,7 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     np.take(q, at, axis=0, out=x[0])
     np.take(qd, at, axis=0, out=x[1])
     np.take(qdd, at, axis=0, out=x[2])
-    ends = np.abs(x[0, :2] - points[[-1, 0]]).max(axis=1)
+    ends = np.abs(x[0, :2] - np.asarray(points)[[-1, 0]]).max(axis=1)
     if ends[1] > _END_TOL:
         raise ProtocolError(f"{name} does not start at the requested start")
     if isinstance(request, JointRequest) and ends[0] > _END_TOL:
@@ -1050,8 +1050,8 @@ def verify_sampled(robot, traj: Trajectory, request, points: np.ndarray, rng, *,
     r = 2 if both else 1
     xs = x[:r, j:].reshape(r, k, 4, n)              # q (and qd) at i−1 … i+2
     dx = x[1:r + 1, 3:j]                            # qd (and qdd) at i, (r, k, n)
-    lim = (np.array([[[robot.qd_max.max()]], [[robot.qdd_max.max()]]]) if both
-           else robot.qd_max.max())
+    lim = (np.array([[[np.max(robot.qd_max)]], [[np.max(robot.qdd_max)]]]) if both
+           else np.max(robot.qd_max))
     d = xs[:, :, 1:] - xs[:, :, :-1]                                # (r, k, 3, n)
     back = d[:, :, 0] / h0
     fwd = d[:, :, 1] / h1
