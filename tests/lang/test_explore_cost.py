@@ -6,20 +6,7 @@ of its fork. Expected values are worked out by hand from each program."""
 
 from robolang.lang import Interpreter, parse
 from robolang.lang.explore import Explorer
-from tests.lang.timeless import TimelessMachine
-
-
-class ForkingMachine(TimelessMachine):
-    """A machine check mode can explore: its state is the position and SPEED."""
-
-    def fork_state(self):
-        return (self.pos, self.speed_percent)
-
-    def restore_state(self, state):
-        self.pos, self.speed_percent = state
-
-    def state_key(self):
-        return (self.pos, self.speed_percent)
+from tests.lang.timeless import ForkingMachine
 
 
 def explore(text, **kw):

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from robolang.errors import RobolangError
 from robolang.lang import Interpreter, format_line, parse, parse_line, tokenize
 from tests.lang.recording import RecordingMachine
-from tests.lang.timeless import TimelessMachine
+from tests.lang.timeless import ForkingMachine
 from tests.lang.test_parser import THESIS
 
 PROGRAMS = [THESIS] + [p.read_text() for p in
@@ -59,20 +59,6 @@ EDGES = ["10 PRINT 1E400", "10 PRINT -1E400", "10 PRINT INT(1E400)", "10 PRINT 1
          "10 PRINT " + "(" * 5000 + "1" + ")" * 5000, "10 PRINT " + "(" * 4000 + "1",
          "10 PRINT " + "-" * 5000 + "1", "10 PRINT " + "9" * 1_000_000,
          "10 PRINT " + "+".join(["1"] * 500_000), "10 X = 1E308 : Y = X * X : PRINT Y"]
-
-
-class ForkingMachine(TimelessMachine):
-    """A machine check mode can explore (robolang.lang.explore): its state is the position
-    and SPEED."""
-
-    def fork_state(self):
-        return (self.pos, self.speed_percent)
-
-    def restore_state(self, state):
-        self.pos, self.speed_percent = state
-
-    def state_key(self):
-        return (self.pos, self.speed_percent)
 
 
 def run_safely(text):

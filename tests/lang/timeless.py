@@ -51,3 +51,17 @@ class TimelessMachine(RecordingMachine):
     def jang(self, q, t):
         self._maybe_fail("jang")
         self.calls.append(("jang", tuple(map(float, q)), t))
+
+
+class ForkingMachine(TimelessMachine):
+    """A machine check mode can explore (robolang.lang.explore): its state is the position
+    and SPEED."""
+
+    def fork_state(self):
+        return (self.pos, self.speed_percent)
+
+    def restore_state(self, state):
+        self.pos, self.speed_percent = state
+
+    def state_key(self):
+        return (self.pos, self.speed_percent)
