@@ -567,10 +567,18 @@ def check_command(args) -> int:
     from .control import Controller
     from .lang import Interpreter
 
+    # the controller's warnings (a damaged cache entry, a server that cannot be used), once
+    # each on standard error at the end as `run` gives them: explored paths repeat them
+    warnings: dict[str, None] = {}
+
+    def warn(line: str) -> None:
+        if line.startswith("warning:"):
+            warnings.setdefault(line, None)
+
     controller = Controller(getattr(args, "robot_model", None), server=args.server,
                             cache_dir=_cache_dir(args), check_only=True,
                             compute_timeout=getattr(args, "server_timeout", 10.0),
-                            output=lambda s: None, name=name, program=text,
+                            output=warn, name=name, program=text,
                             server_start=start, inputs=inputs, scene=cell,
                             seed=getattr(args, "seed", 0))
     controller.precompute.require = getattr(args, "require_server", False)
@@ -646,6 +654,8 @@ def check_command(args) -> int:
         lines.append(f"{name}: OK, {n} motion{'s' if n != 1 else ''} checked{on}, "
                      f"nothing moved")
     status = EXIT_PROGRAM if problems or incomplete else EXIT_OK
+    for line in warnings:
+        print(line, file=sys.stderr)
     if json_mode:
         doc = {"file": args.file, "ok": status == EXIT_OK, "complete": not incomplete,
                "motions_checked": n, "exit": status,

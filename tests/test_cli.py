@@ -343,3 +343,26 @@ def test_missing_robots_extra_is_one_sentence_on_the_command_line(monkeypatch, c
     assert out.err == ("robolang: --robot ur5: the UR and Panda robots need the robot "
                        "descriptions of example-robot-data; install them with: "
                        "pip install -e '.[robots]'\n")
+
+
+def test_check_says_once_that_a_damaged_cache_entry_was_discarded(tmp_path):
+    """docs/cli.md, robolang check: a cache entry that fails its digest is a miss — the
+    verdict is the one of the motion computed afresh — and the warning goes to standard
+    error once (the check used to drop it)."""
+    cache = tmp_path / "cache"
+    p = robolang("run", "programs/thesis.rob", "--cache-dir", str(cache))
+    assert p.returncode == 0, p.stderr
+    entries = sorted(cache.glob("*/*.traj"))
+    assert len(entries) == 2
+    data = bytearray(entries[0].read_bytes())
+    data[len(data) // 2] ^= 0x01
+    entries[0].write_bytes(bytes(data))
+    p = robolang("check", "programs/thesis.rob", "--cache-dir", str(cache))
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert p.stdout == "thesis.rob: OK, 2 motions checked, nothing moved\n"
+    warned = [ln for ln in p.stderr.splitlines() if ln.startswith("warning:")]
+    assert len(warned) == 1
+    assert "a cached trajectory is not valid for this motion" in warned[0]
+    assert "digest does not match" in warned[0]
+    p = robolang("check", "programs/thesis.rob", "--cache-dir", str(cache))
+    assert p.returncode == 0 and p.stderr == ""        # rewritten: a valid hit again
